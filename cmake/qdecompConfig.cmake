@@ -1,0 +1,5 @@
+include(CMakeFindDependencyMacro)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_LIST_DIR})
+find_dependency(Eigen3 3.3 NO_MODULE)
+find_dependency(GMP)
+include(${CMAKE_CURRENT_LIST_DIR}/qdecompTargets.cmake)

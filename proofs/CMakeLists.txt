@@ -1,0 +1,10 @@
+# Symbolic proofs (GiNaC). Each proof is an executable and a ctest with label "proofs".
+pkg_check_modules(GINAC REQUIRED IMPORTED_TARGET ginac)
+file(GLOB QDECOMP_PROOF_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src ${QDECOMP_PROOF_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE qdecomp_analytic PkgConfig::GINAC)
+  add_test(NAME proof_${name} COMMAND ${name})
+  set_tests_properties(proof_${name} PROPERTIES LABELS "proofs")
+endforeach()

@@ -1,0 +1,150 @@
+#pragma once
+/// \file
+/// A finite MDP whose reward is a vector of components (paper Section 2).
+///
+///   states s in {0..S-1}, actions a in {0..A-1}, components j in {0..K-1},
+///   P(s'|s,a) sparse, r(s,a,s') = sum_j r_j(s,a,s'), discount gamma in (0,1].
+///
+/// Terminal states are absorbing with value 0: they have no actions and no transitions, and a
+/// reward for reaching one is paid on the transition into it. Every non-terminal state has at
+/// least one available action; an action is available at s exactly when it has transitions
+/// (an optional mask declares actions unavailable explicitly, and then they must have none).
+///
+/// Storage is CSR over (s,a) pairs, pair index s*A + a: the entries of pair p are
+/// [row_begin(p), row_end(p)), sorted by next state, each with a probability and K rewards.
+/// Objects are immutable once built; build them with DecomposedMdpBuilder, which validates.
+#include <algorithm>
+#include <cstdint>
+#include <numeric>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "mdp/error.hpp"
+#include "mdp/scalar.hpp"
+
+namespace qdecomp {
+
+/// Tolerance of the sum-to-one check for double models (exact models are checked exactly).
+inline constexpr double kProbabilitySumTolerance = 1e-12;
+
+template <class Scalar>
+class DecomposedMdpBuilder;
+
+template <class Scalar>
+class DecomposedMdp {
+ public:
+  using Index = std::int64_t;
+
+  int num_states() const { return num_states_; }
+  int num_actions() const { return num_actions_; }
+  int num_components() const { return static_cast<int>(component_names_.size()); }
+  Index num_pairs() const { return static_cast<Index>(num_states_) * num_actions_; }
+  Index num_entries() const { return static_cast<Index>(next_.size()); }
+  const Scalar& gamma() const { return gamma_; }
+
+  Index pair(int s, int a) const { return static_cast<Index>(s) * num_actions_ + a; }
+  bool is_terminal(int s) const { return terminal_[s] != 0; }
+  bool is_available(int s, int a) const { return row_offset_[pair(s, a) + 1] > row_offset_[pair(s, a)]; }
+  Index row_begin(Index p) const { return row_offset_[p]; }
+  Index row_end(Index p) const { return row_offset_[p + 1]; }
+  int next_state(Index e) const { return next_[e]; }
+  const Scalar& probability(Index e) const { return probability_[e]; }
+  const Scalar& reward(Index e, int j) const { return reward_[e * num_components() + j]; }
+
+  const std::string& name() const { return name_; }
+  const std::vector<std::string>& component_names() const { return component_names_; }
+  const std::vector<std::string>& action_names() const { return action_names_; }
+  const std::vector<std::string>& state_names() const { return state_names_; }
+  std::string state_label(int s) const { return state_names_.empty() ? std::to_string(s) : state_names_[s]; }
+  std::string action_label(int a) const { return action_names_[a]; }
+  /// Whether the file declared this (s,a) unavailable explicitly (for a faithful rewrite).
+  bool declared_unavailable(int s, int a) const {
+    return !declared_unavailable_.empty() && declared_unavailable_[pair(s, a)] != 0;
+  }
+
+  /// Relative error of every probability, reward and gamma of this model with respect to the
+  /// exact model it was converted from: 0 when built directly, 2^-53 after rational -> double.
+  double representation_error() const { return representation_error_; }
+
+  /// Actions available at s, increasing.
+  std::vector<int> available_actions(int s) const {
+    std::vector<int> out;
+    for (int a = 0; a < num_actions_; ++a)
+      if (is_available(s, a)) out.push_back(a);
+    return out;
+  }
+
+  /// The same model in another scalar type. Rational -> double rounds each number to nearest
+  /// and records the rounding in representation_error(); double -> Rational is exact.
+  template <class To>
+  DecomposedMdp<To> convert() const;
+
+ private:
+  friend class DecomposedMdpBuilder<Scalar>;
+  template <class>
+  friend class DecomposedMdp;
+
+  int num_states_ = 0, num_actions_ = 0;
+  Scalar gamma_{1};
+  std::string name_;
+  std::vector<std::string> component_names_, action_names_, state_names_;
+  std::vector<char> terminal_;
+  std::vector<char> declared_unavailable_;  // empty when no mask was declared
+  std::vector<Index> row_offset_;
+  std::vector<int> next_;
+  std::vector<Scalar> probability_;
+  std::vector<Scalar> reward_;
+  double representation_error_ = 0.0;
+};
+
+/// Collects a model and validates it in build(). Indices are checked as they are added;
+/// sums, duplicates, availability and terminal rules are checked in build(). Every error is
+/// an InputError whose message names the state, action and value (and the source line, when
+/// the caller passed one).
+template <class Scalar>
+class DecomposedMdpBuilder {
+ public:
+  DecomposedMdpBuilder(int num_states, int num_actions, std::vector<std::string> component_names);
+
+  DecomposedMdpBuilder& set_name(std::string name);
+  DecomposedMdpBuilder& set_gamma(const Scalar& gamma);
+  DecomposedMdpBuilder& set_action_names(std::vector<std::string> names);
+  DecomposedMdpBuilder& set_state_names(std::vector<std::string> names);
+  DecomposedMdpBuilder& set_terminal(int s, bool terminal = true);
+  DecomposedMdpBuilder& set_unavailable(int s, int a);
+  /// Adds P(next|s,a) = probability with reward vector r_j(s,a,next). `line` (> 0) is the
+  /// source line for messages.
+  DecomposedMdpBuilder& add_transition(int s, int a, int next, const Scalar& probability,
+                                       std::span<const Scalar> rewards, int line = 0);
+  DecomposedMdpBuilder& add_transition(int s, int a, int next, const Scalar& probability,
+                                       std::initializer_list<Scalar> rewards, int line = 0) {
+    return add_transition(s, a, next, probability, std::span<const Scalar>(rewards.begin(), rewards.size()),
+                          line);
+  }
+  /// Sizes of the model so far.
+  int num_states() const { return model_.num_states_; }
+  int num_actions() const { return model_.num_actions_; }
+  int num_components() const { return static_cast<int>(model_.component_names_.size()); }
+  void reserve(std::size_t entries);
+
+  DecomposedMdp<Scalar> build();
+
+ private:
+  struct Pending {
+    std::int64_t pair;
+    int next;
+    int line;
+    std::int64_t index;  // into pending probability/reward storage
+  };
+  std::string where(int s, int a, int line) const;
+  DecomposedMdp<Scalar> model_;
+  std::vector<Pending> pending_;
+  std::vector<Scalar> pending_probability_;
+  std::vector<Scalar> pending_reward_;
+  bool gamma_set_ = false;
+};
+
+}  // namespace qdecomp
+
+#include "mdp/decomposed_mdp_impl.hpp"

@@ -1,0 +1,191 @@
+#include "mdp/graph.hpp"
+
+#include <cstdint>
+#include <deque>
+
+namespace qdecomp {
+namespace {
+
+// Reverse adjacency of a successor relation given as CSR (offset, target).
+struct Csr {
+  std::vector<std::int64_t> offset;
+  std::vector<int> target;
+};
+
+Csr reverse(int n, const Csr& fwd) {
+  Csr rev;
+  rev.offset.assign(n + 1, 0);
+  for (int s = 0; s < n; ++s)
+    for (auto i = fwd.offset[s]; i < fwd.offset[s + 1]; ++i) rev.offset[fwd.target[i] + 1]++;
+  for (int s = 0; s < n; ++s) rev.offset[s + 1] += rev.offset[s];
+  rev.target.resize(fwd.target.size());
+  std::vector<std::int64_t> fill(rev.offset.begin(), rev.offset.end() - 1);
+  for (int s = 0; s < n; ++s)
+    for (auto i = fwd.offset[s]; i < fwd.offset[s + 1]; ++i) rev.target[fill[fwd.target[i]]++] = s;
+  return rev;
+}
+
+// Marks every state that can reach a seed (backward search on `rev`).
+std::vector<char> backward_closure(int n, const Csr& rev, std::vector<char> mark) {
+  std::deque<int> queue;
+  for (int s = 0; s < n; ++s)
+    if (mark[s]) queue.push_back(s);
+  while (!queue.empty()) {
+    int t = queue.front();
+    queue.pop_front();
+    for (auto i = rev.offset[t]; i < rev.offset[t + 1]; ++i) {
+      int s = rev.target[i];
+      if (!mark[s]) {
+        mark[s] = 1;
+        queue.push_back(s);
+      }
+    }
+  }
+  return mark;
+}
+
+}  // namespace
+
+template <class Scalar>
+std::vector<int> improper_states(const DecomposedMdp<Scalar>& mdp, const Policy<Scalar>& policy) {
+  const int n = mdp.num_states();
+  Csr fwd;
+  fwd.offset.assign(n + 1, 0);
+  for (int s = 0; s < n; ++s) {
+    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
+      const auto p = mdp.pair(s, policy.action[k]);
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) fwd.target.push_back(mdp.next_state(e));
+    }
+    fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
+  }
+  Csr rev = reverse(n, fwd);
+  std::vector<char> terminal(n, 0);
+  for (int s = 0; s < n; ++s) terminal[s] = mdp.is_terminal(s);
+  std::vector<char> can_terminate = backward_closure(n, rev, terminal);
+  std::vector<char> stuck(n, 0);
+  for (int s = 0; s < n; ++s) stuck[s] = !can_terminate[s];
+  std::vector<char> improper = backward_closure(n, rev, stuck);
+  std::vector<int> out;
+  for (int s = 0; s < n; ++s)
+    if (improper[s]) out.push_back(s);
+  return out;
+}
+
+template <class Scalar>
+std::vector<int> states_with_improper_policy(const DecomposedMdp<Scalar>& mdp) {
+  const int n = mdp.num_states(), A = mdp.num_actions();
+  std::vector<char> in(n, 0);
+  for (int s = 0; s < n; ++s) in[s] = !mdp.is_terminal(s);
+  bool changed = true;
+  while (changed) {
+    changed = false;
+    for (int s = 0; s < n; ++s) {
+      if (!in[s]) continue;
+      bool keep = false;
+      for (int a = 0; a < A && !keep; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+        bool inside = true;
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && inside; ++e) inside = in[mdp.next_state(e)];
+        keep = inside;
+      }
+      if (!keep) {
+        in[s] = 0;
+        changed = true;
+      }
+    }
+  }
+  // States that can be steered into C with positive probability also have an improper policy.
+  Csr fwd;
+  fwd.offset.assign(n + 1, 0);
+  for (int s = 0; s < n; ++s) {
+    if (!mdp.is_terminal(s))
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) fwd.target.push_back(mdp.next_state(e));
+      }
+    fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
+  }
+  std::vector<char> reach = backward_closure(n, reverse(n, fwd), in);
+  std::vector<int> out;
+  for (int s = 0; s < n; ++s)
+    if (reach[s]) out.push_back(s);
+  return out;
+}
+
+template <class Scalar>
+std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int>* no_proper) {
+  const int n = mdp.num_states(), A = mdp.num_actions();
+  // W: candidate winning set; shrink until the states that can reach a terminal using only
+  // actions whose support stays inside W are exactly W (almost-sure reachability).
+  std::vector<char> win(n, 1);
+  std::vector<int> choice(n, -1), layer(n, -1);
+  for (;;) {
+    std::vector<int> frontier;
+    std::fill(layer.begin(), layer.end(), -1);
+    for (int s = 0; s < n; ++s)
+      if (mdp.is_terminal(s)) {
+        layer[s] = 0;
+        frontier.push_back(s);
+      }
+    // Layered search: s joins layer k+1 if some action stays in W and reaches layer <= k.
+    int k = 0;
+    std::vector<char> reached(n, 0);
+    for (int s = 0; s < n; ++s) reached[s] = mdp.is_terminal(s);
+    bool grew = true;
+    while (grew) {
+      grew = false;
+      ++k;
+      for (int s = 0; s < n; ++s) {
+        if (reached[s] || !win[s]) continue;
+        for (int a = 0; a < A; ++a) {
+          const auto p = mdp.pair(s, a);
+          if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+          bool inside = true, closer = false;
+          for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+            const int t = mdp.next_state(e);
+            inside = inside && win[t];
+            closer = closer || (reached[t] && layer[t] < k);
+          }
+          if (inside && closer) {
+            layer[s] = k;
+            choice[s] = a;
+            grew = true;
+            break;
+          }
+        }
+      }
+      for (int s = 0; s < n; ++s)
+        if (layer[s] == k) reached[s] = 1;
+    }
+    bool shrunk = false;
+    for (int s = 0; s < n; ++s)
+      if (win[s] && !reached[s]) {
+        win[s] = 0;
+        shrunk = true;
+      }
+    if (!shrunk) break;
+  }
+  if (no_proper) no_proper->clear();
+  for (int s = 0; s < n; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    if (!win[s]) {
+      if (no_proper) no_proper->push_back(s);
+      for (int a = 0; a < A; ++a)
+        if (mdp.is_available(s, a)) {
+          choice[s] = a;
+          break;
+        }
+    }
+  }
+  return choice;
+}
+
+template std::vector<int> improper_states(const DecomposedMdp<double>&, const Policy<double>&);
+template std::vector<int> improper_states(const DecomposedMdp<Rational>&, const Policy<Rational>&);
+template std::vector<int> states_with_improper_policy(const DecomposedMdp<double>&);
+template std::vector<int> states_with_improper_policy(const DecomposedMdp<Rational>&);
+template std::vector<int> proper_policy(const DecomposedMdp<double>&, std::vector<int>*);
+template std::vector<int> proper_policy(const DecomposedMdp<Rational>&, std::vector<int>*);
+
+}  // namespace qdecomp

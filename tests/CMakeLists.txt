@@ -1,0 +1,19 @@
+find_package(Catch2 2 REQUIRED)
+find_package(rapidcheck REQUIRED)
+
+# One Catch2 binary for all unit and property tests; ctest runs it in two groups so that
+# slow cases (tag [slow]) stay out of the default run: `ctest -L slow` runs them.
+file(GLOB_RECURSE QDECOMP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_executable(qdecomp_tests main.cpp ${QDECOMP_TEST_SOURCES})
+target_link_libraries(qdecomp_tests PRIVATE qdecomp_core qdecomp_analytic Catch2::Catch2 rapidcheck rapidcheck_catch
+  nlohmann_json::nlohmann_json fmt::fmt)
+target_include_directories(qdecomp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(qdecomp_tests PRIVATE
+  QDECOMP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  QDECOMP_CLI_PATH="$<TARGET_FILE:qdecomp>")
+add_dependencies(qdecomp_tests qdecomp)
+
+add_test(NAME unit COMMAND qdecomp_tests "~[slow]" --order decl)
+set_tests_properties(unit PROPERTIES LABELS "unit")
+add_test(NAME slow COMMAND qdecomp_tests "[slow]" --order decl)
+set_tests_properties(slow PROPERTIES LABELS "slow" DISABLED $<NOT:$<BOOL:${QDECOMP_SLOW_TESTS}>>)
