@@ -1,0 +1,62 @@
+#pragma once
+/// \file
+/// The versioned text formats for models (`.qdm`, first line `qdecomp-model 1`) and policies
+/// (`.qdp`, first line `qdecomp-policy 1`). The full grammar, exactness rules, canonical form and
+/// error behaviour are in docs/model-format.md.
+///
+/// Reading is exact: every number is parsed with parse_rational, so a model read as Rational is
+/// exactly the model the file denotes; a double model is `read_model(...).convert<double>()`.
+/// Every reading error is an InputError whose message starts with `SOURCE:LINE: ` and names the
+/// field. Writers emit the canonical form, so write(read(x)) == x for canonical files.
+#include <iosfwd>
+#include <string>
+
+#include "mdp/decomposed_mdp.hpp"
+#include "mdp/policy.hpp"
+
+namespace qdecomp {
+
+/// Limits enforced by the reader before anything proportional to a declared size is allocated.
+struct ModelFileLimits {
+  static constexpr long long max_states = 1LL << 27;
+  static constexpr long long max_actions = 1LL << 16;
+  static constexpr long long max_components = 4096;
+  static constexpr long long max_pairs = 1LL << 27;  ///< states * actions
+};
+
+/// Reads a model file. `source_name` is used as the SOURCE in messages.
+DecomposedMdp<Rational> read_model(std::istream& in, const std::string& source_name);
+/// Reads the file at `path` (SOURCE in messages is `path`).
+DecomposedMdp<Rational> read_model_file(const std::string& path);
+
+/// Writes the canonical form. `comment` (may be multi-line) is written as `#` lines right after
+/// the version line, e.g. to record which command generated the file. Throws InputError if a
+/// name cannot be represented in the format (see docs/model-format.md, "Names").
+void write_model(std::ostream& out, const DecomposedMdp<Rational>& mdp,
+                 const std::string& comment = "");
+/// Writes each double as its shortest round-trip decimal, so that
+/// `read_model(...).convert<double>()` is bitwise the same model (except that -0.0 is written as
+/// 0). Throws InputError if the written decimals of a row do not sum to exactly 1 (the file would
+/// not read back) or a name cannot be represented.
+void write_model(std::ostream& out, const DecomposedMdp<double>& mdp,
+                 const std::string& comment = "");
+/// Atomic: writes a temporary file in the same directory, then renames it over `path`.
+void write_model_file(const std::string& path, const DecomposedMdp<Rational>& mdp,
+                      const std::string& comment = "");
+void write_model_file(const std::string& path, const DecomposedMdp<double>& mdp,
+                      const std::string& comment = "");
+
+/// Reads a policy file for `mdp`; the result has passed validate_policy.
+Policy<Rational> read_policy(std::istream& in, const std::string& source_name,
+                             const DecomposedMdp<Rational>& mdp);
+Policy<Rational> read_policy_file(const std::string& path, const DecomposedMdp<Rational>& mdp);
+
+/// Writes the canonical policy form (validates the policy first).
+void write_policy(std::ostream& out, const DecomposedMdp<Rational>& mdp,
+                  const Policy<Rational>& policy);
+void write_policy(std::ostream& out, const DecomposedMdp<double>& mdp,
+                  const Policy<double>& policy);
+void write_policy_file(const std::string& path, const DecomposedMdp<Rational>& mdp,
+                       const Policy<Rational>& policy);
+
+}  // namespace qdecomp
