@@ -45,7 +45,9 @@ class DecomposedMdp {
 
   Index pair(int s, int a) const { return static_cast<Index>(s) * num_actions_ + a; }
   bool is_terminal(int s) const { return terminal_[s] != 0; }
-  bool is_available(int s, int a) const { return row_offset_[pair(s, a) + 1] > row_offset_[pair(s, a)]; }
+  bool is_available(int s, int a) const {
+    return row_offset_[pair(s, a) + 1] > row_offset_[pair(s, a)];
+  }
   Index row_begin(Index p) const { return row_offset_[p]; }
   Index row_end(Index p) const { return row_offset_[p + 1]; }
   int next_state(Index e) const { return next_[e]; }
@@ -56,7 +58,9 @@ class DecomposedMdp {
   const std::vector<std::string>& component_names() const { return component_names_; }
   const std::vector<std::string>& action_names() const { return action_names_; }
   const std::vector<std::string>& state_names() const { return state_names_; }
-  std::string state_label(int s) const { return state_names_.empty() ? std::to_string(s) : state_names_[s]; }
+  std::string state_label(int s) const {
+    return state_names_.empty() ? std::to_string(s) : state_names_[s];
+  }
   std::string action_label(int a) const { return action_names_[a]; }
   /// Whether the file declared this (s,a) unavailable explicitly (for a faithful rewrite).
   bool declared_unavailable(int s, int a) const {
@@ -119,8 +123,8 @@ class DecomposedMdpBuilder {
                                        std::span<const Scalar> rewards, int line = 0);
   DecomposedMdpBuilder& add_transition(int s, int a, int next, const Scalar& probability,
                                        std::initializer_list<Scalar> rewards, int line = 0) {
-    return add_transition(s, a, next, probability, std::span<const Scalar>(rewards.begin(), rewards.size()),
-                          line);
+    return add_transition(s, a, next, probability,
+                          std::span<const Scalar>(rewards.begin(), rewards.size()), line);
   }
   /// Sizes of the model so far.
   int num_states() const { return model_.num_states_; }

@@ -22,25 +22,33 @@ inline std::string show_with_decimal(const Rational& x) {
   }
   return s;
 }
-inline std::string show_with_decimal(double x) { return ScalarTraits<double>::format(x); }
+inline std::string show_with_decimal(double x) {
+  return ScalarTraits<double>::format(x);
+}
 
 }  // namespace detail
 
 template <class Scalar>
 DecomposedMdpBuilder<Scalar>::DecomposedMdpBuilder(int num_states, int num_actions,
                                                    std::vector<std::string> component_names) {
-  if (num_states <= 0) throw InputError("DecomposedMdpBuilder: states must be >= 1, got " + std::to_string(num_states));
+  if (num_states <= 0)
+    throw InputError("DecomposedMdpBuilder: states must be >= 1, got " +
+                     std::to_string(num_states));
   if (num_actions <= 0)
-    throw InputError("DecomposedMdpBuilder: actions must be >= 1, got " + std::to_string(num_actions));
-  if (component_names.empty()) throw InputError("DecomposedMdpBuilder: at least one reward component is required");
+    throw InputError("DecomposedMdpBuilder: actions must be >= 1, got " +
+                     std::to_string(num_actions));
+  if (component_names.empty())
+    throw InputError("DecomposedMdpBuilder: at least one reward component is required");
   if (static_cast<std::int64_t>(num_states) * num_actions > (std::int64_t{1} << 40))
     throw InputError("DecomposedMdpBuilder: states*actions too large");
   for (std::size_t j = 0; j < component_names.size(); ++j) {
     if (component_names[j].empty())
-      throw InputError("DecomposedMdpBuilder: component " + std::to_string(j) + " has an empty name");
+      throw InputError("DecomposedMdpBuilder: component " + std::to_string(j) +
+                       " has an empty name");
     for (std::size_t i = 0; i < j; ++i)
       if (component_names[i] == component_names[j])
-        throw InputError("DecomposedMdpBuilder: duplicate component name '" + component_names[j] + "'");
+        throw InputError("DecomposedMdpBuilder: duplicate component name '" + component_names[j] +
+                         "'");
   }
   model_.num_states_ = num_states;
   model_.num_actions_ = num_actions;
@@ -67,12 +75,14 @@ DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_gamma(const Scal
 }
 
 template <class Scalar>
-DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_action_names(std::vector<std::string> names) {
+DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_action_names(
+    std::vector<std::string> names) {
   if (static_cast<int>(names.size()) != model_.num_actions_)
     throw InputError("action names: " + std::to_string(names.size()) + " given for " +
                      std::to_string(model_.num_actions_) + " actions");
   for (std::size_t a = 0; a < names.size(); ++a) {
-    if (names[a].empty()) throw InputError("action names: action " + std::to_string(a) + " has an empty name");
+    if (names[a].empty())
+      throw InputError("action names: action " + std::to_string(a) + " has an empty name");
     for (std::size_t b = 0; b < a; ++b)
       if (names[a] == names[b]) throw InputError("action names: duplicate name '" + names[a] + "'");
   }
@@ -81,7 +91,8 @@ DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_action_names(std
 }
 
 template <class Scalar>
-DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_state_names(std::vector<std::string> names) {
+DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_state_names(
+    std::vector<std::string> names) {
   if (!names.empty() && static_cast<int>(names.size()) != model_.num_states_)
     throw InputError("state names: " + std::to_string(names.size()) + " given for " +
                      std::to_string(model_.num_states_) + " states");
@@ -101,8 +112,10 @@ DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_terminal(int s, 
 template <class Scalar>
 DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_unavailable(int s, int a) {
   if (s < 0 || s >= model_.num_states_ || a < 0 || a >= model_.num_actions_)
-    throw InputError("unavailable: (s=" + std::to_string(s) + ", a=" + std::to_string(a) + ") out of range");
-  if (model_.declared_unavailable_.empty()) model_.declared_unavailable_.assign(model_.num_pairs(), 0);
+    throw InputError("unavailable: (s=" + std::to_string(s) + ", a=" + std::to_string(a) +
+                     ") out of range");
+  if (model_.declared_unavailable_.empty())
+    model_.declared_unavailable_.assign(model_.num_pairs(), 0);
   model_.declared_unavailable_[model_.pair(s, a)] = 1;
   return *this;
 }
@@ -122,34 +135,37 @@ std::string DecomposedMdpBuilder<Scalar>::where(int s, int a, int line) const {
 }
 
 template <class Scalar>
-DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(int s, int a, int next,
-                                                                           const Scalar& probability,
-                                                                           std::span<const Scalar> rewards,
-                                                                           int line) {
+DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(
+    int s, int a, int next, const Scalar& probability, std::span<const Scalar> rewards, int line) {
   const int S = model_.num_states_, A = model_.num_actions_, K = num_components();
   std::string prefix = line > 0 ? "line " + std::to_string(line) + ": " : std::string();
   if (s < 0 || s >= S)
-    throw InputError(prefix + "transition: state s=" + std::to_string(s) + " out of range [0, " + std::to_string(S) + ")");
-  if (a < 0 || a >= A)
-    throw InputError(prefix + "transition (s=" + std::to_string(s) + "): action a=" + std::to_string(a) +
-                     " out of range [0, " + std::to_string(A) + ")");
-  if (next < 0 || next >= S)
-    throw InputError(where(s, a, line) + ": next state " + std::to_string(next) + " out of range [0, " +
+    throw InputError(prefix + "transition: state s=" + std::to_string(s) + " out of range [0, " +
                      std::to_string(S) + ")");
+  if (a < 0 || a >= A)
+    throw InputError(prefix + "transition (s=" + std::to_string(s) + "): action a=" +
+                     std::to_string(a) + " out of range [0, " + std::to_string(A) + ")");
+  if (next < 0 || next >= S)
+    throw InputError(where(s, a, line) + ": next state " + std::to_string(next) +
+                     " out of range [0, " + std::to_string(S) + ")");
   if (!(probability > 0))
     throw InputError(where(s, a, line) + " -> " + std::to_string(next) + ": probability " +
-                     detail::show(probability) + " must be positive (omit zero-probability entries)");
+                     detail::show(probability) +
+                     " must be positive (omit zero-probability entries)");
   if (!(probability <= 1))
     throw InputError(where(s, a, line) + " -> " + std::to_string(next) + ": probability " +
                      detail::show(probability) + " exceeds 1");
   if (static_cast<int>(rewards.size()) != K)
-    throw InputError(where(s, a, line) + " -> " + std::to_string(next) + ": " + std::to_string(rewards.size()) +
-                     " rewards given for " + std::to_string(K) + " components");
+    throw InputError(where(s, a, line) + " -> " + std::to_string(next) + ": " +
+                     std::to_string(rewards.size()) + " rewards given for " + std::to_string(K) +
+                     " components");
   for (int j = 0; j < K; ++j)
     if (!ScalarTraits<Scalar>::is_finite(rewards[j]))
-      throw InputError(where(s, a, line) + " -> " + std::to_string(next) + ": reward of component '" +
-                       model_.component_names_[j] + "' is not finite (" + detail::show(rewards[j]) + ")");
-  pending_.push_back({model_.pair(s, a), next, line, static_cast<std::int64_t>(pending_probability_.size())});
+      throw InputError(where(s, a, line) + " -> " + std::to_string(next) +
+                       ": reward of component '" + model_.component_names_[j] +
+                       "' is not finite (" + detail::show(rewards[j]) + ")");
+  pending_.push_back(
+      {model_.pair(s, a), next, line, static_cast<std::int64_t>(pending_probability_.size())});
   pending_probability_.push_back(probability);
   pending_reward_.insert(pending_reward_.end(), rewards.begin(), rewards.end());
   return *this;
@@ -175,13 +191,15 @@ DecomposedMdp<Scalar> DecomposedMdpBuilder<Scalar>::build() {
       if (t.line > 0 && pending_[e - 1].line > 0)
         lines = " (lines " + std::to_string(std::min(t.line, pending_[e - 1].line)) + " and " +
                 std::to_string(std::max(t.line, pending_[e - 1].line)) + ")";
-      throw InputError(where(s, a, 0) + ": duplicate entry for next state " + std::to_string(t.next) + lines);
+      throw InputError(where(s, a, 0) + ": duplicate entry for next state " +
+                       std::to_string(t.next) + lines);
     }
     if (m.terminal_[s])
       throw InputError(where(s, a, t.line) + ": state " + std::to_string(s) +
                        " is terminal and must have no transitions");
     if (!m.declared_unavailable_.empty() && m.declared_unavailable_[t.pair])
-      throw InputError(where(s, a, t.line) + ": action is declared unavailable but has transitions");
+      throw InputError(where(s, a, t.line) +
+                       ": action is declared unavailable but has transitions");
     m.row_offset_[t.pair + 1]++;
     m.next_[e] = t.next;
     m.probability_[e] = std::move(pending_probability_[t.index]);
@@ -215,14 +233,15 @@ DecomposedMdp<Scalar> DecomposedMdpBuilder<Scalar>::build() {
         ok = std::abs(sum - 1.0) <= kProbabilitySumTolerance;
       }
       if (!ok) {
-        std::string must = ScalarTraits<Scalar>::is_exact ? "must be exactly 1"
-                                                           : "must be 1 within 1e-12";
-        throw InputError(where(s, a, first_line(p)) + ": probabilities sum to " + detail::show_with_decimal(sum) +
-                         " (" + must + ")");
+        std::string must =
+            ScalarTraits<Scalar>::is_exact ? "must be exactly 1" : "must be 1 within 1e-12";
+        throw InputError(where(s, a, first_line(p)) + ": probabilities sum to " +
+                         detail::show_with_decimal(sum) + " (" + must + ")");
       }
     }
     if (available == 0)
-      throw InputError("state s=" + std::to_string(s) + ": no action available in a non-terminal state");
+      throw InputError("state s=" + std::to_string(s) +
+                       ": no action available in a non-terminal state");
   }
   pending_.clear();
   pending_probability_.clear();
@@ -272,7 +291,8 @@ DecomposedMdp<To> DecomposedMdp<Scalar>::convert() const {
       if (!std::isfinite(out.reward_[e]))
         throw InputError("convert to double: reward " + format_rational(reward_[e]) + " overflows");
       if (out.reward_[e] != 0 && std::abs(out.reward_[e]) < DBL_MIN)
-        throw InputError("convert to double: reward " + format_rational(reward_[e]) + " underflows");
+        throw InputError("convert to double: reward " + format_rational(reward_[e]) +
+                         " underflows");
       rounded = rounded || Rational(out.reward_[e]) != reward_[e];
     }
   }

@@ -54,7 +54,8 @@ std::vector<int> improper_states(const DecomposedMdp<Scalar>& mdp, const Policy<
   for (int s = 0; s < n; ++s) {
     for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
       const auto p = mdp.pair(s, policy.action[k]);
-      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) fwd.target.push_back(mdp.next_state(e));
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        fwd.target.push_back(mdp.next_state(e));
     }
     fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
   }
@@ -86,7 +87,8 @@ std::vector<int> states_with_improper_policy(const DecomposedMdp<Scalar>& mdp) {
         const auto p = mdp.pair(s, a);
         if (mdp.row_begin(p) == mdp.row_end(p)) continue;
         bool inside = true;
-        for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && inside; ++e) inside = in[mdp.next_state(e)];
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && inside; ++e)
+          inside = in[mdp.next_state(e)];
         keep = inside;
       }
       if (!keep) {
@@ -102,7 +104,8 @@ std::vector<int> states_with_improper_policy(const DecomposedMdp<Scalar>& mdp) {
     if (!mdp.is_terminal(s))
       for (int a = 0; a < A; ++a) {
         const auto p = mdp.pair(s, a);
-        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) fwd.target.push_back(mdp.next_state(e));
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+          fwd.target.push_back(mdp.next_state(e));
       }
     fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
   }

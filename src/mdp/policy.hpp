@@ -54,24 +54,30 @@ void validate_policy(const DecomposedMdp<Scalar>& mdp, const Policy<Scalar>& pol
   for (int s = 0; s < mdp.num_states(); ++s) {
     const auto b = policy.offset[s], e = policy.offset[s + 1];
     if (mdp.is_terminal(s)) {
-      if (e != b) throw InputError(what + " (s=" + std::to_string(s) + "): terminal state must have no action");
+      if (e != b)
+        throw InputError(what + " (s=" + std::to_string(s) +
+                         "): terminal state must have no action");
       continue;
     }
-    if (e == b) throw InputError(what + " (s=" + std::to_string(s) + "): no action for a non-terminal state");
+    if (e == b)
+      throw InputError(what + " (s=" + std::to_string(s) + "): no action for a non-terminal state");
     Scalar sum(0);
     for (auto i = b; i < e; ++i) {
       const int a = policy.action[i];
       if (a < 0 || a >= mdp.num_actions())
-        throw InputError(what + " (s=" + std::to_string(s) + "): action " + std::to_string(a) + " out of range");
+        throw InputError(what + " (s=" + std::to_string(s) + "): action " + std::to_string(a) +
+                         " out of range");
       if (!mdp.is_available(s, a))
         throw InputError(what + " (s=" + std::to_string(s) + "): action " + mdp.action_label(a) +
                          " is not available");
       if (!(policy.probability[i] > 0) || !(policy.probability[i] <= 1))
-        throw InputError(what + " (s=" + std::to_string(s) + ", a=" + std::to_string(a) + "): probability " +
-                         ScalarTraits<Scalar>::format(policy.probability[i]) + " not in (0, 1]");
+        throw InputError(what + " (s=" + std::to_string(s) + ", a=" + std::to_string(a) +
+                         "): probability " + ScalarTraits<Scalar>::format(policy.probability[i]) +
+                         " not in (0, 1]");
       for (auto k = b; k < i; ++k)
         if (policy.action[k] == a)
-          throw InputError(what + " (s=" + std::to_string(s) + "): action " + std::to_string(a) + " listed twice");
+          throw InputError(what + " (s=" + std::to_string(s) + "): action " + std::to_string(a) +
+                           " listed twice");
       sum += policy.probability[i];
     }
     bool ok;

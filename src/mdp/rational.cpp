@@ -6,7 +6,9 @@
 namespace qdecomp {
 namespace {
 
-bool is_digit(char c) { return c >= '0' && c <= '9'; }
+bool is_digit(char c) {
+  return c >= '0' && c <= '9';
+}
 
 bool all_digits(std::string_view s) {
   if (s.empty()) return false;
@@ -51,7 +53,8 @@ std::optional<Rational> parse_rational(std::string_view text, std::string* why) 
   if (auto e = body.find_first_of("eE"); e != std::string_view::npos) {
     mantissa = body.substr(0, e);
     exponent = body.substr(e + 1);
-    if (exponent.empty()) return fail(why, "exponent without digits in '" + std::string(text) + "'");
+    if (exponent.empty())
+      return fail(why, "exponent without digits in '" + std::string(text) + "'");
   }
   std::string_view int_part = mantissa, frac_part;
   if (auto dot = mantissa.find('.'); dot != std::string_view::npos) {
@@ -60,7 +63,8 @@ std::optional<Rational> parse_rational(std::string_view text, std::string* why) 
   }
   if (int_part.empty() && frac_part.empty())
     return fail(why, "not a number: '" + std::string(text) + "'");
-  if ((!int_part.empty() && !all_digits(int_part)) || (!frac_part.empty() && !all_digits(frac_part)))
+  if ((!int_part.empty() && !all_digits(int_part)) ||
+      (!frac_part.empty() && !all_digits(frac_part)))
     return fail(why, "not a number: '" + std::string(text) + "'");
   long exp10 = 0;
   if (!exponent.empty()) {

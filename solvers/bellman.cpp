@@ -1,0 +1,179 @@
+#include "solvers/bellman.hpp"
+
+#include <algorithm>
+
+namespace qdecomp::detail {
+
+std::vector<std::vector<double>> total_weights(int components) {
+  return {std::vector<double>(components, 1.0)};
+}
+
+std::vector<std::vector<double>> component_weights(int components) {
+  std::vector<std::vector<double>> w(components, std::vector<double>(components, 0.0));
+  for (int j = 0; j < components; ++j) w[j][j] = 1.0;
+  return w;
+}
+
+std::vector<double> single_component_weights(int components, int j) {
+  std::vector<double> w(components, 0.0);
+  w[j] = 1.0;
+  return w;
+}
+
+RewardColumns make_reward_columns(const DecomposedMdp<double>& mdp,
+                                  const std::vector<std::vector<double>>& weights) {
+  RewardColumns rc;
+  rc.columns = static_cast<int>(weights.size());
+  const int K = mdp.num_components(), C = rc.columns;
+  const double rep = mdp.representation_error();
+  rc.expected.assign(mdp.num_pairs() * C, 0.0);
+  rc.error.assign(mdp.num_pairs() * C, 0.0);
+  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p) {
+    const auto b = mdp.row_begin(p), e = mdp.row_end(p);
+    if (b == e) continue;
+    const long double n = static_cast<long double>(e - b);
+    for (int c = 0; c < C; ++c) {
+      long double sum = 0, abs_sum = 0;
+      for (auto i = b; i < e; ++i) {
+        long double r = 0, r_abs = 0;
+        for (int j = 0; j < K; ++j) {
+          if (weights[c][j] == 0) continue;
+          r += static_cast<long double>(weights[c][j]) * mdp.reward(i, j);
+          r_abs += std::abs(static_cast<long double>(weights[c][j]) * mdp.reward(i, j));
+        }
+        sum += mdp.probability(i) * r;
+        abs_sum += mdp.probability(i) * r_abs;
+      }
+      const double stored = static_cast<double>(sum);
+      // rounding of the long-double sums, of the final conversion, and of the model's numbers
+      // (probability and reward each rounded by rep: product error < 3 rep).
+      const long double err = kUnitDouble * std::abs(static_cast<long double>(stored)) +
+                              (n + K + 3) * kUnitLongDouble * abs_sum + 3.0L * rep * abs_sum;
+      rc.expected[p * C + c] = stored;
+      rc.error[p * C + c] = round_up(err);
+    }
+  }
+  return rc;
+}
+
+void q_from_v(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+              const std::vector<double>& v, std::vector<long double>& q, std::vector<double>& eq) {
+  const double gamma = mdp.gamma(), rep = mdp.representation_error();
+  q.assign(mdp.num_pairs(), -std::numeric_limits<long double>::infinity());
+  eq.assign(mdp.num_pairs(), 0.0);
+  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p) {
+    const auto b = mdp.row_begin(p), e = mdp.row_end(p);
+    if (b == e) continue;
+    long double acc = 0, acc_abs = 0;
+    for (auto i = b; i < e; ++i) {
+      const long double pv = static_cast<long double>(mdp.probability(i)) * v[mdp.next_state(i)];
+      acc += pv;
+      acc_abs += std::abs(pv);
+    }
+    const long double R = rc.expected[p * rc.columns + column];
+    q[p] = R + gamma * acc;
+    const long double n = static_cast<long double>(e - b);
+    const long double err = rc.error[p * rc.columns + column] +
+                            (n + 3) * kUnitLongDouble * (std::abs(R) + gamma * acc_abs) +
+                            3.0L * rep * gamma * acc_abs;
+    eq[p] = round_up(err);
+  }
+}
+
+namespace {
+void finish(ResidualInterval& d, int S) {
+  d.max_abs = 0;
+  d.worst_state = -1;
+  for (int s = 0; s < S; ++s) {
+    if (!d.active[s]) continue;
+    const long double m = std::max(std::abs(d.lo[s]), std::abs(d.hi[s]));
+    if (m > d.max_abs || d.worst_state < 0) {
+      d.max_abs = round_up(m);
+      d.worst_state = s;
+    }
+  }
+}
+}  // namespace
+
+ResidualInterval policy_residual(const DecomposedMdp<double>& mdp, const Policy<double>& policy,
+                                 const std::vector<long double>& q, const std::vector<double>& eq,
+                                 const std::vector<double>& v) {
+  const int S = mdp.num_states();
+  ResidualInterval d;
+  d.lo.assign(S, 0);
+  d.hi.assign(S, 0);
+  d.active.assign(S, 0);
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    d.active[s] = 1;
+    long double t = 0, et = 0, w = 0;
+    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
+      const auto p = mdp.pair(s, policy.action[k]);
+      t += policy.probability[k] * q[p];
+      et += policy.probability[k] * eq[p];
+      w += policy.probability[k] * std::abs(q[p]);
+    }
+    const long double diff = t - v[s];
+    // rounding of the weighted sum and of the subtraction
+    const long double r = 4 * kUnitLongDouble * (w + std::abs(static_cast<long double>(v[s])));
+    d.lo[s] = diff - et - r;
+    d.hi[s] = diff + et + r;
+  }
+  finish(d, S);
+  return d;
+}
+
+ResidualInterval optimal_residual(const DecomposedMdp<double>& mdp,
+                                  const std::vector<long double>& q, const std::vector<double>& eq,
+                                  const std::vector<double>& v) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  ResidualInterval d;
+  d.lo.assign(S, 0);
+  d.hi.assign(S, 0);
+  d.active.assign(S, 0);
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    d.active[s] = 1;
+    long double lo = -std::numeric_limits<long double>::infinity(), hi = lo;
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+      lo = std::max(lo, q[p] - eq[p]);
+      hi = std::max(hi, q[p] + eq[p]);
+    }
+    const long double r =
+        2 * kUnitLongDouble * (std::abs(hi) + std::abs(static_cast<long double>(v[s])));
+    d.lo[s] = lo - v[s] - r;
+    d.hi[s] = hi - v[s] + r;
+  }
+  finish(d, S);
+  return d;
+}
+
+double gamma_upper(double gamma, double representation_error) {
+  if (gamma >= 1) return 1.0;
+  return std::nextafter(gamma * (1.0 + 2.0 * representation_error), 2.0);
+}
+
+Shift porteus_shift(const ResidualInterval& d, double gamma, double representation_error) {
+  const long double g = gamma_upper(gamma, representation_error);
+  long double max_hi = 0, min_lo = 0;
+  bool any = false;
+  for (std::size_t s = 0; s < d.lo.size(); ++s) {
+    if (!d.active[s]) continue;
+    if (!any) {
+      max_hi = d.hi[s];
+      min_lo = d.lo[s];
+      any = true;
+    }
+    max_hi = std::max(max_hi, d.hi[s]);
+    min_lo = std::min(min_lo, d.lo[s]);
+  }
+  Shift sh;
+  const long double inv = 1.0L / (1.0L - g);
+  sh.hi = max_hi >= 0 ? max_hi * inv * (1 + 0x1p-50L) : max_hi;
+  sh.lo = min_lo <= 0 ? min_lo * inv * (1 + 0x1p-50L) : min_lo;
+  return sh;
+}
+
+}  // namespace qdecomp::detail

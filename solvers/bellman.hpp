@@ -1,0 +1,98 @@
+#pragma once
+/// \file
+/// Bellman operators in double with rigorous error intervals, shared by every double solver.
+///
+/// Reward columns. A solver works on one or more reward columns c, each a weighted sum of the
+/// model's components, r_c = sum_j w_cj r_j (the total reward: all w = 1; component j: e_j).
+/// For every pair p = (s,a) we precompute the expected immediate reward
+///     R_c(p) = sum_{s'} P(s'|p) r_c(p, s')
+/// in long double, store it rounded to double, and keep an upper bound err_R(p) on
+/// |stored R_c(p) - exact R_c(p)|, where *exact* refers to the exact model the double model was
+/// converted from (its representation_error() is the relative rounding of each number).
+///
+/// Q from V. Q_c(p) = R_c(p) + gamma sum_{s'} P(s'|p) V(s'), evaluated in long double. The
+/// interval [Q - eQ, Q + eQ] contains the exact model's Q for the *given* V, with
+///     eQ(p) = err_R(p) + (n_p + 3) u_L (|R| + gamma sum P |V|) + 3 rep gamma sum P |V|,
+/// u_L = 2^-63 (x87 long double unit roundoff, doubled for safety), rep = representation error
+/// (the product gamma*P of two rounded numbers has relative error <= 2 rep + rep^2 < 3 rep).
+///
+/// Residual intervals. For an operator T (a fixed policy, or the max over actions) the
+/// interval d(s) = [lo, hi] contains (T_exact V - V)(s). From it:
+///  - gamma < 1 (Porteus / MacQueen bounds, valid for substochastic rows): with
+///        c_hi = max(d_hi)/(1-gamma') if max(d_hi) >= 0 else max(d_hi),
+///        c_lo = min(d_lo)/(1-gamma') if min(d_lo) <= 0 else min(d_lo),
+///    the fixed point lies in [V + c_lo, V + c_hi] (gamma' = gamma (1 + 2 rep), rounded up).
+///    Proof: U = V + c_hi 1 satisfies T U <= V + d_hi + gamma c_hi P1 <= U, and T is monotone
+///    and a contraction, so its fixed point is <= U; symmetrically for the lower bound.
+///  - any gamma, fixed proper policy: V - V^pi = -A^{-1} d with A = I - gamma P_pi an
+///    M-matrix, so ||V - V^pi|| <= tau max|d|, tau = ||A^{-1} 1||_inf the largest expected
+///    (discounted) time to termination, bounded a posteriori from an approximate t ~ A^{-1} 1:
+///    tau <= ||t|| / (1 - ||1 - A t||) when ||1 - A t|| < 1 (since A^{-1} >= 0).
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "mdp/decomposed_mdp.hpp"
+#include "mdp/policy.hpp"
+
+namespace qdecomp::detail {
+
+inline constexpr long double kUnitLongDouble = 0x1p-63L;
+inline constexpr double kUnitDouble = 0x1p-53;
+
+/// Rounds a non-negative bound up by a relative margin covering the rounding of bound arithmetic.
+inline double round_up(long double x) {
+  if (!(x >= 0)) return std::numeric_limits<double>::infinity();
+  double d = static_cast<double>(x * (1.0L + 0x1p-40L));
+  return std::nextafter(d, std::numeric_limits<double>::infinity());
+}
+
+/// Per-pair expected rewards for a set of reward columns, with error bounds.
+struct RewardColumns {
+  int columns = 0;
+  std::vector<double> expected;  ///< [pair * columns + c]
+  std::vector<double> error;     ///< [pair * columns + c] bound on |expected - exact|
+};
+
+/// weights[c][j]: column c = sum_j weights[c][j] r_j.
+RewardColumns make_reward_columns(const DecomposedMdp<double>& mdp,
+                                  const std::vector<std::vector<double>>& weights);
+
+/// Columns for "the total reward" and "each component".
+std::vector<std::vector<double>> total_weights(int components);
+std::vector<std::vector<double>> component_weights(int components);
+std::vector<double> single_component_weights(int components, int j);
+
+/// Q-values of one column for a value vector V (size S, terminal entries 0): q[pair], eq[pair]
+/// (error bound, see file comment). Unavailable pairs get q = -inf, eq = 0.
+void q_from_v(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+              const std::vector<double>& v, std::vector<long double>& q, std::vector<double>& eq);
+
+/// A residual interval per state.
+struct ResidualInterval {
+  std::vector<long double> lo, hi;  ///< size S; 0 at terminal states
+  std::vector<char> active;         ///< 1 at non-terminal states (terminal ones are exactly 0)
+  double max_abs = 0;               ///< max |d| over states (upper bound)
+  int worst_state = -1;
+};
+
+/// d = T_pi V - V for a (stochastic) policy.
+ResidualInterval policy_residual(const DecomposedMdp<double>& mdp, const Policy<double>& policy,
+                                 const std::vector<long double>& q, const std::vector<double>& eq,
+                                 const std::vector<double>& v);
+/// d = T* V - V (max over available actions).
+ResidualInterval optimal_residual(const DecomposedMdp<double>& mdp,
+                                  const std::vector<long double>& q, const std::vector<double>& eq,
+                                  const std::vector<double>& v);
+
+/// Porteus shift interval [c_lo, c_hi] (gamma < 1), see file comment.
+struct Shift {
+  long double lo, hi;
+};
+Shift porteus_shift(const ResidualInterval& d, double gamma, double representation_error);
+
+/// Gamma rounded up to cover the representation error.
+double gamma_upper(double gamma, double representation_error);
+
+}  // namespace qdecomp::detail

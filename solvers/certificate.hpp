@@ -1,0 +1,54 @@
+#pragma once
+/// \file
+/// Every solver result carries a Certificate: what was computed, how well, and how we know.
+/// Modelled on Ceres' Solver::Summary and PRISM's result accuracy levels. A solver never
+/// reports an accuracy it does not have; non-convergence is a status, not an exception.
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace qdecomp {
+
+enum class SolveStatus {
+  converged,        ///< values are reported with the stated accuracy
+  max_iterations,   ///< iteration limit reached before the target bound
+  singular,         ///< the linear system could not be solved
+  improper_policy,  ///< gamma = 1 and termination is not certain from some state: no values
+  too_large,        ///< exact (rational) method refused: model larger than the configured limit
+};
+
+enum class Accuracy {
+  exact,            ///< rational arithmetic: the values are the exact values, bound = 0
+  certified_bound,  ///< |reported - exact| <= bound for every value reported, proven a posteriori
+  estimated,        ///< no proof: bound is an estimate (or infinity)
+  none,             ///< no values
+};
+
+const char* to_string(SolveStatus s);
+const char* to_string(Accuracy a);
+
+struct Certificate {
+  SolveStatus status = SolveStatus::converged;
+  Accuracy accuracy = Accuracy::none;
+  /// Sup-norm bound on |reported - exact| over every V and Q value reported; the exact
+  /// value is that of the exact model (the rational model a double model was converted from).
+  double bound = std::numeric_limits<double>::infinity();
+  long iterations = 0;
+  /// Sup-norm Bellman residual ||T V - V|| of the reported V (0 when exact).
+  double residual = std::numeric_limits<double>::quiet_NaN();
+  std::string method;
+  int worst_state = -1;  ///< state with the largest residual (or -1)
+  std::string message;  ///< human-readable detail (why not certified, which method was chosen, ...)
+  std::vector<int> improper_states;  ///< for status improper_policy
+
+  bool has_values() const {
+    return status == SolveStatus::converged || status == SolveStatus::max_iterations;
+  }
+};
+
+/// The more pessimistic of two accuracies (exact < certified < estimated < none).
+inline Accuracy weakest(Accuracy a, Accuracy b) {
+  return static_cast<int>(a) > static_cast<int>(b) ? a : b;
+}
+
+}  // namespace qdecomp

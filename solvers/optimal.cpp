@@ -1,0 +1,416 @@
+#include "solvers/optimal.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "mdp/graph.hpp"
+#include "solvers/bellman.hpp"
+
+namespace qdecomp {
+
+void OptimalOptions::validate() const {
+  if (!(tolerance > 0))
+    throw InputError("OptimalOptions.tolerance: must be > 0, got " + std::to_string(tolerance));
+  if (max_iterations < 1) throw InputError("OptimalOptions.max_iterations: must be >= 1");
+  evaluation.validate();
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+template <class Scalar>
+void check_weights(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
+  if (static_cast<int>(w.size()) != mdp.num_components())
+    throw InputError("solve_optimal: " + std::to_string(w.size()) + " weights for " +
+                     std::to_string(mdp.num_components()) + " components");
+  for (const auto& x : w)
+    if (!ScalarTraits<Scalar>::is_finite(x)) throw InputError("solve_optimal: weight not finite");
+}
+
+/// gamma = 1: is "best proper policy" provably the optimum over all policies?
+template <class Scalar>
+bool ssp_assumption_holds(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
+  if (states_with_improper_policy(mdp).empty()) return true;
+  const int K = mdp.num_components();
+  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p)
+    for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+      Scalar r(0);
+      for (int j = 0; j < K; ++j) r += w[j] * mdp.reward(e, j);
+      if (!(r < 0)) return false;
+    }
+  return true;
+}
+
+const char* kSspNote =
+    "gamma = 1: values are those of the best proper policy; improper policies exist and not every "
+    "transition "
+    "reward is negative, so optimality over improper policies is not proven";
+
+/// Greedy initial policy on the immediate expected reward (lowest index on ties).
+std::vector<int> greedy_immediate(const DecomposedMdp<double>& mdp,
+                                  const detail::RewardColumns& rc) {
+  std::vector<int> pol(mdp.num_states(), -1);
+  for (int s = 0; s < mdp.num_states(); ++s) {
+    if (mdp.is_terminal(s)) continue;
+    double best = -kInf;
+    for (int a = 0; a < mdp.num_actions(); ++a) {
+      const auto p = mdp.pair(s, a);
+      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+      if (rc.expected[p] > best) {
+        best = rc.expected[p];
+        pol[s] = a;
+      }
+    }
+  }
+  return pol;
+}
+
+/// Value-iteration sweeps in place on v. Returns sweeps done; stops when the estimated bound
+/// (Porteus for Jacobi, gamma/(1-gamma) max|dV| for Gauss-Seidel; max|dV| for gamma = 1)
+/// is below `target`, or after max_sweeps.
+long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::RewardColumns& rc,
+                            std::vector<double>& v, ValueIterationScheme scheme, double target,
+                            long max_sweeps) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  const double gamma = mdp.gamma();
+  const double g = detail::gamma_upper(gamma, mdp.representation_error());
+  std::vector<double> next(S, 0.0);
+  const bool gs = scheme == ValueIterationScheme::gauss_seidel;
+  long sweeps = 0;
+  while (sweeps < max_sweeps) {
+    double dmin = kInf, dmax = -kInf, dabs = 0;
+    std::vector<double>& out = gs ? v : next;
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) {
+        out[s] = 0;
+        continue;
+      }
+      double best = -kInf;
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        const auto b = mdp.row_begin(p), e = mdp.row_end(p);
+        if (b == e) continue;
+        double acc = 0;
+        for (auto i = b; i < e; ++i) acc += mdp.probability(i) * v[mdp.next_state(i)];
+        best = std::max(best, rc.expected[p] + gamma * acc);
+      }
+      const double d = best - v[s];
+      dmin = std::min(dmin, d);
+      dmax = std::max(dmax, d);
+      dabs = std::max(dabs, std::abs(d));
+      out[s] = best;
+    }
+    if (!gs) v.swap(next);
+    ++sweeps;
+    double estimate;
+    if (gamma >= 1)
+      estimate = dabs;
+    else if (gs)
+      estimate = g / (1 - g) * dabs;
+    else
+      estimate = g / (1 - g) * (dmax - dmin) / 2;
+    if (estimate <= target || dabs == 0) break;
+  }
+  return sweeps;
+}
+
+/// Per-pair Q intervals -> ties and chosen policy (lowest index).
+template <class Scalar, class Within>
+void choose_with_ties(const DecomposedMdp<Scalar>& mdp, OptimalValues<Scalar>& out, Within within) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  out.policy.assign(S, -1);
+  out.tied.assign(S, {});
+  out.policy_certified_optimal = true;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    int best = -1;
+    for (int a = 0; a < A; ++a) {
+      if (!mdp.is_available(s, a)) continue;
+      if (best < 0 || out.Q(s, a) > out.Q(s, best)) best = a;
+    }
+    for (int a = 0; a < A; ++a)
+      if (mdp.is_available(s, a) && within(s, a, best)) out.tied[s].push_back(a);
+    out.policy[s] = out.tied[s].front();
+    if (out.tied[s].size() > 1) out.policy_certified_optimal = false;
+  }
+}
+
+}  // namespace
+
+OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std::vector<double>& w,
+                                    const OptimalOptions& opt) {
+  opt.validate();
+  check_weights(mdp, w);
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  const double gamma = mdp.gamma(), rep = mdp.representation_error();
+  OptimalValues<double> out;
+  out.num_states = S;
+  out.num_actions = A;
+  Certificate& cert = out.certificate;
+  const std::vector<std::vector<double>> weights{w};
+  const detail::RewardColumns rc = detail::make_reward_columns(mdp, weights);
+  EvaluationOptions eval = opt.evaluation;
+  eval.tolerance = std::min(eval.tolerance, opt.tolerance);
+
+  std::vector<int> pol;
+  std::vector<double> v(S, 0.0);
+  std::string method;
+  if (gamma >= 1) {
+    out.ssp_certified = ssp_assumption_holds(mdp, w);
+    std::vector<int> none;
+    pol = proper_policy(mdp, &none);
+    if (!none.empty()) {
+      cert.status = SolveStatus::improper_policy;
+      cert.accuracy = Accuracy::none;
+      cert.improper_states = none;
+      cert.method = "graph analysis";
+      cert.message = "gamma = 1 and no policy terminates with probability 1 from " +
+                     std::to_string(none.size()) +
+                     " state(s), e.g. s=" + std::to_string(none.front());
+      return out;
+    }
+  } else {
+    pol = greedy_immediate(mdp, rc);
+  }
+
+  long sweeps = 0;
+  bool run_pi = true;
+  if (opt.method == OptimalMethod::value_iteration) {
+    method = opt.scheme == ValueIterationScheme::jacobi ? "value iteration (Jacobi)"
+                                                        : "value iteration (Gauss-Seidel)";
+    // sweep, then certify; repeat with a tighter target if the certificate is not yet good enough
+    double target = opt.tolerance / 4;
+    std::vector<long double> q;
+    std::vector<double> eq;
+    while (sweeps < opt.max_iterations) {
+      sweeps += value_iteration_sweeps(mdp, rc, v, opt.scheme, target, opt.max_iterations - sweeps);
+      if (gamma >= 1) break;
+      detail::q_from_v(mdp, rc, 0, v, q, eq);
+      detail::ResidualInterval d = detail::optimal_residual(mdp, q, eq, v);
+      detail::Shift sh = detail::porteus_shift(d, gamma, rep);
+      if (static_cast<double>((sh.hi - sh.lo) / 2) <= opt.tolerance) break;
+      target /= 8;
+      if (target < 1e-300) break;
+    }
+    if (gamma < 1) {
+      run_pi = false;
+    } else {
+      // gamma = 1: value iteration only warm-starts policy iteration from its greedy policy,
+      // if that policy is proper (otherwise from the proper policy found above).
+      method += " + policy iteration";
+      detail::q_from_v(mdp, rc, 0, v, q, eq);
+      std::vector<int> greedy(S, -1);
+      for (int s = 0; s < S; ++s) {
+        if (mdp.is_terminal(s)) continue;
+        for (int a = 0; a < A; ++a)
+          if (mdp.is_available(s, a) &&
+              (greedy[s] < 0 || q[mdp.pair(s, a)] > q[mdp.pair(s, greedy[s])]))
+            greedy[s] = a;
+      }
+      if (improper_states(mdp, Policy<double>::deterministic(mdp, greedy)).empty()) pol = greedy;
+    }
+  } else {
+    method = "policy iteration";
+  }
+
+  double bound_v = kInf;
+  ComponentValues<double> ev;
+  if (run_pi) {
+    std::vector<long double> q;
+    std::vector<double> eq;
+    long step = 0;
+    for (;;) {
+      ev =
+          detail::evaluate_columns(mdp, Policy<double>::deterministic(mdp, pol), weights, eval, &v);
+      if (!ev.certificate.has_values()) {
+        cert = ev.certificate;
+        cert.method = method + " / " + ev.certificate.method;
+        if (ev.certificate.status == SolveStatus::improper_policy)
+          cert.message = "policy iteration step " + std::to_string(step) +
+                         " reached an improper policy: the model violates the "
+                         "stochastic-shortest-path assumption "
+                         "(some improper policy is not worse than every proper one). " +
+                         ev.certificate.message;
+        out.improvement_steps = step;
+        return out;
+      }
+      v.assign(ev.v.begin(), ev.v.begin() + S);
+      const double delta = ev.component_bound[0];
+      detail::q_from_v(mdp, rc, 0, v, q, eq);
+      bool changed = false;
+      for (int s = 0; s < S; ++s) {
+        if (mdp.is_terminal(s)) continue;
+        const auto p0 = mdp.pair(s, pol[s]);
+        int best = pol[s];
+        for (int a = 0; a < A; ++a) {
+          const auto p = mdp.pair(s, a);
+          if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+          // switch only on a certified strict improvement (guarantees termination)
+          const long double margin = eq[p] + eq[p0] + 2.0L * gamma * delta;
+          if (q[p] - q[p0] > margin && q[p] > q[mdp.pair(s, best)]) best = a;
+        }
+        if (best != pol[s]) {
+          pol[s] = best;
+          changed = true;
+        }
+      }
+      ++step;
+      if (!changed || step >= opt.max_iterations) {
+        if (changed) {
+          cert.status = SolveStatus::max_iterations;
+          cert.message = "policy iteration step limit reached";
+        }
+        break;
+      }
+    }
+    out.improvement_steps = step;
+    bound_v = ev.component_bound[0];
+    cert.iterations = step;
+  }
+
+  // Certify V* (gamma < 1: Porteus bounds on T* V - V), then Q* = R + gamma P V*.
+  std::vector<long double> q;
+  std::vector<double> eq;
+  detail::q_from_v(mdp, rc, 0, v, q, eq);
+  if (gamma < 1) {
+    detail::ResidualInterval d = detail::optimal_residual(mdp, q, eq, v);
+    detail::Shift sh = detail::porteus_shift(d, gamma, rep);
+    const long double center = (sh.hi + sh.lo) / 2;
+    double vmax = 0;
+    for (int s = 0; s < S; ++s) {
+      if (!mdp.is_terminal(s)) v[s] = static_cast<double>(v[s] + center);
+      vmax = std::max(vmax, std::abs(v[s]));
+    }
+    bound_v = detail::round_up((sh.hi - sh.lo) / 2 + 2 * detail::kUnitDouble * vmax);
+    cert.residual = d.max_abs;
+    cert.worst_state = d.worst_state;
+    detail::q_from_v(mdp, rc, 0, v, q, eq);
+  } else {
+    cert.residual = ev.certificate.residual;
+    cert.worst_state = ev.certificate.worst_state;
+  }
+  if (!run_pi) cert.iterations = sweeps;
+  out.v = v;
+  out.q.assign(static_cast<std::size_t>(S) * A, 0.0);
+  std::vector<double> eqs(static_cast<std::size_t>(S) * A, 0.0);
+  double bound = bound_v;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+      out.q[p] = static_cast<double>(q[p]);
+      eqs[p] = detail::round_up(eq[p] + static_cast<long double>(gamma) * (1 + 1e-11L) * bound_v +
+                                detail::kUnitDouble * std::abs(out.q[p]));
+      bound = std::max(bound, eqs[p]);
+    }
+  }
+  choose_with_ties(mdp, out, [&](int s, int a, int best) {
+    const auto p = mdp.pair(s, a), pb = mdp.pair(s, best);
+    return static_cast<long double>(out.q[p]) + eqs[p] >=
+           static_cast<long double>(out.q[pb]) - eqs[pb];
+  });
+  cert.bound = bound;
+  cert.method = method;
+  if (gamma >= 1) {
+    // V^pi is certified; it is V* if pi is optimal, which needs strict margins and the SSP
+    // assumption.
+    const bool optimal = out.policy_certified_optimal && out.ssp_certified;
+    cert.accuracy = optimal ? Accuracy::certified_bound : Accuracy::estimated;
+    if (!out.ssp_certified)
+      cert.message += (cert.message.empty() ? "" : "; ") + std::string(kSspNote);
+    if (!out.policy_certified_optimal)
+      cert.message +=
+          (cert.message.empty() ? "" : "; ") +
+          std::string(
+              "gamma = 1 and some actions are tied within the certified error: the value of "
+              "the chosen policy is certified, its optimality is not");
+  } else {
+    cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
+  }
+  if (!ev.certificate.message.empty() && run_pi)
+    cert.message += (cert.message.empty() ? "" : "; ") +
+                    ("evaluation: " + ev.certificate.method + "; " + ev.certificate.message);
+  return out;
+}
+
+OptimalValues<Rational> solve_optimal(const DecomposedMdp<Rational>& mdp,
+                                      const std::vector<Rational>& w, const OptimalOptions& opt) {
+  opt.validate();
+  check_weights(mdp, w);
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  OptimalValues<Rational> out;
+  out.num_states = S;
+  out.num_actions = A;
+  Certificate& cert = out.certificate;
+  const std::vector<std::vector<Rational>> weights{w};
+  std::vector<int> pol;
+  if (mdp.gamma() == 1) {
+    out.ssp_certified = ssp_assumption_holds(mdp, w);
+    std::vector<int> none;
+    pol = proper_policy(mdp, &none);
+    if (!none.empty()) {
+      cert.status = SolveStatus::improper_policy;
+      cert.accuracy = Accuracy::none;
+      cert.improper_states = none;
+      cert.method = "graph analysis";
+      cert.message = "gamma = 1 and no policy terminates with probability 1 from " +
+                     std::to_string(none.size()) +
+                     " state(s), e.g. s=" + std::to_string(none.front());
+      return out;
+    }
+  } else {
+    pol.assign(S, -1);
+    for (int s = 0; s < S; ++s)
+      if (!mdp.is_terminal(s)) pol[s] = mdp.available_actions(s).front();
+  }
+  ComponentValues<Rational> ev;
+  long step = 0;
+  for (;;) {
+    ev = detail::evaluate_columns(mdp, Policy<Rational>::deterministic(mdp, pol), weights,
+                                  opt.evaluation);
+    if (!ev.certificate.has_values()) {
+      cert = ev.certificate;
+      cert.method = "exact policy iteration / " + ev.certificate.method;
+      if (ev.certificate.status == SolveStatus::improper_policy)
+        cert.message = "policy iteration step " + std::to_string(step) +
+                       " reached an improper policy: the model violates the "
+                       "stochastic-shortest-path assumption. " +
+                       ev.certificate.message;
+      out.improvement_steps = step;
+      return out;
+    }
+    bool changed = false;
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      int best = pol[s];
+      for (int a = 0; a < A; ++a)
+        if (mdp.is_available(s, a) && ev.Q(0, s, a) > ev.Q(0, s, best)) best = a;
+      if (best != pol[s]) {
+        pol[s] = best;
+        changed = true;
+      }
+    }
+    ++step;
+    if (!changed) break;
+    if (step >= opt.max_iterations) {
+      cert.status = SolveStatus::max_iterations;
+      break;
+    }
+  }
+  out.improvement_steps = step;
+  out.v.assign(ev.v.begin(), ev.v.begin() + S);
+  out.q.assign(ev.q.begin(), ev.q.begin() + static_cast<std::ptrdiff_t>(S) * A);
+  choose_with_ties(mdp, out, [&](int s, int a, int best) { return out.Q(s, a) == out.Q(s, best); });
+  cert.method = "exact policy iteration (" + ev.certificate.method + ")";
+  cert.iterations = step;
+  cert.bound = 0;
+  cert.residual = 0;
+  cert.accuracy = cert.status == SolveStatus::converged ? Accuracy::exact : Accuracy::none;
+  if (mdp.gamma() == 1 && !out.ssp_certified) cert.message = kSspNote;
+  return out;
+}
+
+}  // namespace qdecomp

@@ -1,0 +1,563 @@
+#include "solvers/policy_evaluation.hpp"
+
+#include <flint/fmpq.h>
+#include <flint/fmpq_mat.h>
+#include <umfpack.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "mdp/graph.hpp"
+#include "solvers/bellman.hpp"
+
+namespace qdecomp {
+
+void EvaluationOptions::validate() const {
+  if (!(max_fill_ratio > 0)) throw InputError("EvaluationOptions.max_fill_ratio: must be > 0");
+  if (!(max_lu_bytes > 0)) throw InputError("EvaluationOptions.max_lu_bytes: must be > 0");
+  if (!(tolerance > 0))
+    throw InputError("EvaluationOptions.tolerance: must be > 0, got " + std::to_string(tolerance));
+  if (max_iterations < 1) throw InputError("EvaluationOptions.max_iterations: must be >= 1");
+  if (exact_max_states < 1) throw InputError("EvaluationOptions.exact_max_states: must be >= 1");
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// The non-terminal states, numbered 0..n-1.
+struct StateIndex {
+  std::vector<int> of_state;  // -1 for terminal
+  std::vector<int> state;     // inverse
+};
+
+StateIndex index_states(const auto& mdp) {
+  StateIndex ix;
+  ix.of_state.assign(mdp.num_states(), -1);
+  for (int s = 0; s < mdp.num_states(); ++s)
+    if (!mdp.is_terminal(s)) {
+      ix.of_state[s] = static_cast<int>(ix.state.size());
+      ix.state.push_back(s);
+    }
+  return ix;
+}
+
+/// The policy's chain on non-terminal states as CSR rows: P_pi(i, k) (duplicates merged).
+struct ChainRows {
+  std::vector<std::int64_t> offset;
+  std::vector<int> col;
+  std::vector<double> prob;
+};
+
+ChainRows policy_chain(const DecomposedMdp<double>& mdp, const Policy<double>& policy,
+                       const StateIndex& ix) {
+  ChainRows c;
+  const int n = static_cast<int>(ix.state.size());
+  c.offset.assign(n + 1, 0);
+  std::vector<std::pair<int, double>> row;
+  for (int i = 0; i < n; ++i) {
+    const int s = ix.state[i];
+    row.clear();
+    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
+      const auto p = mdp.pair(s, policy.action[k]);
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+        const int t = ix.of_state[mdp.next_state(e)];
+        if (t >= 0) row.emplace_back(t, policy.probability[k] * mdp.probability(e));
+      }
+    }
+    std::sort(row.begin(), row.end());
+    for (std::size_t r = 0; r < row.size(); ++r) {
+      if (r > 0 && row[r].first == row[r - 1].first) {
+        c.prob.back() += row[r].second;
+      } else {
+        c.col.push_back(row[r].first);
+        c.prob.push_back(row[r].second);
+      }
+    }
+    c.offset[i + 1] = static_cast<std::int64_t>(c.col.size());
+  }
+  return c;
+}
+
+/// b[i * C + c] = sum_a pi(a|s) R_c(s,a).
+std::vector<double> policy_rewards(const DecomposedMdp<double>& mdp, const Policy<double>& policy,
+                                   const StateIndex& ix, const detail::RewardColumns& rc) {
+  const int n = static_cast<int>(ix.state.size()), C = rc.columns;
+  std::vector<double> b(static_cast<std::size_t>(n) * C, 0.0);
+  for (int i = 0; i < n; ++i) {
+    const int s = ix.state[i];
+    for (int c = 0; c < C; ++c) {
+      long double acc = 0;
+      for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k)
+        acc += policy.probability[k] *
+               static_cast<long double>(rc.expected[mdp.pair(s, policy.action[k]) * C + c]);
+      b[static_cast<std::size_t>(i) * C + c] = static_cast<double>(acc);
+    }
+  }
+  return b;
+}
+
+struct LuOutcome {
+  bool used = false;
+  bool singular = false;
+  std::string note;
+};
+
+/// Solves (I - gamma P) X = B column by column with UMFPACK, if the fill-in is acceptable
+/// (or forced). X, B row-major n x C.
+LuOutcome try_sparse_lu(const ChainRows& chain, double gamma, const std::vector<double>& B, int C,
+                        std::vector<double>& X, const EvaluationOptions& opt, bool forced) {
+  LuOutcome out;
+  const int n = static_cast<int>(chain.offset.size()) - 1;
+  // CSC of A = I - gamma P: build the transpose pattern of the CSR rows.
+  std::vector<int> Ap(n + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    bool diag = false;
+    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
+      Ap[chain.col[e] + 1]++;
+      diag = diag || chain.col[e] == i;
+    }
+    if (!diag) Ap[i + 1]++;
+  }
+  for (int k = 0; k < n; ++k) Ap[k + 1] += Ap[k];
+  std::vector<int> Ai(Ap[n]);
+  std::vector<double> Ax(Ap[n]);
+  std::vector<int> fill(Ap.begin(), Ap.end() - 1);
+  for (int i = 0; i < n; ++i) {  // rows in increasing order => sorted row indices per column
+    bool diag = false;
+    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
+      const int k = chain.col[e];
+      double v = -gamma * chain.prob[e];
+      if (k == i) {
+        v += 1.0;
+        diag = true;
+      }
+      Ai[fill[k]] = i;
+      Ax[fill[k]++] = v;
+    }
+    if (!diag) {
+      Ai[fill[i]] = i;
+      Ax[fill[i]++] = 1.0;
+    }
+  }
+  // Rows are visited in increasing order, so the row indices within each column are sorted.
+  double control[UMFPACK_CONTROL], info[UMFPACK_INFO];
+  umfpack_di_defaults(control);
+  void* symbolic = nullptr;
+  int status = umfpack_di_symbolic(n, n, Ap.data(), Ai.data(), Ax.data(), &symbolic, control, info);
+  if (status != UMFPACK_OK) {
+    out.note = "UMFPACK symbolic analysis failed (status " + std::to_string(status) + ")";
+    if (symbolic) umfpack_di_free_symbolic(&symbolic);
+    return out;
+  }
+  const double lu_nnz = info[UMFPACK_LNZ_ESTIMATE] + info[UMFPACK_UNZ_ESTIMATE];
+  const double bytes = info[UMFPACK_NUMERIC_SIZE_ESTIMATE] * info[UMFPACK_SIZE_OF_UNIT];
+  const double ratio = lu_nnz / std::max<double>(1.0, Ap[n]);
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "UMFPACK estimate: nnz(L+U) = %.3g, %.2f x nnz(A) = %d, %.3g bytes", lu_nnz, ratio,
+                Ap[n], bytes);
+  out.note = buf;
+  if (!forced && (ratio > opt.max_fill_ratio || bytes > opt.max_lu_bytes)) {
+    umfpack_di_free_symbolic(&symbolic);
+    out.note += " -> too much fill-in, iterating instead";
+    return out;
+  }
+  void* numeric = nullptr;
+  status = umfpack_di_numeric(Ap.data(), Ai.data(), Ax.data(), symbolic, &numeric, control, info);
+  umfpack_di_free_symbolic(&symbolic);
+  out.used = true;
+  if (status == UMFPACK_WARNING_singular_matrix || status != UMFPACK_OK) {
+    out.singular = true;
+    out.note += "; UMFPACK numeric factorisation status " + std::to_string(status);
+    if (numeric) umfpack_di_free_numeric(&numeric);
+    return out;
+  }
+  std::vector<double> bcol(n), xcol(n);
+  X.assign(static_cast<std::size_t>(n) * C, 0.0);
+  for (int c = 0; c < C; ++c) {
+    for (int i = 0; i < n; ++i) bcol[i] = B[static_cast<std::size_t>(i) * C + c];
+    status = umfpack_di_solve(UMFPACK_A, Ap.data(), Ai.data(), Ax.data(), xcol.data(), bcol.data(),
+                              numeric, control, info);
+    if (status != UMFPACK_OK) {
+      out.singular = true;
+      out.note += "; UMFPACK solve status " + std::to_string(status);
+      break;
+    }
+    for (int i = 0; i < n; ++i) X[static_cast<std::size_t>(i) * C + c] = xcol[i];
+  }
+  umfpack_di_free_numeric(&numeric);
+  return out;
+}
+
+/// One Jacobi (gauss_seidel = false) or Gauss-Seidel sweep of X <- B + gamma P X, all columns.
+/// Returns max |change| over entries.
+double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B, int C,
+             std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel) {
+  const int n = static_cast<int>(chain.offset.size()) - 1;
+  double change = 0;
+  std::vector<double>& target = gauss_seidel ? X : scratch;
+  if (!gauss_seidel) scratch.resize(X.size());
+  long double acc[64];
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < C; ++c) acc[c] = 0;
+    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
+      const double p = chain.prob[e];
+      const double* xk = &X[static_cast<std::size_t>(chain.col[e]) * C];
+      for (int c = 0; c < C; ++c) acc[c] += p * xk[c];
+    }
+    for (int c = 0; c < C; ++c) {
+      const std::size_t at = static_cast<std::size_t>(i) * C + c;
+      const double nv = static_cast<double>(B[at] + gamma * acc[c]);
+      change = std::max(change, std::abs(nv - X[at]));
+      target[at] = nv;
+    }
+  }
+  if (!gauss_seidel) X.swap(scratch);
+  return change;
+}
+
+struct ColumnCertificate {
+  double bound_v = kInf, bound_q = kInf, residual = kInf;
+  int worst_state = -1;
+};
+
+}  // namespace
+
+namespace detail {
+
+ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
+                                         const Policy<double>& policy,
+                                         const std::vector<std::vector<double>>& weights,
+                                         const EvaluationOptions& opt,
+                                         const std::vector<double>* warm_start) {
+  opt.validate();
+  validate_policy(mdp, policy);
+  const int S = mdp.num_states(), A = mdp.num_actions(), C = static_cast<int>(weights.size());
+  if (C > 63) throw InputError("evaluate_policy: at most 63 reward columns are supported");
+  ComponentValues<double> out;
+  out.num_states = S;
+  out.num_actions = A;
+  out.num_components = C;
+  Certificate& cert = out.certificate;
+  const double gamma = mdp.gamma(), rep = mdp.representation_error();
+  if (gamma >= 1.0) {
+    cert.improper_states = improper_states(mdp, policy);
+    if (!cert.improper_states.empty()) {
+      cert.status = SolveStatus::improper_policy;
+      cert.accuracy = Accuracy::none;
+      cert.method = "graph analysis";
+      cert.message = "gamma = 1 and the policy does not terminate with probability 1 from " +
+                     std::to_string(cert.improper_states.size()) +
+                     " state(s), e.g. s=" + std::to_string(cert.improper_states.front());
+      return out;
+    }
+  }
+  const StateIndex ix = index_states(mdp);
+  const int n = static_cast<int>(ix.state.size());
+  RewardColumns rc = make_reward_columns(mdp, weights);
+  // Extra column: the all-ones reward, whose value t = A^{-1} 1 bounds ||A^{-1}||.
+  RewardColumns ones;
+  ones.columns = 1;
+  ones.expected.assign(mdp.num_pairs(), 0.0);
+  ones.error.assign(mdp.num_pairs(), 0.0);
+  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p)
+    if (mdp.row_begin(p) < mdp.row_end(p)) ones.expected[p] = 1.0;
+  const int CT = C + 1;
+  std::vector<double> B(static_cast<std::size_t>(n) * CT, 0.0);
+  {
+    std::vector<double> b = policy_rewards(mdp, policy, ix, rc);
+    for (int i = 0; i < n; ++i) {
+      for (int c = 0; c < C; ++c)
+        B[static_cast<std::size_t>(i) * CT + c] = b[static_cast<std::size_t>(i) * C + c];
+      B[static_cast<std::size_t>(i) * CT + C] = 1.0;
+    }
+  }
+  const ChainRows chain = policy_chain(mdp, policy, ix);
+  std::vector<double> X;
+  std::string method_note;
+  bool solved = false;
+  if (opt.method != LinearMethod::iterative && n > 0) {
+    LuOutcome lu =
+        try_sparse_lu(chain, gamma, B, CT, X, opt, opt.method == LinearMethod::sparse_lu);
+    method_note = lu.note;
+    if (lu.used && lu.singular) {
+      cert.status = SolveStatus::singular;
+      cert.accuracy = Accuracy::none;
+      cert.method = "sparse LU (UMFPACK)";
+      cert.message = lu.note;
+      return out;
+    }
+    if (lu.used) {
+      solved = true;
+      cert.method = "sparse LU (UMFPACK)";
+    }
+  }
+
+  auto full_vector = [&](int c) {
+    std::vector<double> v(S, 0.0);
+    for (int i = 0; i < n; ++i) v[ix.state[i]] = X[static_cast<std::size_t>(i) * CT + c];
+    return v;
+  };
+  std::vector<long double> q;
+  std::vector<double> eq;
+  // Certifies the current X; fills per-column certificates and possibly shifts X (Porteus).
+  std::vector<ColumnCertificate> cc(C);
+  auto certify = [&](bool apply_shift) -> double {
+    // tau: bound on ||A^{-1}||_inf from the all-ones column.
+    std::vector<double> t = full_vector(C);
+    q_from_v(mdp, ones, 0, t, q, eq);
+    ResidualInterval dt = policy_residual(mdp, policy, q, eq, t);
+    double tmax = 0;
+    for (double x : t) tmax = std::max(tmax, std::abs(x));
+    double tau = dt.max_abs < 1 ? round_up(tmax / (1.0L - dt.max_abs)) : kInf;
+    if (gamma < 1) tau = std::min(tau, round_up(1.0L / (1.0L - gamma_upper(gamma, rep))));
+    double worst = 0;
+    for (int c = 0; c < C; ++c) {
+      std::vector<double> v = full_vector(c);
+      q_from_v(mdp, rc, c, v, q, eq);
+      ResidualInterval d = policy_residual(mdp, policy, q, eq, v);
+      double bound_tau = round_up(static_cast<long double>(tau) * d.max_abs);
+      double bound = bound_tau;
+      long double center = 0;
+      if (gamma < 1) {
+        Shift sh = porteus_shift(d, gamma, rep);
+        const double half = round_up((sh.hi - sh.lo) / 2);
+        if (half < bound) {
+          bound = half;
+          center = (sh.hi + sh.lo) / 2;
+        }
+      }
+      if (apply_shift && center != 0) {
+        for (int i = 0; i < n; ++i) {
+          double& x = X[static_cast<std::size_t>(i) * CT + c];
+          x = static_cast<double>(x + center);
+        }
+      }
+      // rounding of the stored V (after the shift)
+      double vmax = 0;
+      for (int i = 0; i < n; ++i)
+        vmax = std::max(vmax, std::abs(X[static_cast<std::size_t>(i) * CT + c]));
+      cc[c].bound_v = round_up(bound + (center != 0 ? 2 * kUnitDouble * vmax : 0.0) +
+                               static_cast<long double>(std::abs(center)) * 0x1p-60L);
+      cc[c].residual = d.max_abs;
+      cc[c].worst_state = d.worst_state;
+      worst = std::max(worst, cc[c].bound_v);
+    }
+    return worst;
+  };
+
+  long iterations = 0;
+  if (!solved) {
+    const bool gs = gamma >= 1.0;
+    cert.method = gs ? "Gauss-Seidel iteration" : "Jacobi iteration (Porteus bounds)";
+    if (warm_start && static_cast<int>(warm_start->size()) == S && C == 1) {
+      X.assign(static_cast<std::size_t>(n) * CT, 0.0);
+      for (int i = 0; i < n; ++i) X[static_cast<std::size_t>(i) * CT] = (*warm_start)[ix.state[i]];
+    } else {
+      X = B;
+    }
+    std::vector<double> scratch;
+    long next_check = 8;
+    double certified = kInf;
+    while (iterations < opt.max_iterations) {
+      const double change = sweep(chain, gamma, B, CT, X, scratch, gs);
+      ++iterations;
+      if (iterations >= next_check || change == 0) {
+        certified = certify(false);
+        if (certified <= opt.tolerance || change == 0) break;
+        next_check = iterations + std::max<long>(8, iterations / 4);
+      }
+    }
+    cert.iterations = iterations;
+    if (certified > opt.tolerance) {
+      cert.status = SolveStatus::max_iterations;
+      cert.message = "iteration limit " + std::to_string(opt.max_iterations) + " reached";
+    }
+  }
+  certify(true);
+  if (!method_note.empty())
+    cert.message = cert.message.empty() ? method_note : cert.message + "; " + method_note;
+
+  // Final values, Q from V, and their bounds.
+  out.q.assign(static_cast<std::size_t>(C) * S * A, 0.0);
+  out.v.assign(static_cast<std::size_t>(C) * S, 0.0);
+  out.component_bound.assign(C, 0.0);
+  double bound = 0, residual = 0;
+  for (int c = 0; c < C; ++c) {
+    std::vector<double> v = full_vector(c);
+    q_from_v(mdp, rc, c, v, q, eq);
+    double bq = 0;
+    for (int s = 0; s < S; ++s) {
+      out.v[static_cast<std::size_t>(c) * S + s] = v[s];
+      if (mdp.is_terminal(s)) continue;
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+        const double qv = static_cast<double>(q[p]);
+        out.q[(static_cast<std::size_t>(c) * S + s) * A + a] = qv;
+        // Q error: eq (rounding/representation for this V) + gamma * sum P * bound_v + storage
+        // rounding
+        const long double e = eq[p] +
+                              static_cast<long double>(gamma) * (1 + 1e-11L) * cc[c].bound_v +
+                              kUnitDouble * std::abs(qv);
+        bq = std::max(bq, round_up(e));
+      }
+    }
+    out.component_bound[c] = std::max(cc[c].bound_v, bq);
+    bound = std::max(bound, out.component_bound[c]);
+    if (cc[c].residual > residual) {
+      residual = cc[c].residual;
+      cert.worst_state = cc[c].worst_state;
+    }
+  }
+  cert.bound = bound;
+  cert.residual = residual;
+  cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
+  return out;
+}
+
+ComponentValues<Rational> evaluate_columns(const DecomposedMdp<Rational>& mdp,
+                                           const Policy<Rational>& policy,
+                                           const std::vector<std::vector<Rational>>& weights,
+                                           const EvaluationOptions& opt) {
+  opt.validate();
+  validate_policy(mdp, policy);
+  const int S = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
+  const int C = static_cast<int>(weights.size());
+  ComponentValues<Rational> out;
+  out.num_states = S;
+  out.num_actions = A;
+  out.num_components = C;
+  Certificate& cert = out.certificate;
+  cert.method = "exact dense solve (FLINT fmpq_mat_solve)";
+  if (mdp.gamma() == 1) {
+    cert.improper_states = improper_states(mdp, policy);
+    if (!cert.improper_states.empty()) {
+      cert.status = SolveStatus::improper_policy;
+      cert.accuracy = Accuracy::none;
+      cert.method = "graph analysis";
+      cert.message = "gamma = 1 and the policy does not terminate with probability 1 from " +
+                     std::to_string(cert.improper_states.size()) +
+                     " state(s), e.g. s=" + std::to_string(cert.improper_states.front());
+      return out;
+    }
+  }
+  const StateIndex ix = index_states(mdp);
+  const int n = static_cast<int>(ix.state.size());
+  if (n > opt.exact_max_states) {
+    cert.status = SolveStatus::too_large;
+    cert.accuracy = Accuracy::none;
+    cert.message = std::to_string(n) +
+                   " non-terminal states exceed EvaluationOptions.exact_max_states = " +
+                   std::to_string(opt.exact_max_states);
+    return out;
+  }
+  // Expected reward per pair and column, exactly.
+  std::vector<Rational> R(static_cast<std::size_t>(mdp.num_pairs()) * C);
+  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p)
+    for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+      for (int c = 0; c < C; ++c) {
+        Rational r = 0;
+        for (int j = 0; j < K; ++j)
+          if (weights[c][j] != 0) r += weights[c][j] * mdp.reward(e, j);
+        R[p * C + c] += mdp.probability(e) * r;
+      }
+  std::vector<Rational> Vx(static_cast<std::size_t>(n) * C);
+  if (n > 0) {
+    fmpq_mat_t Am, Bm, Xm;
+    fmpq_mat_init(Am, n, n);
+    fmpq_mat_init(Bm, n, C);
+    fmpq_mat_init(Xm, n, C);
+    fmpq_t tmp;
+    fmpq_init(tmp);
+    std::vector<Rational> row(n);
+    for (int i = 0; i < n; ++i) {
+      const int s = ix.state[i];
+      std::fill(row.begin(), row.end(), Rational(0));
+      row[i] = 1;
+      for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
+        const auto p = mdp.pair(s, policy.action[k]);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+          const int t = ix.of_state[mdp.next_state(e)];
+          if (t >= 0) row[t] -= mdp.gamma() * policy.probability[k] * mdp.probability(e);
+        }
+        for (int c = 0; c < C; ++c) {
+          Rational bc = policy.probability[k] * R[p * C + c];
+          fmpq_set_mpq(tmp, bc.get_mpq_t());
+          fmpq_add(fmpq_mat_entry(Bm, i, c), fmpq_mat_entry(Bm, i, c), tmp);
+        }
+      }
+      for (int k = 0; k < n; ++k)
+        if (row[k] != 0) fmpq_set_mpq(fmpq_mat_entry(Am, i, k), row[k].get_mpq_t());
+    }
+    const int ok = fmpq_mat_solve(Xm, Am, Bm);
+    if (ok) {
+      mpq_t m;
+      mpq_init(m);
+      for (int i = 0; i < n; ++i)
+        for (int c = 0; c < C; ++c) {
+          fmpq_get_mpq(m, fmpq_mat_entry(Xm, i, c));
+          Vx[static_cast<std::size_t>(i) * C + c] = Rational(m);
+        }
+      mpq_clear(m);
+    }
+    fmpq_clear(tmp);
+    fmpq_mat_clear(Am);
+    fmpq_mat_clear(Bm);
+    fmpq_mat_clear(Xm);
+    if (!ok) {
+      cert.status = SolveStatus::singular;
+      cert.accuracy = Accuracy::none;
+      cert.message = "I - gamma P_pi is singular";
+      return out;
+    }
+  }
+  out.q.assign(static_cast<std::size_t>(C) * S * A, Rational(0));
+  out.v.assign(static_cast<std::size_t>(C) * S, Rational(0));
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < C; ++c)
+      out.v[static_cast<std::size_t>(c) * S + ix.state[i]] =
+          Vx[static_cast<std::size_t>(i) * C + c];
+  for (int c = 0; c < C; ++c)
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+        Rational acc = R[p * C + c];
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+          acc += mdp.gamma() * mdp.probability(e) *
+                 out.v[static_cast<std::size_t>(c) * S + mdp.next_state(e)];
+        out.q[(static_cast<std::size_t>(c) * S + s) * A + a] = acc;
+      }
+    }
+  out.component_bound.assign(C, 0.0);
+  cert.status = SolveStatus::converged;
+  cert.accuracy = Accuracy::exact;
+  cert.bound = 0;
+  cert.residual = 0;
+  return out;
+}
+
+}  // namespace detail
+
+ComponentValues<double> evaluate_policy(const DecomposedMdp<double>& mdp,
+                                        const Policy<double>& policy,
+                                        const EvaluationOptions& options) {
+  return detail::evaluate_columns(mdp, policy, detail::component_weights(mdp.num_components()),
+                                  options, nullptr);
+}
+
+ComponentValues<Rational> evaluate_policy(const DecomposedMdp<Rational>& mdp,
+                                          const Policy<Rational>& policy,
+                                          const EvaluationOptions& options) {
+  std::vector<std::vector<Rational>> w(mdp.num_components(),
+                                       std::vector<Rational>(mdp.num_components(), Rational(0)));
+  for (int j = 0; j < mdp.num_components(); ++j) w[j][j] = 1;
+  return detail::evaluate_columns(mdp, policy, w, options);
+}
+
+}  // namespace qdecomp
