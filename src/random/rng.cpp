@@ -23,7 +23,8 @@ double log_factorial(std::int64_t k) {
   const double x = static_cast<double>(k) + 1;
   const double x2 = 1 / (x * x);
   const double series =
-      (1.0 / 12 + x2 * (-1.0 / 360 + x2 * (1.0 / 1260 + x2 * (-1.0 / 1680 + x2 * (1.0 / 1188))))) / x;
+      (1.0 / 12 + x2 * (-1.0 / 360 + x2 * (1.0 / 1260 + x2 * (-1.0 / 1680 + x2 * (1.0 / 1188))))) /
+      x;
   return (x - 0.5) * std::log(x) - x + kHalfLog2Pi + series;
 }
 
@@ -50,7 +51,8 @@ AliasTable::AliasTable(std::span<const double> weights) {
       throw InputError("AliasTable: weight " + std::to_string(i) + " is negative or not finite");
     total += weights[i];
   }
-  if (!(total > 0) || !std::isfinite(total)) throw InputError("AliasTable: weights must have a positive finite sum");
+  if (!(total > 0) || !std::isfinite(total))
+    throw InputError("AliasTable: weights must have a positive finite sum");
   threshold_.assign(n, 1.0);
   alias_.resize(n);
   for (std::size_t i = 0; i < n; ++i) alias_[i] = static_cast<int>(i);
@@ -104,7 +106,8 @@ PoissonSampler::PoissonSampler(double mean) : mean_(mean) {
 BinomialSampler::BinomialSampler(std::int64_t n, double p) : n_(n) {
   if (n < 0) throw InputError("BinomialSampler: n must be >= 0, got " + std::to_string(n));
   if (n > (std::int64_t{1} << 52)) throw InputError("BinomialSampler: n must be <= 2^52");
-  if (!(p >= 0 && p <= 1)) throw InputError("BinomialSampler: p must be in [0, 1], got " + std::to_string(p));
+  if (!(p >= 0 && p <= 1))
+    throw InputError("BinomialSampler: p must be in [0, 1], got " + std::to_string(p));
   flip_ = p > 0.5;
   p_ = flip_ ? 1 - p : p;
   const double nd = static_cast<double>(n);

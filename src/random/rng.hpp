@@ -138,7 +138,8 @@ constexpr std::uint64_t purpose_tag(std::string_view name) {
 /// For fixed root (and run) the map is a bijection of run (of the tag), so streams of one root
 /// differ in seed for all distinct runs of one purpose and all distinct purposes of one run;
 /// other pairs collide with probability about 2^-64 each.
-constexpr std::uint64_t derive_seed(std::uint64_t root_seed, std::uint64_t run, std::uint64_t purpose_tag) {
+constexpr std::uint64_t derive_seed(std::uint64_t root_seed, std::uint64_t run,
+                                    std::uint64_t purpose_tag) {
   std::uint64_t h = SplitMix64::mix(root_seed ^ 0x6a09e667f3bcc908ULL);
   h = SplitMix64::mix(h ^ run ^ 0xbb67ae8584caa73bULL);
   return SplitMix64::mix(h ^ purpose_tag ^ 0x3c6ef372fe94f82bULL);
@@ -252,7 +253,8 @@ double log_factorial(std::int64_t k);
 
 namespace detail {
 /// Stirling tail log(k!) - [(k+1/2) log(k+1) - (k+1) + log(2 pi)/2] (k >= 0 integral), used by
-/// PTRS and BTRS: exact for k <= 9, the asymptotic series 1/12k' - 1/360k'^3 + 1/1260k'^5 (k' = k+1) above..
+/// PTRS and BTRS: exact for k <= 9, the asymptotic series 1/12k' - 1/360k'^3 + 1/1260k'^5 (k' =
+/// k+1) above..
 double stirling_tail(double k);
 }  // namespace detail
 
@@ -308,7 +310,8 @@ std::int64_t PoissonSampler::operator()(G& g) const {
     const double k1 = kd + 1;
     const double log_pk = (k1 - mean_) + kd * std::log1p((mean_ - k1) / k1) - 0.5 * std::log(k1) -
                           0.91893853320467274178 - detail::stirling_tail(kd);
-    if (std::log(v * inv_alpha_ / (a_ / (us * us) + b_)) <= log_pk) return static_cast<std::int64_t>(kd);
+    if (std::log(v * inv_alpha_ / (a_ / (us * us) + b_)) <= log_pk)
+      return static_cast<std::int64_t>(kd);
   }
 }
 
@@ -380,8 +383,8 @@ std::int64_t BinomialSampler::draw(G& g) const {
     v = std::log(v * alpha_ / (a_ / (us * us) + b_));
     const double bound = (m_ + 0.5) * std::log((m_ + 1) / (r_ * (nd - m_ + 1))) +
                          (nd + 1) * std::log((nd - m_ + 1) / (nd - kd + 1)) +
-                         (kd + 0.5) * std::log(r_ * (nd - kd + 1) / (kd + 1)) + tail_m_ - detail::stirling_tail(kd) -
-                         detail::stirling_tail(nd - kd);
+                         (kd + 0.5) * std::log(r_ * (nd - kd + 1) / (kd + 1)) + tail_m_ -
+                         detail::stirling_tail(kd) - detail::stirling_tail(nd - kd);
     if (v <= bound) return static_cast<std::int64_t>(kd);
   }
 }
@@ -398,17 +401,20 @@ inline std::int64_t binomial(G& g, std::int64_t n, double p) {
 /// the rest. Probabilities must be non-negative with a positive sum (they are normalised;
 /// the remaining mass is recomputed as a suffix sum so that rounding cannot make it negative).
 template <class G>
-void multinomial(G& g, std::int64_t n, std::span<const double> probabilities, std::span<std::int64_t> counts);
+void multinomial(G& g, std::int64_t n, std::span<const double> probabilities,
+                 std::span<std::int64_t> counts);
 
 template <class G>
-inline std::vector<std::int64_t> multinomial(G& g, std::int64_t n, std::span<const double> probabilities) {
+inline std::vector<std::int64_t> multinomial(G& g, std::int64_t n,
+                                             std::span<const double> probabilities) {
   std::vector<std::int64_t> counts(probabilities.size());
   multinomial(g, n, probabilities, std::span<std::int64_t>(counts));
   return counts;
 }
 
 template <class G>
-void multinomial(G& g, std::int64_t n, std::span<const double> probabilities, std::span<std::int64_t> counts) {
+void multinomial(G& g, std::int64_t n, std::span<const double> probabilities,
+                 std::span<std::int64_t> counts) {
   const std::size_t K = probabilities.size();
   std::vector<double> suffix(K + 1, 0.0);
   for (std::size_t i = K; i-- > 0;) suffix[i] = suffix[i + 1] + probabilities[i];

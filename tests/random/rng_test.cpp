@@ -7,14 +7,14 @@
 // asymptotically; every bin has expected count >= 1000 here, where the approximation error is
 // negligible against the margin between a correct sampler (statistic ~ df) and the threshold
 // (~ df + 6 sqrt(2 df) + 40). Mean/variance tests use Hoeffding's inequality, which is exact.
-#include <catch2/catch.hpp>
 #include <gmpxx.h>
+#include <catch2/catch.hpp>
 
-#include <boost/math/distributions/chi_squared.hpp>
 #include <bit>
+#include <boost/math/distributions/chi_squared.hpp>
 #include <cmath>
-#include <numbers>
 #include <cstdint>
+#include <numbers>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -90,7 +90,8 @@ double chi_square(const std::vector<std::int64_t>& observed, const std::vector<d
 
 /// Merges the cells of a pmf over 0..K-1 (the last cell holding the upper tail) from the left
 /// into bins of probability >= min_prob each; returns the bin of every value.
-std::vector<int> bin_pmf(const std::vector<double>& pmf, double min_prob, std::vector<double>& bin_prob) {
+std::vector<int> bin_pmf(const std::vector<double>& pmf, double min_prob,
+                         std::vector<double>& bin_prob) {
   std::vector<int> bin(pmf.size());
   bin_prob.clear();
   double acc = 0;
@@ -149,8 +150,8 @@ std::vector<double> poisson_pmf(double mean) {
 std::vector<double> binomial_pmf(int n, double p) {
   std::vector<double> pmf(n + 1);
   for (int k = 0; k <= n; ++k)
-    pmf[k] = std::exp(std::lgamma(n + 1.0) - std::lgamma(k + 1.0) - std::lgamma(n - k + 1.0) + k * std::log(p) +
-                      (n - k) * std::log1p(-p));
+    pmf[k] = std::exp(std::lgamma(n + 1.0) - std::lgamma(k + 1.0) - std::lgamma(n - k + 1.0) +
+                      k * std::log(p) + (n - k) * std::log1p(-p));
   return pmf;
 }
 
@@ -171,8 +172,8 @@ TEST_CASE("SplitMix64 matches the reference code and published values", "[random
   CHECK(a() == 0xf88bb8a8724c81ecULL);
   CHECK(a() == 0x1b39896a51a8749bULL);
   SplitMix64 b(1234567);
-  for (uint64_t v : {6457827717110365317ULL, 3203168211198807973ULL, 9817491932198370423ULL, 4593380528125082431ULL,
-                     16408922859458223821ULL})
+  for (uint64_t v : {6457827717110365317ULL, 3203168211198807973ULL, 9817491932198370423ULL,
+                     4593380528125082431ULL, 16408922859458223821ULL})
     CHECK(b() == v);
   for (uint64_t seed : {0ULL, 1ULL, 42ULL, 0xdeadbeefULL, ~0ULL}) {
     SplitMix64 mine(seed);
@@ -187,19 +188,19 @@ TEST_CASE("xoshiro256** matches the reference code and published values", "[rand
   // of Rust's rand_xoshiro (first value 11520 = rotl(2*5, 7) * 9 by hand).
   Xoshiro256ss x(std::array<uint64_t, 4>{1, 2, 3, 4});
   for (uint64_t v : {11520ULL, 0ULL, 1509978240ULL, 1215971899390074240ULL, 1216172134540287360ULL,
-                     607988272756665600ULL, 16172922978634559625ULL, 8476171486693032832ULL, 10595114339597558777ULL,
-                     2904607092377533576ULL})
+                     607988272756665600ULL, 16172922978634559625ULL, 8476171486693032832ULL,
+                     10595114339597558777ULL, 2904607092377533576ULL})
     CHECK(x() == v);
   // Seeded through SplitMix64(42) (reference C code, compiled separately).
   Xoshiro256ss y(42);
-  for (uint64_t v : {0x15780b2e0c2ec716ULL, 0x6104d9866d113a7eULL, 0xae17533239e499a1ULL, 0xecb8ad4703b360a1ULL,
-                     0xfde6dc7fe2ec5e64ULL, 0xc50da53101795238ULL})
+  for (uint64_t v : {0x15780b2e0c2ec716ULL, 0x6104d9866d113a7eULL, 0xae17533239e499a1ULL,
+                     0xecb8ad4703b360a1ULL, 0xfde6dc7fe2ec5e64ULL, 0xc50da53101795238ULL})
     CHECK(y() == v);
   // jump() from state {1,2,3,4}: reference jump() (compiled separately).
   Xoshiro256ss z(std::array<uint64_t, 4>{1, 2, 3, 4});
   z.jump();
-  CHECK(z.state() == std::array<uint64_t, 4>{0x8c7a153956b5f3d1ULL, 0x701f1a713401d85eULL, 0x6527f66a65469085ULL,
-                                             0x8386b786c4408050ULL});
+  CHECK(z.state() == std::array<uint64_t, 4>{0x8c7a153956b5f3d1ULL, 0x701f1a713401d85eULL,
+                                             0x6527f66a65469085ULL, 0x8386b786c4408050ULL});
   CHECK(z() == 0xbbd2f312298443d8ULL);
   for (uint64_t seed : {0ULL, 1ULL, 7ULL, 0x123456789abcdefULL, ~0ULL}) {
     Rng mine(seed);
@@ -331,7 +332,8 @@ TEST_CASE("sampler regression pins (frozen outputs of this implementation)", "[r
   AliasTable at(w);
   for (int i = 0; i < 8; ++i) os << at(g) << ' ';
   for (auto c : multinomial(g, 100, w)) os << c << ' ';
-  CHECK(os.str() == "53 55 41 55 45 46 50 42 388 411 409 396 421 411 427 393 4 2 4 4 4 4 2 4 1 11 10 13 65 ");
+  CHECK(os.str() ==
+        "53 55 41 55 45 46 50 42 388 411 409 396 421 411 427 393 4 2 4 4 4 4 2 4 1 11 10 13 65 ");
 }
 
 // ======================================================================================
@@ -366,7 +368,8 @@ TEST_CASE("uniform_below chi-square, and the test detects modulo bias", "[random
   const int N = 600'000;
   for (uint64_t n : {2ULL, 7ULL, 100ULL}) {
     std::vector<double> pmf(n, 1.0 / static_cast<double>(n));
-    check_pmf("uniform_below", 1000 + n, N, pmf, [&](Rng& g) { return static_cast<int64_t>(uniform_below(g, n)); });
+    check_pmf("uniform_below", 1000 + n, N, pmf,
+              [&](Rng& g) { return static_cast<int64_t>(uniform_below(g, n)); });
   }
   // n = 3*2^62 in three equal thirds: Lemire must be uniform, while x mod n (which maps
   // [0, 2^62) twice) gives probabilities 1/2, 1/4, 1/4 and must be rejected: this shows the
@@ -420,7 +423,8 @@ TEST_CASE("Poisson chi-square (inversion and PTRS)", "[random]") {
 }
 
 TEST_CASE("binomial chi-square (inversion and BTRS) and multinomial", "[random]") {
-  for (auto [n, p] : {std::pair{20, 0.3}, {20, 0.8}, {1000, 0.4}, {1000, 0.9}, {50, 0.5}, {100000, 0.01}}) {
+  for (auto [n, p] :
+       {std::pair{20, 0.3}, {20, 0.8}, {1000, 0.4}, {1000, 0.9}, {50, 0.5}, {100000, 0.01}}) {
     BinomialSampler bs(n, p);
     check_pmf("binomial", 41, 1'000'000, binomial_pmf(n, p), [&](Rng& g) { return bs(g); });
   }
@@ -431,7 +435,8 @@ TEST_CASE("binomial chi-square (inversion and BTRS) and multinomial", "[random]"
   for (int a = 0; a <= 5; ++a)
     for (int b = 0; a + b <= 5; ++b) {
       const int c = 5 - a - b;
-      const double coef = std::tgamma(6.0) / (std::tgamma(a + 1.0) * std::tgamma(b + 1.0) * std::tgamma(c + 1.0));
+      const double coef =
+          std::tgamma(6.0) / (std::tgamma(a + 1.0) * std::tgamma(b + 1.0) * std::tgamma(c + 1.0));
       pmf.push_back(coef * std::pow(0.2, a) * std::pow(0.3, b) * std::pow(0.5, c));
       outcome.push_back({a, b});
     }
@@ -458,7 +463,8 @@ TEST_CASE("log_factorial and the Stirling tail", "[random]") {
   // cancellation; the 3-term series has truncation error < 1/(1680 (k+1)^7) <= 3.4e-11 at k >= 10.
   for (int k : {0, 3, 9, 10, 11, 100, 100000}) {
     const double k1 = k + 1;
-    const double expect = std::lgamma(k1) - ((k + 0.5) * std::log(k1) - k1 + 0.5 * std::log(2 * std::numbers::pi));
+    const double expect =
+        std::lgamma(k1) - ((k + 0.5) * std::log(k1) - k1 + 0.5 * std::log(2 * std::numbers::pi));
     const double tol = 1 / (1680 * std::pow(k1, 7)) + 4e-16 * (std::lgamma(k1) + 1);
     CHECK(std::abs(detail::stirling_tail(k) - expect) < tol);
   }
@@ -469,16 +475,19 @@ TEST_CASE("log_factorial and the Stirling tail", "[random]") {
 // ======================================================================================
 
 TEST_CASE("derive_stream: same triple same stream, different triples differ", "[random]") {
-  Rng a = derive_stream(17, 3, Purpose::kExploration), b = derive_stream(17, 3, Purpose::kExploration);
+  Rng a = derive_stream(17, 3, Purpose::kExploration),
+      b = derive_stream(17, 3, Purpose::kExploration);
   for (int i = 0; i < 100; ++i) REQUIRE(a() == b());
-  CHECK(derive_stream(17, 3, "exploration")() == derive_stream(17, 3, purpose_tag("exploration"))());
-  static_assert(purpose_tag("") == 0xcbf29ce484222325ULL);  // FNV-1a offset basis
+  CHECK(derive_stream(17, 3, "exploration")() ==
+        derive_stream(17, 3, purpose_tag("exploration"))());
+  static_assert(purpose_tag("") == 0xcbf29ce484222325ULL);   // FNV-1a offset basis
   static_assert(purpose_tag("a") == 0xaf63dc4c8601ec8cULL);  // published FNV-1a 64 test vector
   // first outputs of 20 seeds x 50 runs x 6 purposes: all 6000 distinct
   std::set<uint64_t> firsts;
   for (uint64_t seed = 0; seed < 20; ++seed)
     for (uint64_t run = 0; run < 50; ++run)
-      for (uint64_t p = 1; p <= 6; ++p) firsts.insert(derive_stream(seed, run, static_cast<Purpose>(p))());
+      for (uint64_t p = 1; p <= 6; ++p)
+        firsts.insert(derive_stream(seed, run, static_cast<Purpose>(p))());
   CHECK(firsts.size() == 6000);
   // Bit independence of neighbouring streams: popcount(x_r ^ x_{r+1}) over many first words
   // has mean 32 for independent streams; Hoeffding over M pairs of values in [0,64]:
@@ -486,12 +495,14 @@ TEST_CASE("derive_stream: same triple same stream, different triples differ", "[
   const int M = 100000;
   double s = 0;
   for (int r = 0; r < M; ++r)
-    s += std::popcount(derive_stream(5, r, Purpose::kModel)() ^ derive_stream(5, r + 1, Purpose::kModel)());
+    s += std::popcount(derive_stream(5, r, Purpose::kModel)() ^
+                       derive_stream(5, r + 1, Purpose::kModel)());
   const double t = 64 * std::sqrt(std::log(2 / 1e-9) / (2.0 * M));
   CHECK(std::abs(s / M - 32) < t);
   // streams of one seed and neighbouring purposes, and neighbouring seeds
   double s2 = 0;
   for (int r = 0; r < M; ++r)
-    s2 += std::popcount(derive_stream(r, 0, Purpose::kModel)() ^ derive_stream(r + 1, 0, Purpose::kModel)());
+    s2 += std::popcount(derive_stream(r, 0, Purpose::kModel)() ^
+                        derive_stream(r + 1, 0, Purpose::kModel)());
   CHECK(std::abs(s2 / M - 32) < t);
 }
