@@ -25,7 +25,12 @@ void DollarsEurosOptions::validate() const {
   require_nonnegative(right_euros, "right_euros");
 }
 
-DecomposedMdp<Rational> dollars_euros_mdp(const DollarsEurosOptions& o) {
+DecomposedMdp<Rational> dollars_euros_mdp(const DollarsEurosOptions& options) {
+  // GMP arithmetic assumes canonical fractions; a caller's Rational(2, 4) is accepted.
+  DollarsEurosOptions o = options;
+  for (Rational* q :
+       {&o.epsilon, &o.gamma, &o.left_dollars, &o.up_dollars, &o.up_euros, &o.right_euros})
+    q->canonicalize();
   o.validate();
   DecomposedMdpBuilder<Rational> b(4, 4, {"dollars", "euros"});
   b.set_name("dollars_euros")
