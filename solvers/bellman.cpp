@@ -114,8 +114,9 @@ ResidualInterval policy_residual(const DecomposedMdp<double>& mdp, const Policy<
       w += policy.probability[k] * std::abs(q[p]);
     }
     const long double diff = t - v[s];
-    // rounding of the weighted sum and of the subtraction
-    const long double r = 4 * kUnitLongDouble * (w + std::abs(static_cast<long double>(v[s])));
+    // rounding of the weighted sum and of the subtraction, and of the policy's probabilities
+    const long double r = 4 * kUnitLongDouble * (w + std::abs(static_cast<long double>(v[s]))) +
+                          2.0L * policy.representation_error * w;
     d.lo[s] = diff - et - r;
     d.hi[s] = diff + et + r;
   }

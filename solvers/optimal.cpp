@@ -237,6 +237,7 @@ OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std:
         return out;
       }
       v.assign(ev.v.begin(), ev.v.begin() + S);
+      if (opt.record_steps) out.step_values.push_back(v);
       const double delta = ev.component_bound[0];
       detail::q_from_v(mdp, rc, 0, v, q, eq);
       bool changed = false;
@@ -382,6 +383,7 @@ OptimalValues<Rational> solve_optimal(const DecomposedMdp<Rational>& mdp,
       out.improvement_steps = step;
       return out;
     }
+    if (opt.record_steps) out.step_values.emplace_back(ev.v.begin(), ev.v.begin() + S);
     bool changed = false;
     for (int s = 0; s < S; ++s) {
       if (mdp.is_terminal(s)) continue;

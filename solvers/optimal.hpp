@@ -45,6 +45,8 @@ struct OptimalOptions {
   /// Policy-iteration steps, or value-iteration sweeps.
   long max_iterations = 100000;
   EvaluationOptions evaluation;
+  /// Policy iteration: keep V after every evaluation in OptimalValues::step_values.
+  bool record_steps = false;
   void validate() const;
 };
 
@@ -59,6 +61,8 @@ struct OptimalValues {
   bool ssp_certified = true;  ///< gamma = 1 only, see above
   std::string tie_rule = "lowest-index";
   long improvement_steps = 0;  ///< policy-iteration steps taken
+  std::vector<std::vector<Scalar>>
+      step_values;  ///< V after each policy-iteration step (record_steps)
   Certificate certificate;
 
   const Scalar& Q(int s, int a) const { return q[static_cast<std::size_t>(s) * num_actions + a]; }

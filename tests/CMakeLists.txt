@@ -14,6 +14,9 @@ target_compile_definitions(qdecomp_tests PRIVATE
 add_dependencies(qdecomp_tests qdecomp)
 
 add_test(NAME unit COMMAND qdecomp_tests "~[slow]" --order decl)
-set_tests_properties(unit PROPERTIES LABELS "unit")
+# RapidCheck draws its seed at random unless told: pin it so that every run is the same.
+# Override with RC_PARAMS="seed=N max_success=M" when exploring.
+set(QDECOMP_RC_PARAMS "seed=20030821 max_success=100" CACHE STRING "RapidCheck parameters for ctest")
+set_tests_properties(unit PROPERTIES LABELS "unit" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
 add_test(NAME slow COMMAND qdecomp_tests "[slow]" --order decl)
-set_tests_properties(slow PROPERTIES LABELS "slow" DISABLED $<NOT:$<BOOL:${QDECOMP_SLOW_TESTS}>>)
+set_tests_properties(slow PROPERTIES LABELS "slow" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}" DISABLED $<NOT:$<BOOL:${QDECOMP_SLOW_TESTS}>>)

@@ -70,6 +70,7 @@ DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_gamma(const Scal
   if (!(gamma > 0 && gamma <= 1))
     throw InputError("gamma: must be in (0, 1], got " + detail::show(gamma));
   model_.gamma_ = gamma;
+  if constexpr (ScalarTraits<Scalar>::is_exact) model_.gamma_.canonicalize();
   gamma_set_ = true;
   return *this;
 }
@@ -168,6 +169,12 @@ DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(
       {model_.pair(s, a), next, line, static_cast<std::int64_t>(pending_probability_.size())});
   pending_probability_.push_back(probability);
   pending_reward_.insert(pending_reward_.end(), rewards.begin(), rewards.end());
+  if constexpr (ScalarTraits<Scalar>::is_exact) {
+    // mpq_class(n, d) is not reduced; GMP arithmetic needs canonical operands.
+    pending_probability_.back().canonicalize();
+    for (std::size_t i = pending_reward_.size() - rewards.size(); i < pending_reward_.size(); ++i)
+      pending_reward_[i].canonicalize();
+  }
   return *this;
 }
 

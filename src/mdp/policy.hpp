@@ -16,6 +16,9 @@ struct Policy {
   std::vector<std::int64_t> offset;  ///< size S+1; row s is [offset[s], offset[s+1])
   std::vector<int> action;
   std::vector<Scalar> probability;
+  /// Relative rounding of each probability with respect to an exact policy it was converted
+  /// from (0 when built directly); solvers widen their bounds by it.
+  double representation_error = 0.0;
 
   int num_states() const { return static_cast<int>(offset.size()) - 1; }
   bool is_deterministic() const {
@@ -78,7 +81,13 @@ void validate_policy(const DecomposedMdp<Scalar>& mdp, const Policy<Scalar>& pol
         if (policy.action[k] == a)
           throw InputError(what + " (s=" + std::to_string(s) + "): action " + std::to_string(a) +
                            " listed twice");
-      sum += policy.probability[i];
+      if constexpr (ScalarTraits<Scalar>::is_exact) {
+        Scalar x = policy.probability[i];
+        x.canonicalize();  // GMP arithmetic needs canonical operands
+        sum += x;
+      } else {
+        sum += policy.probability[i];
+      }
     }
     bool ok;
     if constexpr (ScalarTraits<Scalar>::is_exact)

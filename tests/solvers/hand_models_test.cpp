@@ -1,0 +1,137 @@
+// Small models whose exact answers were derived by hand (derivations in the comments), compared
+// with == in exact mode and within the certificate in double.
+#include <catch2/catch.hpp>
+
+#include "mdp/decomposed_mdp.hpp"
+#include "solvers/components.hpp"
+#include "support/random_models.hpp"
+
+using namespace qdecomp;
+using qdecomp::testing::within;
+
+namespace {
+
+// "Illusion of control" in two states. s0 non-terminal, T terminal, gamma = 1/2.
+//   a0 (stay): s0 -> s0, reward (1, 0);   a1 (leave): s0 -> T, reward (0, 3).
+// Total: V*(s0) = max(3, 1 + V*/2); staying forever is worth 2 < 3, so pi*(s0) = a1, V* = 3,
+//   Q*(s0,a0) = 1 + 3/2 = 5/2, Q*(s0,a1) = 3.
+// Q*_j under pi* (leave): V*_1 = 0, V*_2 = 3; Q*_1(a0) = 1 + 0 = 1, Q*_1(a1) = 0;
+//   Q*_2(a0) = 0 + 3/2 = 3/2, Q*_2(a1) = 3. (sums 5/2 and 3.)
+// Selfish: V~_1 = max(1 + V~_1/2, 0) = 2 so Q~_1 = (2, 0); V~_2 = max(V~_2/2, 3) = 3 so
+//   Q~_2 = (3/2, 3). Sums: a0 7/2 > a1 3, so pi~(s0) = a0 (stay forever): V^{pi~} = (2, 0),
+//   total 2, loss 3 - 2 = 1.
+DecomposedMdp<Rational> illusion_model() {
+  DecomposedMdpBuilder<Rational> b(2, 2, {"first", "second"});
+  b.set_gamma(Rational(1, 2)).set_terminal(1).set_action_names({"stay", "leave"});
+  b.add_transition(0, 0, 0, Rational(1), {Rational(1), Rational(0)});
+  b.add_transition(0, 1, 1, Rational(1), {Rational(0), Rational(3)});
+  return b.build();
+}
+
+// A stochastic two-state chain for evaluation, gamma = 9/10, one component.
+//   s0 --a0--> s0 w.p. 1/3 (reward 1), s1 w.p. 2/3 (reward 0); s1 --a0--> T w.p. 1 (reward 6).
+// V(s1) = 6; V(s0) = 1/3 (1 + 9/10 V(s0)) + 2/3 (9/10 * 6) = 1/3 + 3/10 V(s0) + 18/5
+//   => (7/10) V(s0) = 59/15 => V(s0) = 118/21.
+DecomposedMdp<Rational> chain_model() {
+  DecomposedMdpBuilder<Rational> b(3, 1, {"r"});
+  b.set_gamma(Rational(9, 10)).set_terminal(2);
+  b.add_transition(0, 0, 0, Rational(1, 3), {Rational(1)});
+  b.add_transition(0, 0, 1, Rational(2, 3), {Rational(0)});
+  b.add_transition(1, 0, 2, Rational(1), {Rational(6)});
+  return b.build();
+}
+
+// gamma = 1 with an improper policy: s0 --loop--> s0 (reward 0), s0 --exit--> T (reward -1).
+DecomposedMdp<Rational> loop_model() {
+  DecomposedMdpBuilder<Rational> b(2, 2, {"r"});
+  b.set_gamma(Rational(1)).set_terminal(1).set_action_names({"loop", "exit"});
+  b.add_transition(0, 0, 0, Rational(1), {Rational(0)});
+  b.add_transition(0, 1, 1, Rational(1), {Rational(-1)});
+  return b.build();
+}
+
+}  // namespace
+
+TEST_CASE("illusion of control: exact references by hand", "[solvers][exact]") {
+  const auto mdp = illusion_model();
+  const auto opt = optimal_components(mdp);
+  REQUIRE(opt.certificate.accuracy == Accuracy::exact);
+  CHECK(opt.total.v[0] == Rational(3));
+  CHECK(opt.total.Q(0, 0) == Rational(5, 2));
+  CHECK(opt.total.Q(0, 1) == Rational(3));
+  CHECK(opt.total.policy[0] == 1);
+  CHECK(opt.total.policy_certified_optimal);
+  CHECK(opt.components.Q(0, 0, 0) == Rational(1));
+  CHECK(opt.components.Q(0, 0, 1) == Rational(0));
+  CHECK(opt.components.Q(1, 0, 0) == Rational(3, 2));
+  CHECK(opt.components.Q(1, 0, 1) == Rational(3));
+
+  const auto self = selfish_components(mdp);
+  REQUIRE(self.certificate.accuracy == Accuracy::exact);
+  CHECK(self.selfish[0].Q(0, 0) == Rational(2));
+  CHECK(self.selfish[0].Q(0, 1) == Rational(0));
+  CHECK(self.selfish[1].Q(0, 0) == Rational(3, 2));
+  CHECK(self.selfish[1].Q(0, 1) == Rational(3));
+  CHECK(self.policy[0] == 0);
+  CHECK(self.policy_values.V(0, 0) == Rational(2));
+  CHECK(self.policy_values.V(1, 0) == Rational(0));
+  CHECK(self.loss[0] == Rational(1));
+}
+
+TEST_CASE("illusion of control: double solvers contain the exact values", "[solvers]") {
+  const auto exact = illusion_model();
+  const auto mdp = exact.convert<double>();
+  for (auto method : {OptimalMethod::policy_iteration, OptimalMethod::value_iteration}) {
+    OptimalOptions o;
+    o.method = method;
+    const auto opt = optimal_components(mdp, o);
+    REQUIRE(opt.certificate.accuracy == Accuracy::certified_bound);
+    CHECK(within(opt.total.v[0], Rational(3), opt.total.certificate.bound));
+    CHECK(within(opt.total.Q(0, 0), Rational(5, 2), opt.total.certificate.bound));
+    CHECK(within(opt.components.Q(1, 0, 0), Rational(3, 2), opt.components.certificate.bound));
+    CHECK(opt.total.policy[0] == 1);
+    const auto self = selfish_components(mdp, o);
+    CHECK(within(self.selfish[0].Q(0, 0), Rational(2), self.selfish[0].certificate.bound));
+    CHECK(self.policy[0] == 0);
+    CHECK(within(self.loss[0], Rational(1), 4 * self.certificate.bound));
+  }
+}
+
+TEST_CASE("stochastic chain evaluation by hand", "[solvers][exact]") {
+  const auto mdp = chain_model();
+  const auto pol = Policy<Rational>::deterministic(mdp, {0, 0, -1});
+  const auto ev = evaluate_policy(mdp, pol);
+  REQUIRE(ev.certificate.accuracy == Accuracy::exact);
+  CHECK(ev.V(0, 0) == Rational(118, 21));
+  CHECK(ev.V(0, 1) == Rational(6));
+  CHECK(ev.V(0, 2) == Rational(0));
+  const auto md = mdp.convert<double>();
+  CHECK(md.representation_error() > 0);  // 1/3, 2/3 and 9/10 are not doubles
+  for (auto method : {LinearMethod::sparse_lu, LinearMethod::iterative}) {
+    EvaluationOptions eo;
+    eo.method = method;
+    const auto evd = evaluate_policy(md, Policy<double>::deterministic(md, {0, 0, -1}), eo);
+    REQUIRE(evd.certificate.accuracy == Accuracy::certified_bound);
+    CHECK(evd.certificate.bound < 1e-9);
+    CHECK(within(evd.V(0, 0), Rational(118, 21), evd.certificate.bound));
+  }
+}
+
+TEST_CASE("gamma = 1: improper policies are reported, never valued", "[solvers]") {
+  const auto mdp = loop_model();
+  const auto loop = Policy<Rational>::deterministic(mdp, {0, -1});
+  const auto ev = evaluate_policy(mdp, loop);
+  CHECK(ev.certificate.status == SolveStatus::improper_policy);
+  CHECK(ev.certificate.improper_states == std::vector<int>{0});
+  CHECK(ev.v.empty());
+  const auto evd =
+      evaluate_policy(mdp.convert<double>(), Policy<double>::deterministic(mdp, {0, -1}));
+  CHECK(evd.certificate.status == SolveStatus::improper_policy);
+  CHECK(evd.v.empty());
+  // Best proper policy: exit, value -1. Looping forever earns 0 > -1, so the SSP convention
+  // matters and the solver must say that it is not proven optimal over all policies.
+  const auto opt = solve_optimal_total(mdp);
+  CHECK(opt.v[0] == Rational(-1));
+  CHECK_FALSE(opt.ssp_certified);
+  CHECK_THAT(opt.certificate.message, Catch::Contains("best proper policy"));
+}

@@ -1,0 +1,123 @@
+// RapidCheck properties over random well-formed rational models (tests/support/random_models.hpp).
+#include <rapidcheck/catch.h>
+#include <catch2/catch.hpp>
+
+#include "solvers/components.hpp"
+#include "support/random_models.hpp"
+
+using namespace qdecomp;
+using namespace qdecomp::testing;
+
+TEST_CASE("decomposition identity: sum_j Q_j^pi = Q^pi", "[solvers][property]") {
+  rc::prop("exact in rationals", [] {
+    const auto mdp = *gen_model();
+    const auto pol = *gen_policy(mdp);
+    const auto per = evaluate_policy(mdp, pol);
+    RC_ASSERT(per.certificate.accuracy == Accuracy::exact);
+    const auto total =
+        detail::evaluate_columns(mdp, pol, {std::vector<Rational>(mdp.num_components(), 1)}, {});
+    for (int s = 0; s < mdp.num_states(); ++s) {
+      RC_ASSERT(per.total_v(s) == total.V(0, s));
+      for (int a = 0; a < mdp.num_actions(); ++a) RC_ASSERT(per.total_q(s, a) == total.Q(0, s, a));
+    }
+  });
+  rc::prop("double: every certificate contains the exact value", [] {
+    const auto mdp = *gen_model();
+    const auto pol = *gen_policy(mdp);
+    const auto exact = evaluate_policy(mdp, pol);
+    const auto md = mdp.convert<double>();
+    const auto pd = to_double(pol);
+    for (auto method : {LinearMethod::sparse_lu, LinearMethod::iterative}) {
+      EvaluationOptions eo;
+      eo.method = method;
+      const auto ev = evaluate_policy(md, pd, eo);
+      RC_ASSERT(ev.certificate.accuracy == Accuracy::certified_bound);
+      for (int j = 0; j < mdp.num_components(); ++j)
+        for (int s = 0; s < mdp.num_states(); ++s) {
+          RC_ASSERT(within(ev.V(j, s), exact.V(j, s), ev.component_bound[j]));
+          for (int a = 0; a < mdp.num_actions(); ++a)
+            if (mdp.is_available(s, a))
+              RC_ASSERT(within(ev.Q(j, s, a), exact.Q(j, s, a), ev.component_bound[j]));
+        }
+    }
+  });
+}
+
+TEST_CASE("optimal and selfish references: identities and bounds", "[solvers][property]") {
+  rc::prop("sum_j Q*_j = Q*, Q~_j >= Q*_j, sum_j Q~_j >= Q* (exact)", [] {
+    const auto mdp = *gen_model();
+    const auto opt = optimal_components(mdp);
+    RC_ASSERT(opt.certificate.accuracy == Accuracy::exact);
+    const auto self = selfish_components(mdp);
+    RC_ASSERT(self.certificate.accuracy == Accuracy::exact);
+    for (int s = 0; s < mdp.num_states(); ++s) {
+      if (mdp.is_terminal(s)) continue;
+      RC_ASSERT(self.loss[s] >= 0);
+      for (int a = 0; a < mdp.num_actions(); ++a) {
+        if (!mdp.is_available(s, a)) continue;
+        RC_ASSERT(opt.components.total_q(s, a) == opt.total.Q(s, a));
+        for (int j = 0; j < mdp.num_components(); ++j)
+          RC_ASSERT(self.selfish[j].Q(s, a) >= opt.components.Q(j, s, a));
+        RC_ASSERT(self.selfish_sum(s, a) >= opt.total.Q(s, a));
+      }
+    }
+  });
+}
+
+TEST_CASE("solvers agree: PI, VI and exact, within their certificates", "[solvers][property]") {
+  rc::prop("every double certificate contains the exact rational value", [] {
+    const auto mdp = *gen_model();
+    const auto exact = solve_optimal_total(mdp);
+    RC_ASSERT(exact.certificate.accuracy == Accuracy::exact);
+    const auto md = mdp.convert<double>();
+    for (auto method : {OptimalMethod::policy_iteration, OptimalMethod::value_iteration}) {
+      for (auto scheme : {ValueIterationScheme::jacobi, ValueIterationScheme::gauss_seidel}) {
+        OptimalOptions o;
+        o.method = method;
+        o.scheme = scheme;
+        const auto r = solve_optimal_total(md, o);
+        RC_ASSERT(r.certificate.accuracy == Accuracy::certified_bound);
+        RC_ASSERT(r.certificate.bound <= 1e-8);
+        for (int s = 0; s < mdp.num_states(); ++s) {
+          RC_ASSERT(within(r.v[s], exact.v[s], r.certificate.bound));
+          for (int a = 0; a < mdp.num_actions(); ++a)
+            if (mdp.is_available(s, a))
+              RC_ASSERT(within(r.Q(s, a), exact.Q(s, a), r.certificate.bound));
+          if (mdp.is_terminal(s)) continue;
+          // the exact optimal actions are all among the double solver's tied actions
+          for (int a : exact.tied[s])
+            RC_ASSERT(std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end());
+          if (exact.tied[s].size() == 1 && r.tied[s].size() == 1)
+            RC_ASSERT(r.policy[s] == exact.policy[s]);
+        }
+      }
+    }
+  });
+  rc::prop("policy iteration improves monotonically", [] {
+    const auto mdp = *gen_model();
+    OptimalOptions o;
+    o.record_steps = true;
+    const auto r = solve_optimal_total(mdp, o);
+    for (std::size_t k = 1; k < r.step_values.size(); ++k)
+      for (int s = 0; s < mdp.num_states(); ++s)
+        RC_ASSERT(r.step_values[k][s] >= r.step_values[k - 1][s]);
+  });
+}
+
+TEST_CASE("gamma = 1 models with a proper policy", "[solvers][property]") {
+  rc::prop("exact and double agree within the certificate", [] {
+    const auto mdp = *gen_model(true);
+    const auto exact = solve_optimal_total(mdp);
+    if (!exact.certificate.has_values()) {
+      // only allowed for gamma = 1 when PI meets an improper policy (SSP assumption violated)
+      RC_ASSERT(mdp.gamma() == 1);
+      RC_ASSERT(exact.certificate.status == SolveStatus::improper_policy);
+      return;
+    }
+    const auto r = solve_optimal_total(mdp.convert<double>());
+    RC_ASSERT(r.certificate.has_values());
+    if (r.certificate.accuracy == Accuracy::certified_bound)
+      for (int s = 0; s < mdp.num_states(); ++s)
+        RC_ASSERT(within(r.v[s], exact.v[s], r.certificate.bound));
+  });
+}
