@@ -37,6 +37,7 @@
 /// formulas (selfish_q, policy_q, ...) are symbolic in eps and gamma as long as the reward
 /// parameters are numbers (m_j and r+ are maxima over rewards only).
 #include <array>
+#include <bit>
 #include <stdexcept>
 #include <string>
 
@@ -91,7 +92,7 @@ struct ActionSet {
   unsigned bits = 0;
   bool contains(Action a) const { return (bits >> static_cast<int>(a)) & 1u; }
   void insert(Action a) { bits |= 1u << static_cast<int>(a); }
-  int size() const { return __builtin_popcount(bits); }
+  int size() const { return std::popcount(bits); }
   bool operator==(const ActionSet&) const = default;
   /// The tie rule: lowest index in the order Left < Up < Right < NoOp. Requires non-empty.
   Action first() const {
