@@ -305,8 +305,8 @@ std::int64_t PoissonSampler::operator()(G& g) const {
     const double kd = std::floor((2 * a_ / us + b_) * u + mean_ + 0.43);
     if (us >= 0.07 && v <= vr_) return static_cast<std::int64_t>(kd);
     if (kd < 0 || (us < 0.013 && v > us)) continue;
-    // log f(k)/e^-mean... : log(mean^k e^-mean / k!) with k! = Stirling * e^tail(k), rearranged so
-    // that the large terms cancel analytically (log1p of the relative distance to mean).
+    // log f(k) = log(mean^k e^-mean / k!) with log k! = Stirling's formula + stirling_tail(k),
+    // rearranged so that the large terms cancel analytically (log1p of the relative distance).
     const double k1 = kd + 1;
     const double log_pk = (k1 - mean_) + kd * std::log1p((mean_ - k1) / k1) - 0.5 * std::log(k1) -
                           0.91893853320467274178 - detail::stirling_tail(kd);
