@@ -1,1 +1,43 @@
-int main() { return 0; }
+// qdecomp: exact references and learners for Q-decomposition (Russell & Zimdars 2003).
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+#include <new>
+
+#include "cli/commands.hpp"
+#include "mdp/error.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "qdecomp: certified reference values for Q-decomposed MDPs (Russell & Zimdars, ICML 2003)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "qdecomp 0.1.0");
+  qdecomp::cli::Runner run;
+  qdecomp::cli::add_validate_command(app, run);
+  qdecomp::cli::add_solve_command(app, run);
+  qdecomp::cli::add_generate_command(app, run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "qdecomp: error: " << e.what() << " (run 'qdecomp --help')\n";
+    return 2;
+  }
+  try {
+    return run ? run() : 2;
+  } catch (const qdecomp::InputError& e) {
+    std::cerr << "qdecomp: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "qdecomp: error: out of memory\n";
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << "qdecomp: internal error: " << e.what() << "\n";
+    return 3;
+  }
+}

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The README's main job: installs missing Debian packages, builds, and runs the main job into
+# report/ (see README). Extra arguments go to the qdecomp command.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/build.sh
+if ./build/qdecomp reproduce --help >/dev/null 2>&1; then
+  ./build/qdecomp reproduce --output report "$@"
+else
+  ./build/qdecomp solve examples/illusion.qdm --exact "$@"
+fi

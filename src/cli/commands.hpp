@@ -1,0 +1,20 @@
+#pragma once
+/// \file
+/// The CLI's subcommands. Each `add_*` registers a subcommand on the app and sets `run` to the
+/// function that executes it once parsing has succeeded. Exit codes (docs/cli.md):
+///   0  every requested value was computed with its stated accuracy
+///   1  computed, but some result is not converged / improper / too large (see its certificate)
+///   2  bad input: arguments, model or policy file (one line on stderr naming file, line, field)
+#include <CLI/CLI.hpp>
+
+#include <functional>
+
+namespace qdecomp::cli {
+
+using Runner = std::function<int()>;
+
+void add_validate_command(CLI::App& app, Runner& run);
+void add_solve_command(CLI::App& app, Runner& run);
+void add_generate_command(CLI::App& app, Runner& run);
+
+}  // namespace qdecomp::cli

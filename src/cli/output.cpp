@@ -1,0 +1,106 @@
+#include "cli/output.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <sstream>
+
+#include "mdp/atomic_file.hpp"
+
+namespace qdecomp::cli {
+
+std::string show_with_decimal(const Rational& x) {
+  if (x.get_den() == 1) return format_rational(x);
+  return format_rational(x) + " (" + ScalarTraits<double>::format(to_double_nearest(x)) + ")";
+}
+
+std::string show_bound(double x) {
+  if (std::isinf(x)) return "inf";
+  if (std::isnan(x)) return "nan";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", x);
+  return buf;
+}
+
+std::string Table::render() const {
+  std::vector<std::size_t> width(header.size(), 0);
+  for (std::size_t c = 0; c < header.size(); ++c) width[c] = header[c].size();
+  for (const auto& r : rows)
+    for (std::size_t c = 0; c < r.size() && c < width.size(); ++c)
+      width[c] = std::max(width[c], r[c].size());
+  std::ostringstream os;
+  auto line = [&](const std::vector<std::string>& r) {
+    std::string l;
+    for (std::size_t c = 0; c < r.size(); ++c) {
+      l += r[c];
+      if (c + 1 < r.size()) l += std::string(width[c] - r[c].size() + 2, ' ');
+    }
+    while (!l.empty() && l.back() == ' ') l.pop_back();
+    os << "  " << l << '\n';
+  };
+  line(header);
+  for (const auto& r : rows) line(r);
+  return os.str();
+}
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"') q += '"';
+    q += c;
+  }
+  return q + "\"";
+}
+
+std::string csv_line(const std::vector<std::string>& fields) {
+  std::string l;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    if (i) l += ',';
+    l += csv_field(fields[i]);
+  }
+  return l + "\n";
+}
+
+nlohmann::json to_json(const Certificate& c) {
+  nlohmann::json j;
+  j["status"] = to_string(c.status);
+  j["accuracy"] = to_string(c.accuracy);
+  j["bound"] = std::isfinite(c.bound) ? nlohmann::json(c.bound) : nlohmann::json("inf");
+  j["iterations"] = c.iterations;
+  j["residual"] = std::isfinite(c.residual) ? nlohmann::json(c.residual) : nlohmann::json(nullptr);
+  j["method"] = c.method;
+  j["worst_state"] = c.worst_state;
+  j["message"] = c.message;
+  if (!c.improper_states.empty()) j["improper_states"] = c.improper_states;
+  return j;
+}
+
+std::string describe(const Certificate& c) {
+  std::string d = std::string(to_string(c.status)) + ", " + to_string(c.accuracy);
+  if (c.accuracy == Accuracy::certified_bound || c.accuracy == Accuracy::estimated)
+    d += ", bound " + show_bound(c.bound);
+  if (std::isfinite(c.residual) && c.accuracy != Accuracy::exact)
+    d += ", residual " + show_bound(c.residual);
+  d += ", " + std::to_string(c.iterations) + " iterations, " + c.method;
+  if (c.worst_state >= 0 && c.accuracy != Accuracy::exact)
+    d += ", worst state " + std::to_string(c.worst_state);
+  if (!c.improper_states.empty()) {
+    d += ", improper at states";
+    for (std::size_t i = 0; i < c.improper_states.size() && i < 10; ++i)
+      d += " " + std::to_string(c.improper_states[i]);
+    if (c.improper_states.size() > 10) d += " ...";
+  }
+  if (!c.message.empty()) d += "\n    note: " + c.message;
+  return d;
+}
+
+void emit(const std::string& path, const std::string& content) {
+  if (path.empty() || path == "-") {
+    std::cout << content << std::flush;
+    return;
+  }
+  write_file_atomically(path, content);
+}
+
+}  // namespace qdecomp::cli

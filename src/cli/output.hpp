@@ -1,0 +1,50 @@
+#pragma once
+/// \file
+/// Small output helpers for the CLI: value formatting, aligned text tables, CSV quoting, and
+/// writing the result to stdout or atomically to a file.
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "mdp/scalar.hpp"
+#include "solvers/certificate.hpp"
+
+namespace qdecomp::cli {
+
+enum class Format { table, csv, json };
+
+/// Exact values print as fractions ("3/2"), doubles as their shortest round-trip decimal.
+template <class Scalar>
+std::string show(const Scalar& x) {
+  return ScalarTraits<Scalar>::format(x);
+}
+template <class Scalar>
+double approx(const Scalar& x) {
+  return ScalarTraits<Scalar>::to_double(x);
+}
+/// "3/2 (1.5)" for non-integer rationals, the plain value otherwise.
+std::string show_with_decimal(const Rational& x);
+inline std::string show_with_decimal(double x) {
+  return show(x);
+}
+
+/// A shortest-round-trip decimal for bounds ("0", "2.2e-16", "inf").
+std::string show_bound(double x);
+
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::string render() const;  ///< aligned columns, two spaces apart
+};
+
+std::string csv_field(const std::string& s);
+std::string csv_line(const std::vector<std::string>& fields);
+
+nlohmann::json to_json(const Certificate& c);
+std::string describe(const Certificate& c);  ///< one line for tables
+
+/// Writes `content` to `path` atomically, or to stdout when path is empty or "-".
+void emit(const std::string& path, const std::string& content);
+
+}  // namespace qdecomp::cli

@@ -1,0 +1,497 @@
+// qdecomp validate / solve.
+#include <fmt/format.h>
+
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include "cli/commands.hpp"
+#include "cli/output.hpp"
+#include "mdp/model_io.hpp"
+#include "solvers/components.hpp"
+
+namespace qdecomp::cli {
+namespace {
+
+struct SolveOptions {
+  std::string model;
+  std::string what = "all";  // optimal | selfish | evaluate | all
+  std::string policy;
+  bool exact = false;
+  std::string format = "table";
+  std::string method = "pi";
+  double tolerance = 1e-9;
+  std::string output;
+  std::vector<std::string> states;
+};
+
+Format parse_format(const std::string& f) {
+  if (f == "table") return Format::table;
+  if (f == "csv") return Format::csv;
+  if (f == "json") return Format::json;
+  throw InputError("--format: unknown format '" + f + "' (table, csv or json)");
+}
+
+template <class Scalar>
+std::vector<int> selected_states(const DecomposedMdp<Scalar>& mdp,
+                                 const std::vector<std::string>& names, Format f,
+                                 std::string* note) {
+  std::vector<int> out;
+  if (names.empty()) {
+    const int limit = f == Format::table && mdp.num_states() > 50 ? 20 : mdp.num_states();
+    for (int s = 0; s < limit; ++s) out.push_back(s);
+    if (limit < mdp.num_states())
+      *note =
+          fmt::format("(showing the first {} of {} states; use --states or --format csv for more)",
+                      limit, mdp.num_states());
+    return out;
+  }
+  for (const auto& n : names) {
+    int found = -1;
+    for (int s = 0; s < mdp.num_states() && found < 0; ++s)
+      if (mdp.state_label(s) == n) found = s;
+    if (found < 0) {
+      std::size_t pos = 0;
+      int idx = -1;
+      try {
+        idx = std::stoi(n, &pos);
+      } catch (...) {
+        pos = 0;
+      }
+      if (pos != n.size() || idx < 0 || idx >= mdp.num_states())
+        throw InputError("--states: no state '" + n + "' in the model");
+      found = idx;
+    }
+    out.push_back(found);
+  }
+  return out;
+}
+
+template <class Scalar>
+nlohmann::json jvalue(const Scalar& x) {
+  if constexpr (ScalarTraits<Scalar>::is_exact)
+    return nlohmann::json{{"exact", format_rational(x)}, {"decimal", to_double_nearest(x)}};
+  else
+    return nlohmann::json(x);
+}
+
+/// Collects the output of one solve in the three formats.
+template <class Scalar>
+class Report {
+ public:
+  Report(const DecomposedMdp<Scalar>& mdp, Format f, std::vector<int> states)
+      : mdp_(mdp), format_(f), states_(std::move(states)) {}
+
+  void header(const std::string& model_path) {
+    const auto& comps = mdp_.component_names();
+    std::string names;
+    for (std::size_t j = 0; j < comps.size(); ++j) names += (j ? ", " : "") + comps[j];
+    text_ << fmt::format("model {} ({}): {} states, {} actions, {} components ({}), gamma = {}\n",
+                         model_path, mdp_.name().empty() ? "unnamed" : mdp_.name(),
+                         mdp_.num_states(), mdp_.num_actions(), comps.size(), names,
+                         show_with_decimal(mdp_.gamma()));
+    text_ << "arithmetic: "
+          << (ScalarTraits<Scalar>::is_exact ? "exact rational" : "double, certified bounds")
+          << "\n";
+    json_["model"] = {{"file", model_path},
+                      {"name", mdp_.name()},
+                      {"states", mdp_.num_states()},
+                      {"actions", mdp_.action_names()},
+                      {"components", comps},
+                      {"gamma", jvalue(mdp_.gamma())},
+                      {"arithmetic", ScalarTraits<Scalar>::is_exact ? "exact" : "double"}};
+    csv_ << csv_line(
+        {"section", "quantity", "component", "state", "action", "value", "decimal", "bound"});
+  }
+
+  void note(const std::string& n) {
+    if (!n.empty()) text_ << n << "\n";
+  }
+
+  void optimal(const OptimalComponents<Scalar>& r) {
+    const int K = mdp_.num_components();
+    text_ << "\n== Q* (total reward, eq. 1) and Q*_j = Q_j^{pi*} (eq. 4; the limit of local Sarsa) "
+             "==\n";
+    text_ << "certificate (Q*): " << describe(r.total.certificate) << "\n";
+    nlohmann::json j;
+    j["certificate_total"] = to_json(r.total.certificate);
+    j["certificate"] = to_json(r.certificate);
+    j["tie_rule"] = r.total.tie_rule;
+    if (!r.total.certificate.has_values()) {
+      json_["optimal"] = j;
+      return;
+    }
+    text_ << "certificate (Q*_j): " << describe(r.components.certificate) << "\n";
+    text_ << "tie rule: " << r.total.tie_rule
+          << (r.total.policy_certified_optimal ? " (no ties: pi* is unique)\n" : "\n");
+    Table t;
+    t.header = {"state", "action", "Q*"};
+    for (int c = 0; c < K; ++c) t.header.push_back("Q*_" + mdp_.component_names()[c]);
+    t.header.push_back("");
+    nlohmann::json rows = nlohmann::json::array();
+    for (int s : states_) {
+      if (mdp_.is_terminal(s)) continue;
+      for (int a = 0; a < mdp_.num_actions(); ++a) {
+        if (!mdp_.is_available(s, a)) continue;
+        std::vector<std::string> row{mdp_.state_label(s), mdp_.action_label(a),
+                                     show(r.total.Q(s, a))};
+        nlohmann::json jr{{"state", mdp_.state_label(s)},
+                          {"action", mdp_.action_label(a)},
+                          {"Q", jvalue(r.total.Q(s, a))}};
+        add_csv("optimal", "Q*", "total", s, a, r.total.Q(s, a), r.total.certificate.bound);
+        const bool have = r.components.certificate.has_values();
+        nlohmann::json jc;
+        for (int c = 0; c < K; ++c) {
+          if (have) {
+            row.push_back(show(r.components.Q(c, s, a)));
+            jc[mdp_.component_names()[c]] = jvalue(r.components.Q(c, s, a));
+            add_csv("optimal", "Q*_j", mdp_.component_names()[c], s, a, r.components.Q(c, s, a),
+                    r.components.component_bound[c]);
+          } else {
+            row.push_back("-");
+          }
+        }
+        jr["Q_j"] = jc;
+        std::string mark;
+        if (r.total.policy[s] == a) mark = "pi*";
+        const auto& tied = r.total.tied[s];
+        const bool is_tied =
+            tied.size() > 1 && std::find(tied.begin(), tied.end(), a) != tied.end();
+        if (is_tied) mark += mark.empty() ? "tie" : " (tie)";
+        jr["pi_star"] = r.total.policy[s] == a;
+        jr["tied"] = is_tied;
+        row.push_back(mark);
+        t.rows.push_back(row);
+        rows.push_back(jr);
+      }
+    }
+    text_ << t.render();
+    text_ << "pi*:" << policy_line(r.total.policy) << "\n";
+    for (int s : states_)
+      if (r.total.tied[s].size() > 1 && r.components.certificate.has_values()) {
+        text_ << fmt::format("  tie at {}: ", mdp_.state_label(s));
+        for (int a : r.total.tied[s]) text_ << mdp_.action_label(a) << " ";
+        text_ << "are optimal within the certified error; Q*_j(s, .) over them ranges:";
+        for (int c = 0; c < K; ++c)
+          text_ << fmt::format(
+              " {} [{}, {}]", mdp_.component_names()[c],
+              show(r.range_lo[static_cast<std::size_t>(c) * mdp_.num_states() + s]),
+              show(r.range_hi[static_cast<std::size_t>(c) * mdp_.num_states() + s]));
+        text_ << "\n";
+      }
+    j["q"] = rows;
+    j["policy"] = policy_json(r.total.policy);
+    json_["optimal"] = j;
+    for (int s : states_)
+      if (!mdp_.is_terminal(s))
+        csv_ << csv_line({"optimal", "pi*", "", mdp_.state_label(s),
+                          mdp_.action_label(r.total.policy[s]), "", "", ""});
+  }
+
+  void selfish(const SelfishComponents<Scalar>& r) {
+    const int K = mdp_.num_components();
+    text_ << "\n== Q~_j: each component's own optimum (eq. 3; the limit of local Q-learning) and "
+             "pi~ = argmax "
+             "sum_j Q~_j ==\n";
+    nlohmann::json j;
+    j["certificate"] = to_json(r.certificate);
+    for (int c = 0; c < static_cast<int>(r.selfish.size()); ++c)
+      text_ << "certificate (Q~_" << mdp_.component_names()[c]
+            << "): " << describe(r.selfish[c].certificate) << "\n";
+    if (static_cast<int>(r.selfish.size()) < K || r.policy.empty()) {
+      json_["selfish"] = j;
+      return;
+    }
+    Table t;
+    t.header = {"state", "action"};
+    for (int c = 0; c < K; ++c) t.header.push_back("Q~_" + mdp_.component_names()[c]);
+    t.header.push_back("sum_j Q~_j");
+    t.header.push_back("");
+    nlohmann::json rows = nlohmann::json::array();
+    for (int s : states_) {
+      if (mdp_.is_terminal(s)) continue;
+      for (int a = 0; a < mdp_.num_actions(); ++a) {
+        if (!mdp_.is_available(s, a)) continue;
+        std::vector<std::string> row{mdp_.state_label(s), mdp_.action_label(a)};
+        nlohmann::json jr{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
+        nlohmann::json jc;
+        std::string mark;
+        for (int c = 0; c < K; ++c) {
+          row.push_back(show(r.selfish[c].Q(s, a)));
+          jc[mdp_.component_names()[c]] = jvalue(r.selfish[c].Q(s, a));
+          add_csv("selfish", "Q~_j", mdp_.component_names()[c], s, a, r.selfish[c].Q(s, a),
+                  r.selfish[c].certificate.bound);
+          if (r.selfish[c].policy[s] == a)
+            mark += (mark.empty() ? "" : ", ") + ("best for " + mdp_.component_names()[c]);
+        }
+        const Scalar sum = r.selfish_sum(s, a);
+        row.push_back(show(sum));
+        add_csv("selfish", "sum_j Q~_j", "total", s, a, sum, r.certificate.bound);
+        if (r.policy[s] == a) mark = "pi~" + (mark.empty() ? "" : ", " + mark);
+        if (r.tied[s].size() > 1 &&
+            std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end())
+          mark += mark.empty() ? "tie" : " (tie)";
+        row.push_back(mark);
+        jr["Q_j"] = jc;
+        jr["sum"] = jvalue(sum);
+        jr["pi_tilde"] = r.policy[s] == a;
+        t.rows.push_back(row);
+        rows.push_back(jr);
+      }
+    }
+    text_ << t.render();
+    text_ << "pi~:" << policy_line(r.policy) << "\n";
+    j["q"] = rows;
+    j["policy"] = policy_json(r.policy);
+    text_ << "value of pi~ per component (what local Q-learning really earns): "
+          << describe(r.policy_values.certificate) << "\n";
+    j["policy_value_certificate"] = to_json(r.policy_values.certificate);
+    if (r.policy_values.certificate.has_values()) {
+      Table v;
+      v.header = {"state"};
+      for (int c = 0; c < K; ++c) v.header.push_back("V^pi~_" + mdp_.component_names()[c]);
+      v.header.push_back("V^pi~");
+      v.header.push_back("V*");
+      v.header.push_back("loss V* - V^pi~");
+      nlohmann::json vr = nlohmann::json::array();
+      for (int s : states_) {
+        if (mdp_.is_terminal(s)) continue;
+        std::vector<std::string> row{mdp_.state_label(s)};
+        nlohmann::json jr{{"state", mdp_.state_label(s)}};
+        for (int c = 0; c < K; ++c) {
+          row.push_back(show(r.policy_values.V(c, s)));
+          jr["V_j"][mdp_.component_names()[c]] = jvalue(r.policy_values.V(c, s));
+          add_csv("selfish", "V^pi~_j", mdp_.component_names()[c], s, -1, r.policy_values.V(c, s),
+                  r.policy_values.component_bound[c]);
+        }
+        row.push_back(show(r.policy_values.total_v(s)));
+        if (!r.loss.empty()) {
+          row.push_back(show(r.optimal_total.v[s]));
+          row.push_back(show(r.loss[s]));
+          jr["V_star"] = jvalue(r.optimal_total.v[s]);
+          jr["loss"] = jvalue(r.loss[s]);
+          add_csv("selfish", "loss", "total", s, -1, r.loss[s], r.certificate.bound);
+        }
+        v.rows.push_back(row);
+        vr.push_back(jr);
+      }
+      text_ << v.render();
+      j["policy_values"] = vr;
+    }
+    json_["selfish"] = j;
+    for (int s : states_)
+      if (!mdp_.is_terminal(s))
+        csv_ << csv_line({"selfish", "pi~", "", mdp_.state_label(s), mdp_.action_label(r.policy[s]),
+                          "", "", ""});
+  }
+
+  void evaluation(const ComponentValues<Scalar>& r, const std::string& policy_path) {
+    const int K = mdp_.num_components();
+    text_ << "\n== Q_j^pi for the policy in " << policy_path << " ==\n";
+    text_ << "certificate: " << describe(r.certificate) << "\n";
+    nlohmann::json j;
+    j["certificate"] = to_json(r.certificate);
+    j["policy_file"] = policy_path;
+    if (r.certificate.has_values()) {
+      Table t;
+      t.header = {"state", "action"};
+      for (int c = 0; c < K; ++c) t.header.push_back("Q^pi_" + mdp_.component_names()[c]);
+      t.header.push_back("Q^pi");
+      nlohmann::json rows = nlohmann::json::array();
+      for (int s : states_) {
+        if (mdp_.is_terminal(s)) continue;
+        for (int a = 0; a < mdp_.num_actions(); ++a) {
+          if (!mdp_.is_available(s, a)) continue;
+          std::vector<std::string> row{mdp_.state_label(s), mdp_.action_label(a)};
+          nlohmann::json jr{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
+          for (int c = 0; c < K; ++c) {
+            row.push_back(show(r.Q(c, s, a)));
+            jr["Q_j"][mdp_.component_names()[c]] = jvalue(r.Q(c, s, a));
+            add_csv("evaluate", "Q^pi_j", mdp_.component_names()[c], s, a, r.Q(c, s, a),
+                    r.component_bound[c]);
+          }
+          row.push_back(show(r.total_q(s, a)));
+          jr["Q"] = jvalue(r.total_q(s, a));
+          t.rows.push_back(row);
+          rows.push_back(jr);
+        }
+      }
+      text_ << t.render();
+      Table v;
+      v.header = {"state"};
+      for (int c = 0; c < K; ++c) v.header.push_back("V^pi_" + mdp_.component_names()[c]);
+      v.header.push_back("V^pi");
+      for (int s : states_) {
+        std::vector<std::string> row{mdp_.state_label(s)};
+        for (int c = 0; c < K; ++c) {
+          row.push_back(show(r.V(c, s)));
+          add_csv("evaluate", "V^pi_j", mdp_.component_names()[c], s, -1, r.V(c, s),
+                  r.component_bound[c]);
+        }
+        row.push_back(show(r.total_v(s)));
+        v.rows.push_back(row);
+      }
+      text_ << v.render();
+      j["q"] = rows;
+    }
+    json_["evaluate"] = j;
+  }
+
+  std::string render() const {
+    switch (format_) {
+      case Format::table:
+        return text_.str();
+      case Format::csv:
+        return csv_.str();
+      case Format::json:
+        return json_.dump(2) + "\n";
+    }
+    return {};
+  }
+
+ private:
+  std::string policy_line(const std::vector<int>& policy) const {
+    std::string l;
+    int shown = 0;
+    for (int s : states_) {
+      if (mdp_.is_terminal(s)) continue;
+      if (++shown > 30) {
+        l += " ...";
+        break;
+      }
+      l += " " + mdp_.state_label(s) + "->" + mdp_.action_label(policy[s]);
+    }
+    return l;
+  }
+  nlohmann::json policy_json(const std::vector<int>& policy) const {
+    nlohmann::json p = nlohmann::json::object();
+    for (int s = 0; s < mdp_.num_states(); ++s)
+      if (!mdp_.is_terminal(s)) p[mdp_.state_label(s)] = mdp_.action_label(policy[s]);
+    return p;
+  }
+  void add_csv(const std::string& section, const std::string& quantity,
+               const std::string& component, int s, int a, const Scalar& value, double bound) {
+    csv_ << csv_line({section, quantity, component, mdp_.state_label(s),
+                      a >= 0 ? mdp_.action_label(a) : "", show(value), show(approx(value)),
+                      ScalarTraits<Scalar>::is_exact ? "0" : show_bound(bound)});
+  }
+
+  const DecomposedMdp<Scalar>& mdp_;
+  Format format_;
+  std::vector<int> states_;
+  std::ostringstream text_, csv_;
+  nlohmann::json json_;
+};
+
+template <class Scalar>
+int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& exact_mdp,
+              const SolveOptions& o) {
+  const Format f = parse_format(o.format);
+  OptimalOptions opt;
+  opt.method = o.method == "vi" ? OptimalMethod::value_iteration : OptimalMethod::policy_iteration;
+  opt.tolerance = o.tolerance;
+  opt.validate();
+  std::string note;
+  Report<Scalar> rep(mdp, f, selected_states(mdp, o.states, f, &note));
+  rep.header(o.model);
+  rep.note(note);
+  bool all_ok = true;
+  auto ok = [&](const Certificate& c) {
+    all_ok = all_ok && c.status == SolveStatus::converged && c.accuracy != Accuracy::none;
+  };
+  if (o.what == "optimal" || o.what == "all") {
+    const auto r = optimal_components(mdp, opt);
+    ok(r.certificate);
+    rep.optimal(r);
+  }
+  if (o.what == "selfish" || o.what == "all") {
+    const auto r = selfish_components(mdp, opt);
+    ok(r.certificate);
+    rep.selfish(r);
+  }
+  if (o.what == "evaluate") {
+    Policy<Rational> exact_policy = read_policy_file(o.policy, exact_mdp);
+    ComponentValues<Scalar> r;
+    if constexpr (ScalarTraits<Scalar>::is_exact) {
+      r = evaluate_policy(mdp, exact_policy, opt.evaluation);
+    } else {
+      Policy<double> p;
+      p.offset = exact_policy.offset;
+      p.action = exact_policy.action;
+      for (const auto& x : exact_policy.probability) {
+        p.probability.push_back(to_double_nearest(x));
+        if (Rational(p.probability.back()) != x)
+          p.representation_error = ScalarTraits<double>::conversion_error;
+      }
+      r = evaluate_policy(mdp, p, opt.evaluation);
+    }
+    ok(r.certificate);
+    rep.evaluation(r, o.policy);
+  }
+  emit(o.output, rep.render());
+  return all_ok ? 0 : 1;
+}
+
+}  // namespace
+
+void add_validate_command(CLI::App& app, Runner& run) {
+  auto model = std::make_shared<std::string>();
+  auto* cmd =
+      app.add_subcommand("validate", "Read a model file and check it (exit 0 if valid, 2 if not)");
+  cmd->add_option("MODEL", *model, "model file (.qdm)")->required();
+  cmd->callback([&run, model] {
+    run = [model] {
+      const auto mdp = read_model_file(*model);
+      int terminal = 0;
+      for (int s = 0; s < mdp.num_states(); ++s) terminal += mdp.is_terminal(s);
+      std::cout << fmt::format(
+          "{}: valid: {} states ({} terminal), {} actions, {} components, {} transitions, gamma = "
+          "{}\n",
+          *model, mdp.num_states(), terminal, mdp.num_actions(), mdp.num_components(),
+          mdp.num_entries(), show_with_decimal(mdp.gamma()));
+      return 0;
+    };
+  });
+}
+
+void add_solve_command(CLI::App& app, Runner& run) {
+  auto o = std::make_shared<SolveOptions>();
+  auto* cmd =
+      app.add_subcommand("solve",
+                         "Exact references: Q*, Q*_j, pi* (optimal), Q~_j, pi~, V^pi~ (selfish), "
+                         "Q_j^pi (evaluate), each with its certificate");
+  cmd->add_option("MODEL", o->model, "model file (.qdm)")->required();
+  cmd->add_option("--what", o->what, "optimal | selfish | evaluate | all")
+      ->check(CLI::IsMember({"optimal", "selfish", "evaluate", "all"}))
+      ->capture_default_str();
+  cmd->add_option("--policy", o->policy, "policy file (.qdp) for --what evaluate");
+  cmd->add_flag("--exact", o->exact, "solve in exact rational arithmetic (small models)");
+  cmd->add_option("--format", o->format, "table | csv | json")
+      ->check(CLI::IsMember({"table", "csv", "json"}))
+      ->capture_default_str();
+  cmd->add_option("--method", o->method,
+                  "pi (policy iteration) | vi (value iteration); double only")
+      ->check(CLI::IsMember({"pi", "vi"}))
+      ->capture_default_str();
+  cmd->add_option("--tolerance", o->tolerance, "target certified bound (absolute), double only")
+      ->capture_default_str();
+  cmd->add_option("--states", o->states,
+                  "states to show (indices or names); default all (tables: first 20 if > 50)")
+      ->delimiter(',');
+  cmd->add_option("-o,--output", o->output, "write to this file (atomically) instead of stdout");
+  cmd->callback([&run, o] {
+    run = [o] {
+      if (o->what == "evaluate" && o->policy.empty())
+        throw InputError("--what evaluate needs --policy FILE");
+      if (o->what != "evaluate" && !o->policy.empty())
+        throw InputError("--policy is only used with --what evaluate");
+      if (!(o->tolerance > 0)) throw InputError("--tolerance: must be > 0");
+      const auto exact = read_model_file(o->model);
+      if (o->exact) return run_solve(exact, exact, *o);
+      const auto mdp = exact.convert<double>();
+      return run_solve(mdp, exact, *o);
+    };
+  });
+}
+
+}  // namespace qdecomp::cli
