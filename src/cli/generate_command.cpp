@@ -23,7 +23,9 @@ void add_generate_command(CLI::App& app, Runner& run) {
   cmd->add_option("--actions", o->actions, "number of actions A")->required();
   cmd->add_option("--successors", o->successors, "distinct next states per (s, a)")->required();
   cmd->add_option("--components", o->components, "number of reward components")->required();
-  cmd->add_option("--seed", o->seed, "root seed")->required();
+  cmd->add_option("--seed", o->seed, "root seed (0 .. 2^64-1)")
+      ->required()
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--gamma", *gamma, "discount in (0, 1], exact (e.g. 0.99 or 99/100)")
       ->capture_default_str();
   cmd->add_option("--terminals", o->terminal_states, "the last this many states are terminal")

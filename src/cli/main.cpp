@@ -16,6 +16,19 @@ int main(int argc, char** argv) {
   qdecomp::cli::add_validate_command(app, run);
   qdecomp::cli::add_solve_command(app, run);
   qdecomp::cli::add_generate_command(app, run);
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    std::string names;
+    for (const auto* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+      known = known || sub->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::cerr << "qdecomp: error: unknown command '" << argv[1] << "' (commands: " << names
+                << ")\n";
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,135 @@
+// The catalogue of bad inputs through the CLI: every malformed model and policy file of
+// tests/data/malformed (EXPECTED.tsv gives the line and message the reader must report) and a
+// list of bad invocations. Each must exit with status 2 and print exactly one line on stderr
+// naming what is wrong; none may crash (a signal gives exit code -1 here) or print values.
+#include <catch2/catch.hpp>
+
+#include <fstream>
+#include <vector>
+
+#include "support/run_cli.hpp"
+
+using qdecomp::testing::data_path;
+using qdecomp::testing::run_cli;
+
+namespace {
+
+struct Expected {
+  std::string file, line, message, model;
+};
+
+std::vector<Expected> read_manifest() {
+  std::ifstream in(data_path("malformed/EXPECTED.tsv"));
+  std::vector<Expected> out;
+  std::string l;
+  while (std::getline(in, l)) {
+    if (l.empty() || l[0] == '#') continue;
+    Expected e;
+    std::vector<std::string> f;
+    std::size_t start = 0;
+    for (;;) {
+      const auto tab = l.find('\t', start);
+      f.push_back(l.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
+      if (tab == std::string::npos) break;
+      start = tab + 1;
+    }
+    REQUIRE(f.size() >= 3);
+    e.file = f[0];
+    e.line = f[1];
+    e.message = f[2];
+    e.model = f.size() > 3 ? f[3] : "";
+    out.push_back(e);
+  }
+  return out;
+}
+
+std::size_t count_lines(const std::string& s) {
+  std::size_t n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("CLI: every malformed file of the catalogue exits 2 with its message", "[cli]") {
+  const auto manifest = read_manifest();
+  REQUIRE(manifest.size() >= 40);
+  for (const auto& e : manifest) {
+    const std::string file = data_path("malformed/" + e.file);
+    std::string args;
+    if (e.model.empty())
+      args = "validate '" + file + "'";
+    else
+      args =
+          "solve '" + data_path("models/" + e.model) + "' --what evaluate --policy '" + file + "'";
+    INFO("qdecomp " << args);
+    const auto r = run_cli(args);
+    CHECK(r.exit_code == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK_THAT(r.err, Catch::StartsWith("qdecomp: error: " + file + ":" + e.line + ": "));
+    CHECK_THAT(r.err, Catch::Contains(e.message));
+    CHECK(r.out.empty());
+  }
+}
+
+TEST_CASE("CLI: bad invocations exit 2 with a message naming the problem", "[cli]") {
+  const std::string model = "'" + data_path("models/chain_terminal.qdm") + "'";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"", "A subcommand is required"},
+      {"frobnicate", "frobnicate"},
+      {"validate", "MODEL is required"},
+      {"validate /nonexistent/model.qdm", "/nonexistent/model.qdm: cannot open"},
+      {"solve", "MODEL is required"},
+      {"solve " + model + " --what everything", "--what"},
+      {"solve " + model + " --format xml", "--format"},
+      {"solve " + model + " --method newton", "--method"},
+      {"solve " + model + " --what evaluate", "--what evaluate needs --policy FILE"},
+      {"solve " + model + " --policy x.qdp", "--policy is only used with --what evaluate"},
+      {"solve " + model + " --tolerance 0", "--tolerance: must be > 0"},
+      {"solve " + model + " --tolerance -1", "--tolerance"},
+      {"solve " + model + " --tolerance abc", "--tolerance"},
+      {"solve " + model + " --states nowhere", "--states: no state 'nowhere'"},
+      {"solve " + model + " --states 99", "--states: no state '99'"},
+      {"solve " + model + " --what evaluate --policy /nonexistent.qdp",
+       "/nonexistent.qdp: cannot open"},
+      {"solve " + model + " -o /nonexistent-dir/out.txt", "/nonexistent-dir/out.txt"},
+      {"generate", "A subcommand is required"},
+      {"generate random", "--states is required"},
+      {"generate random --states 0 --actions 2 --successors 1 --components 1 --seed 1", "states"},
+      {"generate random --states 5 --actions 0 --successors 1 --components 1 --seed 1", "actions"},
+      {"generate random --states 5 --actions 2 --successors 9 --components 1 --seed 1",
+       "successors"},
+      {"generate random --states 5 --actions 2 --successors 1 --components 0 --seed 1",
+       "components"},
+      {"generate random --states 5 --actions 2 --successors 1 --components 1 --seed -3", "--seed"},
+      {"generate random --states 5 --actions 2 --successors 1 --components 1 --seed 1 --gamma 1.5",
+       "gamma"},
+      {"generate random --states 5 --actions 2 --successors 1 --components 1 --seed 1 --gamma 0",
+       "gamma"},
+      {"generate random --states 5 --actions 2 --successors 1 --components 1 --seed 1 --gamma nan",
+       "--gamma"},
+      {"generate random --states 5 --actions 2 --successors 1 --components 1 --seed 1 --terminals "
+       "5",
+       "terminal"},
+      {"generate random --states x --actions 2 --successors 1 --components 1 --seed 1", "--states"},
+  };
+  for (const auto& [args, message] : cases) {
+    INFO("qdecomp " << args);
+    const auto r = run_cli(args);
+    CHECK(r.exit_code == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK_THAT(r.err, Catch::Contains(message));
+    CHECK(r.out.empty());
+  }
+}
+
+TEST_CASE("CLI: solve exit codes follow the certificates", "[cli]") {
+  // chain_terminal has gamma = 1 and a component (progress) whose own optimum is unbounded:
+  // its selfish solve reaches an improper policy, so `solve` reports it and exits 1.
+  const auto r = run_cli("solve '" + data_path("models/chain_terminal.qdm") + "' --what selfish");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.out, Catch::Contains("improper-policy"));
+  const auto ok = run_cli("solve '" + data_path("models/three_components.qdm") + "' --exact");
+  CHECK(ok.exit_code == 0);
+  CHECK(ok.err.empty());
+}
