@@ -1,5 +1,7 @@
 #include "solvers/components.hpp"
 
+#include "mdp/arbitrator.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -91,10 +93,9 @@ SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& m
   for (const auto& c : out.selfish) err += c.certificate.bound;
   for (int s = 0; s < S; ++s) {
     if (mdp.is_terminal(s)) continue;
-    int best = -1;
-    for (int a = 0; a < A; ++a)
-      if (mdp.is_available(s, a) && (best < 0 || out.selfish_sum(s, a) > out.selfish_sum(s, best)))
-        best = a;
+    std::vector<const Scalar*> rows;
+    for (const auto& c : out.selfish) rows.push_back(&c.q[static_cast<std::size_t>(s) * A]);
+    const int best = arbitrate<Scalar>(rows, mdp.available_actions(s));
     const Scalar top = out.selfish_sum(s, best);
     for (int a = 0; a < A; ++a) {
       if (!mdp.is_available(s, a)) continue;
