@@ -687,6 +687,7 @@ std::string model_text(const DecomposedMdp<Scalar>& m, const std::string& commen
   for (int s = 0; s < m.num_states(); ++s)
     for (int a = 0; a < m.num_actions(); ++a) {
       const auto p = m.pair(s, a);
+      if (m.row_end(p) == m.row_begin(p)) continue;  // no Rational per empty pair: S*A can be large
       Rational sum(0);
       for (auto e = m.row_begin(p); e < m.row_end(p); ++e) {
         const std::string pt = format_number(m.probability(e));
@@ -710,7 +711,7 @@ std::string model_text(const DecomposedMdp<Scalar>& m, const std::string& commen
         o += "\n";
       }
       if constexpr (std::is_same_v<Scalar, double>) {
-        if (m.row_end(p) > m.row_begin(p) && sum != 1)
+        if (sum != 1)
           throw InputError(
               "write_model: transition " + pair_name(s, a) +
               ": the probabilities, written as shortest decimals, sum to " +

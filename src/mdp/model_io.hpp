@@ -17,11 +17,13 @@
 namespace qdecomp {
 
 /// Limits enforced by the reader before anything proportional to a declared size is allocated.
+/// Pairs of terminal states cost no line in a file but 9 bytes each in the model, so the pair
+/// limit bounds what a short file can make the reader allocate (about 150 MB).
 struct ModelFileLimits {
-  static constexpr long long max_states = 1LL << 27;
-  static constexpr long long max_actions = 1LL << 16;
+  static constexpr long long max_states = 1LL << 24;
+  static constexpr long long max_actions = 4096;  // the builder checks names pairwise
   static constexpr long long max_components = 4096;
-  static constexpr long long max_pairs = 1LL << 27;  ///< states * actions
+  static constexpr long long max_pairs = 1LL << 24;  ///< states * actions
 };
 
 /// Reads a model file. `source_name` is used as the SOURCE in messages.
