@@ -14,10 +14,12 @@
 #include <iostream>
 
 #include "analytic/dollars_euros.hpp"
+#include "analytic/dollars_euros_paper.hpp"
 #include "proofs/dollars_euros_proof_util.hpp"
 
 using namespace qdecomp::proofs;
 namespace de = qdecomp::analytic::dollars_euros;
+namespace paper = qdecomp::analytic::dollars_euros::paper;
 using de::Action;
 using de::Component;
 using GiNaC::ex;
@@ -91,6 +93,11 @@ int main() {
   };
   auto Qstar = [&](Action a) { return de::optimal_q(P, a); };
   const Action L = Action::Left, U = Action::Up, R = Action::Right, N = Action::NoOp;
+  // the paper's printed final lines, transcribed once in analytic/dollars_euros_paper.hpp
+  auto Pd = [&](Action a) { return paper::selfish_q<ex>(Component::Dollars, a, e, g); };
+  auto Pe = [&](Action a) { return paper::selfish_q<ex>(Component::Euros, a, e, g); };
+  auto Ps = [&](Action a) { return paper::selfish_sum<ex>(a, e, g).value(); };
+  auto Pstar = [&](Component j, Action a) { return paper::optimal_q<ex>(j, a, e, g); };
 
   // ------------------------------------------------------------------ Section 3.1.2
   std::cout << "\n=== Section 3.1.2 (local Q learning in the dollars-and-euros world) ===\n";
@@ -104,21 +111,19 @@ int main() {
     claim("3.1.2-a", "Q~_d(s0,Left) = (1-eps) sum_{k>=0} eps^k gamma^k", ok, true,
           "Q~_d(Left) - (first 8 terms) == (1-eps)(eps gamma)^8/(1-eps gamma) -> 0");
   }
-  formula("3.1.2-b", "          = (1-eps)/(1-gamma eps)", (1 - e) / (1 - g * e), Qd(L), true);
+  formula("3.1.2-b", "          = (1-eps)/(1-gamma eps)", Pd(L), Qd(L), true);
   formula("3.1.2-c", "Q~_d(s0,NoOp) = gamma Q~_d(s0,Left)", g * Qd(L), Qd(N), true);
-  formula("3.1.2-d", "          = (1-eps) gamma/(1-eps gamma)", (1 - e) * g / (1 - e * g), Qd(N),
-          true);
+  formula("3.1.2-d", "          = (1-eps) gamma/(1-eps gamma)", Pd(N), Qd(N), true);
   formula("3.1.2-e", "Q~_d(s0,Right) = eps gamma Q~_d(s0,Left)", e * g * Qd(L), Qd(R), true);
-  formula("3.1.2-f", "          = gamma eps (1-eps)/(1-eps gamma)", g * e * (1 - e) / (1 - e * g),
-          Qd(R), true);
+  formula("3.1.2-f", "          = gamma eps (1-eps)/(1-eps gamma)", Pd(R), Qd(R), true);
   formula("3.1.2-g", "Q~_d(s0,Up) = 0.6(1-eps) + gamma eps Q~_d(s0,Left)",
           six * (1 - e) + g * e * Qd(L), Qd(U), true);
   {
-    const ex printed = (1 - e) * (six + g * e * (1 - e) / (1 - e * g));
+    const ex printed = Pd(U);
     formula("3.1.2-h", "          = (1-eps)(0.6 + gamma eps (1-eps)/(1-eps gamma))", printed, Qd(U),
             false);
     formula("3.1.2-h'", "          (same line vs the printed previous line 3.1.2-g)", printed,
-            six * (1 - e) + g * e * (1 - e) / (1 - e * g), false, "previous line");
+            six * (1 - e) + g * e * Pd(L), false, "previous line");
   }
   {
     std::string why;
@@ -138,16 +143,15 @@ int main() {
     const ex printed_l = ((1 - e) + e) / (1 - e * g);
     formula("3.1.2-l", "          = ((1-eps) + eps)/(1 - eps gamma)", printed_l, Qs(L), false);
     // the paper's own printed values: Q~_d(Left) = (1-eps)/(1-eps g), Q~_e(Left) = Q~_d(Right)
-    const ex paper_sum = (1 - e) / (1 - e * g) + g * e * (1 - e) / (1 - e * g);
+    const ex paper_sum = Pd(L) + Pe(L);
     formula("3.1.2-l'", "          (same line vs the sum of the paper's printed values)", printed_l,
             paper_sum, false, "printed sum");
-    formula("3.1.2-m", "          = 1/(1 - eps gamma)", 1 / (1 - e * g), Qs(L), false);
-    formula("3.1.2-m'", "          (same line vs the printed previous line 3.1.2-l)",
-            1 / (1 - e * g), printed_l, true, "previous line");
+    formula("3.1.2-m", "          = 1/(1 - eps gamma)", Ps(L), Qs(L), false);
+    formula("3.1.2-m'", "          (same line vs the printed previous line 3.1.2-l)", Ps(L),
+            printed_l, true, "previous line");
   }
   formula("3.1.2-n", "          = Q~(s0,Right)", Qs(R), Qs(L), true);
-  formula("3.1.2-o", "Q~(s0,NoOp) = 2(1-eps) gamma/(1-eps gamma)", 2 * (1 - e) * g / (1 - e * g),
-          Qs(N), true);
+  formula("3.1.2-o", "Q~(s0,NoOp) = 2(1-eps) gamma/(1-eps gamma)", Ps(N), Qs(N), true);
   {
     std::string why;
     const bool up_beats_left = nonneg(Qs(U) - Qs(L), &why);
@@ -164,7 +168,7 @@ int main() {
     const ex e0 = 0, g0 = ex(11) / 20;
     const auto set0 = de::selfish_action_set(at(e0, g0));
     claim("3.1.2-q", "gamma > 0.5 => the selfish arbitrator prefers NoOp (for all eps)",
-          set0 == de::ActionSet{1u << 3}, false,
+          !paper::states_selfish_noop(g0) || set0 == de::ActionSet{1u << 3}, false,
           "counterexample eps=0, gamma=11/20: selfish argmax " + set0.str() +
               " (Q~(Up) = 6/5 > Q~(NoOp) = 11/10); exact region: gamma > 3/(5-2eps)");
     // weaker reading: only against Left/Right, as printed
@@ -176,7 +180,7 @@ int main() {
               " < Q~(Left) = " + show(de::selfish_sum(p1, L)) +
               "; NoOp beats Left iff gamma > 1/(2-eps)");
     // even with the paper's own (wrong) values, NoOp > Left iff 2(1-eps)gamma > 1
-    const ex lhs = 2 * (1 - e1) * g1 / (1 - e1 * g1), rhs = 1 / (1 - e1 * g1);
+    const ex lhs = paper::selfish_sum_noop(e1, g1), rhs = paper::selfish_sum_left_right(e1, g1);
     claim("3.1.2-q''", "gamma > 0.5 => printed Q~(NoOp) > printed Q~(Left) (paper's own values)",
           GiNaC::ex_to<GiNaC::numeric>((lhs - rhs).normal()).is_positive(), false,
           "eps=1/2, gamma=3/5: printed NoOp " + show(lhs.normal()) + " < printed Left " +
@@ -191,15 +195,16 @@ int main() {
   std::cout << "\n=== Section 3.2.2 (local Sarsa; Q*_j = Q_j^{pi*}, pi*(s0) = Up) ===\n";
   formula("3.2.2-a", "Q*_d(s0,Left) = Q*_e(s0,Right)", Se(R), Sd(L), true);
   formula("3.2.2-b", "          = (1-eps) + 0.6 gamma eps (1-eps)/(1-gamma eps)",
-          (1 - e) + six * g * e * (1 - e) / (1 - g * e), Sd(L), true);
+          Pstar(Component::Dollars, L), Sd(L), true);
   formula("3.2.2-c", "Q*_d(s0,Right) = Q*_e(s0,Left)", Se(L), Sd(R), true);
   formula("3.2.2-d", "          = 0.6 gamma eps (1-eps)/(1-gamma eps)",
-          six * g * e * (1 - e) / (1 - g * e), Sd(R), true);
+          Pstar(Component::Dollars, R), Sd(R), true);
   formula("3.2.2-e", "Q*_d(s0,Up) = Q*_e(s0,Up)", Se(U), Sd(U), true);
-  formula("3.2.2-f", "          = 0.6 eps/(1-gamma eps)", six * e / (1 - g * e), Sd(U), false);
+  formula("3.2.2-f", "          = 0.6 eps/(1-gamma eps)", Pstar(Component::Dollars, U), Sd(U),
+          false);
   formula("3.2.2-g", "Q*_d(s0,NoOp) = Q*_e(s0,NoOp)", Se(N), Sd(N), true);
   formula("3.2.2-h", "          = 0.6 gamma eps (1-eps)/(1-gamma eps)",
-          six * g * e * (1 - e) / (1 - g * e), Sd(N), false);
+          Pstar(Component::Dollars, N), Sd(N), false);
   {
     bool ok = true;
     for (Action a : {L, R, N}) ok = nonneg(Qstar(U) - Qstar(a)) && ok;
@@ -212,9 +217,8 @@ int main() {
           "actions tie, argmax " +
               set1.str());
     // "easily shown from these values": with the printed Q*_j values
-    const ex pUp = 2 * six * e / (1 - g * e);
-    const ex pLeft =
-        (1 - e) + six * g * e * (1 - e) / (1 - g * e) + six * g * e * (1 - e) / (1 - g * e);
+    const ex pUp = Pstar(Component::Dollars, U) + Pstar(Component::Euros, U);
+    const ex pLeft = Pstar(Component::Dollars, L) + Pstar(Component::Euros, L);
     const ex d0 = (pUp - pLeft).subs(e == 0).normal();
     claim("3.2.2-j", "... easily shown from these (printed) values",
           !GiNaC::ex_to<GiNaC::numeric>(d0).is_negative(), false,
