@@ -5,6 +5,7 @@
 ///   0  every requested value was computed with its stated accuracy
 ///   1  computed, but some result is not converged / improper / too large (see its certificate)
 ///   2  bad input: arguments, model or policy file (one line on stderr naming file, line, field)
+///   3  internal error (a bug: e.g. closed form != exact solver), or a missing tool (gnuplot)
 #include <CLI/CLI.hpp>
 
 #include <functional>
@@ -16,5 +17,8 @@ using Runner = std::function<int()>;
 void add_validate_command(CLI::App& app, Runner& run);
 void add_solve_command(CLI::App& app, Runner& run);
 void add_generate_command(CLI::App& app, Runner& run);
+void add_table_command(CLI::App& app, Runner& run);      // dollars_euros_command.cpp
+void add_map_command(CLI::App& app, Runner& run);        // dollars_euros_command.cpp
+void add_reproduce_command(CLI::App& app, Runner& run);  // reproduce_command.cpp
 
 }  // namespace qdecomp::cli

@@ -1,0 +1,193 @@
+// qdecomp table dollars-euros / qdecomp map dollars-euros (docs/cli.md).
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "cli/commands.hpp"
+#include "cli/output.hpp"
+#include "experiments/dollars_euros_map.hpp"
+#include "experiments/dollars_euros_table.hpp"
+#include "experiments/gnuplot.hpp"
+#include "mdp/atomic_file.hpp"
+#include "mdp/error.hpp"
+#include "worlds/dollars_euros.hpp"
+
+namespace qdecomp::cli {
+namespace {
+
+namespace ex = qdecomp::experiments;
+
+/// The world's parameters as typed on the command line (parsed exactly later).
+struct WorldArgs {
+  std::string epsilon = format_rational(DollarsEurosOptions{}.epsilon);
+  std::string gamma = format_rational(DollarsEurosOptions{}.gamma);
+  std::string left_dollars = format_rational(DollarsEurosOptions{}.left_dollars);
+  std::string up_dollars = format_rational(DollarsEurosOptions{}.up_dollars);
+  std::string up_euros = format_rational(DollarsEurosOptions{}.up_euros);
+  std::string right_euros = format_rational(DollarsEurosOptions{}.right_euros);
+};
+
+Rational parse_exact(const std::string& option, const std::string& text) {
+  std::string why;
+  auto q = parse_rational(text, &why);
+  if (!q)
+    throw InputError(option + ": '" + text + "' is not an exact number (" + why +
+                     "); write e.g. 1/10 or 0.1");
+  q->canonicalize();
+  return *q;
+}
+
+std::string shown(const std::string& text, const Rational& q) {
+  const std::string f = format_rational(q);
+  return f == text ? f : "'" + text + "' = " + f;
+}
+
+void add_reward_options(CLI::App* cmd, WorldArgs& w) {
+  cmd->add_option("--left-dollars", w.left_dollars, "dollars paid by Left (paper: 1), >= 0")
+      ->capture_default_str();
+  cmd->add_option("--up-dollars", w.up_dollars, "dollars paid by Up (paper: 0.6 = 3/5), >= 0")
+      ->capture_default_str();
+  cmd->add_option("--up-euros", w.up_euros, "euros paid by Up (paper: 0.6 = 3/5), >= 0")
+      ->capture_default_str();
+  cmd->add_option("--right-euros", w.right_euros, "euros paid by Right (paper: 1), >= 0")
+      ->capture_default_str();
+}
+
+/// Parses and validates, naming the option: epsilon in [0, 1], gamma in (0, 1), rewards >= 0.
+DollarsEurosOptions world_options(const WorldArgs& w, bool with_point) {
+  DollarsEurosOptions o;
+  if (with_point) {
+    o.epsilon = parse_exact("--epsilon", w.epsilon);
+    if (!(o.epsilon >= 0 && o.epsilon <= 1))
+      throw InputError("--epsilon: must be in [0, 1], got " + shown(w.epsilon, o.epsilon));
+    o.gamma = parse_exact("--gamma", w.gamma);
+    if (!(o.gamma > 0 && o.gamma < 1))
+      throw InputError("--gamma: must be in (0, 1) (0 and 1 excluded), got " +
+                       shown(w.gamma, o.gamma));
+  }
+  const std::pair<const char*, std::pair<const std::string*, Rational*>> rewards[] = {
+      {"--left-dollars", {&w.left_dollars, &o.left_dollars}},
+      {"--up-dollars", {&w.up_dollars, &o.up_dollars}},
+      {"--up-euros", {&w.up_euros, &o.up_euros}},
+      {"--right-euros", {&w.right_euros, &o.right_euros}}};
+  for (const auto& [name, ref] : rewards) {
+    *ref.second = parse_exact(name, *ref.first);
+    if (!(*ref.second >= 0))
+      throw InputError(std::string(name) + ": must be >= 0, got " + shown(*ref.first, *ref.second));
+  }
+  o.validate();
+  return o;
+}
+
+/// A missing or failing external tool (gnuplot) is reported as such, exit code 3.
+int run_guarded_tool(const std::function<int()>& f) {
+  try {
+    return f();
+  } catch (const experiments::ToolError& e) {
+    std::cerr << "qdecomp: error: " << e.what() << "\n";
+    return 3;
+  }
+}
+
+int report_internal(const std::vector<std::string>& errors) {
+  std::cerr << "qdecomp: internal error: the closed forms and the solvers disagree ("
+            << errors.size() << " problems); this is a bug, please report it:\n";
+  for (const auto& e : errors) std::cerr << "  " << e << "\n";
+  return 3;
+}
+
+}  // namespace
+
+void add_table_command(CLI::App& app, Runner& run) {
+  auto* table = app.add_subcommand("table", "Tables of the paper's worlds: printed vs exact");
+  table->require_subcommand(1);
+  auto w = std::make_shared<WorldArgs>();
+  auto format = std::make_shared<std::string>("md");
+  auto output = std::make_shared<std::string>();
+  auto* cmd = table->add_subcommand(
+      "dollars-euros",
+      "Q~_j, Q~, Q*_j, Q*, V*, pi*, pi~, V^pi~ and the loss at one (epsilon, gamma): the paper's "
+      "printed formula, the closed form, the exact rational solver and the certified double "
+      "solver, with a discrepancy flag");
+  cmd->add_option("--epsilon", w->epsilon, "failure probability in [0, 1], exact (1/10 or 0.1)")
+      ->capture_default_str();
+  cmd->add_option("--gamma", w->gamma, "discount in (0, 1), exact (9/10 or 0.9)")
+      ->capture_default_str();
+  add_reward_options(cmd, *w);
+  cmd->add_option("--format", *format, "md (Markdown) | csv | json")
+      ->check(CLI::IsMember({"md", "csv", "json"}))
+      ->capture_default_str();
+  cmd->add_option("-o,--output", *output, "write to this file (atomically) instead of stdout");
+  cmd->callback([&run, w, format, output] {
+    run = [w, format, output] {
+      const DollarsEurosOptions o = world_options(*w, true);
+      const ex::DeTable t = ex::dollars_euros_table(o);
+      std::string text;
+      if (*format == "csv")
+        text = ex::render_csv(t);
+      else if (*format == "json")
+        text = ex::render_json(t);
+      else
+        text = ex::render_markdown(t);
+      emit(*output, text);
+      if (!t.internal_errors.empty()) return report_internal(t.internal_errors);
+      return t.all_converged ? 0 : 1;
+    };
+  });
+}
+
+void add_map_command(CLI::App& app, Runner& run) {
+  auto* map = app.add_subcommand("map", "Maps over a parameter plane");
+  map->require_subcommand(1);
+  auto w = std::make_shared<WorldArgs>();
+  auto mo = std::make_shared<ex::DeMapOptions>();
+  auto dir = std::make_shared<std::string>(".");
+  auto no_figure = std::make_shared<bool>(false);
+  auto* cmd = map->add_subcommand(
+      "dollars-euros",
+      "pi~(s0) (NoOp / Up / Left-Right tie / other) on an N x N exact grid of (epsilon, gamma), "
+      "with the paper's boundary gamma = 0.5 and the exact one; writes map.csv, map.png, "
+      "map.svg");
+  cmd->add_option("--resolution", mo->resolution,
+                  "N: grid epsilon = i/(N-1), i = 0..N-1, gamma = k/(N+1), k = 1..N")
+      ->capture_default_str();
+  cmd->add_option("--output-dir", *dir, "directory for map.csv, map.png, map.svg (created)")
+      ->capture_default_str();
+  cmd->add_flag("--no-figure", *no_figure, "write map.csv only (no gnuplot needed)");
+  add_reward_options(cmd, *w);
+  cmd->callback([&run, w, mo, dir, no_figure] {
+    run = [w, mo, dir, no_figure] {
+      return run_guarded_tool([&] {
+        mo->world = world_options(*w, false);
+        mo->validate();
+        if (!*no_figure) ex::find_gnuplot();  // fail before computing if gnuplot is missing
+        const ex::DeMap m = ex::dollars_euros_map(*mo);
+        namespace fs = std::filesystem;
+        std::error_code ec;
+        fs::create_directories(*dir, ec);
+        if (ec) throw InputError("--output-dir: cannot create " + *dir + ": " + ec.message());
+        const fs::path d(*dir);
+        write_file_atomically((d / "map.csv").string(), ex::map_csv(m));
+        std::cout << fmt::format(
+            "map {}x{}: NoOp {}, Up {}, Left-Right tie {}, other {}; {} points re-solved with "
+            "the exact solver; paper's gamma > 0.5 wrong at {} points\n",
+            mo->resolution, mo->resolution, m.counts[0], m.counts[1], m.counts[2], m.counts[3],
+            m.solver_checked, m.paper_wrong);
+        std::cout << "wrote " << (d / "map.csv").string() << "\n";
+        if (!m.internal_errors.empty()) return report_internal(m.internal_errors);
+        if (!*no_figure) {
+          const ex::MapFigure fig = ex::plot_map(m);
+          write_file_atomically((d / "map.png").string(), fig.png);
+          write_file_atomically((d / "map.svg").string(), fig.svg);
+          std::cout << "wrote " << (d / "map.png").string() << ", " << (d / "map.svg").string()
+                    << "\n";
+        }
+        return 0;
+      });
+    };
+  });
+}
+
+}  // namespace qdecomp::cli

@@ -1,0 +1,228 @@
+#include "experiments/dollars_euros_map.hpp"
+
+#include <fmt/format.h>
+
+#include <sstream>
+
+#include "analytic/dollars_euros_paper.hpp"
+#include "experiments/dollars_euros_table.hpp"
+#include "experiments/format.hpp"
+#include "experiments/gnuplot.hpp"
+#include "mdp/error.hpp"
+#include "solvers/components.hpp"
+
+namespace qdecomp::experiments {
+namespace {
+
+namespace de = analytic::dollars_euros;
+using de::Action;
+
+de::ActionSet set_of(std::initializer_list<Action> actions) {
+  de::ActionSet s;
+  for (Action a : actions) s.insert(a);
+  return s;
+}
+
+SelfishClass classify(const de::ActionSet& s) {
+  if (s == set_of({Action::NoOp})) return SelfishClass::noop;
+  if (s == set_of({Action::Up})) return SelfishClass::up;
+  if (s == set_of({Action::Left, Action::Right})) return SelfishClass::left_right_tie;
+  return SelfishClass::other;
+}
+
+de::DollarsEurosParams<Rational> params(const DollarsEurosOptions& w, const Rational& eps,
+                                        const Rational& gamma) {
+  de::DollarsEurosParams<Rational> p{eps, gamma};
+  p.left_dollars = w.left_dollars;
+  p.up_dollars = w.up_dollars;
+  p.up_euros = w.up_euros;
+  p.right_euros = w.right_euros;
+  return p;
+}
+
+}  // namespace
+
+const char* class_name(SelfishClass c) {
+  switch (c) {
+    case SelfishClass::noop:
+      return "NoOp";
+    case SelfishClass::up:
+      return "Up";
+    case SelfishClass::left_right_tie:
+      return "Left-Right tie";
+    case SelfishClass::other:
+      return "other";
+  }
+  return "?";
+}
+
+void DeMapOptions::validate() const {
+  if (resolution < 2 || resolution > 2001)
+    throw InputError("--resolution: must be in [2, 2001], got " + std::to_string(resolution));
+  if (cross_check_stride < 0)
+    throw InputError("cross_check_stride: must be >= 0, got " + std::to_string(cross_check_stride));
+  DollarsEurosOptions w = world;
+  w.epsilon = Rational(1, 2);
+  w.gamma = Rational(1, 2);
+  w.validate();
+}
+
+DeMap dollars_euros_map(const DeMapOptions& options) {
+  options.validate();
+  DeMap m;
+  m.options = options;
+  const DollarsEurosOptions d;
+  const auto& w = options.world;
+  m.paper_rewards = w.left_dollars == d.left_dollars && w.up_dollars == d.up_dollars &&
+                    w.up_euros == d.up_euros && w.right_euros == d.right_euros;
+  const int N = options.resolution;
+  const int stride =
+      options.cross_check_stride > 0 ? options.cross_check_stride : std::max(1, N / 20);
+  m.points.reserve(static_cast<std::size_t>(N) * N);
+  for (int k = 1; k <= N; ++k)
+    for (int i = 0; i < N; ++i) {
+      DeMapPoint pt;
+      pt.i = i;
+      pt.k = k;
+      pt.epsilon = Rational(i, N - 1);
+      pt.epsilon.canonicalize();
+      pt.gamma = Rational(k, N + 1);
+      pt.gamma.canonicalize();
+      const auto p = params(w, pt.epsilon, pt.gamma);
+      pt.argmax = de::selfish_action_set(p);
+      pt.pi_tilde = pt.argmax.first();
+      pt.cls = classify(pt.argmax);
+      ++m.counts[static_cast<int>(pt.cls)];
+      if (analytic::dollars_euros::paper::states_selfish_noop(pt.gamma) &&
+          pt.cls != SelfishClass::noop)
+        ++m.paper_wrong;
+      // the closed-form region predicate must agree with the argmax classification
+      if (de::in_noop_region(p) != (pt.cls == SelfishClass::noop))
+        m.internal_errors.push_back(fmt::format(
+            "eps={}, gamma={}: in_noop_region = {} but the closed-form argmax is {}",
+            exact_text(pt.epsilon), exact_text(pt.gamma), de::in_noop_region(p), pt.argmax.str()));
+      const bool check = pt.argmax.size() > 1 || ((i % stride == 0) && (k % stride == 0));
+      if (check) {
+        DollarsEurosOptions o = w;
+        o.epsilon = pt.epsilon;
+        o.gamma = pt.gamma;
+        const auto r = selfish_components(dollars_euros_mdp(o));
+        pt.solver_checked = true;
+        ++m.solver_checked;
+        if (r.certificate.status != SolveStatus::converged ||
+            r.certificate.accuracy != Accuracy::exact || r.policy.empty()) {
+          m.internal_errors.push_back(fmt::format("eps={}, gamma={}: exact solver: {}",
+                                                  exact_text(pt.epsilon), exact_text(pt.gamma),
+                                                  certificate_line(r.certificate)));
+        } else {
+          de::ActionSet s;
+          for (int a : r.tied[kDollarsEurosS0]) s.insert(static_cast<Action>(a));
+          if (s != pt.argmax || r.policy[kDollarsEurosS0] != static_cast<int>(pt.pi_tilde))
+            m.internal_errors.push_back(fmt::format(
+                "eps={}, gamma={}: closed form argmax {} != exact solver {}",
+                exact_text(pt.epsilon), exact_text(pt.gamma), pt.argmax.str(), s.str()));
+        }
+      }
+      m.points.push_back(std::move(pt));
+    }
+  return m;
+}
+
+std::string map_csv(const DeMap& m) {
+  std::ostringstream os;
+  os << csv_row({"epsilon", "gamma", "epsilon_decimal", "gamma_decimal", "class", "class_code",
+                 "selfish_argmax", "pi_tilde", "paper_states_noop", "exact_boundary_gamma",
+                 "solver_checked"});
+  const auto& w = m.options.world;
+  for (const auto& pt : m.points) {
+    const auto p = params(w, pt.epsilon, pt.gamma);
+    // boundary g(eps) is defined when its denominator is positive (paper's rewards: always)
+    std::string boundary;
+    const Rational M = de::best_component_reward(p, de::Component::Dollars) +
+                       de::best_component_reward(p, de::Component::Euros);
+    const Rational r = de::best_move_reward(p);
+    if ((1 - pt.epsilon) * M + pt.epsilon * r > 0)
+      boundary = exact_text(de::noop_boundary_gamma(p));
+    os << csv_row({exact_text(pt.epsilon), exact_text(pt.gamma),
+                   ScalarTraits<double>::format(to_double_nearest(pt.epsilon)),
+                   ScalarTraits<double>::format(to_double_nearest(pt.gamma)), class_name(pt.cls),
+                   std::to_string(static_cast<int>(pt.cls)), pt.argmax.str(),
+                   de::action_name(pt.pi_tilde),
+                   analytic::dollars_euros::paper::states_selfish_noop(pt.gamma) ? "1" : "0",
+                   boundary, pt.solver_checked ? "1" : "0"});
+  }
+  return os.str();
+}
+
+std::string dollars_euros_map_command(const DeMapOptions& o, const std::string& output_dir) {
+  std::string c = "build/qdecomp map dollars-euros --resolution " + std::to_string(o.resolution);
+  const DollarsEurosOptions d;
+  const auto& w = o.world;
+  if (w.left_dollars != d.left_dollars) c += " --left-dollars " + exact_text(w.left_dollars);
+  if (w.up_dollars != d.up_dollars) c += " --up-dollars " + exact_text(w.up_dollars);
+  if (w.up_euros != d.up_euros) c += " --up-euros " + exact_text(w.up_euros);
+  if (w.right_euros != d.right_euros) c += " --right-euros " + exact_text(w.right_euros);
+  if (!output_dir.empty()) c += " --output-dir " + output_dir;
+  return c;
+}
+
+MapFigure plot_map(const DeMap& m) {
+  const int N = m.options.resolution;
+  // gnuplot data: x y code, one scan line per gamma, blank line between scans
+  std::ostringstream data;
+  int last_k = -1;
+  for (const auto& pt : m.points) {
+    if (last_k != -1 && pt.k != last_k) data << "\n";
+    last_k = pt.k;
+    data << ScalarTraits<double>::format(to_double_nearest(pt.epsilon)) << ' '
+         << ScalarTraits<double>::format(to_double_nearest(pt.gamma)) << ' '
+         << static_cast<int>(pt.cls) << '\n';
+  }
+  // exact boundary g(eps) = r_max / ((1-eps) M + eps r_max), coefficients from the closed forms
+  const auto p = params(m.options.world, Rational(0), Rational(1, 2));
+  const Rational M = de::best_component_reward(p, de::Component::Dollars) +
+                     de::best_component_reward(p, de::Component::Euros);
+  const Rational r = de::best_move_reward(p);
+  const std::string Ms = ScalarTraits<double>::format(to_double_nearest(M));
+  const std::string rs = ScalarTraits<double>::format(to_double_nearest(r));
+  const std::string exact_title =
+      m.paper_rewards ? "exact boundary {/Symbol g} = 3/(5-2{/Symbol e})"
+                      : "exact boundary {/Symbol g} = r_{max}/((1-{/Symbol e})M + {/Symbol e} "
+                        "r_{max}), r_{max} = " +
+                            exact_text(r) + ", M = " + exact_text(M);
+  const double dx = 1.0 / (N - 1);
+  const std::string body = fmt::format(
+      R"GP(set datafile separator whitespace
+set xrange [{xlo}:{xhi}]
+set yrange [0:1]
+set xlabel "failure probability {{/Symbol e}}"
+set ylabel "discount factor {{/Symbol g}}"
+set title "Dollars and euros: selfish arbitrated action {{/Symbol p}}\\~(s_0) = argmax_a {{/Symbol S}}_j Q\\~_j(s_0, a)\n{N} x {N} exact rational grid ({{/Symbol e}} = i/{Nm1}, {{/Symbol g}} = k/{Np1}); qdecomp map dollars-euros --resolution {N}"
+set palette defined (0 "#f4a582", 1 "#92c5de", 2 "#fee08b", 3 "#4d4d4d")
+set palette maxcolors 4
+set cbrange [-0.5:3.5]
+set cbtics ("NoOp" 0, "Up" 1, "Left-Right tie" 2, "other (tie)" 3) scale 0
+set colorbox user origin graph 1.02, graph 0 size character 2, graph 1
+set rmargin 16
+set key at graph 0.98, graph 0.04 right bottom opaque box width 1 height 0.5 samplen 3
+set samples 1001
+set grid front lc rgb "#808080" lw 0.5 dt 3
+g(x) = {r} / ((1 - x) * {M} + x * {r})
+plot "map.dat" using 1:2:3 with image notitle, \
+     0.5 with lines dt (8,6) lw 3 lc rgb "#000000" title "paper: NoOp when {{/Symbol g}} > 0.5", \
+     (g(x) <= 1 ? g(x) : NaN) with lines lw 3 lc rgb "#7b3294" title "{exact_title}"
+)GP",
+      fmt::arg("xlo", -dx / 2), fmt::arg("xhi", 1 + dx / 2), fmt::arg("N", N),
+      fmt::arg("Nm1", N - 1), fmt::arg("Np1", N + 1), fmt::arg("r", rs), fmt::arg("M", Ms),
+      fmt::arg("exact_title", exact_title));
+  const std::string script =
+      "set terminal pngcairo size 1000,800 enhanced font \"DejaVu Sans,12\"\n"
+      "set output \"map.png\"\n" +
+      body +
+      "set terminal svg size 1000,800 enhanced font \"DejaVu Sans,12\" background rgb "
+      "\"white\"\nset output \"map.svg\"\nreplot\nunset output\n";
+  auto out = run_gnuplot(script, {{"map.dat", data.str()}}, {"map.png", "map.svg"});
+  return MapFigure{out["map.png"], out["map.svg"]};
+}
+
+}  // namespace qdecomp::experiments

@@ -1,0 +1,74 @@
+#pragma once
+/// \file
+/// The analytic-versus-exact table of the dollars-and-euros world at one (epsilon, gamma):
+/// for every (component, action) of Q~ (selfish, eq. 3) and Q* (optimal, eq. 1 and 4), and for
+/// V*, pi*(s0), pi~(s0), V^{pi~} and the loss, five columns:
+///   paper   the paper's printed formula (analytic/dollars_euros_paper.hpp), blank where the
+///           paper prints nothing (and everywhere when the rewards are not the paper's);
+///   closed  the closed form of analytic/dollars_euros.hpp in exact rationals;
+///   exact   the exact rational solver (optimal_components / selfish_components) on the
+///           DecomposedMdp<Rational> from dollars_euros_mdp();
+///   double  the double solver on the same model .convert<double>(), with its certified bound;
+///   flag    "DIFFERS" when paper != exact.
+/// Internal consistency (never expected to fail; checked on every run): closed == exact, the
+/// double value within its certified bound of the exact value, the exact argmax inside the
+/// double solver's tie set. A failure is reported in `internal_errors` (the CLI exits 3).
+///
+/// Bounds of sums. The solvers certify each component separately; for a sum of components
+/// (sum_j Q~_j, V^{pi~}) and for the loss (V* - V^{pi~}) this table adds the bounds of the
+/// terms plus the rounding of the double addition (|result| * 2^-52), which is sound.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mdp/rational.hpp"
+#include "solvers/certificate.hpp"
+#include "worlds/dollars_euros.hpp"
+
+namespace qdecomp::experiments {
+
+/// One row of the table. Numeric rows have `closed`, `exact`; policy rows (pi*, pi~) have the
+/// *_text fields instead (the chosen action and, if there is a tie, the tied set).
+struct DeTableRow {
+  std::string block;      ///< "selfish" (Q~) or "optimal" (Q*)
+  std::string quantity;   ///< "Q~_j", "Q~", "V^pi~_j", "V^pi~", "loss", "Q*_j", "Q*", "V*_j", ...
+  std::string component;  ///< "dollars", "euros", "sum" or "" (policy rows)
+  std::string action;     ///< "Left", "Up", "Right", "NoOp" or "" (state values)
+  bool is_policy = false;
+  std::optional<Rational> paper;  ///< numeric value of the printed formula, if printed
+  std::string paper_formula;      ///< the printed text (or statement), "" if nothing printed
+  std::string paper_text;         ///< policy rows: the paper's statement, e.g. "Up"
+  Rational closed, exact;
+  double value_double = 0, bound = 0;
+  bool double_comparable = true;  ///< false if the double solver chose another policy (ties)
+  std::string closed_text, exact_text, double_text;  ///< policy rows
+  bool paper_differs = false;  ///< the paper's value/statement disagrees with exact
+};
+
+struct DeTable {
+  DollarsEurosOptions options;
+  bool paper_rewards = true;  ///< the printed formulas apply (rewards are the paper's)
+  std::vector<DeTableRow> rows;
+  /// Certificates of the four solver runs (exact/double x optimal/selfish), labelled.
+  std::vector<std::pair<std::string, Certificate>> certificates;
+  bool all_converged = true;
+  std::vector<std::string> internal_errors;  ///< closed != exact etc.: must stay empty
+  int paper_differences() const;
+};
+
+/// Computes the table. Validates the options (InputError).
+DeTable dollars_euros_table(const DollarsEurosOptions& options);
+
+/// The command line that regenerates this table (`qdecomp table dollars-euros ...`).
+std::string dollars_euros_table_command(const DollarsEurosOptions& options,
+                                        const std::string& format = "",
+                                        const std::string& output = "");
+
+std::string render_markdown(const DeTable& t, int heading_level = 1);
+std::string render_csv(const DeTable& t);
+std::string render_json(const DeTable& t);
+
+/// "1/10" or "0" (canonical) -- the exact text used in command lines and tables.
+std::string exact_text(const Rational& x);
+
+}  // namespace qdecomp::experiments

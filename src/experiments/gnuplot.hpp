@@ -1,0 +1,30 @@
+#pragma once
+/// \file
+/// Running gnuplot (Debian package gnuplot-nox, installed by scripts/install-deps.sh) as a
+/// subprocess on a generated script, in a private temporary directory.
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace qdecomp::experiments {
+
+/// An external tool is missing or failed (not bad input, not a bug of ours).
+class ToolError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The gnuplot executable: $QDECOMP_GNUPLOT if set, else "gnuplot" found on PATH.
+/// Throws ToolError with installation advice if it cannot be found.
+std::string find_gnuplot();
+
+/// Writes `inputs` (file name -> content) into a fresh temporary directory, runs
+/// `gnuplot script.gp` there with `script` as script.gp, and returns the contents of the
+/// requested output files (names relative to that directory). The directory is removed.
+/// Throws ToolError (with gnuplot's stderr) if gnuplot fails or an output is missing.
+std::map<std::string, std::string> run_gnuplot(const std::string& script,
+                                               const std::map<std::string, std::string>& inputs,
+                                               const std::vector<std::string>& outputs);
+
+}  // namespace qdecomp::experiments

@@ -1,0 +1,111 @@
+#include "experiments/report.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "mdp/atomic_file.hpp"
+#include "mdp/error.hpp"
+
+namespace qdecomp::experiments {
+
+namespace fs = std::filesystem;
+
+void ReportContext::write(const std::string& relative, const std::string& content) {
+  const fs::path target = dir_ / relative;
+  std::error_code ec;
+  fs::create_directories(target.parent_path(), ec);
+  if (ec)
+    throw InputError(target.parent_path().string() + ": cannot create directory: " + ec.message());
+  write_file_atomically(target.string(), content);
+  files_.push_back(relative);
+}
+
+const std::vector<ReportPart>& report_parts() {
+  static const std::vector<ReportPart> parts = {
+      {"dollars-euros", dollars_euros_report_part},
+      // later issues: learners, racetrack, fishery go here, before the errata and claims
+      {"errata", errata_report_part},
+      {"claims", claims_report_part},
+  };
+  return parts;
+}
+
+std::optional<fs::path> default_source_dir() {
+  // this file is <root>/src/experiments/report.cpp
+  std::error_code ec;
+  const fs::path root = fs::path(__FILE__).parent_path().parent_path().parent_path();
+  if (root.is_absolute() && fs::exists(root / "docs" / "errata.md", ec)) return root;
+  return std::nullopt;
+}
+
+ReportResult write_report(const ReproduceOptions& options) {
+  if (options.output.empty()) throw InputError("--output: must not be empty");
+  const fs::path dir(options.output);
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InputError("--output: " + options.output + " exists and is not a directory");
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError("--output: cannot create " + options.output + ": " + ec.message());
+  std::optional<fs::path> src;
+  if (!options.source_dir.empty()) {
+    src = fs::path(options.source_dir);
+    if (!fs::exists(*src / "docs" / "errata.md", ec))
+      throw InputError("--source-dir: " + options.source_dir + " has no docs/errata.md");
+  } else {
+    src = default_source_dir();
+  }
+  ReportContext ctx(dir, options.quick, src);
+  ctx.output_arg = options.output;
+
+  ReportResult result;
+  std::vector<std::pair<std::string, ReportSection>> sections;
+  for (const auto& part : report_parts()) {
+    ReportSection s = part.run(ctx);
+    result.converged = result.converged && s.converged;
+    for (const auto& e : s.internal_errors) result.internal_errors.push_back(part.id + ": " + e);
+    sections.emplace_back(part.id, std::move(s));
+  }
+
+  std::ostringstream md;
+  md << "# qdecomp reproduction report\n\n"
+     << "Russell & Zimdars (2003), *Q-Decomposition for Reinforcement Learning Agents*: the "
+        "numbers of the paper recomputed exactly (rational arithmetic) and with certified "
+        "double solvers, checked against closed forms, with the paper's printed formulas "
+        "beside them.\n\n"
+     << "## What was run\n\n"
+     << "    build/qdecomp reproduce --output " << options.output
+     << (options.quick ? " --quick" : "") << "\n\n"
+     << "(`bash scripts/reproduce.sh` runs `build/qdecomp reproduce --output report`.) Mode: "
+     << (options.quick ? "quick (small grids)" : "full") << ". Parts:";
+  for (const auto& [id, s] : sections) md << " " << id;
+  md << ". Every number below names the command that regenerates it. No timestamps are "
+        "written: the same command writes the same files.\n\n"
+     << "Source documents (docs/errata.md, docs/claims.md): "
+     << (src ? "read from the source tree at run time"
+             : "not available; summaries generated "
+               "by the code are embedded instead")
+     << ".\n\n"
+     << "Overall: "
+     << (result.internal_errors.empty() ? "no internal inconsistency" : "INTERNAL ERRORS") << "; "
+     << (result.converged ? "every solver converged" : "SOME SOLVER DID NOT CONVERGE") << ".\n\n";
+  md << "## Contents\n\n";
+  for (const auto& [id, s] : sections) md << "- " << s.title << "\n";
+  md << "\n";
+  for (const auto& [id, s] : sections) {
+    md << "## " << s.title << "\n\n" << s.markdown;
+    if (!s.internal_errors.empty()) {
+      md << "\n**INTERNAL ERRORS**\n\n";
+      for (const auto& e : s.internal_errors) md << "- " << e << "\n";
+    }
+    md << "\n";
+  }
+  md << "## Files written\n\n";
+  for (const auto& f : ctx.files()) md << "- `" << f << "`\n";
+  md << "- `report.md` (this file, written last)\n";
+  ctx.write("report.md", md.str());
+  result.files = ctx.files();
+  return result;
+}
+
+}  // namespace qdecomp::experiments
