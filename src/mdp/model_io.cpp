@@ -1,5 +1,7 @@
 #include "mdp/model_io.hpp"
 
+#include "mdp/atomic_file.hpp"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -723,46 +725,6 @@ std::string model_text(const DecomposedMdp<Scalar>& m, const std::string& commen
   return o;
 }
 
-void write_atomic(const std::string& path, const std::string& content) {
-  namespace fs = std::filesystem;
-  fs::path p(path);
-  fs::path dir = p.parent_path();
-  if (dir.empty()) dir = ".";
-  std::string tmpl = (dir / ("." + p.filename().string() + ".tmp.XXXXXX")).string();
-  std::vector<char> buf(tmpl.begin(), tmpl.end());
-  buf.push_back('\0');
-  int fd = ::mkstemp(buf.data());
-  if (fd < 0) throw InputError(path + ": cannot create a temporary file: " + std::strerror(errno));
-  const std::string tmp(buf.data());
-  auto fail = [&](const char* what) {
-    const int err = errno;
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    throw InputError(path + ": " + what + ": " + std::strerror(err));
-  };
-  std::size_t done = 0;
-  while (done < content.size()) {
-    ssize_t w = ::write(fd, content.data() + done, content.size() - done);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      fail("write failed");
-    }
-    done += static_cast<std::size_t>(w);
-  }
-  if (::fchmod(fd, 0644) != 0) fail("chmod failed");
-  if (::fsync(fd) != 0) fail("fsync failed");
-  if (::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw InputError(path + ": close failed: " + std::strerror(err));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw InputError(path + ": rename failed: " + std::strerror(err));
-  }
-}
-
 // ---------------------------------------------------------------------------------------------
 // Policies
 
@@ -959,12 +921,12 @@ void write_model(std::ostream& out, const DecomposedMdp<double>& mdp, const std:
 
 void write_model_file(const std::string& path, const DecomposedMdp<Rational>& mdp,
                       const std::string& comment) {
-  write_atomic(path, model_text(mdp, comment));
+  write_file_atomically(path, model_text(mdp, comment));
 }
 
 void write_model_file(const std::string& path, const DecomposedMdp<double>& mdp,
                       const std::string& comment) {
-  write_atomic(path, model_text(mdp, comment));
+  write_file_atomically(path, model_text(mdp, comment));
 }
 
 Policy<Rational> read_policy(std::istream& in, const std::string& source_name,
@@ -992,7 +954,7 @@ void write_policy(std::ostream& out, const DecomposedMdp<double>& mdp,
 
 void write_policy_file(const std::string& path, const DecomposedMdp<Rational>& mdp,
                        const Policy<Rational>& policy) {
-  write_atomic(path, policy_text(mdp, policy));
+  write_file_atomically(path, policy_text(mdp, policy));
 }
 
 }  // namespace qdecomp
