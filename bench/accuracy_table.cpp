@@ -26,6 +26,24 @@ double true_error(const std::vector<double>& x, const std::vector<Rational>& exa
   return worst.get_d();
 }
 
+/// The same model with `shift` added to every reward of every component.
+DecomposedMdp<Rational> shifted(const DecomposedMdp<Rational>& m, const Rational& shift) {
+  DecomposedMdpBuilder<Rational> b(m.num_states(), m.num_actions(), m.component_names());
+  b.set_gamma(m.gamma()).set_name(m.name() + " shifted");
+  for (int s = 0; s < m.num_states(); ++s) {
+    if (m.is_terminal(s)) b.set_terminal(s);
+    for (int a = 0; a < m.num_actions(); ++a) {
+      const auto p = m.pair(s, a);
+      for (auto e = m.row_begin(p); e < m.row_end(p); ++e) {
+        std::vector<Rational> r;
+        for (int j = 0; j < m.num_components(); ++j) r.push_back(m.reward(e, j) + shift);
+        b.add_transition(s, a, m.next_state(e), m.probability(e), std::span<const Rational>(r));
+      }
+    }
+  }
+  return b.build();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -55,7 +73,10 @@ int main(int argc, char** argv) {
         o.terminal_states = c.terminals;
         o.gamma = c.gamma;
         o.seed = static_cast<std::uint64_t>(seed);
-        const auto exact_mdp = random_mdp(o);
+        // gamma = 1: shift every reward down by 101/100 so that all are negative and the
+        // stochastic-shortest-path assumption holds (improper policies cost infinity).
+        const auto exact_mdp =
+            c.gamma == 1 ? shifted(random_mdp(o), Rational(-101, 100)) : random_mdp(o);
         const auto mdp = exact_mdp.convert<double>();
         OptimalOptions opt;
         opt.method = method;
@@ -76,9 +97,9 @@ int main(int argc, char** argv) {
               qd.push_back(r.Q(s, a));
               qe.push_back(exact.Q(s, a));
             }
-        worst_error = std::max({worst_error, true_error(r.v, exact.v), true_error(qd, qe)});
-        if (worst_error > r.certificate.bound &&
-            r.certificate.accuracy == Accuracy::certified_bound) {
+        const double error = std::max(true_error(r.v, exact.v), true_error(qd, qe));
+        worst_error = std::max(worst_error, error);
+        if (error > r.certificate.bound && r.certificate.accuracy == Accuracy::certified_bound) {
           fmt::print(stderr, "CERTIFICATE VIOLATED: S={} seed={}\n", c.states, seed);
           return 1;
         }
