@@ -80,6 +80,41 @@ void q_from_v(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int col
   }
 }
 
+SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                             const double* in, double* out) {
+  const int S = mdp.num_states(), A = mdp.num_actions(), C = rc.columns;
+  const double gamma = mdp.gamma();
+  const std::int64_t* off = mdp.row_offsets().data();
+  const int* next = mdp.next_states().data();
+  const double* prob = mdp.probabilities().data();
+  const double* R = rc.expected.data() + column;
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  double dmin = inf, dmax = -inf, dabs = 0;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) {
+      out[s] = 0;
+      continue;
+    }
+    const std::int64_t p0 = static_cast<std::int64_t>(s) * A;
+    std::int64_t b = off[p0];
+    double best = -inf;
+    for (int a = 0; a < A; ++a) {
+      const std::int64_t e = off[p0 + a + 1];
+      if (b == e) continue;
+      double acc = 0;
+      for (std::int64_t i = b; i < e; ++i) acc += prob[i] * in[next[i]];
+      best = std::max(best, R[(p0 + a) * C] + gamma * acc);
+      b = e;
+    }
+    const double d = best - in[s];
+    dmin = std::min(dmin, d);
+    dmax = std::max(dmax, d);
+    dabs = std::max(dabs, std::abs(d));
+    out[s] = best;
+  }
+  return {dmin, dmax, dabs};
+}
+
 namespace {
 void finish(ResidualInterval& d, int S) {
   d.max_abs = 0;

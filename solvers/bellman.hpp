@@ -86,6 +86,19 @@ ResidualInterval optimal_residual(const DecomposedMdp<double>& mdp,
                                   const std::vector<long double>& q, const std::vector<double>& eq,
                                   const std::vector<double>& v);
 
+/// One value-iteration sweep of the optimality operator in double, the solvers' hot loop:
+///   out[s] = max_{a available} ( R(s,a) + gamma sum_{s'} P(s'|s,a) in[s'] ),  out = 0 at
+/// terminal states, with R = rc.expected[p * rc.columns + column]. `in` and `out` may be the
+/// same array (Gauss-Seidel: states are updated in increasing order and later states see the
+/// new values); otherwise Jacobi. Returns min, max and max |.| of out[s] - in[s] over
+/// non-terminal states (the old in[s] for Gauss-Seidel). No error bounds: this only drives the
+/// iteration; certification recomputes the residual with q_from_v / optimal_residual.
+struct SweepStats {
+  double dmin, dmax, dabs;
+};
+SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                             const double* in, double* out);
+
 /// Porteus shift interval [c_lo, c_hi] (gamma < 1), see file comment.
 struct Shift {
   long double lo, hi;

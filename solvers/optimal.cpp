@@ -73,35 +73,26 @@ std::vector<int> greedy_immediate(const DecomposedMdp<double>& mdp,
 long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::RewardColumns& rc,
                             std::vector<double>& v, ValueIterationScheme scheme, double target,
                             long max_sweeps) {
-  const int S = mdp.num_states(), A = mdp.num_actions();
+  const int S = mdp.num_states();
   const double gamma = mdp.gamma();
   const double g = detail::gamma_upper(gamma, mdp.representation_error());
   std::vector<double> next(S, 0.0);
   const bool gs = scheme == ValueIterationScheme::gauss_seidel;
+  // Without terminal states every row is stochastic, and MacQueen's extrapolation applies:
+  // V* lies in [TV + gamma/(1-gamma) min(TV - V), TV + gamma/(1-gamma) max(TV - V)], so the
+  // iteration continues from the midpoint. This only moves the iterate (by a constant): the
+  // certificate is computed a posteriori from the final V, whatever the iteration did. Without
+  // it the certified interval of a residual of one sign shrinks only like gamma^k.
+  bool stochastic = gamma < 1 && !gs;
+  for (int s = 0; s < S && stochastic; ++s) stochastic = !mdp.is_terminal(s);
   long sweeps = 0;
+  double dmin = 0, dmax = 0;
   while (sweeps < max_sweeps) {
-    double dmin = kInf, dmax = -kInf, dabs = 0;
-    std::vector<double>& out = gs ? v : next;
-    for (int s = 0; s < S; ++s) {
-      if (mdp.is_terminal(s)) {
-        out[s] = 0;
-        continue;
-      }
-      double best = -kInf;
-      for (int a = 0; a < A; ++a) {
-        const auto p = mdp.pair(s, a);
-        const auto b = mdp.row_begin(p), e = mdp.row_end(p);
-        if (b == e) continue;
-        double acc = 0;
-        for (auto i = b; i < e; ++i) acc += mdp.probability(i) * v[mdp.next_state(i)];
-        best = std::max(best, rc.expected[p] + gamma * acc);
-      }
-      const double d = best - v[s];
-      dmin = std::min(dmin, d);
-      dmax = std::max(dmax, d);
-      dabs = std::max(dabs, std::abs(d));
-      out[s] = best;
-    }
+    const detail::SweepStats st =
+        detail::bellman_max_sweep(mdp, rc, 0, v.data(), gs ? v.data() : next.data());
+    dmin = st.dmin;
+    dmax = st.dmax;
+    const double dabs = st.dabs;
     if (!gs) v.swap(next);
     ++sweeps;
     double estimate;
@@ -112,6 +103,10 @@ long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::Rewa
     else
       estimate = g / (1 - g) * (dmax - dmin) / 2;
     if (estimate <= target || dabs == 0) break;
+  }
+  if (stochastic && sweeps > 0 && std::isfinite(dmin) && std::isfinite(dmax)) {
+    const double shift = gamma / (1 - gamma) * (dmin + dmax) / 2;
+    for (double& x : v) x += shift;
   }
   return sweeps;
 }

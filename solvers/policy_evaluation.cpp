@@ -193,11 +193,17 @@ LuOutcome try_sparse_lu(const ChainRows& chain, double gamma, const std::vector<
 }
 
 /// One Jacobi (gauss_seidel = false) or Gauss-Seidel sweep of X <- B + gamma P X, all columns.
-/// Returns max |change| over entries.
+/// Returns max |change| over entries; dmin[c], dmax[c] receive the extremes of the signed
+/// change of column c.
 double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B, int C,
-             std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel) {
+             std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel, double* dmin,
+             double* dmax) {
   const int n = static_cast<int>(chain.offset.size()) - 1;
   double change = 0;
+  for (int c = 0; c < C; ++c) {
+    dmin[c] = kInf;
+    dmax[c] = -kInf;
+  }
   std::vector<double>& target = gauss_seidel ? X : scratch;
   if (!gauss_seidel) scratch.resize(X.size());
   long double acc[64];
@@ -211,7 +217,10 @@ double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B,
     for (int c = 0; c < C; ++c) {
       const std::size_t at = static_cast<std::size_t>(i) * C + c;
       const double nv = static_cast<double>(B[at] + gamma * acc[c]);
-      change = std::max(change, std::abs(nv - X[at]));
+      const double d = nv - X[at];
+      change = std::max(change, std::abs(d));
+      dmin[c] = std::min(dmin[c], d);
+      dmax[c] = std::max(dmax[c], d);
       target[at] = nv;
     }
   }
@@ -362,10 +371,28 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
     std::vector<double> scratch;
     long next_check = 8;
     double certified = kInf;
+    // Every row of the chain stochastic (no mass to terminal states): MacQueen's extrapolation
+    // V^pi in [TV + gamma/(1-gamma) min(TV - V), TV + gamma/(1-gamma) max(TV - V)] applies, and
+    // the iterate is moved to the midpoint before each certification. It only moves the
+    // iterate; the certificate is computed a posteriori from the result.
+    bool stochastic = !gs && gamma < 1;
+    for (int i = 0; i < n && stochastic; ++i) {
+      long double mass = 0;
+      for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) mass += chain.prob[e];
+      stochastic = std::abs(mass - 1.0L) <= 1e-12L;
+    }
+    double dmin[64], dmax[64];
     while (iterations < opt.max_iterations) {
-      const double change = sweep(chain, gamma, B, CT, X, scratch, gs);
+      const double change = sweep(chain, gamma, B, CT, X, scratch, gs, dmin, dmax);
       ++iterations;
       if (iterations >= next_check || change == 0) {
+        if (stochastic && change != 0) {
+          for (int c = 0; c < CT; ++c) {
+            if (!std::isfinite(dmin[c]) || !std::isfinite(dmax[c])) continue;
+            const double shift = gamma / (1 - gamma) * (dmin[c] + dmax[c]) / 2;
+            for (int i = 0; i < n; ++i) X[static_cast<std::size_t>(i) * CT + c] += shift;
+          }
+        }
         certified = certify(false);
         if (certified <= opt.tolerance || change == 0) break;
         next_check = iterations + std::max<long>(8, iterations / 4);

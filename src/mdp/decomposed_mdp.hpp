@@ -53,6 +53,12 @@ class DecomposedMdp {
   int next_state(Index e) const { return next_[e]; }
   const Scalar& probability(Index e) const { return probability_[e]; }
   const Scalar& reward(Index e, int j) const { return reward_[e * num_components() + j]; }
+  /// The CSR arrays themselves, for hot loops: row_offsets() has num_pairs() + 1 entries,
+  /// next_states() and probabilities() num_entries(), rewards() num_entries() * K (entry-major).
+  std::span<const Index> row_offsets() const { return row_offset_; }
+  std::span<const int> next_states() const { return next_; }
+  std::span<const Scalar> probabilities() const { return probability_; }
+  std::span<const Scalar> rewards() const { return reward_; }
 
   const std::string& name() const { return name_; }
   const std::vector<std::string>& component_names() const { return component_names_; }
@@ -117,13 +123,21 @@ class DecomposedMdpBuilder {
   DecomposedMdpBuilder& set_state_names(std::vector<std::string> names);
   DecomposedMdpBuilder& set_terminal(int s, bool terminal = true);
   DecomposedMdpBuilder& set_unavailable(int s, int a);
+  /// Relative rounding of each probability, reward and gamma of this model with respect to an
+  /// exact model it approximates (e.g. 2^-53 when each number is the double nearest an exact
+  /// rational); 0 (the default) when the numbers given are the model. Solvers widen their
+  /// certificates by it, so that they cover the exact model. Must be in [0, 2^-20].
+  DecomposedMdpBuilder& set_representation_error(double relative_error);
   /// Adds P(next|s,a) = probability with reward vector r_j(s,a,next). `line` (> 0) is the
-  /// source line for messages.
-  DecomposedMdpBuilder& add_transition(int s, int a, int next, const Scalar& probability,
+  /// source line for messages. The probability is taken by value (pass an rvalue to move it
+  /// in); the rewards are copied, or moved from an rvalue vector.
+  DecomposedMdpBuilder& add_transition(int s, int a, int next, Scalar probability,
                                        std::span<const Scalar> rewards, int line = 0);
-  DecomposedMdpBuilder& add_transition(int s, int a, int next, const Scalar& probability,
+  DecomposedMdpBuilder& add_transition(int s, int a, int next, Scalar probability,
+                                       std::vector<Scalar>&& rewards, int line = 0);
+  DecomposedMdpBuilder& add_transition(int s, int a, int next, Scalar probability,
                                        std::initializer_list<Scalar> rewards, int line = 0) {
-    return add_transition(s, a, next, probability,
+    return add_transition(s, a, next, std::move(probability),
                           std::span<const Scalar>(rewards.begin(), rewards.size()), line);
   }
   /// Sizes of the model so far.
@@ -142,6 +156,11 @@ class DecomposedMdpBuilder {
     std::int64_t index;  // into pending probability/reward storage
   };
   std::string where(int s, int a, int line) const;
+  /// Validates indices, probability and rewards of a transition about to be added.
+  void check_transition(int s, int a, int next, const Scalar& probability,
+                        std::span<const Scalar> rewards, int line) const;
+  /// Records a transition whose probability and rewards were already appended to storage.
+  void push_pending(int s, int a, int next, int line);
   DecomposedMdp<Scalar> model_;
   std::vector<Pending> pending_;
   std::vector<Scalar> pending_probability_;

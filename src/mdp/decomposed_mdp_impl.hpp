@@ -136,8 +136,10 @@ std::string DecomposedMdpBuilder<Scalar>::where(int s, int a, int line) const {
 }
 
 template <class Scalar>
-DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(
-    int s, int a, int next, const Scalar& probability, std::span<const Scalar> rewards, int line) {
+void DecomposedMdpBuilder<Scalar>::check_transition(int s, int a, int next,
+                                                    const Scalar& probability,
+                                                    std::span<const Scalar> rewards,
+                                                    int line) const {
   const int S = model_.num_states_, A = model_.num_actions_, K = num_components();
   std::string prefix = line > 0 ? "line " + std::to_string(line) + ": " : std::string();
   if (s < 0 || s >= S)
@@ -165,16 +167,48 @@ DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(
       throw InputError(where(s, a, line) + " -> " + std::to_string(next) +
                        ": reward of component '" + model_.component_names_[j] +
                        "' is not finite (" + detail::show(rewards[j]) + ")");
+}
+
+template <class Scalar>
+void DecomposedMdpBuilder<Scalar>::push_pending(int s, int a, int next, int line) {
   pending_.push_back(
-      {model_.pair(s, a), next, line, static_cast<std::int64_t>(pending_probability_.size())});
-  pending_probability_.push_back(probability);
-  pending_reward_.insert(pending_reward_.end(), rewards.begin(), rewards.end());
+      {model_.pair(s, a), next, line, static_cast<std::int64_t>(pending_probability_.size()) - 1});
   if constexpr (ScalarTraits<Scalar>::is_exact) {
     // mpq_class(n, d) is not reduced; GMP arithmetic needs canonical operands.
     pending_probability_.back().canonicalize();
-    for (std::size_t i = pending_reward_.size() - rewards.size(); i < pending_reward_.size(); ++i)
+    for (std::size_t i = pending_reward_.size() - num_components(); i < pending_reward_.size(); ++i)
       pending_reward_[i].canonicalize();
   }
+}
+
+template <class Scalar>
+DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(
+    int s, int a, int next, Scalar probability, std::span<const Scalar> rewards, int line) {
+  check_transition(s, a, next, probability, rewards, line);
+  pending_probability_.push_back(std::move(probability));
+  pending_reward_.insert(pending_reward_.end(), rewards.begin(), rewards.end());
+  push_pending(s, a, next, line);
+  return *this;
+}
+
+template <class Scalar>
+DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(
+    int s, int a, int next, Scalar probability, std::vector<Scalar>&& rewards, int line) {
+  check_transition(s, a, next, probability, std::span<const Scalar>(rewards), line);
+  pending_probability_.push_back(std::move(probability));
+  pending_reward_.insert(pending_reward_.end(), std::make_move_iterator(rewards.begin()),
+                         std::make_move_iterator(rewards.end()));
+  push_pending(s, a, next, line);
+  return *this;
+}
+
+template <class Scalar>
+DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_representation_error(
+    double relative_error) {
+  if (!(relative_error >= 0 && relative_error <= 0x1p-20))
+    throw InputError("representation error: must be in [0, 2^-20], got " +
+                     detail::show(relative_error));
+  model_.representation_error_ = relative_error;
   return *this;
 }
 
@@ -183,14 +217,17 @@ DecomposedMdp<Scalar> DecomposedMdpBuilder<Scalar>::build() {
   if (!gamma_set_) throw InputError("gamma: not set");
   DecomposedMdp<Scalar>& m = model_;
   const int A = m.num_actions_, K = num_components();
-  std::sort(pending_.begin(), pending_.end(), [](const Pending& x, const Pending& y) {
+  const auto before = [](const Pending& x, const Pending& y) {
     return x.pair != y.pair ? x.pair < y.pair : x.next < y.next;
-  });
+  };
+  // Readers and generators usually add rows in order: then no sort and no permutation.
+  if (!std::is_sorted(pending_.begin(), pending_.end(), before))
+    std::sort(pending_.begin(), pending_.end(), before);
+  const std::size_t n = pending_.size();
   m.row_offset_.assign(m.num_pairs() + 1, 0);
-  m.next_.resize(pending_.size());
-  m.probability_.resize(pending_.size());
-  m.reward_.resize(pending_.size() * K);
-  for (std::size_t e = 0; e < pending_.size(); ++e) {
+  m.next_.resize(n);
+  bool identity = true;
+  for (std::size_t e = 0; e < n; ++e) {
     const Pending& t = pending_[e];
     const int s = static_cast<int>(t.pair / A), a = static_cast<int>(t.pair % A);
     if (e > 0 && pending_[e - 1].pair == t.pair && pending_[e - 1].next == t.next) {
@@ -209,8 +246,22 @@ DecomposedMdp<Scalar> DecomposedMdpBuilder<Scalar>::build() {
                        ": action is declared unavailable but has transitions");
     m.row_offset_[t.pair + 1]++;
     m.next_[e] = t.next;
-    m.probability_[e] = std::move(pending_probability_[t.index]);
-    for (int j = 0; j < K; ++j) m.reward_[e * K + j] = std::move(pending_reward_[t.index * K + j]);
+    identity = identity && t.index == static_cast<std::int64_t>(e);
+  }
+  // Move the numbers into their final arrays, each constructed once.
+  if (identity) {
+    m.probability_ = std::move(pending_probability_);
+    m.reward_ = std::move(pending_reward_);
+  } else {
+    m.probability_.clear();
+    m.probability_.reserve(n);
+    m.reward_.clear();
+    m.reward_.reserve(n * K);
+    for (std::size_t e = 0; e < n; ++e) {
+      const std::int64_t i = pending_[e].index;
+      m.probability_.push_back(std::move(pending_probability_[i]));
+      for (int j = 0; j < K; ++j) m.reward_.push_back(std::move(pending_reward_[i * K + j]));
+    }
   }
   for (std::int64_t p = 0; p < m.num_pairs(); ++p) m.row_offset_[p + 1] += m.row_offset_[p];
   // first source line of each pair, for messages
@@ -250,9 +301,9 @@ DecomposedMdp<Scalar> DecomposedMdpBuilder<Scalar>::build() {
       throw InputError("state s=" + std::to_string(s) +
                        ": no action available in a non-terminal state");
   }
-  pending_.clear();
-  pending_probability_.clear();
-  pending_reward_.clear();
+  pending_ = {};
+  pending_probability_ = {};
+  pending_reward_ = {};
   return std::move(m);
 }
 

@@ -2,6 +2,8 @@
 #include "worlds/random_mdp.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <numeric>
 #include <string>
 #include <vector>
 
@@ -68,9 +70,11 @@ std::string model_name(const RandomMdpOptions& o) {
          ",seed=" + std::to_string(o.seed) + ")";
 }
 
-/// Shared driver: Emit(builder, row, s, a) adds the row's transitions.
-template <class Scalar, class Emit>
-DecomposedMdp<Scalar> generate(const RandomMdpOptions& o, const Scalar& gamma, Emit emit) {
+/// Shared driver: Emit(builder, row, s, a) adds the row's transitions; Finish(builder) runs
+/// just before build().
+template <class Scalar, class Emit, class Finish>
+DecomposedMdp<Scalar> generate(const RandomMdpOptions& o, const Scalar& gamma, Emit emit,
+                               Finish finish) {
   o.validate();
   DecomposedMdpBuilder<Scalar> b(o.states, o.actions, component_names(o.components));
   b.set_name(model_name(o)).set_gamma(gamma);
@@ -84,6 +88,7 @@ DecomposedMdp<Scalar> generate(const RandomMdpOptions& o, const Scalar& gamma, E
       row.draw(g, o);
       emit(b, row, s, a);
     }
+  finish(b);
   return b.build();
 }
 
@@ -124,18 +129,20 @@ DecomposedMdp<Rational> random_mdp(const RandomMdpOptions& o) {
     q.canonicalize();
   }
   std::vector<Rational> rewards(o.components);
-  Rational p;
   const int K = o.components;
   return generate<Rational>(
-      o, o.gamma, [&](DecomposedMdpBuilder<Rational>& b, const RowDraw& row, int s, int a) {
+      o, o.gamma,
+      [&](DecomposedMdpBuilder<Rational>& b, const RowDraw& row, int s, int a) {
         for (int i = 0; i < o.successors; ++i) {
+          // a fresh value each time, moved into the builder (which canonicalizes it)
+          Rational p;
           mpq_set_si(p.get_mpq_t(), row.weight[i], static_cast<unsigned long>(row.total));
-          p.canonicalize();
           for (int j = 0; j < K; ++j)
             rewards[j] = reward_value[row.reward[i * K + j] + o.reward_max];
-          b.add_transition(s, a, row.next[i], p, std::span<const Rational>(rewards));
+          b.add_transition(s, a, row.next[i], std::move(p), std::span<const Rational>(rewards));
         }
-      });
+      },
+      [](DecomposedMdpBuilder<Rational>&) {});
 }
 
 DecomposedMdp<double> random_mdp_double(const RandomMdpOptions& o) {
@@ -144,20 +151,39 @@ DecomposedMdp<double> random_mdp_double(const RandomMdpOptions& o) {
   const double den = o.reward_denominator;
   // Integers below 2^53 are exact doubles and IEEE division is correctly rounded, so n / den
   // is the double nearest the rational n / den.
-  for (int n = -o.reward_max; n <= o.reward_max; ++n) reward_value[n + o.reward_max] = n / den;
+  // n / den is exact iff den / gcd(n, den) is a power of two (then n/den = m / 2^e, m < 2^53).
+  auto exact_quotient = [](std::int64_t n, std::int64_t d) {
+    const std::int64_t g = std::gcd(n, d);
+    return std::has_single_bit(static_cast<std::uint64_t>(d / g));
+  };
+  std::vector<char> reward_rounded(reward_value.size());
+  for (int n = -o.reward_max; n <= o.reward_max; ++n) {
+    reward_value[n + o.reward_max] = n / den;
+    reward_rounded[n + o.reward_max] = !exact_quotient(n, o.reward_denominator);
+  }
+  const double gamma = to_double_nearest(o.gamma);
+  bool rounded = Rational(gamma) != o.gamma;
   std::vector<double> rewards(o.components);
   const int K = o.components;
-  return generate<double>(o, to_double_nearest(o.gamma),
-                          [&](DecomposedMdpBuilder<double>& b, const RowDraw& row, int s, int a) {
-                            const double total = static_cast<double>(row.total);
-                            for (int i = 0; i < o.successors; ++i) {
-                              for (int j = 0; j < K; ++j)
-                                rewards[j] = reward_value[row.reward[i * K + j] + o.reward_max];
-                              b.add_transition(s, a, row.next[i],
-                                               static_cast<double>(row.weight[i]) / total,
-                                               std::span<const double>(rewards));
-                            }
-                          });
+  return generate<double>(
+      o, gamma,
+      [&](DecomposedMdpBuilder<double>& b, const RowDraw& row, int s, int a) {
+        const double total = static_cast<double>(row.total);
+        for (int i = 0; i < o.successors; ++i) {
+          for (int j = 0; j < K; ++j) {
+            const int at = row.reward[i * K + j] + o.reward_max;
+            rewards[j] = reward_value[at];
+            rounded = rounded || reward_rounded[at];
+          }
+          rounded = rounded || !exact_quotient(row.weight[i], row.total);
+          b.add_transition(s, a, row.next[i], static_cast<double>(row.weight[i]) / total,
+                           std::span<const double>(rewards));
+        }
+      },
+      [&](DecomposedMdpBuilder<double>& b) {
+        // certificates then cover the exact rational model random_mdp(o)
+        if (rounded) b.set_representation_error(ScalarTraits<double>::conversion_error);
+      });
 }
 
 }  // namespace qdecomp

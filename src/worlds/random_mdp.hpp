@@ -45,9 +45,10 @@ DecomposedMdp<Rational> random_mdp(const RandomMdpOptions& opts);
 
 /// The same model generated directly in double (same draws): each probability is the double
 /// nearest w_i / W, each reward the double nearest n / reward_denominator, gamma the double
-/// nearest opts.gamma, i.e. equal entry by entry to random_mdp(opts).convert<double>() (but
-/// representation_error() is 0 here, since the builder cannot be told it was rounded). For
-/// large sizes, where the rational path is slow.
+/// nearest opts.gamma, i.e. equal entry by entry to random_mdp(opts).convert<double>(), with
+/// the same representation_error(): 2^-53 when any of those numbers was rounded, 0 when all
+/// are exact, so that certificates computed on it cover the exact model random_mdp(opts).
+/// For large sizes, where the rational path is slow.
 DecomposedMdp<double> random_mdp_double(const RandomMdpOptions& opts);
 
 }  // namespace qdecomp

@@ -184,8 +184,33 @@ TEST_CASE("random_mdp_double equals random_mdp converted to double", "[worlds]")
     const auto fast = random_mdp_double(o);
     require_same_model(exact, fast);
     CHECK(exact.representation_error() == 0x1p-53);
-    CHECK(fast.representation_error() == 0.0);  // see the note in random_mdp.hpp
+    CHECK(fast.representation_error() == 0x1p-53);  // rounded, so certificates widen
   }
+}
+
+TEST_CASE("random_mdp_double records rounding exactly when convert<double> does", "[worlds]") {
+  // all numbers exact doubles: weights 1 over 4 successors (1/4), rewards n/4, gamma 1/2
+  RandomMdpOptions o = small_options(7);
+  o.successors = 4;
+  o.weight_max = 1;
+  o.reward_denominator = 4;
+  o.gamma = Rational(1, 2);
+  CHECK(random_mdp(o).convert<double>().representation_error() == 0.0);
+  CHECK(random_mdp_double(o).representation_error() == 0.0);
+  // only gamma rounded
+  o.gamma = Rational(9, 10);
+  CHECK(random_mdp(o).convert<double>().representation_error() == 0x1p-53);
+  CHECK(random_mdp_double(o).representation_error() == 0x1p-53);
+  // only the rewards rounded
+  o.gamma = Rational(1, 2);
+  o.reward_denominator = 10;
+  CHECK(random_mdp(o).convert<double>().representation_error() == 0x1p-53);
+  CHECK(random_mdp_double(o).representation_error() == 0x1p-53);
+  // only the probabilities rounded (weights in [1, 1000] over 4 successors)
+  o.reward_denominator = 4;
+  o.weight_max = 1000;
+  CHECK(random_mdp(o).convert<double>().representation_error() == 0x1p-53);
+  CHECK(random_mdp_double(o).representation_error() == 0x1p-53);
 }
 
 TEST_CASE("random_mdp successor sets are uniform (chi-square)", "[worlds]") {
