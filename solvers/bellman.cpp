@@ -56,28 +56,55 @@ RewardColumns make_reward_columns(const DecomposedMdp<double>& mdp,
   return rc;
 }
 
+namespace {
+/// Q of one pair and its error bound (see q_from_v); the row must be non-empty.
+inline void q_of_pair(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                      const double* v, std::int64_t p, long double& q, double& eq) {
+  const double gamma = mdp.gamma(), rep = mdp.representation_error();
+  const std::int64_t b = mdp.row_begin(p), e = mdp.row_end(p);
+  const int* next = mdp.next_states().data();
+  const double* prob = mdp.probabilities().data();
+  long double acc = 0, acc_abs = 0;
+  for (auto i = b; i < e; ++i) {
+    const long double pv = static_cast<long double>(prob[i]) * v[next[i]];
+    acc += pv;
+    acc_abs += std::abs(pv);
+  }
+  const long double R = rc.expected[p * rc.columns + column];
+  q = R + gamma * acc;
+  const long double n = static_cast<long double>(e - b);
+  const long double err = rc.error[p * rc.columns + column] +
+                          (n + 3) * kUnitLongDouble * (std::abs(R) + gamma * acc_abs) +
+                          3.0L * rep * gamma * acc_abs;
+  eq = round_up(err);
+}
+}  // namespace
+
 void q_from_v(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
               const std::vector<double>& v, std::vector<long double>& q, std::vector<double>& eq) {
-  const double gamma = mdp.gamma(), rep = mdp.representation_error();
   q.assign(mdp.num_pairs(), -std::numeric_limits<long double>::infinity());
   eq.assign(mdp.num_pairs(), 0.0);
   for (std::int64_t p = 0; p < mdp.num_pairs(); ++p) {
-    const auto b = mdp.row_begin(p), e = mdp.row_end(p);
-    if (b == e) continue;
-    long double acc = 0, acc_abs = 0;
-    for (auto i = b; i < e; ++i) {
-      const long double pv = static_cast<long double>(mdp.probability(i)) * v[mdp.next_state(i)];
-      acc += pv;
-      acc_abs += std::abs(pv);
-    }
-    const long double R = rc.expected[p * rc.columns + column];
-    q[p] = R + gamma * acc;
-    const long double n = static_cast<long double>(e - b);
-    const long double err = rc.error[p * rc.columns + column] +
-                            (n + 3) * kUnitLongDouble * (std::abs(R) + gamma * acc_abs) +
-                            3.0L * rep * gamma * acc_abs;
-    eq[p] = round_up(err);
+    if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+    q_of_pair(mdp, rc, column, v.data(), p, q[p], eq[p]);
   }
+}
+
+void q_from_v_policy(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                     const std::vector<double>& v, const Policy<double>& policy,
+                     std::vector<long double>& q, std::vector<double>& eq) {
+  q.resize(mdp.num_pairs());
+  eq.resize(mdp.num_pairs());
+  for (int s = 0; s < mdp.num_states(); ++s)
+    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
+      const auto p = mdp.pair(s, policy.action[k]);
+      if (mdp.row_begin(p) == mdp.row_end(p)) {
+        q[p] = -std::numeric_limits<long double>::infinity();
+        eq[p] = 0;
+      } else {
+        q_of_pair(mdp, rc, column, v.data(), p, q[p], eq[p]);
+      }
+    }
 }
 
 SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,

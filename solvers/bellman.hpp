@@ -28,6 +28,7 @@
 ///    M-matrix, so ||V - V^pi|| <= tau max|d|, tau = ||A^{-1} 1||_inf the largest expected
 ///    (discounted) time to termination, bounded a posteriori from an approximate t ~ A^{-1} 1:
 ///    tau <= ||t|| / (1 - ||1 - A t||) when ||1 - A t|| < 1 (since A^{-1} >= 0).
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -45,7 +46,10 @@ inline constexpr double kUnitDouble = 0x1p-53;
 inline double round_up(long double x) {
   if (!(x >= 0)) return std::numeric_limits<double>::infinity();
   double d = static_cast<double>(x * (1.0L + 0x1p-40L));
-  return std::nextafter(d, std::numeric_limits<double>::infinity());
+  // std::nextafter(d, +inf) for d in [0, inf), inline: the next bit pattern.
+  if (d < std::numeric_limits<double>::infinity())
+    d = std::bit_cast<double>(std::bit_cast<std::uint64_t>(d) + 1);
+  return d;
 }
 
 /// Per-pair expected rewards for a set of reward columns, with error bounds.
@@ -68,6 +72,12 @@ std::vector<double> single_component_weights(int components, int j);
 /// (error bound, see file comment). Unavailable pairs get q = -inf, eq = 0.
 void q_from_v(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
               const std::vector<double>& v, std::vector<long double>& q, std::vector<double>& eq);
+
+/// The same for the pairs (s, a) of `policy` only (all that policy_residual reads); the other
+/// entries of q and eq are left unspecified. Same values as q_from_v at those pairs.
+void q_from_v_policy(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                     const std::vector<double>& v, const Policy<double>& policy,
+                     std::vector<long double>& q, std::vector<double>& eq);
 
 /// A residual interval per state.
 struct ResidualInterval {

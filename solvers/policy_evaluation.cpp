@@ -27,6 +27,11 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// automatic method, gamma < 1: chains with at least this many entries are first iterated for
+/// at most kIterateFirstSweeps sweeps, and analysed for LU only if that does not certify.
+constexpr std::int64_t kIterateFirstEntries = std::int64_t{1} << 17;
+constexpr long kIterateFirstSweeps = 64;
+
 /// The non-terminal states, numbered 0..n-1.
 struct StateIndex {
   std::vector<int> of_state;  // -1 for terminal
@@ -288,22 +293,6 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   std::vector<double> X;
   std::string method_note;
   bool solved = false;
-  if (opt.method != LinearMethod::iterative && n > 0) {
-    LuOutcome lu =
-        try_sparse_lu(chain, gamma, B, CT, X, opt, opt.method == LinearMethod::sparse_lu);
-    method_note = lu.note;
-    if (lu.used && lu.singular) {
-      cert.status = SolveStatus::singular;
-      cert.accuracy = Accuracy::none;
-      cert.method = "sparse LU (UMFPACK)";
-      cert.message = lu.note;
-      return out;
-    }
-    if (lu.used) {
-      solved = true;
-      cert.method = "sparse LU (UMFPACK)";
-    }
-  }
 
   auto full_vector = [&](int c) {
     std::vector<double> v(S, 0.0);
@@ -317,7 +306,7 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   auto certify = [&](bool apply_shift) -> double {
     // tau: bound on ||A^{-1}||_inf from the all-ones column.
     std::vector<double> t = full_vector(C);
-    q_from_v(mdp, ones, 0, t, q, eq);
+    q_from_v_policy(mdp, ones, 0, t, policy, q, eq);
     ResidualInterval dt = policy_residual(mdp, policy, q, eq, t);
     double tmax = 0;
     for (double x : t) tmax = std::max(tmax, std::abs(x));
@@ -326,7 +315,7 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
     double worst = 0;
     for (int c = 0; c < C; ++c) {
       std::vector<double> v = full_vector(c);
-      q_from_v(mdp, rc, c, v, q, eq);
+      q_from_v_policy(mdp, rc, c, v, policy, q, eq);
       ResidualInterval d = policy_residual(mdp, policy, q, eq, v);
       double bound_tau = round_up(static_cast<long double>(tau) * d.max_abs);
       double bound = bound_tau;
@@ -359,30 +348,36 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   };
 
   long iterations = 0;
-  if (!solved) {
-    const bool gs = gamma >= 1.0;
-    cert.method = gs ? "Gauss-Seidel iteration" : "Jacobi iteration (Porteus bounds)";
-    if (warm_start && static_cast<int>(warm_start->size()) == S && C == 1) {
-      X.assign(static_cast<std::size_t>(n) * CT, 0.0);
-      for (int i = 0; i < n; ++i) X[static_cast<std::size_t>(i) * CT] = (*warm_start)[ix.state[i]];
-    } else {
-      X = B;
-    }
-    std::vector<double> scratch;
-    long next_check = 8;
-    double certified = kInf;
-    // Every row of the chain stochastic (no mass to terminal states): MacQueen's extrapolation
-    // V^pi in [TV + gamma/(1-gamma) min(TV - V), TV + gamma/(1-gamma) max(TV - V)] applies, and
-    // the iterate is moved to the midpoint before each certification. It only moves the
-    // iterate; the certificate is computed a posteriori from the result.
-    bool stochastic = !gs && gamma < 1;
-    for (int i = 0; i < n && stochastic; ++i) {
-      long double mass = 0;
-      for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) mass += chain.prob[e];
-      stochastic = std::abs(mass - 1.0L) <= 1e-12L;
+  const bool gs = gamma >= 1.0;
+  // Every row of the chain stochastic (no mass to terminal states): MacQueen's extrapolation
+  // V^pi in [TV + gamma/(1-gamma) min(TV - V), TV + gamma/(1-gamma) max(TV - V)] applies, and
+  // the iterate is moved to the midpoint before each certification. It only moves the
+  // iterate; the certificate is computed a posteriori from the result.
+  bool stochastic = !gs && gamma < 1;
+  for (int i = 0; i < n && stochastic; ++i) {
+    long double mass = 0;
+    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) mass += chain.prob[e];
+    stochastic = std::abs(mass - 1.0L) <= 1e-12L;
+  }
+  std::vector<double> scratch;
+  long next_check = 8;
+  double certified = kInf;
+  bool started = false;
+  // Iterates until the certified bound is <= tolerance or `limit` sweeps in total; returns
+  // whether the tolerance was certified. Continues from the current X on a second call.
+  auto iterate = [&](long limit) -> bool {
+    if (!started) {
+      started = true;
+      if (warm_start && static_cast<int>(warm_start->size()) == S && C == 1) {
+        X.assign(static_cast<std::size_t>(n) * CT, 0.0);
+        for (int i = 0; i < n; ++i)
+          X[static_cast<std::size_t>(i) * CT] = (*warm_start)[ix.state[i]];
+      } else {
+        X = B;
+      }
     }
     double dmin[64], dmax[64];
-    while (iterations < opt.max_iterations) {
+    while (iterations < limit) {
       const double change = sweep(chain, gamma, B, CT, X, scratch, gs, dmin, dmax);
       ++iterations;
       if (iterations >= next_check || change == 0) {
@@ -394,15 +389,54 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
           }
         }
         certified = certify(false);
-        if (certified <= opt.tolerance || change == 0) break;
+        if (certified <= opt.tolerance) return true;
+        if (change == 0) return false;
         next_check = iterations + std::max<long>(8, iterations / 4);
       }
     }
+    return false;
+  };
+  const char* iterative_name = gs ? "Gauss-Seidel iteration" : "Jacobi iteration (Porteus bounds)";
+
+  // automatic, gamma < 1, large chain: a short iterative run first. UMFPACK's symbolic analysis
+  // alone costs as much as hundreds of sweeps on a chain that fills in badly (random graphs),
+  // while a well-mixing chain is certified in a few dozen sweeps.
+  if (opt.method == LinearMethod::automatic && !gs && n > 0 &&
+      static_cast<std::int64_t>(chain.col.size()) >= kIterateFirstEntries) {
+    if (iterate(std::min<long>(kIterateFirstSweeps, opt.max_iterations))) {
+      solved = true;
+      cert.method = iterative_name;
+      method_note = "automatic: certified by " + std::to_string(iterations) +
+                    " sweeps before any LU analysis";
+    }
+  }
+  if (!solved && opt.method != LinearMethod::iterative && n > 0) {
+    LuOutcome lu =
+        try_sparse_lu(chain, gamma, B, CT, X, opt, opt.method == LinearMethod::sparse_lu);
+    method_note = lu.note;
+    if (lu.used && lu.singular) {
+      cert.status = SolveStatus::singular;
+      cert.accuracy = Accuracy::none;
+      cert.method = "sparse LU (UMFPACK)";
+      cert.message = lu.note;
+      return out;
+    }
+    if (lu.used) {
+      solved = true;
+      iterations = 0;
+      cert.method = "sparse LU (UMFPACK)";
+    }
+  }
+  if (!solved) {
+    cert.method = iterative_name;
+    const bool ok = iterate(opt.max_iterations);
     cert.iterations = iterations;
-    if (certified > opt.tolerance) {
+    if (!ok) {
       cert.status = SolveStatus::max_iterations;
       cert.message = "iteration limit " + std::to_string(opt.max_iterations) + " reached";
     }
+  } else if (cert.method == iterative_name) {
+    cert.iterations = iterations;
   }
   certify(true);
   if (!method_note.empty())
