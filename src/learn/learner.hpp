@@ -191,8 +191,7 @@ class Learner {
     if (opt_.start_states.empty()) opt_.start_states = sim.default_start_states();
     const Scalar init = is_local(opt_.method) ? opt_.initial_q : Scalar(opt_.initial_q * K_);
     q_.assign(static_cast<std::size_t>(S_) * T_ * A_, init);
-    visits_.assign(static_cast<std::size_t>(S_) * A_, 0);
-    decisions_.assign(S_, 0);
+    counts_.assign(static_cast<std::size_t>(S_) * (A_ + 1), 0);
     rows_.assign(T_, nullptr);
     before_.assign(T_, Scalar(0));
     after_.assign(T_, Scalar(0));
@@ -211,7 +210,7 @@ class Learner {
     for (int t = 0; t < T_; ++t) x += Q(t, s, a);
     return x;
   }
-  std::int64_t visits(int s, int a) const { return visits_[sim_->pair(s, a)]; }
+  std::int64_t visits(int s, int a) const { return counts_[visit_index(s, a)]; }
   /// The greedy arbitrated action at s (lowest-index ties), -1 at terminal states.
   int greedy_action(int s) const {
     if (sim_->is_terminal(s)) return -1;
@@ -247,13 +246,19 @@ class Learner {
     r.num_actions = A_;
     r.num_tables = T_;
     r.q = q_;
-    r.visits = visits_;
+    r.visits.resize(static_cast<std::size_t>(S_) * A_);
+    for (int s = 0; s < S_; ++s)
+      for (int a = 0; a < A_; ++a) r.visits[static_cast<std::size_t>(s) * A_ + a] = visits(s, a);
     r.greedy.resize(S_);
     for (int s = 0; s < S_; ++s) r.greedy[s] = greedy_action(s);
     return r;
   }
 
  private:
+  /// counts_ per state: [n(s) decisions, n(s,0), ..., n(s,A-1)] (one cache line or two).
+  std::size_t visit_index(int s, int a) const {
+    return static_cast<std::size_t>(s) * (A_ + 1) + 1 + a;
+  }
   std::size_t index(int s, int t, int a) const {
     return (static_cast<std::size_t>(s) * T_ + t) * A_ + a;
   }
@@ -274,7 +279,7 @@ class Learner {
 
   /// The arbitrator's decision at non-terminal s (epsilon-greedy; see the file comment).
   int choose(int s, bool& explored) {
-    const std::int64_t n = decisions_[s]++;
+    const std::int64_t n = counts_[static_cast<std::size_t>(s) * (A_ + 1)]++;
     const std::uint64_t k = explore_() >> 11;
     if (below(k, opt_.exploration.at(n, episodes_, steps_))) {
       explored = true;
@@ -305,14 +310,14 @@ class Learner {
       const int s2 = sim.next_state(e);
       const Scalar* r = sim.rewards(e);
       ++episode_steps_;
-      const bool terminal = sim.is_terminal(s2);
+      const bool terminal = sim.next_is_terminal(e);
       const bool truncated = !terminal && limit > 0 && episode_steps_ >= limit;
       const bool bootstrap = !terminal && (!truncated || opt_.truncation_bootstraps);
       int a2 = -1;
       bool explored2 = false;
       if constexpr (Sarsa)
         if (bootstrap) a2 = choose(s2, explored2);
-      const std::int64_t n = ++visits_[p];
+      const std::int64_t n = ++counts_[visit_index(s, a)];
       const Scalar alpha = opt_.step_size.at(n, episodes_, steps_);
       Scalar* row = &q_[index(s, 0, a)];  // table t at row[t * A]
       // Bootstraps first (they may read the entry being updated: s' = s).
@@ -378,7 +383,7 @@ class Learner {
   int S_ = 0, A_ = 0, K_ = 0, T_ = 0;
   Scalar gamma_{0};
   std::vector<Scalar> q_;
-  std::vector<std::int64_t> visits_, decisions_;
+  std::vector<std::int64_t> counts_;
   mutable std::vector<const Scalar*> rows_;
   std::vector<Scalar> before_, after_, boot_;
   std::int64_t steps_ = 0, episodes_ = 0, episode_steps_ = 0;

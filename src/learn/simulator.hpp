@@ -22,6 +22,8 @@
 /// Start states are drawn uniformly from a list: one uniform_below(n) draw when n > 1, none
 /// when n = 1. The default list is every non-terminal state (for dollars-and-euros: s0).
 #include <cstdint>
+#include <memory>
+#include <numeric>
 #include <span>
 #include <string>
 #include <vector>
@@ -46,9 +48,8 @@ class Simulator {
         gamma_(mdp.gamma()) {
     const Index pairs = mdp.num_pairs();
     row_offset_.assign(mdp.row_offsets().begin(), mdp.row_offsets().end());
-    next_.assign(mdp.next_states().begin(), mdp.next_states().end());
     const Index entries = mdp.num_entries();
-    threshold_.resize(entries);
+    entry_.resize(entries);
     const int K = num_components_;
     reward_.resize(entries * (K + 1));
     for (Index p = 0; p < pairs; ++p) {
@@ -58,7 +59,9 @@ class Simulator {
       for (Index i = b; i < e; ++i) {
         cum += mdp.probability(i);
         if (mdp.probability(i) > 0) last_positive = i;
-        threshold_[i] = scaled_ceiling(cum);
+        entry_[i].threshold = scaled_ceiling(cum);
+        entry_[i].next = mdp.next_state(i);
+        entry_[i].next_terminal = mdp.is_terminal(mdp.next_state(i)) ? 1 : 0;
         Scalar total(0);
         for (int j = 0; j < K; ++j) {
           reward_[i * (K + 1) + j] = mdp.reward(i, j);
@@ -67,14 +70,22 @@ class Simulator {
         reward_[i * (K + 1) + K] = total;
       }
       if (last_positive >= 0)
-        for (Index i = last_positive; i < e; ++i) threshold_[i] = kOne;
+        for (Index i = last_positive; i < e; ++i) entry_[i].threshold = kOne;
     }
     terminal_.resize(num_states_);
-    actions_.resize(num_states_);
+    all_actions_.resize(num_actions_);
+    std::iota(all_actions_.begin(), all_actions_.end(), 0);
+    actions_.resize(num_states_, &no_actions_);
     for (int s = 0; s < num_states_; ++s) {
       terminal_[s] = mdp.is_terminal(s) ? 1 : 0;
       if (!terminal_[s]) {
-        actions_[s] = mdp.available_actions(s);
+        auto acts = mdp.available_actions(s);
+        if (acts == all_actions_) {
+          actions_[s] = &all_actions_;  // shared: one cache-resident list for most states
+        } else {
+          partial_actions_.push_back(std::make_unique<std::vector<int>>(std::move(acts)));
+          actions_[s] = partial_actions_.back().get();
+        }
         default_start_.push_back(s);
       } else {
         has_terminal_ = true;
@@ -92,7 +103,7 @@ class Simulator {
   bool has_terminal_states() const { return has_terminal_; }
   Index pair(int s, int a) const { return static_cast<Index>(s) * num_actions_ + a; }
   /// Available actions at s, increasing (empty at terminal states).
-  const std::vector<int>& actions(int s) const { return actions_[s]; }
+  const std::vector<int>& actions(int s) const { return *actions_[s]; }
   /// Every non-terminal state, increasing.
   const std::vector<int>& default_start_states() const { return default_start_; }
 
@@ -101,7 +112,7 @@ class Simulator {
   Index sample(Index p, G& g) const {
     const std::uint64_t k = g() >> 11;
     Index e = row_offset_[p];
-    while (k >= threshold_[e]) ++e;
+    while (k >= entry_[e].threshold) ++e;
     return e;
   }
   /// A start state from `starts` (uniform; no draw if there is only one).
@@ -111,7 +122,9 @@ class Simulator {
     return starts[static_cast<std::size_t>(uniform_below(g, starts.size()))];
   }
 
-  int next_state(Index e) const { return next_[e]; }
+  int next_state(Index e) const { return entry_[e].next; }
+  /// is_terminal(next_state(e)), stored with the entry.
+  bool next_is_terminal(Index e) const { return entry_[e].next_terminal != 0; }
   /// r_0(e), ..., r_{K-1}(e), then the total r(e) = sum_j r_j(e) (summed j = 0..K-1).
   const Scalar* rewards(Index e) const { return &reward_[e * (num_components_ + 1)]; }
   const Scalar& total_reward(Index e) const {
@@ -120,7 +133,7 @@ class Simulator {
   Index row_begin(Index p) const { return row_offset_[p]; }
   Index row_end(Index p) const { return row_offset_[p + 1]; }
   /// T_e = ceil(C_e 2^53) (2^53 for the last entry of positive probability).
-  std::uint64_t threshold(Index e) const { return threshold_[e]; }
+  std::uint64_t threshold(Index e) const { return entry_[e].threshold; }
 
   /// ceil(x * 2^53) clamped to [0, 2^53], exactly.
   static std::uint64_t scaled_ceiling(const Scalar& x) {
@@ -142,12 +155,19 @@ class Simulator {
  private:
   int num_states_, num_actions_, num_components_;
   Scalar gamma_;
+  /// Everything the sampler reads about an entry, in one 16-byte record.
+  struct Entry {
+    std::uint64_t threshold;
+    std::int32_t next;
+    std::int32_t next_terminal;
+  };
   std::vector<Index> row_offset_;
-  std::vector<int> next_;
-  std::vector<std::uint64_t> threshold_;
+  std::vector<Entry> entry_;
   std::vector<Scalar> reward_;
   std::vector<char> terminal_;
-  std::vector<std::vector<int>> actions_;
+  std::vector<int> all_actions_, no_actions_;
+  std::vector<std::unique_ptr<std::vector<int>>> partial_actions_;
+  std::vector<const std::vector<int>*> actions_;
   std::vector<int> default_start_;
   bool has_terminal_ = false;
 };

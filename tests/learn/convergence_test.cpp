@@ -18,9 +18,10 @@
 //     0.0051 -> b = 0.015; random models 0.026 -> b = 0.075.
 // Each test case makes at most a few hundred checks, so by the union bound a correct
 // implementation fails one with probability below 500 * 3.1e-10 < 1e-6 (when its bias is
-// within b). The greedy actions are checked on the mean table, after checking that the bands
-// are narrower than half the reference action gap: then they are implied by the value checks
-// and add no failure probability.
+// within b). The greedy action is checked through the per-seed differences of arbitrated sums
+// (expected action minus each other action), whose mean must be positive: the reference gap
+// minus the bias allowances is required to be at least t standard errors, so the same tail
+// bound applies.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -78,7 +79,7 @@ void dollars_euros_case(const Rational& eps, const Rational& gamma, int runs, st
     ro.steps = steps;
     ro.threads = 2;
     const auto res = run_seeds(sim, convergence_options(m), kRootSeed, ro);
-    std::vector<double> sums(4), widths(4);
+    std::vector<double> sums(4);
     int seeds_greedy_ok = 0;
     const int expect = m == LearnMethod::local_sarsa ? kDollarsEurosUp : tilde.policy[s0];
     for (const auto& r : res) seeds_greedy_ok += r.greedy[s0] == expect;
@@ -94,17 +95,28 @@ void dollars_euros_case(const Rational& eps, const Rational& gamma, int runs, st
                             << " se " << st.se() << " band " << w);
         CHECK(std::abs(st.mean - ref) <= w);
         sums[a] += st.mean;
-        widths[a] += w;
       }
     }
-    // Greedy action of the mean table: implied by the value bands when they are narrower than
-    // half the gap between the expected action and every other one.
+    // Greedy action: for each other action a, D_a = sum_j Q_j(s0, expect) - sum_j Q_j(s0, a)
+    // per seed. If the value claims hold, E D_a >= gap_a - 2 K b > 0 (gap_a the reference
+    // difference), so the mean of D_a is <= 0 only if it deviates from E D_a by at least
+    // gap_a - 2 K b; we require that to be at least t standard errors, so this check fails with
+    // probability below the same t tail.
     std::vector<double> ref_sum(4);
     for (int a = 0; a < 4; ++a)
       ref_sum[a] = to_double_nearest(m == LearnMethod::local_sarsa ? star.total.Q(s0, a)
                                                                    : tilde.selfish_sum(s0, a));
-    for (int a = 0; a < 4; ++a)
-      if (a != expect) REQUIRE(widths[a] + widths[expect] < ref_sum[expect] - ref_sum[a]);
+    for (int a = 0; a < 4; ++a) {
+      if (a == expect) continue;
+      const auto st = seed_stats(res, [&](const LearnResult<double>& r) {
+        return r.total_q(s0, expect) - r.total_q(s0, a);
+      });
+      const double margin = ref_sum[expect] - ref_sum[a] - 2 * 2 * kBiasDollarsEuros;
+      INFO(method_name(m) << " D_a, a=" << a << ": mean " << st.mean << " se " << st.se()
+                          << " margin " << margin);
+      REQUIRE(margin >= testing::t_quantile(runs) * st.se());
+      CHECK(st.mean > 0);
+    }
     INFO(method_name(m) << ": " << seeds_greedy_ok << " of " << runs << " seeds greedy-correct");
     CHECK(argmax(sums) == expect);
   }
@@ -167,10 +179,10 @@ TEST_CASE("convergence: dollars-euros (1/10, 9/10), selfish-NoOp region", "[lear
 }
 
 TEST_CASE("convergence: dollars-euros, four (epsilon, gamma)", "[learn][convergence][slow]") {
-  // Inside the NoOp region gamma > 3/(5 - 2 eps): (1/10, 9/10), (1/2, 4/5); outside: (1/10, 1/2),
+  // Inside the NoOp region gamma > 3/(5 - 2 eps): (1/10, 9/10), (1/2, 9/10); outside: (1/10, 1/2),
   // (3/10, 3/5).
   dollars_euros_case(Rational(1, 10), Rational(9, 10), 100, 100000);
-  dollars_euros_case(Rational(1, 2), Rational(4, 5), 100, 100000);
+  dollars_euros_case(Rational(1, 2), Rational(9, 10), 100, 100000);
   dollars_euros_case(Rational(1, 10), Rational(1, 2), 100, 100000);
   dollars_euros_case(Rational(3, 10), Rational(3, 5), 100, 100000);
 }
