@@ -23,7 +23,8 @@ Certificate combine(const Certificate& a, const Certificate& b) {
   } else if (!b.method.empty() && b.method != a.method) {
     c.method += "; " + b.method;
   }
-  if (!b.message.empty()) c.message += (c.message.empty() ? "" : "; ") + b.message;
+  if (!b.message.empty() && c.message.find(b.message) == std::string::npos)
+    c.message += (c.message.empty() ? "" : "; ") + b.message;
   if (c.improper_states.empty()) c.improper_states = b.improper_states;
   return c;
 }

@@ -202,6 +202,10 @@ class Report {
       json_["selfish"] = j;
       return;
     }
+    // bound of a sum: the sum of the component bounds (plus the rounding of the K-1 additions)
+    double sum_bound = 0;
+    for (const auto& c : r.selfish) sum_bound += c.certificate.bound;
+    sum_bound *= 1 + 1e-15 * K;
     Table t;
     t.header = {"state", "action"};
     for (int c = 0; c < K; ++c) t.header.push_back("Q~_" + mdp_.component_names()[c]);
@@ -226,7 +230,7 @@ class Report {
         }
         const Scalar sum = r.selfish_sum(s, a);
         row.push_back(show(sum));
-        add_csv("selfish", "sum_j Q~_j", "total", s, a, sum, r.certificate.bound);
+        add_csv("selfish", "sum_j Q~_j", "total", s, a, sum, sum_bound);
         if (r.policy[s] == a) mark = "pi~" + (mark.empty() ? "" : ", " + mark);
         if (r.tied[s].size() > 1 &&
             std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end())
@@ -270,7 +274,9 @@ class Report {
           row.push_back(show(r.loss[s]));
           jr["V_star"] = jvalue(r.optimal_total.v[s]);
           jr["loss"] = jvalue(r.loss[s]);
-          add_csv("selfish", "loss", "total", s, -1, r.loss[s], r.certificate.bound);
+          double loss_bound = r.optimal_total.certificate.bound;
+          for (double b : r.policy_values.component_bound) loss_bound += b;
+          add_csv("selfish", "loss", "total", s, -1, r.loss[s], loss_bound * (1 + 1e-15 * (K + 1)));
         }
         v.rows.push_back(row);
         vr.push_back(jr);
