@@ -10,5 +10,6 @@ TEST_CASE("builder rejects probabilities that do not sum to one", "[mdp]") {
   b.set_gamma(Rational(1, 2)).set_terminal(1);
   b.add_transition(0, 0, 1, Rational(1, 3), {Rational(1)});
   b.add_transition(0, 0, 0, Rational(1, 3), {Rational(0)});
-  REQUIRE_THROWS_WITH(b.build(), Catch::Contains("transition (s=0, a=0): probabilities sum to 2/3"));
+  REQUIRE_THROWS_WITH(b.build(),
+                      Catch::Contains("transition (s=0, a=0): probabilities sum to 2/3"));
 }
