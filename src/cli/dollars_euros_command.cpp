@@ -120,10 +120,22 @@ void add_table_command(CLI::App& app, Runner& run) {
       ->check(CLI::IsMember({"md", "csv", "json"}))
       ->capture_default_str();
   cmd->add_option("-o,--output", *output, "write to this file (atomically) instead of stdout");
-  cmd->callback([&run, w, format, output] {
-    run = [w, format, output] {
+  auto learn = std::make_shared<ex::DeLearnOptions>();
+  cmd->add_option("--learn-steps", learn->steps,
+                  "learned columns: steps per run of local Q and local Sarsa (0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--learn-seeds", learn->seeds, "learned columns: runs per learner (>= 2)")
+      ->capture_default_str();
+  cmd->add_option("--learn-seed", learn->root_seed, "learned columns: root seed")
+      ->capture_default_str();
+  cmd->add_option("--threads", learn->threads, "learned columns: threads (output independent)")
+      ->capture_default_str();
+  cmd->callback([&run, w, format, output, learn] {
+    run = [w, format, output, learn] {
       const DollarsEurosOptions o = world_options(*w, true);
-      const ex::DeTable t = ex::dollars_euros_table(o);
+      learn->validate();
+      ex::DeTable t = ex::dollars_euros_table(o);
+      ex::add_learned_columns(t, *learn);
       std::string text;
       if (*format == "csv")
         text = ex::render_csv(t);

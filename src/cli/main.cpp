@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   qdecomp::cli::add_table_command(app, run);
   qdecomp::cli::add_map_command(app, run);
   qdecomp::cli::add_reproduce_command(app, run);
+  qdecomp::cli::add_learn_command(app, run);
+  qdecomp::cli::add_trace_command(app, run);
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
     std::string names;

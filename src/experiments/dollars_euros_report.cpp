@@ -63,12 +63,19 @@ ReportSection dollars_euros_report_part(ReportContext& ctx) {
         "`src/worlds/dollars_euros.hpp`; closed forms: `analytic/dollars_euros.hpp` "
         "(docs/worlds/dollars-euros.md); the paper's printed formulas: "
         "`analytic/dollars_euros_paper.hpp`.\n\n";
+  // Learned columns with small defaults (docs/report.md): local Q beside Q~, local Sarsa beside Q*.
+  DeLearnOptions learn;
+  learn.steps = ctx.quick() ? 20000 : 100000;
+  learn.seeds = 10;
+  learn.root_seed = 1;
+  learn.threads = 2;
   md << "### Tables at the paper-relevant points\n\n";
   for (const auto& pt : report_points()) {
     DollarsEurosOptions o;
     o.epsilon = pt.epsilon;
     o.gamma = pt.gamma;
-    const DeTable t = dollars_euros_table(o);
+    DeTable t = dollars_euros_table(o);
+    add_learned_columns(t, learn);
     s.converged = s.converged && t.all_converged;
     for (const auto& e : t.internal_errors)
       s.internal_errors.push_back("table " + pt.id + ": " + e);
@@ -76,7 +83,7 @@ ReportSection dollars_euros_report_part(ReportContext& ctx) {
     ctx.write(file, render_csv(t));
     md << "Point **" << pt.id << "**: " << pt.description << ". CSV: `" << file
        << "`, regenerate with `"
-       << dollars_euros_table_command(o, "csv", (fs::path(ctx.output_arg) / file).string())
+       << dollars_euros_table_command(o, "csv", (fs::path(ctx.output_arg) / file).string(), learn)
        << "`.\n\n";
     md << render_markdown(t, 4);
   }

@@ -319,7 +319,7 @@ DeTable dollars_euros_table(const DollarsEurosOptions& options) {
 }
 
 std::string dollars_euros_table_command(const DollarsEurosOptions& o, const std::string& format,
-                                        const std::string& output) {
+                                        const std::string& output, const DeLearnOptions& learn) {
   std::string c = "build/qdecomp table dollars-euros --epsilon " + exact_text(o.epsilon) +
                   " --gamma " + exact_text(o.gamma);
   const DollarsEurosOptions d;
@@ -327,6 +327,9 @@ std::string dollars_euros_table_command(const DollarsEurosOptions& o, const std:
   if (o.up_dollars != d.up_dollars) c += " --up-dollars " + exact_text(o.up_dollars);
   if (o.up_euros != d.up_euros) c += " --up-euros " + exact_text(o.up_euros);
   if (o.right_euros != d.right_euros) c += " --right-euros " + exact_text(o.right_euros);
+  if (learn.enabled())
+    c += " --learn-steps " + std::to_string(learn.steps) + " --learn-seeds " +
+         std::to_string(learn.seeds) + " --learn-seed " + std::to_string(learn.root_seed);
   if (!format.empty()) c += " --format " + format;
   if (!output.empty()) c += " -o " + output;
   return c;
@@ -347,6 +350,13 @@ std::string exact_cell(const DeTableRow& r) {
 std::string double_cell(const DeTableRow& r) {
   return r.is_policy ? r.double_text : ScalarTraits<double>::format(r.value_double);
 }
+/// "0.84312 ± 0.0021 (local-q)", "NoOp (10/10 seeds)" or "".
+std::string learned_cell(const DeTableRow& r) {
+  if (!r.learned.present) return "";
+  if (r.is_policy) return r.learned.text + " (" + r.learned.method + ")";
+  return fmt::format("{:.5f} ± {:.2g}{} ({})", r.learned.mean, r.learned.half_width,
+                     r.learned.inside ? "" : " (exact outside)", r.learned.method);
+}
 std::string flag_cell(const DeTableRow& r, bool paper_applies) {
   const bool printed = r.is_policy ? !r.paper_text.empty() : r.paper.has_value();
   if (!paper_applies || !printed) return "";
@@ -361,7 +371,8 @@ std::string render_markdown(const DeTable& t, int h) {
   std::ostringstream os;
   os << H << " Dollars and euros at epsilon = " << exact_text(o.epsilon)
      << ", gamma = " << exact_text(o.gamma) << "\n\n";
-  os << "Regenerate: `" << dollars_euros_table_command(o) << "`\n\n";
+  os << "Regenerate: `"
+     << dollars_euros_table_command(o, "", "", t.learn.value_or(DeLearnOptions{})) << "`\n\n";
   os << "Rewards on success (dollars, euros): Left (" << exact_text(o.left_dollars) << ", 0), Up ("
      << exact_text(o.up_dollars) << ", " << exact_text(o.up_euros) << "), Right (0, "
      << exact_text(o.right_euros) << "); NoOp pays nothing. "
@@ -378,11 +389,20 @@ std::string render_markdown(const DeTable& t, int h) {
         "solver on the model; **double ± bound** = double solver on the same model with its "
         "certified bound on |double - exact|; **paper vs exact** = DIFFERS where the printed "
         "value or statement is wrong here.\n\n";
+  const bool learned = t.learn.has_value();
+  if (learned)
+    os << "**learned** = mean ± 95% confidence half-width (Student t, " << t.learn->seeds - 1
+       << " degrees of freedom) over runs 0.." << t.learn->seeds - 1 << " of root seed "
+       << t.learn->root_seed << ", " << t.learn->steps
+       << " steps each: local Q beside Q~, local Sarsa beside Q* (alpha = n(s,a)^-0.7, epsilon = "
+          "100/(100 + n(s))); \"exact outside\" marks an exact value outside the interval "
+          "(finite-time bias). Policy rows: the majority greedy action and how many seeds "
+          "agree.\n\n";
   auto block = [&](const std::string& name, const std::string& title) {
     os << H << "# " << title << "\n\n";
-    os << "| quantity | action | paper | closed form | exact | double ± bound | paper vs exact | "
-          "printed formula |\n";
-    os << "|---|---|---|---|---|---|---|---|\n";
+    os << "| quantity | action | paper | closed form | exact | double ± bound |"
+       << (learned ? " learned |" : "") << " paper vs exact | printed formula |\n";
+    os << "|---|---|---|---|---|---|" << (learned ? "---|" : "") << "---|---|\n";
     for (const auto& r : t.rows) {
       if (r.block != name) continue;
       std::string dbl = double_cell(r);
@@ -393,8 +413,9 @@ std::string render_markdown(const DeTable& t, int h) {
       std::string flag = flag_cell(r, t.paper_rewards);
       if (flag == "DIFFERS") flag = "**DIFFERS**";
       os << "| " << escape_markdown(r.quantity) << " | " << r.action << " | " << paper_cell(r)
-         << " | " << closed_cell(r) << " | " << exact_cell(r) << " | " << dbl << " | " << flag
-         << " | " << escape_markdown(r.paper_formula) << " |\n";
+         << " | " << closed_cell(r) << " | " << exact_cell(r) << " | " << dbl << " | "
+         << (learned ? learned_cell(r) + " | " : "") << flag << " | "
+         << escape_markdown(r.paper_formula) << " |\n";
     }
     os << "\n";
   };
@@ -421,20 +442,47 @@ std::string render_markdown(const DeTable& t, int h) {
 
 std::string render_csv(const DeTable& t) {
   std::ostringstream os;
-  os << csv_row({"block", "quantity", "component", "action", "paper", "paper_decimal", "closed",
-                 "exact", "exact_decimal", "double", "bound", "double_comparable", "paper_vs_exact",
-                 "paper_formula"});
+  std::vector<std::string> header{
+      "block",          "quantity",     "component",     "action", "paper", "paper_decimal",
+      "closed",         "exact",        "exact_decimal", "double", "bound", "double_comparable",
+      "paper_vs_exact", "paper_formula"};
+  const bool learned = t.learn.has_value();
+  if (learned)
+    for (const char* h : {"learned_method", "learned_runs", "learned_mean", "learned_ci_half_width",
+                          "learned_exact_inside", "learned_greedy"})
+      header.push_back(h);
+  os << csv_row(header);
   for (const auto& r : t.rows) {
     std::string paper_dec, exact_dec;
     if (!r.is_policy) {
       if (r.paper) paper_dec = ScalarTraits<double>::format(to_double_nearest(*r.paper));
       exact_dec = ScalarTraits<double>::format(to_double_nearest(r.exact));
     }
-    os << csv_row({r.block, r.quantity, r.component, r.action, paper_cell(r), paper_dec,
-                   closed_cell(r), exact_cell(r), exact_dec, double_cell(r),
-                   r.is_policy ? "" : format_bound(r.bound),
-                   r.is_policy ? "" : (r.double_comparable ? "1" : "0"),
-                   flag_cell(r, t.paper_rewards), r.paper_formula});
+    std::vector<std::string> row{r.block,
+                                 r.quantity,
+                                 r.component,
+                                 r.action,
+                                 paper_cell(r),
+                                 paper_dec,
+                                 closed_cell(r),
+                                 exact_cell(r),
+                                 exact_dec,
+                                 double_cell(r),
+                                 r.is_policy ? "" : format_bound(r.bound),
+                                 r.is_policy ? "" : (r.double_comparable ? "1" : "0"),
+                                 flag_cell(r, t.paper_rewards),
+                                 r.paper_formula};
+    if (learned) {
+      const auto& c = r.learned;
+      const bool num = c.present && !r.is_policy;
+      row.push_back(c.present ? c.method : "");
+      row.push_back(c.present ? std::to_string(c.runs) : "");
+      row.push_back(num ? ScalarTraits<double>::format(c.mean) : "");
+      row.push_back(num ? ScalarTraits<double>::format(c.half_width) : "");
+      row.push_back(num ? (c.inside ? "1" : "0") : "");
+      row.push_back(c.present && r.is_policy ? c.text : "");
+    }
+    os << csv_row(row);
   }
   return os.str();
 }
@@ -454,7 +502,14 @@ std::string render_json(const DeTable& t) {
                   {"up_euros", num(o.up_euros)},
                   {"right_euros", num(o.right_euros)}};
   j["paper_rewards"] = t.paper_rewards;
-  j["command"] = dollars_euros_table_command(o, "json");
+  j["command"] = dollars_euros_table_command(o, "json", "", t.learn.value_or(DeLearnOptions{}));
+  if (t.learn)
+    j["learn"] = {{"steps", t.learn->steps},
+                  {"seeds", t.learn->seeds},
+                  {"root_seed", std::to_string(t.learn->root_seed)},
+                  {"runs", "0.." + std::to_string(t.learn->seeds - 1)},
+                  {"step_size", de_learn_options(LearnMethod::local_q).step_size.describe()},
+                  {"exploration", de_learn_options(LearnMethod::local_q).exploration.describe()}};
   json rows = json::array();
   for (const auto& r : t.rows) {
     json x{{"block", r.block},
@@ -476,6 +531,17 @@ std::string render_json(const DeTable& t) {
       x["double"] = r.value_double;
       x["bound"] = std::isfinite(r.bound) ? json(r.bound) : json("inf");
       x["double_comparable"] = r.double_comparable;
+    }
+    if (r.learned.present) {
+      const auto& c = r.learned;
+      if (r.is_policy)
+        x["learned"] = {{"method", c.method}, {"runs", c.runs}, {"greedy", c.text}};
+      else
+        x["learned"] = {{"method", c.method},
+                        {"runs", c.runs},
+                        {"mean", c.mean},
+                        {"ci_half_width", c.half_width},
+                        {"exact_inside", c.inside}};
     }
     rows.push_back(x);
   }

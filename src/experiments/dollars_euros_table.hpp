@@ -17,15 +17,47 @@
 /// Bounds of sums. The solvers certify each component separately; for a sum of components
 /// (sum_j Q~_j, V^{pi~}) and for the loss (V* - V^{pi~}) this table adds the bounds of the
 /// terms plus the rounding of the double addition (|result| * 2^-52), which is sound.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "learn/learner.hpp"
 
 #include "mdp/rational.hpp"
 #include "solvers/certificate.hpp"
 #include "worlds/dollars_euros.hpp"
 
 namespace qdecomp::experiments {
+
+/// Learned columns (docs/cli.md, `table dollars-euros --learn-steps`): `seeds` runs of local Q
+/// (beside Q~_j, sum_j Q~_j and pi~) and of local Sarsa (beside Q*_j, Q* and pi*), runs
+/// 0..seeds-1 of `root_seed`, schedules de_learn_options(); the across-seed mean with a
+/// Student-t 95% confidence interval (experiments/learned_columns.hpp). Off when steps = 0.
+struct DeLearnOptions {
+  std::int64_t steps = 0;  ///< transitions per run; 0 = no learned columns
+  int seeds = 10;          ///< runs per learner, >= 2 (an interval needs two)
+  std::uint64_t root_seed = 1;
+  int threads = 1;  ///< >= 1; the numbers do not depend on it
+  bool enabled() const { return steps > 0; }
+  /// Throws InputError naming the option (--learn-steps, --learn-seeds, --threads).
+  void validate() const;
+};
+
+/// The learners' schedules for the learned columns and the convergence figure: alpha =
+/// n(s,a)^-0.7 (visit_count(1, 0.7)) and epsilon = 100 / (100 + n(s)) (glie(100)), the
+/// schedules of tests/learn/convergence_test.cpp.
+LearnerOptions<double> de_learn_options(LearnMethod method);
+
+/// A learned cell of a row (present only for the rows named in DeLearnOptions).
+struct DeLearnedCell {
+  bool present = false;
+  std::string method;  ///< "local-q" or "local-sarsa"
+  int runs = 0;
+  double mean = 0, half_width = 0;  ///< numeric rows
+  bool inside = false;              ///< exact value inside mean +- half_width
+  std::string text;                 ///< policy rows: "NoOp (10/10 seeds)"
+};
 
 /// One row of the table. Numeric rows have `closed`, `exact`; policy rows (pi*, pi~) have the
 /// *_text fields instead (the chosen action and, if there is a tie, the tied set).
@@ -43,6 +75,7 @@ struct DeTableRow {
   bool double_comparable = true;  ///< false if the double solver chose another policy (ties)
   std::string closed_text, exact_text, double_text;  ///< policy rows
   bool paper_differs = false;  ///< the paper's value/statement disagrees with exact
+  DeLearnedCell learned;       ///< learned column (add_learned_columns)
 };
 
 struct DeTable {
@@ -53,16 +86,22 @@ struct DeTable {
   std::vector<std::pair<std::string, Certificate>> certificates;
   bool all_converged = true;
   std::vector<std::string> internal_errors;  ///< closed != exact etc.: must stay empty
+  std::optional<DeLearnOptions> learn;       ///< set by add_learned_columns
   int paper_differences() const;
 };
 
 /// Computes the table. Validates the options (InputError).
 DeTable dollars_euros_table(const DollarsEurosOptions& options);
 
-/// The command line that regenerates this table (`qdecomp table dollars-euros ...`).
+/// Fills the learned columns (dollars_euros_learned.cpp). Validates `learn` (InputError).
+void add_learned_columns(DeTable& t, const DeLearnOptions& learn);
+
+/// The command line that regenerates this table (`qdecomp table dollars-euros ...`), with the
+/// learned-column options when `learn` is enabled.
 std::string dollars_euros_table_command(const DollarsEurosOptions& options,
                                         const std::string& format = "",
-                                        const std::string& output = "");
+                                        const std::string& output = "",
+                                        const DeLearnOptions& learn = {});
 
 std::string render_markdown(const DeTable& t, int heading_level = 1);
 std::string render_csv(const DeTable& t);

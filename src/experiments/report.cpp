@@ -24,6 +24,7 @@ void ReportContext::write(const std::string& relative, const std::string& conten
 const std::vector<ReportPart>& report_parts() {
   static const std::vector<ReportPart> parts = {
       {"dollars-euros", dollars_euros_report_part},
+      {"convergence", convergence_report_part},
       // later issues: learners, racetrack, fishery go here, before the errata and claims
       {"errata", errata_report_part},
       {"claims", claims_report_part},

@@ -74,6 +74,7 @@ std::optional<std::filesystem::path> default_source_dir();
 
 // Parts (each in its own file).
 ReportSection dollars_euros_report_part(ReportContext& ctx);
+ReportSection convergence_report_part(ReportContext& ctx);  // convergence.cpp
 ReportSection errata_report_part(ReportContext& ctx);
 ReportSection claims_report_part(ReportContext& ctx);
 

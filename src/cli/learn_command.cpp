@@ -1,0 +1,326 @@
+// qdecomp learn (docs/cli.md, docs/learners.md): K seeds of one tabular learner, the across-seed
+// means with 95% confidence intervals beside the exact references, and the learned greedy policy
+// beside pi* and pi~.
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "cli/commands.hpp"
+#include "cli/learn_common.hpp"
+#include "cli/output.hpp"
+#include "experiments/format.hpp"
+#include "experiments/learned_columns.hpp"
+#include "learn/runner.hpp"
+
+namespace qdecomp::cli {
+namespace {
+
+namespace ex = qdecomp::experiments;
+
+struct LearnCommandArgs {
+  LearnArgs common;
+  std::int64_t seeds = 30;
+  int threads = 1;
+  std::string seed = "1";
+  std::vector<std::string> states;
+  std::string format = "table";
+  std::string output;
+};
+
+/// Prints "\rqdecomp learn: 42% (...)" to stderr every 200 ms once a run has taken a second,
+/// only when stderr is a terminal; clears the line when done. Never writes to stdout.
+class Progress {
+ public:
+  Progress(std::int64_t total, std::atomic<std::int64_t>& done) : total_(total), done_(done) {
+    if (!::isatty(STDERR_FILENO)) return;
+    thread_ = std::thread([this] {
+      const auto start = std::chrono::steady_clock::now();
+      std::unique_lock<std::mutex> lock(mutex_);
+      bool shown = false;
+      while (!stop_) {
+        cv_.wait_for(lock, std::chrono::milliseconds(200));
+        if (stop_) break;
+        const double secs =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        if (secs < 1.0) continue;
+        const std::int64_t d = done_.load();
+        std::fprintf(stderr, "\rqdecomp learn: %3d%% (%lld of %lld steps, %.0f s)",
+                     static_cast<int>(100.0 * static_cast<double>(d) / static_cast<double>(total_)),
+                     static_cast<long long>(d), static_cast<long long>(total_), secs);
+        std::fflush(stderr);
+        shown = true;
+      }
+      if (shown) std::fprintf(stderr, "\r%70s\r", "");
+    });
+  }
+  ~Progress() {
+    if (!thread_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+
+ private:
+  std::int64_t total_;
+  std::atomic<std::int64_t>& done_;
+  std::thread thread_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+};
+
+std::vector<int> pick_states(const DecomposedMdp<double>& mdp,
+                             const std::vector<std::string>& names, Format f, std::string* note) {
+  std::vector<int> out;
+  if (names.empty()) {
+    const int limit = f == Format::table && mdp.num_states() > 50 ? 20 : mdp.num_states();
+    for (int s = 0; s < limit; ++s) out.push_back(s);
+    if (limit < mdp.num_states())
+      *note =
+          fmt::format("(showing the first {} of {} states; use --states or --format csv for more)",
+                      limit, mdp.num_states());
+    return out;
+  }
+  for (const auto& n : names) out.push_back(find_state(mdp, "--states", n));
+  return out;
+}
+
+Format parse_format(const std::string& f) {
+  if (f == "table") return Format::table;
+  if (f == "csv") return Format::csv;
+  if (f == "json") return Format::json;
+  throw InputError("--format: unknown format '" + f + "' (table, csv or json)");
+}
+
+std::uint64_t parse_seed(const std::string& text) {
+  std::size_t pos = 0;
+  unsigned long long v = 0;
+  if (text.empty() || text[0] == '-' || text[0] == '+')
+    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
+  try {
+    v = std::stoull(text, &pos);
+  } catch (...) {
+    pos = 0;
+  }
+  if (pos != text.size())
+    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
+  return v;
+}
+
+std::string action_or_dash(const DecomposedMdp<double>& mdp, int a) {
+  return a >= 0 ? mdp.action_label(a) : "-";
+}
+
+int run_learn(const LearnCommandArgs& args) {
+  // Everything is checked before any learning starts.
+  const Format format = parse_format(args.format);
+  if (!(args.common.steps >= 1))
+    throw InputError("--steps: " + std::to_string(args.common.steps) + " must be >= 1");
+  if (!(args.seeds >= 1))
+    throw InputError("--seeds: " + std::to_string(args.seeds) + " must be >= 1");
+  if (args.seeds > 1000000)
+    throw InputError("--seeds: " + std::to_string(args.seeds) + " must be <= 1000000");
+  if (!(args.threads >= 1))
+    throw InputError("--threads: " + std::to_string(args.threads) + " must be >= 1");
+  const std::uint64_t root = parse_seed(args.seed);
+  LearnerOptions<double> lo = learner_options<double>(args.common);
+  std::string label;
+  const auto exact = load_learn_model(args.common, &label);
+  const auto mdp = exact.convert<double>();
+  set_start_states(lo, args.common, mdp);
+  Simulator<double> sim(mdp);
+  lo.validate(sim);
+  std::string note;
+  const std::vector<int> states = pick_states(mdp, args.states, format, &note);
+  const int runs = static_cast<int>(args.seeds);
+  const std::int64_t steps = args.common.steps;
+
+  // The exact references (rational solver for small models, certified double otherwise).
+  const bool use_exact = mdp.num_states() <= 50;
+  const ex::LearnReference ref =
+      use_exact ? ex::learn_reference(exact, lo.method) : ex::learn_reference(mdp, lo.method);
+
+  std::atomic<std::int64_t> done{0};
+  std::vector<LearnResult<double>> results;
+  {
+    Progress progress(steps * runs, done);
+    results = ex::run_seeds_with_progress(sim, lo, root, runs, steps, args.threads, &done);
+  }
+  const ex::LearnSummary sum = ex::summarize_learners(results, ref, sim, states);
+  const int K = mdp.num_components(), T = ref.num_tables;
+  auto table_name = [&](int t) { return is_local(lo.method) ? mdp.component_names()[t] : "total"; };
+  const double tq = runs >= 2 ? ex::t_quantile_95(runs - 1) : 0.0;
+  std::string comps;
+  for (int j = 0; j < K; ++j) comps += (j ? ", " : "") + mdp.component_names()[j];
+  std::int64_t episodes = 0;
+  for (const auto& r : results) episodes += r.episodes;
+  int agree_star = 0, agree_tilde = 0;
+  for (const auto& p : sum.policy) {
+    agree_star += p.majority == p.pi_star;
+    agree_tilde += p.majority == p.pi_tilde;
+  }
+  const std::string expected_policy = lo.method == LearnMethod::local_q ? "pi~" : "pi*";
+
+  std::string text;
+  if (format == Format::table) {
+    std::ostringstream os;
+    os << fmt::format("model {}: {} states, {} actions, {} components ({}), gamma = {}\n", label,
+                      mdp.num_states(), mdp.num_actions(), K, comps,
+                      show_with_decimal(exact.gamma()));
+    os << fmt::format("method {}: {} table{}; reference {} from the {}\n", method_name(lo.method),
+                      T, T == 1 ? " (total reward)" : "s (one per component)", ref.target,
+                      ref.solver);
+    os << fmt::format(
+        "runs 0..{} of root seed {} ({} steps each, {} episodes in all); reproduce with --seed {} "
+        "(any --threads gives the same output)\n",
+        runs - 1, root, steps, episodes, root);
+    os << "schedules: " << describe_options(lo) << "\n";
+    if (runs >= 2)
+      os << fmt::format(
+          "95% confidence interval of the mean: mean +- t s/sqrt({}), t = t_{}(0.975) = {:.4f}\n",
+          runs, runs - 1, tq);
+    else
+      os << "one run: no confidence interval\n";
+    if (!note.empty()) os << note << "\n";
+    Table t;
+    t.header = {"state",      "action", "table", "mean", "+-95%", "reference " + ref.target,
+                "mean - ref", "inside"};
+    for (const auto& e : sum.entries)
+      t.rows.push_back({mdp.state_label(e.state), mdp.action_label(e.action), table_name(e.table),
+                        fmt::format("{:.6f}", e.stats.mean),
+                        runs >= 2 ? fmt::format("{:.6f}", e.stats.half_width) : "-",
+                        e.reference_text == show(e.reference)
+                            ? e.reference_text
+                            : fmt::format("{:.6f} ({})", e.reference, e.reference_text),
+                        fmt::format("{:+.6f}", e.stats.mean - e.reference),
+                        runs >= 2 ? (e.inside ? "yes" : "NO") : "-"});
+    os << "\n" << t.render();
+    Table p;
+    p.header = {"state", "learned greedy", "seeds agreeing", "pi*", "pi~"};
+    for (const auto& x : sum.policy)
+      p.rows.push_back({mdp.state_label(x.state), action_or_dash(mdp, x.majority),
+                        fmt::format("{}/{}", x.agreeing, x.runs), action_or_dash(mdp, x.pi_star),
+                        action_or_dash(mdp, x.pi_tilde)});
+    os << "\ngreedy policy (majority over seeds, lowest-index ties):\n" << p.render();
+    os << fmt::format(
+        "\nsummary: reference inside the 95% interval at {} of {} entries; learned greedy = pi* "
+        "at {} of {} states, = pi~ at {} of {} (the theory expects {})\n",
+        sum.inside, sum.entries.size(), agree_star, sum.policy.size(), agree_tilde,
+        sum.policy.size(), expected_policy);
+    text = os.str();
+  } else if (format == Format::csv) {
+    std::ostringstream os;
+    os << csv_line({"kind", "state", "action", "table", "runs", "mean", "sd", "ci_half_width",
+                    "ci_lo", "ci_hi", "reference", "reference_decimal", "inside", "agreeing",
+                    "pi_star", "pi_tilde"});
+    auto d = [](double x) { return std::isfinite(x) ? show(x) : std::string(""); };
+    for (const auto& e : sum.entries)
+      os << csv_line({"q", mdp.state_label(e.state), mdp.action_label(e.action),
+                      table_name(e.table), std::to_string(runs), show(e.stats.mean), d(e.stats.sd),
+                      d(e.stats.half_width), d(e.stats.lo()), d(e.stats.hi()), e.reference_text,
+                      show(e.reference), runs >= 2 ? (e.inside ? "1" : "0") : "", "", "", ""});
+    for (const auto& x : sum.policy)
+      os << csv_line({"greedy", mdp.state_label(x.state), action_or_dash(mdp, x.majority), "",
+                      std::to_string(runs), "", "", "", "", "", "", "", "",
+                      std::to_string(x.agreeing), action_or_dash(mdp, x.pi_star),
+                      action_or_dash(mdp, x.pi_tilde)});
+    text = os.str();
+  } else {
+    using nlohmann::json;
+    json j;
+    j["model"] = {{"label", label},
+                  {"name", mdp.name()},
+                  {"states", mdp.num_states()},
+                  {"actions", mdp.action_names()},
+                  {"components", mdp.component_names()},
+                  {"gamma", format_rational(exact.gamma())}};
+    j["method"] = method_name(lo.method);
+    j["root_seed"] = std::to_string(root);
+    j["runs"] = runs;
+    j["run_indices"] = fmt::format("0..{}", runs - 1);
+    j["steps"] = steps;
+    j["episodes"] = episodes;
+    j["schedules"] = {{"step_size", lo.step_size.describe()},
+                      {"exploration", lo.exploration.describe()},
+                      {"initial_q", lo.initial_q},
+                      {"max_episode_steps", lo.max_episode_steps},
+                      {"truncation_bootstraps", lo.truncation_bootstraps}};
+    json certs = json::array();
+    for (const auto& c : ref.certificates) certs.push_back(ex::certificate_json(c));
+    j["reference"] = {{"target", ref.target}, {"solver", ref.solver}, {"certificates", certs}};
+    j["t_quantile"] = runs >= 2 ? json(tq) : json(nullptr);
+    json entries = json::array();
+    for (const auto& e : sum.entries) {
+      auto fin = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+      entries.push_back({{"state", mdp.state_label(e.state)},
+                         {"action", mdp.action_label(e.action)},
+                         {"table", table_name(e.table)},
+                         {"mean", e.stats.mean},
+                         {"sd", runs >= 2 ? json(e.stats.sd) : json(nullptr)},
+                         {"ci_half_width", fin(e.stats.half_width)},
+                         {"ci_lo", fin(e.stats.lo())},
+                         {"ci_hi", fin(e.stats.hi())},
+                         {"reference", e.reference},
+                         {"reference_text", e.reference_text},
+                         {"inside", runs >= 2 ? json(e.inside) : json(nullptr)}});
+    }
+    j["entries"] = entries;
+    json pol = json::array();
+    for (const auto& x : sum.policy)
+      pol.push_back({{"state", mdp.state_label(x.state)},
+                     {"learned", action_or_dash(mdp, x.majority)},
+                     {"agreeing", x.agreeing},
+                     {"runs", x.runs},
+                     {"pi_star", action_or_dash(mdp, x.pi_star)},
+                     {"pi_tilde", action_or_dash(mdp, x.pi_tilde)}});
+    j["policy"] = pol;
+    j["summary"] = {{"inside", sum.inside},
+                    {"entries", sum.entries.size()},
+                    {"greedy_equals_pi_star", agree_star},
+                    {"greedy_equals_pi_tilde", agree_tilde},
+                    {"states", sum.policy.size()}};
+    text = j.dump(2) + "\n";
+  }
+  emit(args.output, text);
+  return ref.converged ? 0 : 1;
+}
+
+}  // namespace
+
+void add_learn_command(CLI::App& app, Runner& run) {
+  auto a = std::make_shared<LearnCommandArgs>();
+  auto* cmd = app.add_subcommand(
+      "learn",
+      "Run K seeds of a tabular learner (local-q, local-sarsa, global-q, global-sarsa) and show "
+      "the across-seed means with 95% confidence intervals beside the exact references (Q~_j, "
+      "Q*_j, Q*) and the learned greedy policy beside pi* and pi~");
+  add_learn_args(cmd, a->common, "visit-count:1:0.7", "glie:100");
+  a->common.steps = 100000;
+  cmd->add_option("--steps", a->common.steps, "transitions per run (>= 1)")->capture_default_str();
+  cmd->add_option("--seeds", a->seeds, "number of runs K (>= 1): runs 0..K-1 of the root seed")
+      ->capture_default_str();
+  cmd->add_option("--threads", a->threads,
+                  "worker threads (>= 1); the output does not depend on it")
+      ->capture_default_str();
+  cmd->add_option("--seed", a->seed, "root seed, 0 .. 2^64-1")->capture_default_str();
+  cmd->add_option("--states", a->states, "states to show, by name or index (comma-separated)")
+      ->delimiter(',');
+  cmd->add_option("--format", a->format, "table | csv | json")->capture_default_str();
+  cmd->add_option("-o,--output", a->output, "write to FILE (atomically) instead of stdout");
+  cmd->callback([&run, a] { run = [a] { return run_learn(*a); }; });
+}
+
+}  // namespace qdecomp::cli

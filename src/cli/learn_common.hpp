@@ -1,0 +1,266 @@
+#pragma once
+/// \file
+/// What `qdecomp learn` and `qdecomp trace` share (docs/cli.md): the model argument
+/// (a .qdm file or the built-in world `dollars-euros` with --epsilon/--gamma), and the
+/// schedule options, parsed exactly and validated up front with the option's name.
+///
+/// Schedule specs (numbers exact: 0.1, 1/10):
+///   --step-size    constant:V | linear:FROM:TO:OVER[:steps|episodes] | visit-count[:C[:OMEGA]]
+///   --exploration  constant:V | linear:FROM:TO:OVER[:steps|episodes] | glie[:C]
+#include <CLI/CLI.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "learn/learner.hpp"
+#include "mdp/error.hpp"
+#include "mdp/model_io.hpp"
+#include "mdp/rational.hpp"
+#include "worlds/dollars_euros.hpp"
+
+namespace qdecomp::cli {
+
+/// The options common to learn and trace, as typed.
+struct LearnArgs {
+  std::string model;
+  std::string method;
+  std::int64_t steps = 0;
+  std::string epsilon, gamma;  ///< dollars-euros only; empty = the world's default
+  std::string step_size;       ///< spec; default set by the command
+  std::string exploration;     ///< spec
+  std::string initial_q = "0";
+  std::int64_t max_episode_steps = 0;
+  bool truncation_terminal = false;
+  int components = 0;                     ///< expected number of components (0 = do not check)
+  std::vector<std::string> start_states;  ///< names or indices; empty = every non-terminal
+};
+
+inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_default,
+                           const std::string& exploration_default) {
+  a.step_size = step_default;
+  a.exploration = exploration_default;
+  cmd->add_option("model", a.model, "model file (.qdm) or the built-in world 'dollars-euros'")
+      ->required();
+  cmd->add_option("--method", a.method, "local-q | local-sarsa | global-q | global-sarsa")
+      ->required();
+  cmd->add_option("--epsilon", a.epsilon,
+                  "dollars-euros only: failure probability in [0, 1], exact (default 1/10)");
+  cmd->add_option("--gamma", a.gamma,
+                  "dollars-euros only: discount in (0, 1), exact (default 9/10)");
+  cmd->add_option("--step-size", a.step_size,
+                  "alpha: constant:V | linear:FROM:TO:OVER[:steps|episodes] | "
+                  "visit-count[:C[:OMEGA]] (alpha = C / n(s,a)^OMEGA)")
+      ->capture_default_str();
+  cmd->add_option("--exploration", a.exploration,
+                  "epsilon: constant:V | linear:FROM:TO:OVER[:steps|episodes] | glie[:C] "
+                  "(epsilon = C / (C + n(s)))")
+      ->capture_default_str();
+  cmd->add_option("--initial-q", a.initial_q, "initial value of every subagent's entries, exact")
+      ->capture_default_str();
+  cmd->add_option("--max-episode-steps", a.max_episode_steps,
+                  "time limit per episode (0 = none); a truncation bootstraps through s'")
+      ->capture_default_str();
+  cmd->add_flag("--truncation-terminal", a.truncation_terminal,
+                "treat a time-limit truncation as terminal (bootstrap 0)");
+  cmd->add_option("--start-states", a.start_states,
+                  "states episodes start from, drawn uniformly (names or indices, "
+                  "comma-separated; default every non-terminal state)")
+      ->delimiter(',');
+  cmd->add_option("--components", a.components,
+                  "expected number of reward components (subagents); refused if the model has "
+                  "another count (0 = no check)")
+      ->capture_default_str();
+}
+
+inline Rational parse_exact_number(const std::string& option, const std::string& text) {
+  std::string why;
+  auto q = parse_rational(text, &why);
+  if (!q)
+    throw InputError(option + ": '" + text + "' is not an exact number (" + why +
+                     "); write e.g. 1/10 or 0.1");
+  q->canonicalize();
+  return *q;
+}
+
+inline std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+inline std::int64_t parse_count(const std::string& option, const std::string& text) {
+  std::size_t pos = 0;
+  long long v = 0;
+  try {
+    v = std::stoll(text, &pos);
+  } catch (...) {
+    pos = 0;
+  }
+  if (pos != text.size() || text.empty())
+    throw InputError(option + ": '" + text + "' is not an integer");
+  return v;
+}
+
+inline ScheduleUnit parse_unit(const std::string& option, const std::string& text) {
+  if (text == "steps") return ScheduleUnit::steps;
+  if (text == "episodes") return ScheduleUnit::episodes;
+  throw InputError(option + ": unit '" + text + "' (expected steps or episodes)");
+}
+
+template <class Scalar>
+Scalar to_scalar(const Rational& q) {
+  if constexpr (ScalarTraits<Scalar>::is_exact)
+    return q;
+  else
+    return to_double_nearest(q);
+}
+
+template <class Scalar>
+StepSize<Scalar> parse_step_size(const std::string& spec) {
+  const std::string opt = "--step-size";
+  const auto f = split(spec, ':');
+  auto num = [&](std::size_t i) { return to_scalar<Scalar>(parse_exact_number(opt, f[i])); };
+  StepSize<Scalar> s;
+  if (f[0] == "constant" && f.size() == 2) {
+    s = StepSize<Scalar>::constant(num(1));
+  } else if (f[0] == "linear" && (f.size() == 4 || f.size() == 5)) {
+    s = StepSize<Scalar>::linear(num(1), num(2), parse_count(opt, f[3]),
+                                 f.size() == 5 ? parse_unit(opt, f[4]) : ScheduleUnit::episodes);
+  } else if (f[0] == "visit-count" && f.size() <= 3) {
+    const Scalar c = f.size() >= 2 ? num(1) : Scalar(1);
+    const double omega = f.size() == 3 ? to_double_nearest(parse_exact_number(opt, f[2])) : 1.0;
+    s = StepSize<Scalar>::visit_count(c, omega);
+  } else {
+    throw InputError(opt + ": '" + spec +
+                     "' is not a step size (constant:V, linear:FROM:TO:OVER[:steps|episodes] or "
+                     "visit-count[:C[:OMEGA]])");
+  }
+  s.validate(opt);
+  return s;
+}
+
+template <class Scalar>
+Exploration<Scalar> parse_exploration(const std::string& spec) {
+  const std::string opt = "--exploration";
+  const auto f = split(spec, ':');
+  auto num = [&](std::size_t i) { return to_scalar<Scalar>(parse_exact_number(opt, f[i])); };
+  Exploration<Scalar> e;
+  if (f[0] == "constant" && f.size() == 2) {
+    e = Exploration<Scalar>::constant(num(1));
+  } else if (f[0] == "linear" && (f.size() == 4 || f.size() == 5)) {
+    e = Exploration<Scalar>::linear(num(1), num(2), parse_count(opt, f[3]),
+                                    f.size() == 5 ? parse_unit(opt, f[4]) : ScheduleUnit::episodes);
+  } else if (f[0] == "glie" && f.size() <= 2) {
+    e = Exploration<Scalar>::glie(f.size() == 2 ? num(1) : Scalar(1));
+  } else {
+    throw InputError(opt + ": '" + spec +
+                     "' is not an exploration schedule (constant:V, "
+                     "linear:FROM:TO:OVER[:steps|episodes] or glie[:C])");
+  }
+  e.validate(opt);
+  return e;
+}
+
+/// The learner options (without start states), validated, each error naming its option.
+template <class Scalar>
+LearnerOptions<Scalar> learner_options(const LearnArgs& a) {
+  LearnerOptions<Scalar> o;
+  o.method = parse_method(a.method);
+  o.step_size = parse_step_size<Scalar>(a.step_size);
+  o.exploration = parse_exploration<Scalar>(a.exploration);
+  o.initial_q = to_scalar<Scalar>(parse_exact_number("--initial-q", a.initial_q));
+  if (!(a.max_episode_steps >= 0))
+    throw InputError("--max-episode-steps: " + std::to_string(a.max_episode_steps) +
+                     " must be >= 0 (0 = no limit)");
+  o.max_episode_steps = a.max_episode_steps;
+  o.truncation_bootstraps = !a.truncation_terminal;
+  o.validate();
+  return o;
+}
+
+/// The exact model: a .qdm file, or dollars-euros at (--epsilon, --gamma). `label` gets a
+/// description for the output ("dollars-euros(epsilon=1/10, gamma=9/10)" or the path).
+inline DecomposedMdp<Rational> load_learn_model(const LearnArgs& a, std::string* label) {
+  DecomposedMdp<Rational> m = [&] {
+    if (a.model == "dollars-euros") {
+      DollarsEurosOptions o;
+      if (!a.epsilon.empty()) {
+        o.epsilon = parse_exact_number("--epsilon", a.epsilon);
+        if (!(o.epsilon >= 0 && o.epsilon <= 1))
+          throw InputError("--epsilon: must be in [0, 1], got " + format_rational(o.epsilon));
+      }
+      if (!a.gamma.empty()) {
+        o.gamma = parse_exact_number("--gamma", a.gamma);
+        if (!(o.gamma > 0 && o.gamma < 1))
+          throw InputError("--gamma: must be in (0, 1) (0 and 1 excluded), got " +
+                           format_rational(o.gamma));
+      }
+      *label = "dollars-euros(epsilon=" + format_rational(o.epsilon) +
+               ", gamma=" + format_rational(o.gamma) + ")";
+      return dollars_euros_mdp(o);
+    }
+    if (!a.epsilon.empty() || !a.gamma.empty())
+      throw InputError(
+          "--epsilon and --gamma are only for the built-in world dollars-euros (a "
+          "model file carries its own gamma)");
+    *label = a.model;
+    return read_model_file(a.model);
+  }();
+  if (a.components < 0)
+    throw InputError("--components: " + std::to_string(a.components) + " must be >= 0");
+  if (a.components > 0 && a.components != m.num_components())
+    throw InputError("--components: the model " + *label + " has " +
+                     std::to_string(m.num_components()) + " reward components, not " +
+                     std::to_string(a.components));
+  return m;
+}
+
+/// A state by name or index (for --states and --start-states).
+template <class Scalar>
+int find_state(const DecomposedMdp<Scalar>& mdp, const std::string& option, const std::string& n) {
+  for (int s = 0; s < mdp.num_states(); ++s)
+    if (mdp.state_label(s) == n) return s;
+  std::size_t pos = 0;
+  int idx = -1;
+  try {
+    idx = std::stoi(n, &pos);
+  } catch (...) {
+    pos = 0;
+  }
+  if (pos != n.size() || n.empty() || idx < 0 || idx >= mdp.num_states())
+    throw InputError(option + ": no state '" + n + "' in the model");
+  return idx;
+}
+
+/// Sets o.start_states from --start-states and checks them against the model.
+template <class Scalar>
+void set_start_states(LearnerOptions<Scalar>& o, const LearnArgs& a,
+                      const DecomposedMdp<Scalar>& mdp) {
+  o.start_states.clear();
+  for (const auto& n : a.start_states) {
+    const int s = find_state(mdp, "--start-states", n);
+    if (mdp.is_terminal(s)) throw InputError("--start-states: state '" + n + "' is terminal");
+    o.start_states.push_back(s);
+  }
+}
+
+/// One-line description of the options, for headers.
+template <class Scalar>
+std::string describe_options(const LearnerOptions<Scalar>& o) {
+  return "step_size=" + o.step_size.describe() + " exploration=" + o.exploration.describe() +
+         " initial_q=" + ScalarTraits<Scalar>::format(o.initial_q) +
+         " max_episode_steps=" + std::to_string(o.max_episode_steps) +
+         " truncation_bootstraps=" + (o.truncation_bootstraps ? "1" : "0");
+}
+
+}  // namespace qdecomp::cli

@@ -1,0 +1,268 @@
+// qdecomp trace (docs/trace-format.md): every step of one learner run, for other
+// implementations to diff against; exact rationals with --exact.
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "cli/commands.hpp"
+#include "cli/learn_common.hpp"
+#include "learn/learner.hpp"
+
+namespace qdecomp::cli {
+namespace {
+
+struct TraceArgs {
+  LearnArgs common;
+  std::string seed;
+  bool exact = false;
+  bool force = false;
+  std::string output;
+};
+
+/// Writes a stream to a temporary file in the target's directory and renames it over the
+/// target on commit() (after fsync); without commit() the temporary file is removed, so an
+/// interrupted or failed trace never leaves a partial target. Empty path or "-": stdout.
+class AtomicStream {
+ public:
+  explicit AtomicStream(const std::string& path) : path_(path) {
+    if (path.empty() || path == "-") return;
+    namespace fs = std::filesystem;
+    const fs::path target(path);
+    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    std::string pattern = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
+    std::vector<char> name(pattern.begin(), pattern.end());
+    name.push_back('\0');
+    fd_ = ::mkstemp(name.data());
+    if (fd_ < 0)
+      throw InputError(path + ": cannot create a temporary file: " + std::strerror(errno));
+    tmp_ = name.data();
+  }
+  ~AtomicStream() {
+    if (fd_ >= 0) {
+      ::close(fd_);
+      ::unlink(tmp_.c_str());
+    }
+  }
+  void write(const std::string& s) {
+    if (fd_ < 0) {
+      std::fwrite(s.data(), 1, s.size(), stdout);
+      return;
+    }
+    std::size_t done = 0;
+    while (done < s.size()) {
+      const ssize_t n = ::write(fd_, s.data() + done, s.size() - done);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        throw InputError(path_ + ": write failed: " + std::strerror(errno));
+      }
+      done += static_cast<std::size_t>(n);
+    }
+  }
+  void commit() {
+    if (fd_ < 0) {
+      std::fflush(stdout);
+      return;
+    }
+    if (::fchmod(fd_, 0644) != 0 || ::fsync(fd_) != 0)
+      throw InputError(path_ + ": fsync failed: " + std::strerror(errno));
+    const int fd = fd_;
+    fd_ = -1;
+    if (::close(fd) != 0) {
+      ::unlink(tmp_.c_str());
+      throw InputError(path_ + ": close failed: " + std::strerror(errno));
+    }
+    if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+      const int err = errno;
+      ::unlink(tmp_.c_str());
+      throw InputError(path_ + ": rename failed: " + std::strerror(err));
+    }
+  }
+
+ private:
+  std::string path_, tmp_;
+  int fd_ = -1;
+};
+
+/// One trace line (docs/trace-format.md).
+template <class Scalar>
+void append_line(std::string& out, const StepRecord<Scalar>& r) {
+  auto v = [](const Scalar& x) { return ScalarTraits<Scalar>::format(x); };
+  out += fmt::format("{} {} {} {}", r.step, r.episode, r.state, r.action);
+  for (const auto& x : r.rewards) {
+    out += ' ';
+    out += v(x);
+  }
+  out += fmt::format(" {} {}", r.next_state, r.next_action);
+  for (std::size_t t = 0; t < r.q_before.size(); ++t) {
+    out += ' ';
+    out += v(r.q_before[t]);
+    out += ' ';
+    out += v(r.q_after[t]);
+  }
+  out += ' ';
+  out += v(r.alpha);
+  out += fmt::format(" {} {} {}\n", r.explored ? 1 : 0, r.terminal ? 1 : 0, r.truncated ? 1 : 0);
+}
+
+std::uint64_t parse_trace_seed(const std::string& text) {
+  std::size_t pos = 0;
+  unsigned long long v = 0;
+  if (text.empty() || text[0] == '-' || text[0] == '+')
+    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
+  try {
+    v = std::stoull(text, &pos);
+  } catch (...) {
+    pos = 0;
+  }
+  if (pos != text.size())
+    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
+  return v;
+}
+
+constexpr double kTraceLimitBytes = 10e9;  // 10 GB without --force
+
+template <class Scalar>
+int run_trace(const TraceArgs& args, const DecomposedMdp<Rational>& exact,
+              const std::string& label) {
+  LearnerOptions<Scalar> o;
+  try {
+    o = learner_options<Scalar>(args.common);
+  } catch (const InputError& e) {
+    if constexpr (ScalarTraits<Scalar>::is_exact)
+      throw InputError(std::string(e.what()) +
+                       " (--exact needs rational schedules: constant:V, linear:..., or "
+                       "visit-count:C:1)");
+    throw;
+  }
+  const DecomposedMdp<Scalar> mdp = [&] {
+    if constexpr (ScalarTraits<Scalar>::is_exact)
+      return exact;
+    else
+      return exact.template convert<double>();
+  }();
+  set_start_states(o, args.common, mdp);
+  Simulator<Scalar> sim(mdp);
+  o.validate(sim);
+  const std::uint64_t seed = parse_trace_seed(args.seed);
+  const std::int64_t N = args.common.steps;
+  const int K = mdp.num_components();
+  const int T = is_local(o.method) ? K : 1;
+
+  // Size estimate: the mean length of the first min(N, 1000) lines, times N.
+  {
+    Learner<Scalar> probe(sim, o, seed, 0);
+    std::string buf;
+    const std::int64_t n = std::min<std::int64_t>(N, 1000);
+    probe.run(n, [&](const StepRecord<Scalar>& r) { append_line(buf, r); });
+    const double per_line = static_cast<double>(buf.size()) / static_cast<double>(n);
+    const double estimate = per_line * static_cast<double>(N);
+    if (!args.force) {
+      const std::string what =
+          fmt::format("{} lines x {:.0f} bytes (mean of the first {}) = {:.3g} bytes", N, per_line,
+                      n, estimate);
+      if (estimate > kTraceLimitBytes)
+        throw InputError("trace: estimated size " + what +
+                         " exceeds the 10 GB limit; use fewer --steps, or --force");
+      if (!args.output.empty() && args.output != "-") {
+        namespace fs = std::filesystem;
+        const fs::path target(args.output);
+        const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+        std::error_code ec;
+        const auto sp = fs::space(dir, ec);
+        if (ec)
+          throw InputError("-o: cannot determine the free space of " + dir.string() + ": " +
+                           ec.message());
+        if (estimate > static_cast<double>(sp.available))
+          throw InputError(fmt::format(
+              "trace: estimated size {} exceeds the free space of {} ({} bytes); use fewer "
+              "--steps, another -o directory, or --force",
+              what, dir.string(), sp.available));
+      }
+    }
+  }
+
+  AtomicStream out(args.output);
+  std::string header = "qdecomp-trace 1";
+  auto field = [&](const std::string& k, const std::string& v) { header += "\t" + k + "=" + v; };
+  field("seed", std::to_string(seed));
+  field("run", "0");
+  field("method", method_name(o.method));
+  field("model", label);
+  field("arithmetic", ScalarTraits<Scalar>::is_exact ? "exact" : "double");
+  field("states", std::to_string(mdp.num_states()));
+  field("actions", std::to_string(mdp.num_actions()));
+  field("components", std::to_string(K));
+  field("tables", std::to_string(T));
+  field("gamma", ScalarTraits<Scalar>::format(mdp.gamma()));
+  field("step_size", o.step_size.describe());
+  field("exploration", o.exploration.describe());
+  field("initial_q", ScalarTraits<Scalar>::format(o.initial_q));
+  field("max_episode_steps", std::to_string(o.max_episode_steps));
+  field("truncation_bootstraps", o.truncation_bootstraps ? "1" : "0");
+  std::string starts;
+  for (int s : o.start_states) starts += (starts.empty() ? "" : ",") + std::to_string(s);
+  field("start_states", starts.empty() ? "default" : starts);
+  field("steps", std::to_string(N));
+  header += "\n# step episode s a";
+  for (int j = 0; j < K; ++j) header += " r_" + std::to_string(j);
+  header += " s' a'";
+  for (int t = 0; t < T; ++t)
+    header += " q" + std::to_string(t) + "_before q" + std::to_string(t) + "_after";
+  header += " alpha explored terminal truncated\n";
+  out.write(header);
+
+  Learner<Scalar> learner(sim, o, seed, 0);
+  std::string buf;
+  learner.run(N, [&](const StepRecord<Scalar>& r) {
+    append_line(buf, r);
+    if (buf.size() >= (1u << 20)) {
+      out.write(buf);
+      buf.clear();
+    }
+  });
+  out.write(buf);
+  out.commit();
+  return 0;
+}
+
+int trace(const TraceArgs& a) {
+  if (!(a.common.steps >= 1))
+    throw InputError("--steps: " + std::to_string(a.common.steps) + " must be >= 1");
+  parse_method(a.common.method);
+  std::string label;
+  const auto exact = load_learn_model(a.common, &label);
+  if (a.exact) return run_trace<Rational>(a, exact, label);
+  return run_trace<double>(a, exact, label);
+}
+
+}  // namespace
+
+void add_trace_command(CLI::App& app, Runner& run) {
+  auto a = std::make_shared<TraceArgs>();
+  auto* cmd = app.add_subcommand(
+      "trace",
+      "Write every step of one learner run (s, a, r_j, s', a', Q before/after per table, alpha, "
+      "flags) in the golden-trace format of docs/trace-format.md; --exact in rationals");
+  add_learn_args(cmd, a->common, "visit-count:1:1", "glie:100");
+  cmd->add_option("--steps", a->common.steps, "number of steps (>= 1)")->required();
+  cmd->add_option("--seed", a->seed, "root seed, 0 .. 2^64-1 (run 0 of it)")->required();
+  cmd->add_flag("--exact", a->exact,
+                "exact rational learner (rational model and schedules: constant, linear, or "
+                "visit-count with omega = 1)");
+  cmd->add_flag("--force", a->force,
+                "write even if the estimated size exceeds 10 GB or the free "
+                "disk space");
+  cmd->add_option("-o,--output", a->output, "write to FILE (atomically) instead of stdout");
+  cmd->callback([&run, a] { run = [a] { return trace(*a); }; });
+}
+
+}  // namespace qdecomp::cli

@@ -1,0 +1,156 @@
+#pragma once
+/// \file
+/// Learned values beside the exact references: multi-seed runs with progress, across-seed
+/// means with Student-t 95% confidence intervals, the solver reference each learner should
+/// converge to, and the learned greedy policy (majority over seeds). Used by `qdecomp learn`,
+/// the learned columns of `qdecomp table dollars-euros` and the convergence part of
+/// `qdecomp reproduce` (docs/learners.md, "Learned values on the command line").
+///
+/// References (the fixed point the theory names for each learner):
+///   local-sarsa   Q*_j = Q_j^{pi*}   (paper eq. 4, Theorem 2)
+///   local-q       Q~_j               (paper eq. 3, Theorem 1)
+///   global-sarsa  Q*                 (eq. 1; global Sarsa with GLIE converges to Q*)
+///   global-q      Q*                 (Watkins' Q-learning converges to Q*)
+///
+/// Confidence interval of the across-seed mean of R runs: mean +- t_{R-1}(0.975) s / sqrt(R),
+/// s the sample standard deviation and t the Student-t quantile (Boost.Math). It is a 95%
+/// interval for E[estimate after N steps]; the reference lies inside it only when the
+/// finite-time bias is small compared with the interval (it need not be: the learners are
+/// biased at finite N).
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <mutex>
+#include <span>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "learn/learner.hpp"
+#include "learn/runner.hpp"
+#include "mdp/decomposed_mdp.hpp"
+#include "solvers/certificate.hpp"
+
+namespace qdecomp::experiments {
+
+/// t_{dof}(0.975), the two-sided 95% Student-t quantile (Boost.Math); dof >= 1.
+double t_quantile_95(int dof);
+
+/// Across-seed statistics of one quantity.
+struct SeedSummary {
+  int runs = 0;
+  double mean = 0, sd = 0;  ///< sd: sample standard deviation (0 when runs = 1)
+  double half_width = 0;    ///< t_{R-1}(0.975) sd / sqrt(R); +inf when runs = 1
+  double lo() const { return mean - half_width; }
+  double hi() const { return mean + half_width; }
+  bool covers(double x) const { return runs >= 2 && std::fabs(mean - x) <= half_width; }
+};
+/// Mean, sample sd and 95% half-width, summed in the given (run) order.
+SeedSummary summarize(std::span<const double> values);
+
+/// The exact reference a learner is compared with (see the file comment), per learned table t
+/// (t = component j for local learners, t = 0 = the total for global ones).
+struct LearnReference {
+  std::string target;  ///< "Q*_j", "Q~_j" or "Q*"
+  std::string solver;  ///< "exact rational solver" or "double solver (certified bound ...)"
+  int num_states = 0, num_actions = 0, num_tables = 0;
+  std::vector<double> q;               ///< [(s * T + t) * A + a], nearest double of the value
+  std::vector<std::string> q_text;     ///< same index: exact "p/q" or shortest double
+  std::vector<double> bound;           ///< per table: certified |double - exact| (0 when exact)
+  std::vector<int> pi_star, pi_tilde;  ///< -1 at terminal states
+  std::vector<std::vector<int>> pi_star_tied, pi_tilde_tied;
+  std::vector<Certificate> certificates;
+  bool converged = true;
+  double Q(int t, int s, int a) const {
+    return q[(static_cast<std::size_t>(s) * num_tables + t) * num_actions + a];
+  }
+  const std::string& Q_text(int t, int s, int a) const {
+    return q_text[(static_cast<std::size_t>(s) * num_tables + t) * num_actions + a];
+  }
+};
+LearnReference learn_reference(const DecomposedMdp<Rational>& mdp, LearnMethod method);
+LearnReference learn_reference(const DecomposedMdp<double>& mdp, LearnMethod method);
+
+/// One reported (state, table, action).
+struct LearnedEntry {
+  int state = 0, table = 0, action = 0;
+  SeedSummary stats;
+  double reference = 0;
+  std::string reference_text;
+  bool inside = false;  ///< the reference lies inside the 95% interval
+};
+struct LearnedPolicy {
+  int state = 0;
+  int majority = -1;  ///< most frequent greedy action over seeds (lowest index on ties)
+  int agreeing = 0;   ///< seeds whose greedy action is `majority`
+  int runs = 0;
+  int pi_star = -1, pi_tilde = -1;
+};
+struct LearnSummary {
+  std::vector<LearnedEntry> entries;
+  std::vector<LearnedPolicy> policy;
+  int inside = 0;  ///< entries whose reference is inside the interval
+};
+
+/// Statistics at `states` (every available action, every table), in state, action, table order.
+LearnSummary summarize_learners(const std::vector<LearnResult<double>>& results,
+                                const LearnReference& ref, const Simulator<double>& sim,
+                                const std::vector<int>& states);
+
+/// run_seeds (learn/runner.hpp) in chunks of `chunk` steps, adding the steps done to
+/// *progress (if given) after each chunk, for a progress indicator. Learner::run continues
+/// where it stopped, so the results are bitwise those of run_seeds for every thread count.
+template <class Scalar>
+std::vector<LearnResult<Scalar>> run_seeds_with_progress(const Simulator<Scalar>& sim,
+                                                         const LearnerOptions<Scalar>& options,
+                                                         std::uint64_t root_seed, int runs,
+                                                         std::int64_t steps, int threads,
+                                                         std::atomic<std::int64_t>* progress,
+                                                         std::int64_t chunk = 1 << 16) {
+  RunSeedsOptions ro;
+  ro.runs = runs;
+  ro.steps = steps;
+  ro.threads = threads;
+  ro.validate();
+  options.validate(sim);
+  std::vector<LearnResult<Scalar>> out(static_cast<std::size_t>(runs));
+  std::atomic<int> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex mutex;
+  auto worker = [&] {
+    for (;;) {
+      if (failed.load()) return;
+      const int i = next.fetch_add(1);
+      if (i >= runs) return;
+      try {
+        Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
+        for (std::int64_t done = 0; done < steps && !failed.load();) {
+          const std::int64_t n = std::min(chunk, steps - done);
+          learner.run(n);
+          done += n;
+          if (progress) progress->fetch_add(n);
+        }
+        out[static_cast<std::size_t>(i)] = learner.result();
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!error) error = std::current_exception();
+        failed.store(true);
+        return;
+      }
+    }
+  };
+  const int T = std::min(threads, runs);
+  if (T == 1) {
+    worker();
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < T; ++t) pool.emplace_back(worker);
+    for (auto& th : pool) th.join();
+  }
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
+}  // namespace qdecomp::experiments
