@@ -299,7 +299,10 @@ TEST_CASE("reproduce --quick writes the report folder", "[cli]") {
   for (const auto& e : fs::recursive_directory_iterator(dir))
     CHECK(e.path().filename().string().find(".tmp.") == std::string::npos);
   // the report's table is the one `qdecomp table` writes for the same point
-  const auto t = run_cli("table dollars-euros --epsilon 1/10 --gamma 3/5 --format csv");
+  // (with the learned columns the report turns on in --quick mode: docs/report.md)
+  const auto t = run_cli(
+      "table dollars-euros --epsilon 1/10 --gamma 3/5 --learn-steps 20000 --learn-seeds 10 "
+      "--learn-seed 1 --format csv");
   REQUIRE(t.exit_code == 0);
   CHECK(slurp(dir / "tables/dollars_euros_paper-wrong.csv") == t.out);
   fs::remove_all(dir);

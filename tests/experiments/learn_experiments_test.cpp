@@ -1,0 +1,206 @@
+// src/experiments learned columns and convergence data (docs/report.md, docs/learners.md).
+// Expected values: statistics recomputed by hand-written formulas with t quantiles from
+// printed tables; learner values recomputed with the library runner (run_seeds, tested in
+// tests/learn); references from the closed forms of analytic/dollars_euros.hpp (tested
+// symbolically in proofs/), not from the solver the code under test calls.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <filesystem>
+
+#include "analytic/dollars_euros.hpp"
+#include "experiments/convergence.hpp"
+#include "experiments/dollars_euros_table.hpp"
+#include "experiments/learned_columns.hpp"
+#include "learn/runner.hpp"
+#include "worlds/dollars_euros.hpp"
+
+using namespace qdecomp;
+using namespace qdecomp::experiments;
+namespace de = qdecomp::analytic::dollars_euros;
+
+TEST_CASE("learned columns: Student-t summary", "[experiments][learn]") {
+  // t_{nu}(0.975) from printed tables (e.g. NIST/SEMATECH e-Handbook 1.3.6.7.2)
+  CHECK(t_quantile_95(1) == Approx(12.706).epsilon(1e-4));
+  CHECK(t_quantile_95(3) == Approx(3.182).epsilon(1e-3));
+  CHECK(t_quantile_95(29) == Approx(2.045).epsilon(1e-3));
+  CHECK(t_quantile_95(100000) == Approx(1.95996).epsilon(1e-4));
+  CHECK_THROWS_AS(t_quantile_95(0), InputError);
+  const std::vector<double> v{1, 2, 3, 4};
+  const SeedSummary s = summarize(v);
+  CHECK(s.runs == 4);
+  CHECK(s.mean == 2.5);
+  CHECK(s.sd == Approx(std::sqrt(5.0 / 3.0)).epsilon(1e-15));
+  CHECK(s.half_width == Approx(3.182446305284263 * std::sqrt(5.0 / 3.0) / 2).epsilon(1e-12));
+  CHECK(s.covers(2.5 + 0.99 * s.half_width));
+  CHECK(!s.covers(2.5 + 1.01 * s.half_width));
+  const std::vector<double> one{7};
+  const SeedSummary o = summarize(one);
+  CHECK(o.mean == 7);
+  CHECK(std::isinf(o.half_width));
+  CHECK(!o.covers(7));  // no interval from one run
+}
+
+TEST_CASE("learned columns: chunked runs with progress equal run_seeds bitwise",
+          "[experiments][learn]") {
+  const auto mdp = dollars_euros_mdp().convert<double>();
+  Simulator<double> sim(mdp);
+  for (LearnMethod m : {LearnMethod::local_q, LearnMethod::global_sarsa}) {
+    LearnerOptions<double> o = de_learn_options(m);
+    o.max_episode_steps = 5;
+    RunSeedsOptions ro;
+    ro.runs = 5;
+    ro.steps = 3001;
+    const auto ref = run_seeds(sim, o, 77, ro);
+    for (int threads : {1, 2})
+      for (std::int64_t chunk : {7, 1 << 16}) {
+        std::atomic<std::int64_t> progress{0};
+        const auto got = run_seeds_with_progress(sim, o, 77, 5, 3001, threads, &progress, chunk);
+        INFO(method_name(m) << " threads " << threads << " chunk " << chunk);
+        CHECK(progress.load() == 5 * 3001);
+        REQUIRE(got.size() == ref.size());
+        for (std::size_t i = 0; i < ref.size(); ++i)
+          CHECK(hash_result(got[i]) == hash_result(ref[i]));
+      }
+  }
+}
+
+TEST_CASE("learned columns: references per method and the greedy majority",
+          "[experiments][learn]") {
+  DollarsEurosOptions w;
+  const auto exact = dollars_euros_mdp(w);
+  de::DollarsEurosParams<Rational> p{w.epsilon, w.gamma};
+  const auto mdp = exact.convert<double>();
+  Simulator<double> sim(mdp);
+  const auto q = learn_reference(exact, LearnMethod::local_q);
+  const auto s = learn_reference(exact, LearnMethod::local_sarsa);
+  const auto g = learn_reference(mdp, LearnMethod::global_q);
+  CHECK(q.target == "Q~_j");
+  CHECK(s.target == "Q*_j");
+  CHECK(g.target == "Q*");
+  CHECK(g.num_tables == 1);
+  for (int a = 0; a < 4; ++a) {
+    const auto act = static_cast<de::Action>(a);
+    for (int j = 0; j < 2; ++j) {
+      const auto c = static_cast<de::Component>(j);
+      CHECK(q.Q_text(j, 0, a) == format_rational(de::selfish_q(p, c, act)));
+      CHECK(s.Q_text(j, 0, a) == format_rational(de::component_optimal_q(p, c, act)));
+    }
+    CHECK(std::fabs(g.Q(0, 0, a) - to_double_nearest(de::optimal_q(p, act))) <= 1e-9);
+  }
+  CHECK(q.pi_tilde[0] == static_cast<int>(de::pi_tilde(p)));
+  CHECK(q.pi_star[0] == static_cast<int>(de::pi_star(p)));
+  RunSeedsOptions ro;
+  ro.runs = 6;
+  ro.steps = 5000;
+  const auto res = run_seeds(sim, de_learn_options(LearnMethod::local_q), 3, ro);
+  const auto sum = summarize_learners(res, q, sim, {0, 1, 2, 3});
+  REQUIRE(sum.entries.size() == 8);  // terminal states are skipped
+  REQUIRE(sum.policy.size() == 1);
+  int count[4] = {0, 0, 0, 0};
+  for (const auto& r : res) ++count[r.greedy[0]];
+  CHECK(sum.policy[0].agreeing == *std::max_element(count, count + 4));
+  CHECK(count[sum.policy[0].majority] == sum.policy[0].agreeing);
+  for (int a = 0; a < sum.policy[0].majority; ++a) CHECK(count[a] < sum.policy[0].agreeing);
+}
+
+TEST_CASE("table dollars-euros: learned columns", "[experiments][learn]") {
+  DollarsEurosOptions w;
+  DeTable t = dollars_euros_table(w);
+  const std::string plain_csv = render_csv(t);
+  add_learned_columns(t, DeLearnOptions{});  // off: nothing changes
+  CHECK(!t.learn);
+  CHECK(render_csv(t) == plain_csv);
+  DeLearnOptions lo;
+  lo.steps = 4000;
+  lo.seeds = 4;
+  lo.root_seed = 5;
+  lo.threads = 2;
+  add_learned_columns(t, lo);
+  REQUIRE(t.learn);
+  const auto mdp = dollars_euros_mdp(w).convert<double>();
+  Simulator<double> sim(mdp);
+  RunSeedsOptions ro;
+  ro.runs = 4;
+  ro.steps = 4000;
+  const auto lq = run_seeds(sim, de_learn_options(LearnMethod::local_q), 5, ro);
+  const auto ls = run_seeds(sim, de_learn_options(LearnMethod::local_sarsa), 5, ro);
+  int checked = 0;
+  for (const auto& r : t.rows) {
+    INFO(r.quantity << " " << r.action);
+    const bool q_row = r.quantity.rfind("Q~", 0) == 0 || r.quantity == "pi~(s0)";
+    const bool s_row = r.quantity.rfind("Q*", 0) == 0 || r.quantity == "pi*(s0)";
+    CHECK(r.learned.present == (q_row || s_row));
+    if (!r.learned.present || r.is_policy) continue;
+    const auto& res = q_row ? lq : ls;
+    CHECK(r.learned.method == (q_row ? "local-q" : "local-sarsa"));
+    int a = 0;
+    while (de::action_name(static_cast<de::Action>(a)) != r.action) ++a;
+    double mean = 0;
+    for (const auto& x : res)
+      mean += r.component == "sum" ? x.total_q(0, a) : x.Q(r.component == "dollars" ? 0 : 1, 0, a);
+    mean /= 4;
+    CHECK(r.learned.mean == Approx(mean).epsilon(1e-14));
+    ++checked;
+  }
+  CHECK(checked == 24);  // (2 components + sum) x 4 actions x 2 learners
+  const std::string csv = render_csv(t);
+  CHECK(csv.find("learned_mean") != std::string::npos);
+  CHECK(render_markdown(t).find("| learned |") != std::string::npos);
+  CHECK(dollars_euros_table_command(w, "csv", "", lo)
+            .find("--learn-steps 4000 --learn-seeds 4 --learn-seed 5") != std::string::npos);
+  DeLearnOptions bad = lo;
+  bad.seeds = 1;
+  CHECK_THROWS_WITH(add_learned_columns(t, bad), Catch::Contains("--learn-seeds"));
+}
+
+TEST_CASE("convergence: errors recomputed from independent runs", "[experiments][learn]") {
+  ConvergenceOptions o;
+  o.checkpoints = log_checkpoints(2, 3, 2);
+  CHECK(o.checkpoints == std::vector<std::int64_t>{100, 316, 1000});
+  o.seeds = 3;
+  o.root_seed = 8;
+  o.threads = 2;
+  const ConvergenceData d = dollars_euros_convergence(o);
+  REQUIRE(d.series.size() == 4);
+  de::DollarsEurosParams<Rational> p{o.world.epsilon, o.world.gamma};
+  const auto mdp = dollars_euros_mdp(o.world).convert<double>();
+  Simulator<double> sim(mdp);
+  for (std::size_t k = 0; k < 4; ++k) {
+    const auto& s = d.series[k];
+    INFO(method_name(s.method) << " j=" << s.component);
+    // the value at checkpoint 1000 is that of a run of 1000 steps
+    RunSeedsOptions ro;
+    ro.runs = 3;
+    ro.steps = 1000;
+    const auto res = run_seeds(sim, de_learn_options(s.method), 8, ro);
+    const auto c = static_cast<de::Component>(s.component);
+    std::vector<double> e;
+    int greedy_ok = 0;
+    for (const auto& r : res) {
+      double m = 0;
+      for (int a = 0; a < 4; ++a) {
+        const auto act = static_cast<de::Action>(a);
+        const double ref = to_double_nearest(s.method == LearnMethod::local_q
+                                                 ? de::selfish_q(p, c, act)
+                                                 : de::component_optimal_q(p, c, act));
+        m = std::max(m, std::fabs(r.Q(s.component, 0, a) - ref));
+      }
+      e.push_back(m);
+      greedy_ok +=
+          r.greedy[0] ==
+          static_cast<int>(s.method == LearnMethod::local_q ? de::pi_tilde(p) : de::pi_star(p));
+    }
+    for (int r = 0; r < 3; ++r) CHECK(d.per_run[k][r][2] == e[r]);
+    CHECK(s.error[2].mean == Approx((e[0] + e[1] + e[2]) / 3).epsilon(1e-15));
+    CHECK(s.greedy_expected == greedy_ok);
+  }
+  const std::string csv = convergence_csv(d);
+  CHECK(csv.rfind("method,component,target,steps,runs,mean_error", 0) == 0);
+  CHECK(std::count(csv.begin(), csv.end(), '\n') == 1 + 4 * 3);
+  o.threads = 1;
+  const ConvergenceData d1 = dollars_euros_convergence(o);
+  CHECK(convergence_csv(d1) == csv);
+  o.seeds = 1;
+  CHECK_THROWS_AS(dollars_euros_convergence(o), InputError);
+}
