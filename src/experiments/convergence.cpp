@@ -163,7 +163,7 @@ ConvergenceFigure plot_convergence(const ConvergenceData& d) {
   const auto& w = d.options.world;
   const std::string title = fmt::format(
       "Dollars and euros ({{/Symbol e}} = {}, {{/Symbol g}} = {}): max_a |Q_j(s_0,a) - target| "
-      "against steps\\nmean over runs 0..{} of root seed {} with 95%% confidence band; "
+      "against steps\\nmean over runs 0..{} of root seed {} with 95% confidence band; "
       "{{/Symbol a}} = n^{{-0.7}}, {{/Symbol e}}_t = 100/(100 + n(s))",
       exact_text(w.epsilon), exact_text(w.gamma), d.options.seeds - 1, d.options.root_seed);
   std::string plot = "plot ";
@@ -249,7 +249,10 @@ ReportSection convergence_report_part(ReportContext& ctx) {
                       o.seeds);
   }
   md << "\nThe theory's greedy actions: pi~(s0) = NoOp for local Q, pi*(s0) = Up for local "
-        "Sarsa.\n";
+        "Sarsa. The error is the largest over the four actions, so it is set by the actions the "
+        "greedy policy rarely takes: under GLIE exploration they are tried only O(log N) times, "
+        "and their estimates improve slowly; the greedy action's own values converge much "
+        "faster (see the learned columns of the tables above).\n";
   s.markdown = md.str();
   return s;
 }
