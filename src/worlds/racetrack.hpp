@@ -77,7 +77,7 @@ struct RacetrackOptions {
   Rational p_intended{9, 10};    ///< executed as intended
   Rational p_rotate_45{3, 100};  ///< rotated one ring step, each way
   Rational p_rotate_90{1, 100};  ///< rotated two ring steps, each way
-  Rational p_zero{2, 100};       ///< executed as zero acceleration
+  Rational p_zero{1, 50};        ///< executed as zero acceleration (0.02)
 
   // ---- rewards ----
   Rational step_reward{-1, 10};        ///< progress, every step (paper 4.2: -0.1); must be <= 0
