@@ -19,6 +19,7 @@
 #include "learn/simulator.hpp"
 #include "mdp/rational.hpp"
 #include "random/rng.hpp"
+#include "solvers/optimal.hpp"
 #include "worlds/racetrack.hpp"
 
 using namespace qdecomp;
@@ -638,4 +639,25 @@ TEST_CASE("racetrack: default-track double model", "[racetrack][slow]") {
       }
       REQUIRE(std::abs(sum - 1) <= 1e-15);
     }
+}
+
+TEST_CASE("racetrack: shaping is potential-based (Ng et al. 1999), exactly", "[racetrack]") {
+  // Tiny track, exact policy iteration on the total reward. With shaping F = Phi(s') - Phi(s)
+  // and Phi(finish) = c q K_L, every proper policy's value shifts by Phi(finish) - Phi(s), so
+  //   Q*_shaped(s, a) = Q*_unshaped(s, a) + Phi(finish) - Phi(s)
+  // exactly, and the optimal actions (and ties) are the same.
+  RacetrackOptions plain = RacetrackOptions::tiny();
+  plain.shaping_per_radian = 0;
+  const RacetrackWorld shaped_world(RacetrackOptions::tiny()), plain_world(plain);
+  const auto shaped = solve_optimal_total(racetrack_mdp(shaped_world));
+  const auto unshaped = solve_optimal_total(racetrack_mdp(plain_world));
+  REQUIRE(shaped.certificate.status == SolveStatus::converged);
+  REQUIRE(unshaped.certificate.status == SolveStatus::converged);
+  const Rational phi_finish = shaped_world.potential(shaped_world.finish_state());
+  for (int s = 0; s < shaped_world.num_nonterminal_states(); ++s) {
+    INFO(shaped_world.state_name(s));
+    REQUIRE(shaped.tied[s] == unshaped.tied[s]);
+    for (int a = 0; a < 9; ++a)
+      REQUIRE(shaped.Q(s, a) == unshaped.Q(s, a) + phi_finish - shaped_world.potential(s));
+  }
 }
