@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "mdp/graph.hpp"
+#include "mdp/transform.hpp"
 #include "solvers/bellman.hpp"
 
 namespace qdecomp {
@@ -134,8 +135,10 @@ void choose_with_ties(const DecomposedMdp<Scalar>& mdp, OptimalValues<Scalar>& o
 
 }  // namespace
 
-OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std::vector<double>& w,
-                                    const OptimalOptions& opt) {
+namespace {
+OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
+                                         const std::vector<double>& w, const OptimalOptions& opt,
+                                         bool ssp_known) {
   opt.validate();
   check_weights(mdp, w);
   const int S = mdp.num_states(), A = mdp.num_actions();
@@ -153,7 +156,7 @@ OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std:
   std::vector<double> v(S, 0.0);
   std::string method;
   if (gamma >= 1) {
-    out.ssp_certified = ssp_assumption_holds(mdp, w);
+    out.ssp_certified = ssp_known || ssp_assumption_holds(mdp, w);
     std::vector<int> none;
     pol = proper_policy(mdp, &none);
     if (!none.empty()) {
@@ -332,8 +335,9 @@ OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std:
   return out;
 }
 
-OptimalValues<Rational> solve_optimal(const DecomposedMdp<Rational>& mdp,
-                                      const std::vector<Rational>& w, const OptimalOptions& opt) {
+OptimalValues<Rational> solve_optimal_impl(const DecomposedMdp<Rational>& mdp,
+                                           const std::vector<Rational>& w,
+                                           const OptimalOptions& opt, bool ssp_known) {
   opt.validate();
   check_weights(mdp, w);
   const int S = mdp.num_states(), A = mdp.num_actions();
@@ -344,7 +348,7 @@ OptimalValues<Rational> solve_optimal(const DecomposedMdp<Rational>& mdp,
   const std::vector<std::vector<Rational>> weights{w};
   std::vector<int> pol;
   if (mdp.gamma() == 1) {
-    out.ssp_certified = ssp_assumption_holds(mdp, w);
+    out.ssp_certified = ssp_known || ssp_assumption_holds(mdp, w);
     std::vector<int> none;
     pol = proper_policy(mdp, &none);
     if (!none.empty()) {
@@ -408,6 +412,117 @@ OptimalValues<Rational> solve_optimal(const DecomposedMdp<Rational>& mdp,
   cert.accuracy = cert.status == SolveStatus::converged ? Accuracy::exact : Accuracy::none;
   if (mdp.gamma() == 1 && !out.ssp_certified) cert.message = kSspNote;
   return out;
+}
+
+template <class Scalar>
+bool all_rewards_nonpositive(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
+  const int K = mdp.num_components();
+  for (std::int64_t e = 0; e < mdp.num_entries(); ++e) {
+    Scalar r(0);
+    for (int j = 0; j < K; ++j) r += w[j] * mdp.reward(e, j);
+    if (r > 0) return false;
+  }
+  return true;
+}
+
+const char* kNegativeNote =
+    "gamma = 1 with rewards <= 0: V* = 0 exactly on the states that can earn 0 forever (a "
+    "zero-reward "
+    "closed set, possibly by an improper policy); the rest solved as a stochastic shortest path";
+
+/// gamma = 1 and r_w <= 0 everywhere, with improper policies (a "negative" model, e.g. a cost
+/// component that can be avoided by standing still). V* is the optimum over *all* policies:
+/// 0 on the greatest zero-reward closed set Z (src/mdp/graph.hpp), and on the rest the value
+/// of the stochastic-shortest-path problem with Z made terminal. There every improper policy
+/// earns -infinity: a closed class of it outside Z must contain a negative-reward transition,
+/// or it would belong to Z by maximality. So the SSP assumption holds on the reduced model and
+/// policy iteration there is optimal over all policies. Returns false if not applicable.
+template <class Scalar>
+bool solve_negative_model(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w,
+                          const OptimalOptions& opt, OptimalValues<Scalar>& out) {
+  if (!(mdp.gamma() == 1) || !all_rewards_nonpositive(mdp, w)) return false;
+  if (states_with_improper_policy(mdp).empty()) return false;  // plain SSP: nothing to fix
+  const std::vector<int> zero_set = zero_reward_closed_states(mdp, w);
+  if (zero_set.empty()) return false;
+  const DecomposedMdp<Scalar> reduced = with_terminal_states(mdp, zero_set);
+  OptimalValues<Scalar> r = solve_optimal_impl(reduced, w, opt, true);
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  out = std::move(r);
+  out.certificate.method += " on the model with V* = 0 fixed on " +
+                            std::to_string(zero_set.size()) + " zero-reward closed state(s)";
+  out.certificate.message = std::string(kNegativeNote) +
+                            (out.certificate.message.empty() ? "" : "; " + out.certificate.message);
+  if (!out.certificate.has_values()) return true;
+  // Lift: V is already 0 on Z (terminal in the reduced model); recompute Q at Z's pairs.
+  std::vector<char> in_zero(S, 0);
+  for (int s : zero_set) in_zero[s] = 1;
+  double bound = out.certificate.bound;
+  if constexpr (ScalarTraits<Scalar>::is_exact) {
+    for (int s : zero_set)
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        Scalar q(0);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+          Scalar r_e(0);
+          for (int j = 0; j < mdp.num_components(); ++j) r_e += w[j] * mdp.reward(e, j);
+          q += mdp.probability(e) * (r_e + out.v[mdp.next_state(e)]);
+        }
+        out.q[p] = q;
+      }
+  } else {
+    const detail::RewardColumns rc = detail::make_reward_columns(mdp, {w});
+    std::vector<long double> q;
+    std::vector<double> eq;
+    detail::q_from_v(mdp, rc, 0, out.v, q, eq);
+    for (int s : zero_set)
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+        out.q[p] = static_cast<double>(q[p]);
+        bound = std::max(bound, detail::round_up(eq[p] + (1 + 1e-11L) * out.certificate.bound +
+                                                 detail::kUnitDouble * std::abs(out.q[p])));
+      }
+  }
+  out.certificate.bound = bound;
+  // Ties at Z's states: the actions whose Q reaches V* = 0 (within the bound in double).
+  for (int s : zero_set) {
+    out.tied[s].clear();
+    for (int a = 0; a < A; ++a) {
+      if (!mdp.is_available(s, a)) continue;
+      bool tie;
+      if constexpr (ScalarTraits<Scalar>::is_exact)
+        tie = out.q[mdp.pair(s, a)] == 0;
+      else
+        tie = out.q[mdp.pair(s, a)] + 2 * bound >= 0;
+      if (tie) out.tied[s].push_back(a);
+    }
+    out.policy[s] = out.tied[s].front();
+  }
+  out.policy_certified_optimal = true;
+  for (int s = 0; s < S; ++s)
+    if (!mdp.is_terminal(s) && out.tied[s].size() > 1) out.policy_certified_optimal = false;
+  out.ssp_certified = true;
+  return true;
+}
+
+}  // namespace
+
+OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std::vector<double>& w,
+                                    const OptimalOptions& opt) {
+  opt.validate();
+  check_weights(mdp, w);
+  OptimalValues<double> out;
+  if (solve_negative_model(mdp, w, opt, out)) return out;
+  return solve_optimal_impl(mdp, w, opt, false);
+}
+
+OptimalValues<Rational> solve_optimal(const DecomposedMdp<Rational>& mdp,
+                                      const std::vector<Rational>& w, const OptimalOptions& opt) {
+  opt.validate();
+  check_weights(mdp, w);
+  OptimalValues<Rational> out;
+  if (solve_negative_model(mdp, w, opt, out)) return out;
+  return solve_optimal_impl(mdp, w, opt, false);
 }
 
 }  // namespace qdecomp

@@ -184,6 +184,55 @@ std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int
   return choice;
 }
 
+template <class Scalar>
+std::vector<int> zero_reward_closed_states(const DecomposedMdp<Scalar>& mdp,
+                                           const std::vector<Scalar>& w) {
+  const int n = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
+  // actions whose every outcome earns exactly 0
+  std::vector<char> zero(mdp.num_pairs(), 0);
+  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p) {
+    if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+    bool z = true;
+    for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && z; ++e) {
+      Scalar r(0);
+      for (int j = 0; j < K; ++j) r += w[j] * mdp.reward(e, j);
+      z = r == 0;
+    }
+    zero[p] = z;
+  }
+  std::vector<char> in(n, 0);
+  for (int s = 0; s < n; ++s) in[s] = !mdp.is_terminal(s);
+  auto ok = [&](int t) { return mdp.is_terminal(t) || in[t]; };
+  bool changed = true;
+  while (changed) {
+    changed = false;
+    for (int s = 0; s < n; ++s) {
+      if (!in[s]) continue;
+      bool keep = false;
+      for (int a = 0; a < A && !keep; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (!zero[p]) continue;
+        bool inside = true;
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && inside; ++e)
+          inside = ok(mdp.next_state(e));
+        keep = inside;
+      }
+      if (!keep) {
+        in[s] = 0;
+        changed = true;
+      }
+    }
+  }
+  std::vector<int> out;
+  for (int s = 0; s < n; ++s)
+    if (in[s]) out.push_back(s);
+  return out;
+}
+
+template std::vector<int> zero_reward_closed_states(const DecomposedMdp<double>&,
+                                                    const std::vector<double>&);
+template std::vector<int> zero_reward_closed_states(const DecomposedMdp<Rational>&,
+                                                    const std::vector<Rational>&);
 template std::vector<int> improper_states(const DecomposedMdp<double>&, const Policy<double>&);
 template std::vector<int> improper_states(const DecomposedMdp<Rational>&, const Policy<Rational>&);
 template std::vector<int> states_with_improper_policy(const DecomposedMdp<double>&);

@@ -22,6 +22,14 @@ std::vector<int> improper_states(const DecomposedMdp<Scalar>& mdp, const Policy<
 template <class Scalar>
 std::vector<int> states_with_improper_policy(const DecomposedMdp<Scalar>& mdp);
 
+/// gamma = 1 with rewards r_w = sum_j w_j r_j <= 0 everywhere (a "negative" model): the
+/// greatest set Z of non-terminal states in which every state has an action that earns exactly
+/// 0 on every outcome and whose successors all lie in Z or are terminal. Staying in Z (or
+/// terminating) earns 0, the most any policy can, so V*(s) = 0 exactly on Z.
+template <class Scalar>
+std::vector<int> zero_reward_closed_states(const DecomposedMdp<Scalar>& mdp,
+                                           const std::vector<Scalar>& w);
+
 /// A proper deterministic policy on the states from which one exists (almost-sure
 /// reachability of the terminal set). `no_proper` receives the states from which every
 /// policy is improper; at those the returned policy picks the first available action.

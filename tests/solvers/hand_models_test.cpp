@@ -50,7 +50,42 @@ DecomposedMdp<Rational> loop_model() {
   return b.build();
 }
 
+// gamma = 1, one cost component, a negative model with a zero-reward loop and a negative one.
+//   s0: wait -> s0 (0); go -> s1 (-1).   s1: wait -> s1 (-1); exit -> T (-2).
+// Waiting at s0 forever earns 0, the most possible: V*(s0) = 0, Q*(s0, go) = -1 + V*(s1).
+// At s1 waiting costs 1 per step forever (-infinity), so exit: V*(s1) = -2, Q*(s1, wait) = -3,
+// Q*(s0, go) = -3. (The best *proper* policy would give V(s0) = -3: go, then exit.)
+DecomposedMdp<Rational> negative_model() {
+  DecomposedMdpBuilder<Rational> b(3, 2, {"cost"});
+  b.set_gamma(Rational(1)).set_terminal(2).set_action_names({"wait", "move"});
+  b.add_transition(0, 0, 0, Rational(1), {Rational(0)});
+  b.add_transition(0, 1, 1, Rational(1), {Rational(-1)});
+  b.add_transition(1, 0, 1, Rational(1), {Rational(-1)});
+  b.add_transition(1, 1, 2, Rational(1), {Rational(-2)});
+  return b.build();
+}
+
 }  // namespace
+
+TEST_CASE("gamma = 1 negative model: optimum over all policies, improper included",
+          "[solvers][exact]") {
+  const auto mdp = negative_model();
+  const auto r = solve_optimal_total(mdp);
+  REQUIRE(r.certificate.accuracy == Accuracy::exact);
+  CHECK(r.v[0] == Rational(0));
+  CHECK(r.v[1] == Rational(-2));
+  CHECK(r.Q(0, 0) == Rational(0));
+  CHECK(r.Q(0, 1) == Rational(-3));
+  CHECK(r.Q(1, 0) == Rational(-3));
+  CHECK(r.Q(1, 1) == Rational(-2));
+  CHECK(r.policy == std::vector<int>{0, 1, -1});
+  CHECK(r.ssp_certified);
+  const auto d = solve_optimal_total(mdp.convert<double>());
+  REQUIRE(d.certificate.accuracy == Accuracy::certified_bound);
+  CHECK(d.policy == std::vector<int>{0, 1, -1});
+  CHECK(within(d.Q(0, 1), Rational(-3), d.certificate.bound));
+  CHECK(within(d.v[0], Rational(0), d.certificate.bound));
+}
 
 TEST_CASE("illusion of control: exact references by hand", "[solvers][exact]") {
   const auto mdp = illusion_model();
@@ -128,10 +163,21 @@ TEST_CASE("gamma = 1: improper policies are reported, never valued", "[solvers]"
       evaluate_policy(mdp.convert<double>(), Policy<double>::deterministic(mdp, {0, -1}));
   CHECK(evd.certificate.status == SolveStatus::improper_policy);
   CHECK(evd.v.empty());
-  // Best proper policy: exit, value -1. Looping forever earns 0 > -1, so the SSP convention
-  // matters and the solver must say that it is not proven optimal over all policies.
+  // All rewards are <= 0 and looping earns 0 forever: a "negative" model. V*(s0) = 0 exactly,
+  // attained only by the improper policy (loop); Q*(s0, exit) = -1. The solver must find this
+  // optimum over all policies, not the best proper one (-1).
   const auto opt = solve_optimal_total(mdp);
-  CHECK(opt.v[0] == Rational(-1));
-  CHECK_FALSE(opt.ssp_certified);
-  CHECK_THAT(opt.certificate.message, Catch::Contains("best proper policy"));
+  REQUIRE(opt.certificate.accuracy == Accuracy::exact);
+  CHECK(opt.v[0] == Rational(0));
+  CHECK(opt.Q(0, 0) == Rational(0));
+  CHECK(opt.Q(0, 1) == Rational(-1));
+  CHECK(opt.policy[0] == 0);
+  CHECK(opt.ssp_certified);
+  const auto optd = solve_optimal_total(mdp.convert<double>());
+  REQUIRE(optd.certificate.accuracy == Accuracy::certified_bound);
+  CHECK(within(optd.Q(0, 1), Rational(-1), optd.certificate.bound));
+  CHECK(optd.policy[0] == 0);
+  // pi* is improper, so Q*_j cannot be evaluated: reported, never a number.
+  const auto comps = optimal_components(mdp);
+  CHECK(comps.components.certificate.status == SolveStatus::improper_policy);
 }
