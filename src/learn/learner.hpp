@@ -189,6 +189,15 @@ class Learner {
     K_ = sim.num_components();
     T_ = is_local(opt_.method) ? K_ : 1;
     if (opt_.start_states.empty()) opt_.start_states = sim.default_start_states();
+    // visit-count step sizes c / n^omega with omega != 1 cost a std::pow per step: tabulate
+    // them for small n with the very same expression (same values, bit for bit).
+    if constexpr (!ScalarTraits<Scalar>::is_exact) {
+      if (opt_.step_size.kind == StepSize<Scalar>::Kind::visit_count &&
+          opt_.step_size.omega != 1.0) {
+        alpha_table_.resize(kAlphaTable);
+        for (std::int64_t n = 1; n < kAlphaTable; ++n) alpha_table_[n] = opt_.step_size.at(n, 0, 0);
+      }
+    }
     const Scalar init = is_local(opt_.method) ? opt_.initial_q : Scalar(opt_.initial_q * K_);
     q_.assign(static_cast<std::size_t>(S_) * T_ * A_, init);
     counts_.assign(static_cast<std::size_t>(S_) * (A_ + 1), 0);
@@ -200,6 +209,16 @@ class Learner {
   }
 
   const LearnerOptions<Scalar>& options() const { return opt_; }
+
+ private:
+  static constexpr std::int64_t kAlphaTable = 1 << 16;
+  std::vector<Scalar> alpha_table_;  ///< tabulated visit-count step sizes (double, omega != 1)
+  Scalar step_size(std::int64_t n) const {
+    if (!alpha_table_.empty() && n < kAlphaTable) return alpha_table_[n];
+    return opt_.step_size.at(n, episodes_, steps_);
+  }
+
+ public:
   const Simulator<Scalar>& simulator() const { return *sim_; }
   int num_tables() const { return T_; }
   std::int64_t steps() const { return steps_; }
@@ -318,7 +337,7 @@ class Learner {
       if constexpr (Sarsa)
         if (bootstrap) a2 = choose(s2, explored2);
       const std::int64_t n = ++counts_[visit_index(s, a)];
-      const Scalar alpha = opt_.step_size.at(n, episodes_, steps_);
+      const Scalar alpha = step_size(n);
       Scalar* row = &q_[index(s, 0, a)];  // table t at row[t * A]
       // Bootstraps first (they may read the entry being updated: s' = s).
       if (bootstrap) {
