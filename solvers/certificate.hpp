@@ -46,6 +46,20 @@ struct Certificate {
   }
 };
 
+/// A certificate for "gamma = 1 and termination is not certain": status improper_policy,
+/// no values, the states listed. `what` completes "gamma = 1 and ... from N state(s)".
+inline Certificate improper_certificate(std::vector<int> states, const std::string& what) {
+  Certificate c;
+  c.status = SolveStatus::improper_policy;
+  c.accuracy = Accuracy::none;
+  c.method = "graph analysis";
+  c.message =
+      "gamma = 1 and " + what + " from " + std::to_string(states.size()) +
+      " state(s), e.g. s=" + (states.empty() ? std::string("?") : std::to_string(states.front()));
+  c.improper_states = std::move(states);
+  return c;
+}
+
 /// The more pessimistic of two accuracies (exact < certified < estimated < none).
 inline Accuracy weakest(Accuracy a, Accuracy b) {
   return static_cast<int>(a) > static_cast<int>(b) ? a : b;

@@ -160,13 +160,7 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     std::vector<int> none;
     pol = proper_policy(mdp, &none);
     if (!none.empty()) {
-      cert.status = SolveStatus::improper_policy;
-      cert.accuracy = Accuracy::none;
-      cert.improper_states = none;
-      cert.method = "graph analysis";
-      cert.message = "gamma = 1 and no policy terminates with probability 1 from " +
-                     std::to_string(none.size()) +
-                     " state(s), e.g. s=" + std::to_string(none.front());
+      cert = improper_certificate(std::move(none), "no policy terminates with probability 1");
       return out;
     }
   } else {
@@ -352,13 +346,7 @@ OptimalValues<Rational> solve_optimal_impl(const DecomposedMdp<Rational>& mdp,
     std::vector<int> none;
     pol = proper_policy(mdp, &none);
     if (!none.empty()) {
-      cert.status = SolveStatus::improper_policy;
-      cert.accuracy = Accuracy::none;
-      cert.improper_states = none;
-      cert.method = "graph analysis";
-      cert.message = "gamma = 1 and no policy terminates with probability 1 from " +
-                     std::to_string(none.size()) +
-                     " state(s), e.g. s=" + std::to_string(none.front());
+      cert = improper_certificate(std::move(none), "no policy terminates with probability 1");
       return out;
     }
   } else {

@@ -258,14 +258,10 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   Certificate& cert = out.certificate;
   const double gamma = mdp.gamma(), rep = mdp.representation_error();
   if (gamma >= 1.0) {
-    cert.improper_states = improper_states(mdp, policy);
-    if (!cert.improper_states.empty()) {
-      cert.status = SolveStatus::improper_policy;
-      cert.accuracy = Accuracy::none;
-      cert.method = "graph analysis";
-      cert.message = "gamma = 1 and the policy does not terminate with probability 1 from " +
-                     std::to_string(cert.improper_states.size()) +
-                     " state(s), e.g. s=" + std::to_string(cert.improper_states.front());
+    std::vector<int> bad = improper_states(mdp, policy);
+    if (!bad.empty()) {
+      cert =
+          improper_certificate(std::move(bad), "the policy does not terminate with probability 1");
       return out;
     }
   }
@@ -495,14 +491,10 @@ ComponentValues<Rational> evaluate_columns(const DecomposedMdp<Rational>& mdp,
   Certificate& cert = out.certificate;
   cert.method = "exact dense solve (FLINT fmpq_mat_solve)";
   if (mdp.gamma() == 1) {
-    cert.improper_states = improper_states(mdp, policy);
-    if (!cert.improper_states.empty()) {
-      cert.status = SolveStatus::improper_policy;
-      cert.accuracy = Accuracy::none;
-      cert.method = "graph analysis";
-      cert.message = "gamma = 1 and the policy does not terminate with probability 1 from " +
-                     std::to_string(cert.improper_states.size()) +
-                     " state(s), e.g. s=" + std::to_string(cert.improper_states.front());
+    std::vector<int> bad = improper_states(mdp, policy);
+    if (!bad.empty()) {
+      cert =
+          improper_certificate(std::move(bad), "the policy does not terminate with probability 1");
       return out;
     }
   }
