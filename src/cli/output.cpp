@@ -5,6 +5,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "experiments/format.hpp"
 #include "mdp/atomic_file.hpp"
 
 namespace qdecomp::cli {
@@ -15,11 +16,7 @@ std::string show_with_decimal(const Rational& x) {
 }
 
 std::string show_bound(double x) {
-  if (std::isinf(x)) return "inf";
-  if (std::isnan(x)) return "nan";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", x);
-  return buf;
+  return experiments::format_bound(x);
 }
 
 std::string Table::render() const {
@@ -43,37 +40,12 @@ std::string Table::render() const {
   return os.str();
 }
 
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) {
-    if (c == '"') q += '"';
-    q += c;
-  }
-  return q + "\"";
-}
-
 std::string csv_line(const std::vector<std::string>& fields) {
-  std::string l;
-  for (std::size_t i = 0; i < fields.size(); ++i) {
-    if (i) l += ',';
-    l += csv_field(fields[i]);
-  }
-  return l + "\n";
+  return experiments::csv_row(fields);
 }
 
 nlohmann::json to_json(const Certificate& c) {
-  nlohmann::json j;
-  j["status"] = to_string(c.status);
-  j["accuracy"] = to_string(c.accuracy);
-  j["bound"] = std::isfinite(c.bound) ? nlohmann::json(c.bound) : nlohmann::json("inf");
-  j["iterations"] = c.iterations;
-  j["residual"] = std::isfinite(c.residual) ? nlohmann::json(c.residual) : nlohmann::json(nullptr);
-  j["method"] = c.method;
-  j["worst_state"] = c.worst_state;
-  j["message"] = c.message;
-  if (!c.improper_states.empty()) j["improper_states"] = c.improper_states;
-  return j;
+  return experiments::certificate_json(c);
 }
 
 std::string describe(const Certificate& c) {

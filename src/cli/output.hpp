@@ -38,7 +38,7 @@ struct Table {
   std::string render() const;  ///< aligned columns, two spaces apart
 };
 
-std::string csv_field(const std::string& s);
+/// One CSV line (RFC 4180 quoting), shared with src/experiments.
 std::string csv_line(const std::vector<std::string>& fields);
 
 nlohmann::json to_json(const Certificate& c);

@@ -59,7 +59,9 @@ nlohmann::json certificate_json(const Certificate& c) {
   j["iterations"] = c.iterations;
   j["residual"] = std::isfinite(c.residual) ? nlohmann::json(c.residual) : nlohmann::json(nullptr);
   j["method"] = c.method;
+  j["worst_state"] = c.worst_state;
   j["message"] = c.message;
+  if (!c.improper_states.empty()) j["improper_states"] = c.improper_states;
   return j;
 }
 
