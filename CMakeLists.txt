@@ -13,7 +13,6 @@ option(QDECOMP_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(QDECOMP_BUILD_TESTS "Build the tests" ON)
 option(QDECOMP_BUILD_PROOFS "Build the symbolic proofs (needs GiNaC)" ON)
 option(QDECOMP_BUILD_BENCH "Build the benchmarks" ON)
-option(QDECOMP_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(QDECOMP_SLOW_TESTS "Enable the ctest entry for tests tagged [slow] (ctest -L slow)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
