@@ -9,6 +9,6 @@ clang++-14 -std=c++20 -O1 -g -fno-omit-frame-pointer \
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
   -I "$root/src" $(pkg-config --cflags gmpxx gmp) \
   "$root/tests/fuzz/fuzz_model_reader.cpp" \
-  "$root/src/mdp/model_io.cpp" "$root/src/mdp/rational.cpp" "$root/src/mdp/decomposed_mdp.cpp" \
+  "$root/src/mdp/model_io.cpp" "$root/src/mdp/atomic_file.cpp" "$root/src/mdp/rational.cpp" "$root/src/mdp/decomposed_mdp.cpp" \
   $(pkg-config --libs gmpxx gmp) -o "$out"
 echo "built $out"
