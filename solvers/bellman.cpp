@@ -163,6 +163,90 @@ SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColum
   return {dmin, dmax, dabs};
 }
 
+SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const RewardColumns& rc,
+                                     int column, double* v, const std::vector<int>& order) {
+  const int A = mdp.num_actions(), C = rc.columns;
+  const double gamma = mdp.gamma();
+  const std::int64_t* off = mdp.row_offsets().data();
+  const int* next = mdp.next_states().data();
+  const double* prob = mdp.probabilities().data();
+  const double* R = rc.expected.data() + column;
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  double dmin = inf, dmax = -inf, dabs = 0;
+  for (const int s : order) {
+    const std::int64_t p0 = static_cast<std::int64_t>(s) * A;
+    std::int64_t b = off[p0];
+    double best = -inf;
+    for (int a = 0; a < A; ++a) {
+      const std::int64_t e = off[p0 + a + 1];
+      if (b == e) continue;
+      double acc = 0;
+      for (std::int64_t i = b; i < e; ++i) acc += prob[i] * v[next[i]];
+      best = std::max(best, R[(p0 + a) * C] + gamma * acc);
+      b = e;
+    }
+    const double d = best - v[s];
+    dmin = std::min(dmin, d);
+    dmax = std::max(dmax, d);
+    dabs = std::max(dabs, std::abs(d));
+    v[s] = best;
+  }
+  return {dmin, dmax, dabs};
+}
+
+std::vector<int> termination_order(const DecomposedMdp<double>& mdp, const Policy<double>* policy) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  // Reverse graph (predecessors) of the chosen pairs, as CSR.
+  std::vector<std::int64_t> start(static_cast<std::size_t>(S) + 1, 0);
+  auto for_each_pair = [&](auto&& f) {
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      if (policy) {
+        for (auto k = policy->offset[s]; k < policy->offset[s + 1]; ++k)
+          f(s, mdp.pair(s, policy->action[k]));
+      } else {
+        for (int a = 0; a < A; ++a) f(s, mdp.pair(s, a));
+      }
+    }
+  };
+  for_each_pair([&](int, std::int64_t p) {
+    for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) ++start[mdp.next_state(e) + 1];
+  });
+  for (int s = 0; s < S; ++s) start[s + 1] += start[s];
+  std::vector<int> pred(static_cast<std::size_t>(start[S]));
+  {
+    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
+    for_each_pair([&](int s, std::int64_t p) {
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        pred[static_cast<std::size_t>(fill[mdp.next_state(e)]++)] = s;
+    });
+  }
+  // Breadth-first search from the terminal states along predecessor edges.
+  std::vector<char> seen(S, 0);
+  std::vector<int> queue;
+  queue.reserve(S);
+  for (int s = 0; s < S; ++s)
+    if (mdp.is_terminal(s)) {
+      seen[s] = 1;
+      queue.push_back(s);
+    }
+  const std::size_t terminals = queue.size();
+  for (std::size_t h = 0; h < queue.size(); ++h) {
+    const int t = queue[h];
+    for (auto k = start[t]; k < start[t + 1]; ++k) {
+      const int s = pred[static_cast<std::size_t>(k)];
+      if (!seen[s]) {
+        seen[s] = 1;
+        queue.push_back(s);
+      }
+    }
+  }
+  std::vector<int> order(queue.begin() + static_cast<std::ptrdiff_t>(terminals), queue.end());
+  for (int s = 0; s < S; ++s)
+    if (!seen[s]) order.push_back(s);
+  return order;
+}
+
 namespace {
 void finish(ResidualInterval& d, int S) {
   d.max_abs = 0;

@@ -109,6 +109,20 @@ struct SweepStats {
 SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
                              const double* in, double* out);
 
+/// The same sweep in place (Gauss-Seidel) over the states listed in `order` (non-terminal
+/// states, each once), in that order; terminal entries of v must be 0. Returns the statistics
+/// of v_new - v_old over the listed states.
+SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const RewardColumns& rc,
+                                     int column, double* v, const std::vector<int>& order);
+
+/// The non-terminal states ordered by their distance to the terminal set: the least number of
+/// steps after which a terminal state has positive probability, under `policy` (or under some
+/// action at every step if policy is null); states that cannot reach a terminal state come
+/// last. Within a distance, in order of discovery. A Gauss-Seidel sweep in this order updates a
+/// state after (most of) its successors, close to back substitution on a chain that mostly moves
+/// toward termination. Only an iteration order: no result depends on it beyond rounding.
+std::vector<int> termination_order(const DecomposedMdp<double>& mdp, const Policy<double>* policy);
+
 /// Porteus shift interval [c_lo, c_hi] (gamma < 1), see file comment.
 struct Shift {
   long double lo, hi;

@@ -1,6 +1,7 @@
 #include "solvers/optimal.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -20,6 +21,22 @@ void OptimalOptions::validate() const {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// Records the wall-clock time since the previous mark under a phase name.
+class PhaseClock {
+ public:
+  explicit PhaseClock(std::vector<std::pair<std::string, double>>& out)
+      : out_(out), last_(std::chrono::steady_clock::now()) {}
+  void mark(std::string name) {
+    const auto now = std::chrono::steady_clock::now();
+    out_.emplace_back(std::move(name), std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+
+ private:
+  std::vector<std::pair<std::string, double>>& out_;
+  std::chrono::steady_clock::time_point last_;
+};
 
 template <class Scalar>
 void check_weights(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
@@ -61,6 +78,39 @@ std::vector<int> greedy_immediate(const DecomposedMdp<double>& mdp,
       if (mdp.row_begin(p) == mdp.row_end(p)) continue;
       if (rc.expected[p] > best) {
         best = rc.expected[p];
+        pol[s] = a;
+      }
+    }
+  }
+  return pol;
+}
+
+/// gamma = 1 policy iteration on models with at least this many entries: warm start from the
+/// greedy policy of at most kWarmStartSweeps Gauss-Seidel sweeps (stopping when max |dV| <=
+/// kWarmStartTarget), and evaluations to kLooseTolerance until no improvement is certified.
+constexpr std::int64_t kWarmStartEntries = std::int64_t{1} << 17;
+constexpr long kWarmStartSweeps = 500;
+constexpr double kWarmStartTarget = 1e-10;
+constexpr double kLooseTolerance = 1e-6;
+
+/// Greedy policy of V in double (lowest index on ties); no error bounds (a starting point).
+std::vector<int> greedy_policy(const DecomposedMdp<double>& mdp, const detail::RewardColumns& rc,
+                               const std::vector<double>& v) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  const double gamma = mdp.gamma();
+  std::vector<int> pol(S, -1);
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    double best = -kInf;
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+      double acc = 0;
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        acc += mdp.probability(e) * v[mdp.next_state(e)];
+      const double q = rc.expected[p * rc.columns] + gamma * acc;
+      if (pol[s] < 0 || q > best) {
+        best = q;
         pol[s] = a;
       }
     }
@@ -146,9 +196,11 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   OptimalValues<double> out;
   out.num_states = S;
   out.num_actions = A;
+  PhaseClock clock(out.phase_seconds);
   Certificate& cert = out.certificate;
   const std::vector<std::vector<double>> weights{w};
   const detail::RewardColumns rc = detail::make_reward_columns(mdp, weights);
+  clock.mark("reward columns");
   EvaluationOptions eval = opt.evaluation;
   eval.tolerance = std::min(eval.tolerance, opt.tolerance);
 
@@ -157,8 +209,10 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   std::string method;
   if (gamma >= 1) {
     out.ssp_certified = ssp_known || ssp_assumption_holds(mdp, w);
+    clock.mark("ssp assumption check");
     std::vector<int> none;
     pol = proper_policy(mdp, &none);
+    clock.mark("proper policy");
     if (!none.empty()) {
       cert = improper_certificate(std::move(none), "no policy terminates with probability 1");
       return out;
@@ -203,8 +257,30 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
       }
       if (improper_states(mdp, Policy<double>::deterministic(mdp, greedy)).empty()) pol = greedy;
     }
+    clock.mark("value iteration (" + std::to_string(sweeps) + " sweeps)");
   } else {
     method = "policy iteration";
+    if (gamma >= 1 && mdp.num_entries() >= kWarmStartEntries) {
+      // Large gamma = 1 model: start from the greedy policy of a Gauss-Seidel value iteration
+      // (states in order of distance to termination), if that policy is proper. Only the
+      // initial policy changes; the result is certified by the evaluations as always.
+      const std::vector<int> order = detail::termination_order(mdp, nullptr);
+      long done = 0;
+      double dabs = kInf;
+      while (done < kWarmStartSweeps && dabs > kWarmStartTarget) {
+        dabs = detail::bellman_max_sweep_ordered(mdp, rc, 0, v.data(), order).dabs;
+        ++done;
+      }
+      std::vector<int> greedy = greedy_policy(mdp, rc, v);
+      if (improper_states(mdp, Policy<double>::deterministic(mdp, greedy)).empty()) {
+        pol = std::move(greedy);
+        method += " (warm start: greedy policy of " + std::to_string(done) +
+                  " Gauss-Seidel value-iteration sweeps)";
+      } else {
+        std::fill(v.begin(), v.end(), 0.0);
+      }
+      clock.mark("value-iteration warm start (" + std::to_string(done) + " sweeps)");
+    }
   }
 
   double bound_v = kInf;
@@ -213,9 +289,16 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     std::vector<long double> q;
     std::vector<double> eq;
     long step = 0;
+    // Large gamma = 1 models: intermediate evaluations to a looser target. A switch still needs
+    // a certified strict improvement (the margin uses the looser bound, so fewer switches are
+    // certified); when none is, the policy is evaluated again to the full target, and policy
+    // iteration stops only when no improvement is certified at the full target.
+    EvaluationOptions step_eval = eval;
+    if (gamma >= 1 && mdp.num_entries() >= kWarmStartEntries)
+      step_eval.tolerance = std::max(eval.tolerance, kLooseTolerance);
     for (;;) {
-      ev =
-          detail::evaluate_columns(mdp, Policy<double>::deterministic(mdp, pol), weights, eval, &v);
+      ev = detail::evaluate_columns(mdp, Policy<double>::deterministic(mdp, pol), weights,
+                                    step_eval, &v);
       if (!ev.certificate.has_values()) {
         cert = ev.certificate;
         cert.method = method + " / " + ev.certificate.method;
@@ -228,11 +311,16 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
         out.improvement_steps = step;
         return out;
       }
+      clock.mark("PI step " + std::to_string(step) + " evaluation: " + ev.certificate.method +
+                 (ev.certificate.iterations
+                      ? " (" + std::to_string(ev.certificate.iterations) + " sweeps)"
+                      : std::string()));
       v.assign(ev.v.begin(), ev.v.begin() + S);
       if (opt.record_steps) out.step_values.push_back(v);
       const double delta = ev.component_bound[0];
       detail::q_from_v(mdp, rc, 0, v, q, eq);
       bool changed = false;
+      long switched = 0;
       for (int s = 0; s < S; ++s) {
         if (mdp.is_terminal(s)) continue;
         const auto p0 = mdp.pair(s, pol[s]);
@@ -247,9 +335,17 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
         if (best != pol[s]) {
           pol[s] = best;
           changed = true;
+          ++switched;
         }
       }
+      clock.mark("PI step " + std::to_string(step) + " improvement (" + std::to_string(switched) +
+                 " switched)");
       ++step;
+      if (!changed && step_eval.tolerance > eval.tolerance && delta > eval.tolerance &&
+          step < opt.max_iterations) {
+        step_eval.tolerance = eval.tolerance;
+        continue;
+      }
       if (!changed || step >= opt.max_iterations) {
         if (changed) {
           cert.status = SolveStatus::max_iterations;
@@ -326,6 +422,7 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   if (!ev.certificate.message.empty() && run_pi)
     cert.message += (cert.message.empty() ? "" : "; ") +
                     ("evaluation: " + ev.certificate.method + "; " + ev.certificate.message);
+  clock.mark("final certificate");
   return out;
 }
 
@@ -428,14 +525,23 @@ const char* kNegativeNote =
 template <class Scalar>
 bool solve_negative_model(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w,
                           const OptimalOptions& opt, OptimalValues<Scalar>& out) {
+  std::vector<std::pair<std::string, double>> phases;
+  PhaseClock clock(phases);
   if (!(mdp.gamma() == 1) || !all_rewards_nonpositive(mdp, w)) return false;
-  if (states_with_improper_policy(mdp).empty()) return false;  // plain SSP: nothing to fix
+  const bool any_improper = !states_with_improper_policy(mdp).empty();
+  clock.mark("negative model: improper-policy states");
+  if (!any_improper) return false;  // plain SSP: nothing to fix
   const std::vector<int> zero_set = zero_reward_closed_states(mdp, w);
+  clock.mark("negative model: zero-reward closed set (" + std::to_string(zero_set.size()) +
+             " states)");
   if (zero_set.empty()) return false;
   const DecomposedMdp<Scalar> reduced = with_terminal_states(mdp, zero_set);
+  clock.mark("negative model: reduced model");
   OptimalValues<Scalar> r = solve_optimal_impl(reduced, w, opt, true);
   const int S = mdp.num_states(), A = mdp.num_actions();
   out = std::move(r);
+  out.phase_seconds.insert(out.phase_seconds.begin(), phases.begin(), phases.end());
+  PhaseClock lift(out.phase_seconds);
   out.certificate.method += " on the model with V* = 0 fixed on " +
                             std::to_string(zero_set.size()) + " zero-reward closed state(s)";
   out.certificate.message = std::string(kNegativeNote) +
@@ -490,6 +596,7 @@ bool solve_negative_model(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
   for (int s = 0; s < S; ++s)
     if (!mdp.is_terminal(s) && out.tied[s].size() > 1) out.policy_certified_optimal = false;
   out.ssp_certified = true;
+  lift.mark("negative model: lift");
   return true;
 }
 

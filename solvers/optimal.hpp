@@ -24,6 +24,7 @@
 /// policy earns -infinity from some state; `ssp_certified` says whether that was proven
 /// (every policy proper, or every non-terminal transition's reward r_w negative).
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mdp/decomposed_mdp.hpp"
@@ -63,6 +64,9 @@ struct OptimalValues {
   long improvement_steps = 0;  ///< policy-iteration steps taken
   std::vector<std::vector<Scalar>>
       step_values;  ///< V after each policy-iteration step (record_steps)
+  /// Wall-clock seconds of the solver's phases, in order (double solver only; for profiling,
+  /// e.g. bench/racetrack_solve_bench.cpp).
+  std::vector<std::pair<std::string, double>> phase_seconds;
   Certificate certificate;
 
   const Scalar& Q(int s, int a) const { return q[static_cast<std::size_t>(s) * num_actions + a]; }

@@ -200,9 +200,10 @@ LuOutcome try_sparse_lu(const ChainRows& chain, double gamma, const std::vector<
 /// One Jacobi (gauss_seidel = false) or Gauss-Seidel sweep of X <- B + gamma P X, all columns.
 /// Returns max |change| over entries; dmin[c], dmax[c] receive the extremes of the signed
 /// change of column c.
+/// Gauss-Seidel visits the rows in `order` if it is non-empty (every row once).
 double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B, int C,
              std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel, double* dmin,
-             double* dmax) {
+             double* dmax, const std::vector<int>& order) {
   const int n = static_cast<int>(chain.offset.size()) - 1;
   double change = 0;
   for (int c = 0; c < C; ++c) {
@@ -212,7 +213,9 @@ double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B,
   std::vector<double>& target = gauss_seidel ? X : scratch;
   if (!gauss_seidel) scratch.resize(X.size());
   long double acc[64];
-  for (int i = 0; i < n; ++i) {
+  const bool ordered = gauss_seidel && !order.empty();
+  for (int r = 0; r < n; ++r) {
+    const int i = ordered ? order[r] : r;
     for (int c = 0; c < C; ++c) acc[c] = 0;
     for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
       const double p = chain.prob[e];
@@ -356,6 +359,13 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
     stochastic = std::abs(mass - 1.0L) <= 1e-12L;
   }
   std::vector<double> scratch;
+  // Gauss-Seidel (gamma = 1) on a large chain: rows in order of distance to termination, so
+  // that a row is mostly updated after its successors (only the iteration order changes).
+  std::vector<int> order;
+  if (gs && static_cast<std::int64_t>(chain.col.size()) >= kIterateFirstEntries &&
+      opt.method != LinearMethod::sparse_lu) {
+    for (const int s : termination_order(mdp, &policy)) order.push_back(ix.of_state[s]);
+  }
   long next_check = 8;
   double certified = kInf;
   bool started = false;
@@ -374,7 +384,7 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
     }
     double dmin[64], dmax[64];
     while (iterations < limit) {
-      const double change = sweep(chain, gamma, B, CT, X, scratch, gs, dmin, dmax);
+      const double change = sweep(chain, gamma, B, CT, X, scratch, gs, dmin, dmax, order);
       ++iterations;
       if (iterations >= next_check || change == 0) {
         if (stochastic && change != 0) {
@@ -397,7 +407,7 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   // automatic, gamma < 1, large chain: a short iterative run first. UMFPACK's symbolic analysis
   // alone costs as much as hundreds of sweeps on a chain that fills in badly (random graphs),
   // while a well-mixing chain is certified in a few dozen sweeps.
-  if (opt.method == LinearMethod::automatic && !gs && n > 0 &&
+  if (opt.method == LinearMethod::automatic && n > 0 &&
       static_cast<std::int64_t>(chain.col.size()) >= kIterateFirstEntries) {
     if (iterate(std::min<long>(kIterateFirstSweeps, opt.max_iterations))) {
       solved = true;

@@ -1,0 +1,155 @@
+// Time and memory of the exact references of the racetrack world (issue 5, "Exact references";
+// docs/performance.md, "Racetrack references").
+//
+//   racetrack_solve_bench [--track default|small|tiny] [--skip total|components|selfish]...
+//                         [--method policy|value]
+//
+// Builds racetrack_mdp_double of the chosen track (gamma = 1, components progress and
+// collision) and times, single thread, wall clock:
+//   total       solve_optimal_total (V*, Q*, pi*)
+//   components  optimal_components (pi* and Q*_j = Q_j^{pi*})
+//   selfish     selfish_components (Q~_j per component, pi~, V_j^{pi~}, and V* for the loss)
+// For every solve it prints one "key: value" line per figure: seconds, the certificate (status,
+// accuracy, bound, residual, iterations, method, message), policy_certified_optimal,
+// ssp_certified, policy-iteration steps, and the solver's phases (OptimalValues::phase_seconds);
+// then VmHWM (peak resident set, /proc/self/status).
+#include <fmt/core.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <string>
+
+#include "solvers/components.hpp"
+#include "solvers/optimal.hpp"
+#include "worlds/racetrack.hpp"
+
+namespace {
+
+long peak_rss_kib() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void report_certificate(const std::string& key, const qdecomp::Certificate& c) {
+  fmt::print("{}.status: {}\n", key, qdecomp::to_string(c.status));
+  fmt::print("{}.accuracy: {}\n", key, qdecomp::to_string(c.accuracy));
+  fmt::print("{}.bound: {:.3e}\n", key, c.bound);
+  fmt::print("{}.residual: {:.3e}\n", key, c.residual);
+  fmt::print("{}.iterations: {}\n", key, c.iterations);
+  fmt::print("{}.method: {}\n", key, c.method);
+  fmt::print("{}.message: {}\n", key, c.message);
+}
+
+void report_optimal(const std::string& key, const qdecomp::OptimalValues<double>& r) {
+  report_certificate(key, r.certificate);
+  fmt::print("{}.policy_certified_optimal: {}\n", key, r.policy_certified_optimal);
+  fmt::print("{}.ssp_certified: {}\n", key, r.ssp_certified);
+  fmt::print("{}.tied_states: {}\n", key, r.tied_states().size());
+  fmt::print("{}.improvement_steps: {}\n", key, r.improvement_steps);
+  for (const auto& [name, sec] : r.phase_seconds)
+    fmt::print("{}.phase: {:8.3f} s  {}\n", key, sec, name);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  qdecomp::RacetrackOptions o;
+  std::set<std::string> skip;
+  qdecomp::OptimalOptions opt;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s: missing value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--track") {
+      const std::string t = next();
+      if (t == "small")
+        o = qdecomp::RacetrackOptions::small();
+      else if (t == "tiny")
+        o = qdecomp::RacetrackOptions::tiny();
+      else if (t != "default") {
+        std::fprintf(stderr, "--track: default, small or tiny\n");
+        return 2;
+      }
+    } else if (a == "--skip") {
+      skip.insert(next());
+    } else if (a == "--method") {
+      const std::string m = next();
+      if (m == "policy")
+        opt.method = qdecomp::OptimalMethod::policy_iteration;
+      else if (m == "value")
+        opt.method = qdecomp::OptimalMethod::value_iteration;
+      else {
+        std::fprintf(stderr, "--method: policy or value\n");
+        return 2;
+      }
+    } else {
+      std::fprintf(stderr, "unknown argument %s\n", a.c_str());
+      return 2;
+    }
+  }
+  try {
+    auto t0 = std::chrono::steady_clock::now();
+    const auto mdp = qdecomp::racetrack_mdp_double(o);
+    fmt::print("build.seconds: {:.3f}\n", seconds_since(t0));
+    fmt::print("build.states: {}\n", mdp.num_states());
+    fmt::print("build.entries: {}\n", mdp.num_entries());
+    fmt::print("build.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+    std::fflush(stdout);
+    double all = 0;
+    if (!skip.count("total")) {
+      t0 = std::chrono::steady_clock::now();
+      const auto r = qdecomp::solve_optimal_total(mdp, opt);
+      const double sec = seconds_since(t0);
+      fmt::print("total.seconds: {:.3f}\n", sec);
+      report_optimal("total", r);
+      fmt::print("total.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+      std::fflush(stdout);
+    }
+    if (!skip.count("components")) {
+      t0 = std::chrono::steady_clock::now();
+      const auto r = qdecomp::optimal_components(mdp, opt);
+      const double sec = seconds_since(t0);
+      all += sec;
+      fmt::print("components.seconds: {:.3f}\n", sec);
+      report_certificate("components", r.certificate);
+      report_optimal("components.total", r.total);
+      report_certificate("components.evaluation", r.components.certificate);
+      fmt::print("components.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+      std::fflush(stdout);
+    }
+    if (!skip.count("selfish")) {
+      t0 = std::chrono::steady_clock::now();
+      const auto r = qdecomp::selfish_components(mdp, opt);
+      const double sec = seconds_since(t0);
+      all += sec;
+      fmt::print("selfish.seconds: {:.3f}\n", sec);
+      report_certificate("selfish", r.certificate);
+      for (std::size_t j = 0; j < r.selfish.size(); ++j)
+        report_optimal("selfish." + mdp.component_names()[j], r.selfish[j]);
+      report_certificate("selfish.policy_values", r.policy_values.certificate);
+      report_optimal("selfish.optimal_total", r.optimal_total);
+      fmt::print("selfish.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+    }
+    fmt::print("references.seconds (components + selfish): {:.3f}\n", all);
+    fmt::print("peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
