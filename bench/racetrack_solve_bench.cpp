@@ -2,7 +2,8 @@
 // docs/performance.md, "Racetrack references").
 //
 //   racetrack_solve_bench [--track default|small|tiny] [--skip total|components|selfish]...
-//                         [--method policy|value]
+//                         [--method policy|value] [--evaluation automatic|lu|iterative]
+//                         [--max-speed V]
 //
 // Builds racetrack_mdp_double of the chosen track (gamma = 1, components progress and
 // collision) and times, single thread, wall clock:
@@ -11,14 +12,16 @@
 //   selfish     selfish_components (Q~_j per component, pi~, V_j^{pi~}, and V* for the loss)
 // For every solve it prints one "key: value" line per figure: seconds, the certificate (status,
 // accuracy, bound, residual, iterations, method, message), policy_certified_optimal,
-// ssp_certified, policy-iteration steps, and the solver's phases (OptimalValues::phase_seconds);
-// then VmHWM (peak resident set, /proc/self/status).
+// ssp_certified, policy-iteration steps, the solver's phases (OptimalValues::phase_seconds)
+// and the mean value over the start states (V*, V~_j, V*_j, V_j^{pi~}); then VmHWM (peak
+// resident set, /proc/self/status).
 #include <fmt/core.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <string>
 
@@ -50,7 +53,17 @@ void report_certificate(const std::string& key, const qdecomp::Certificate& c) {
   fmt::print("{}.message: {}\n", key, c.message);
 }
 
+std::vector<int> g_starts;  // start states of the track
+
+double start_mean(const std::vector<double>& v, std::size_t offset = 0) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  double sum = 0;
+  for (const int s : g_starts) sum += v[offset + static_cast<std::size_t>(s)];
+  return sum / static_cast<double>(g_starts.size());
+}
+
 void report_optimal(const std::string& key, const qdecomp::OptimalValues<double>& r) {
+  fmt::print("{}.v_start_mean: {:.15g}\n", key, start_mean(r.v));
   report_certificate(key, r.certificate);
   fmt::print("{}.policy_certified_optimal: {}\n", key, r.policy_certified_optimal);
   fmt::print("{}.ssp_certified: {}\n", key, r.ssp_certified);
@@ -85,6 +98,20 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "--track: default, small or tiny\n");
         return 2;
       }
+    } else if (a == "--max-speed") {
+      o.max_speed = std::stoi(next());
+    } else if (a == "--evaluation") {
+      const std::string m = next();
+      if (m == "automatic")
+        opt.evaluation.method = qdecomp::LinearMethod::automatic;
+      else if (m == "lu")
+        opt.evaluation.method = qdecomp::LinearMethod::sparse_lu;
+      else if (m == "iterative")
+        opt.evaluation.method = qdecomp::LinearMethod::iterative;
+      else {
+        std::fprintf(stderr, "--evaluation: automatic, lu or iterative\n");
+        return 2;
+      }
     } else if (a == "--skip") {
       skip.insert(next());
     } else if (a == "--method") {
@@ -104,7 +131,9 @@ int main(int argc, char** argv) {
   }
   try {
     auto t0 = std::chrono::steady_clock::now();
-    const auto mdp = qdecomp::racetrack_mdp_double(o);
+    const qdecomp::RacetrackWorld world(o);
+    const auto mdp = qdecomp::racetrack_mdp_double(world);
+    for (const auto& st : world.start_states()) g_starts.push_back(world.encode(st));
     fmt::print("build.seconds: {:.3f}\n", seconds_since(t0));
     fmt::print("build.states: {}\n", mdp.num_states());
     fmt::print("build.entries: {}\n", mdp.num_entries());
@@ -129,6 +158,9 @@ int main(int argc, char** argv) {
       report_certificate("components", r.certificate);
       report_optimal("components.total", r.total);
       report_certificate("components.evaluation", r.components.certificate);
+      for (int j = 0; j < mdp.num_components(); ++j)
+        fmt::print("components.{}.v_start_mean: {:.15g}\n", mdp.component_names()[j],
+                   start_mean(r.components.v, static_cast<std::size_t>(j) * mdp.num_states()));
       fmt::print("components.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
       std::fflush(stdout);
     }
@@ -142,6 +174,9 @@ int main(int argc, char** argv) {
       for (std::size_t j = 0; j < r.selfish.size(); ++j)
         report_optimal("selfish." + mdp.component_names()[j], r.selfish[j]);
       report_certificate("selfish.policy_values", r.policy_values.certificate);
+      for (int j = 0; j < mdp.num_components(); ++j)
+        fmt::print("selfish.policy_values.{}.v_start_mean: {:.15g}\n", mdp.component_names()[j],
+                   start_mean(r.policy_values.v, static_cast<std::size_t>(j) * mdp.num_states()));
       report_optimal("selfish.optimal_total", r.optimal_total);
       fmt::print("selfish.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
     }
