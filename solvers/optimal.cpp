@@ -206,16 +206,40 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
 
   std::vector<int> pol;
   std::vector<double> v(S, 0.0);
-  std::string method;
+  std::string method, warm_note;
   if (gamma >= 1) {
     out.ssp_certified = ssp_known || ssp_assumption_holds(mdp, w);
     clock.mark("ssp assumption check");
-    std::vector<int> none;
-    pol = proper_policy(mdp, &none);
-    clock.mark("proper policy");
-    if (!none.empty()) {
-      cert = improper_certificate(std::move(none), "no policy terminates with probability 1");
-      return out;
+    if (opt.method == OptimalMethod::policy_iteration && mdp.num_entries() >= kWarmStartEntries) {
+      // Large gamma = 1 model: start from the greedy policy of a Gauss-Seidel value iteration
+      // (states in order of distance to termination), if that policy is proper (then every
+      // state has a proper policy, and the graph search below is not needed). Only the
+      // initial policy changes; the result is certified by the evaluations as always.
+      const std::vector<int> order = detail::termination_order(mdp, nullptr);
+      long done = 0;
+      double dabs = kInf;
+      while (done < kWarmStartSweeps && dabs > kWarmStartTarget) {
+        dabs = detail::bellman_max_sweep_ordered(mdp, rc, 0, v.data(), order).dabs;
+        ++done;
+      }
+      std::vector<int> greedy = greedy_policy(mdp, rc, v);
+      if (improper_states(mdp, Policy<double>::deterministic(mdp, greedy)).empty()) {
+        pol = std::move(greedy);
+        warm_note = " (warm start: greedy policy of " + std::to_string(done) +
+                    " Gauss-Seidel value-iteration sweeps)";
+      } else {
+        std::fill(v.begin(), v.end(), 0.0);
+      }
+      clock.mark("value-iteration warm start (" + std::to_string(done) + " sweeps)");
+    }
+    if (pol.empty()) {
+      std::vector<int> none;
+      pol = proper_policy(mdp, &none);
+      clock.mark("proper policy");
+      if (!none.empty()) {
+        cert = improper_certificate(std::move(none), "no policy terminates with probability 1");
+        return out;
+      }
     }
   } else {
     pol = greedy_immediate(mdp, rc);
@@ -259,28 +283,7 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     }
     clock.mark("value iteration (" + std::to_string(sweeps) + " sweeps)");
   } else {
-    method = "policy iteration";
-    if (gamma >= 1 && mdp.num_entries() >= kWarmStartEntries) {
-      // Large gamma = 1 model: start from the greedy policy of a Gauss-Seidel value iteration
-      // (states in order of distance to termination), if that policy is proper. Only the
-      // initial policy changes; the result is certified by the evaluations as always.
-      const std::vector<int> order = detail::termination_order(mdp, nullptr);
-      long done = 0;
-      double dabs = kInf;
-      while (done < kWarmStartSweeps && dabs > kWarmStartTarget) {
-        dabs = detail::bellman_max_sweep_ordered(mdp, rc, 0, v.data(), order).dabs;
-        ++done;
-      }
-      std::vector<int> greedy = greedy_policy(mdp, rc, v);
-      if (improper_states(mdp, Policy<double>::deterministic(mdp, greedy)).empty()) {
-        pol = std::move(greedy);
-        method += " (warm start: greedy policy of " + std::to_string(done) +
-                  " Gauss-Seidel value-iteration sweeps)";
-      } else {
-        std::fill(v.begin(), v.end(), 0.0);
-      }
-      clock.mark("value-iteration warm start (" + std::to_string(done) + " sweeps)");
-    }
+    method = "policy iteration" + warm_note;
   }
 
   double bound_v = kInf;
