@@ -75,7 +75,8 @@ OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& m
 
 template <class Scalar>
 SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& mdp,
-                                                  const OptimalOptions& opt) {
+                                                  const OptimalOptions& opt,
+                                                  const OptimalValues<Scalar>* optimal_total) {
   SelfishComponents<Scalar> out;
   const int S = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
   bool ok = true;
@@ -112,7 +113,7 @@ SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& m
   out.policy_values =
       evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.policy), opt.evaluation);
   out.certificate = combine(out.certificate, out.policy_values.certificate);
-  out.optimal_total = solve_optimal(mdp, ones<Scalar>(K), opt);
+  out.optimal_total = optimal_total ? *optimal_total : solve_optimal(mdp, ones<Scalar>(K), opt);
   if (out.policy_values.certificate.has_values() && out.optimal_total.certificate.has_values()) {
     out.loss.assign(S, Scalar(0));
     for (int s = 0; s < S; ++s) out.loss[s] = out.optimal_total.v[s] - out.policy_values.total_v(s);
@@ -131,12 +132,14 @@ OptimalComponents<Rational> optimal_components(const DecomposedMdp<Rational>& md
   return optimal_components_impl(mdp, options);
 }
 SelfishComponents<double> selfish_components(const DecomposedMdp<double>& mdp,
-                                             const OptimalOptions& options) {
-  return selfish_components_impl(mdp, options);
+                                             const OptimalOptions& options,
+                                             const OptimalValues<double>* optimal_total) {
+  return selfish_components_impl(mdp, options, optimal_total);
 }
 SelfishComponents<Rational> selfish_components(const DecomposedMdp<Rational>& mdp,
-                                               const OptimalOptions& options) {
-  return selfish_components_impl(mdp, options);
+                                               const OptimalOptions& options,
+                                               const OptimalValues<Rational>* optimal_total) {
+  return selfish_components_impl(mdp, options, optimal_total);
 }
 
 }  // namespace qdecomp

@@ -54,10 +54,14 @@ OptimalComponents<double> optimal_components(const DecomposedMdp<double>& mdp,
                                              const OptimalOptions& options = {});
 OptimalComponents<Rational> optimal_components(const DecomposedMdp<Rational>& mdp,
                                                const OptimalOptions& options = {});
+/// `optimal_total`, if given, is the total problem already solved with the same options (e.g.
+/// optimal_components' `total`); it is reused for V* and the loss instead of solved again.
 SelfishComponents<double> selfish_components(const DecomposedMdp<double>& mdp,
-                                             const OptimalOptions& options = {});
-SelfishComponents<Rational> selfish_components(const DecomposedMdp<Rational>& mdp,
-                                               const OptimalOptions& options = {});
+                                             const OptimalOptions& options = {},
+                                             const OptimalValues<double>* optimal_total = nullptr);
+SelfishComponents<Rational> selfish_components(
+    const DecomposedMdp<Rational>& mdp, const OptimalOptions& options = {},
+    const OptimalValues<Rational>* optimal_total = nullptr);
 
 /// Combines certificates: first non-converged status, weakest accuracy, largest bound.
 Certificate combine(const Certificate& a, const Certificate& b);

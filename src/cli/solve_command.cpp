@@ -3,6 +3,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "cli/commands.hpp"
@@ -405,13 +406,15 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
   auto ok = [&](const Certificate& c) {
     all_ok = all_ok && c.status == SolveStatus::converged && c.accuracy != Accuracy::none;
   };
+  std::optional<OptimalValues<Scalar>> total;
   if (o.what == "optimal" || o.what == "all") {
     const auto r = optimal_components(mdp, opt);
     ok(r.certificate);
     rep.optimal(r);
+    total = r.total;
   }
   if (o.what == "selfish" || o.what == "all") {
-    const auto r = selfish_components(mdp, opt);
+    const auto r = selfish_components(mdp, opt, total ? &*total : nullptr);
     ok(r.certificate);
     rep.selfish(r);
   }
