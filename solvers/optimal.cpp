@@ -47,18 +47,148 @@ void check_weights(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& 
     if (!ScalarTraits<Scalar>::is_finite(x)) throw InputError("solve_optimal: weight not finite");
 }
 
+/// gamma = 1, double: a potential y (y = 0 on terminal states) with
+///   r_w(s, a, s') + y(s') - y(s) < 0
+/// for every transition between non-terminal states, proven with the rounding and
+/// representation error of r_w. Then every improper stationary policy earns -infinity from
+/// some state: it has a closed class C of non-terminal states, reached with positive
+/// probability; the N-step reward differs from that of the shaped reward r_w + y(s') - y(s)
+/// by at most 2 max|y|, and the shaped reward is <= -eps on each step inside C (and bounded on
+/// the one step into a terminal state). So the stochastic-shortest-path assumption holds. (A
+/// potential-based shaping, e.g. the racetrack's, fails the plain "every reward negative"
+/// test but has such a y.) y is the longest-path potential y(s) = max(0, max over
+/// non-terminal successors (r_w + eps + y(s'))) with eps = 1e-3 max |r_w|, found by at most
+/// kPotentialSweeps Gauss-Seidel sweeps in order of distance to termination; false if they
+/// do not reach a fixed point (a cycle with mean reward >= -eps) or the check fails.
+constexpr int kPotentialSweeps = 20;
+
+/// The candidate potential (empty if the sweeps do not reach a fixed point).
+std::vector<double> longest_path_potential(const DecomposedMdp<double>& mdp,
+                                           const std::vector<double>& w) {
+  const int S = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
+  auto reward = [&](std::int64_t e, long double& abs_sum) {
+    long double r = 0;
+    abs_sum = 0;
+    for (int j = 0; j < K; ++j) {
+      const long double x = static_cast<long double>(w[j]) * mdp.reward(e, j);
+      r += x;
+      abs_sum += std::abs(x);
+    }
+    return r;
+  };
+  long double rmax = 0;
+  for (std::int64_t e = 0; e < mdp.num_entries(); ++e) {
+    long double a;
+    rmax = std::max(rmax, std::abs(reward(e, a)));
+  }
+  if (!(rmax > 0) || !std::isfinite(static_cast<double>(rmax))) return {};
+  const long double eps = 1e-3L * rmax;
+  const std::vector<int> order = detail::termination_order(mdp, nullptr);
+  std::vector<double> y(S, 0.0);
+  bool fixed = false;
+  for (int sweep = 0; sweep < kPotentialSweeps && !fixed; ++sweep) {
+    fixed = true;
+    for (const int s : order) {
+      long double best = 0;
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+          const int t = mdp.next_state(e);
+          if (mdp.is_terminal(t)) continue;
+          long double abs_sum;
+          best = std::max(best, reward(e, abs_sum) + eps + y[t]);
+        }
+      }
+      const double nb = static_cast<double>(best);
+      if (nb > y[s]) {  // y only increases (monotone from 0)
+        y[s] = nb;
+        fixed = false;
+      }
+    }
+    for (double x : y)
+      if (!std::isfinite(x)) return {};
+  }
+  if (!fixed) return {};
+  return y;
+}
+
+bool ssp_potential_exists(const DecomposedMdp<double>& mdp, const std::vector<double>& w) {
+  const int S = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
+  const double rep = mdp.representation_error();
+  const std::vector<double> y = longest_path_potential(mdp, w);
+  if (y.empty()) return false;
+  auto reward = [&](std::int64_t e, long double& abs_sum) {
+    long double r = 0;
+    abs_sum = 0;
+    for (int j = 0; j < K; ++j) {
+      const long double x = static_cast<long double>(w[j]) * mdp.reward(e, j);
+      r += x;
+      abs_sum += std::abs(x);
+    }
+    return r;
+  };
+  // Rigorous check: r + y(s') - y(s) + err < 0, err covering the long-double sum of the
+  // weighted rewards and the model's representation error (reward and weight rounded: < 3 rep).
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+        const int t = mdp.next_state(e);
+        if (mdp.is_terminal(t)) continue;
+        long double abs_sum;
+        const long double r = reward(e, abs_sum);
+        const long double d = r + y[t] - y[s];
+        const long double err = (K + 4) * detail::kUnitLongDouble *
+                                    (abs_sum + std::abs(static_cast<long double>(y[t])) +
+                                     std::abs(static_cast<long double>(y[s]))) +
+                                3.0L * rep * abs_sum;
+        if (!(d + err < 0)) return false;
+      }
+    }
+  }
+  return true;
+}
+
+/// Rational: the potential is found on the double model, and the inequalities are checked
+/// exactly.
+bool ssp_potential_exists(const DecomposedMdp<Rational>& mdp, const std::vector<Rational>& w) {
+  std::vector<double> wd;
+  for (const auto& x : w) wd.push_back(x.get_d());
+  const std::vector<double> y = longest_path_potential(mdp.convert<double>(), wd);
+  if (y.empty()) return false;
+  const int S = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    const Rational ys(y[s]);
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+        const int t = mdp.next_state(e);
+        if (mdp.is_terminal(t)) continue;
+        Rational d = Rational(y[t]) - ys;
+        for (int j = 0; j < K; ++j) d += w[j] * mdp.reward(e, j);
+        if (!(d < 0)) return false;
+      }
+    }
+  }
+  return true;
+}
+
 /// gamma = 1: is "best proper policy" provably the optimum over all policies?
 template <class Scalar>
 bool ssp_assumption_holds(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
   if (states_with_improper_policy(mdp).empty()) return true;
   const int K = mdp.num_components();
-  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p)
-    for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+  bool negative = true;
+  for (std::int64_t p = 0; p < mdp.num_pairs() && negative; ++p)
+    for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && negative; ++e) {
       Scalar r(0);
       for (int j = 0; j < K; ++j) r += w[j] * mdp.reward(e, j);
-      if (!(r < 0)) return false;
+      if (!(r < 0)) negative = false;
     }
-  return true;
+  if (negative) return true;
+  return ssp_potential_exists(mdp, w);
 }
 
 const char* kSspNote =
