@@ -3,13 +3,15 @@
 //
 //   racetrack_solve_bench [--track default|small|tiny] [--skip total|components|selfish]...
 //                         [--method policy|value] [--evaluation automatic|lu|iterative]
-//                         [--max-speed V]
+//                         [--max-speed V] [--no-reuse]
 //
 // Builds racetrack_mdp_double of the chosen track (gamma = 1, components progress and
 // collision) and times, single thread, wall clock:
 //   total       solve_optimal_total (V*, Q*, pi*)
 //   components  optimal_components (pi* and Q*_j = Q_j^{pi*})
-//   selfish     selfish_components (Q~_j per component, pi~, V_j^{pi~}, and V* for the loss)
+//   selfish     selfish_components (Q~_j per component, pi~, V_j^{pi~}, and V* for the loss;
+//               V* is reused from optimal_components, as `qdecomp solve --what all` does,
+//               unless --no-reuse or --skip components)
 // For every solve it prints one "key: value" line per figure: seconds, the certificate (status,
 // accuracy, bound, residual, iterations, method, message), policy_certified_optimal,
 // ssp_certified, policy-iteration steps, the solver's phases (OptimalValues::phase_seconds)
@@ -79,6 +81,7 @@ int main(int argc, char** argv) {
   qdecomp::RacetrackOptions o;
   std::set<std::string> skip;
   qdecomp::OptimalOptions opt;
+  bool reuse = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -112,6 +115,8 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "--evaluation: automatic, lu or iterative\n");
         return 2;
       }
+    } else if (a == "--no-reuse") {
+      reuse = false;
     } else if (a == "--skip") {
       skip.insert(next());
     } else if (a == "--method") {
@@ -149,9 +154,11 @@ int main(int argc, char** argv) {
       fmt::print("total.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
       std::fflush(stdout);
     }
+    qdecomp::OptimalComponents<double> oc;
     if (!skip.count("components")) {
       t0 = std::chrono::steady_clock::now();
-      const auto r = qdecomp::optimal_components(mdp, opt);
+      oc = qdecomp::optimal_components(mdp, opt);
+      const auto& r = oc;
       const double sec = seconds_since(t0);
       all += sec;
       fmt::print("components.seconds: {:.3f}\n", sec);
@@ -166,10 +173,12 @@ int main(int argc, char** argv) {
     }
     if (!skip.count("selfish")) {
       t0 = std::chrono::steady_clock::now();
-      const auto r = qdecomp::selfish_components(mdp, opt);
+      const bool reused = reuse && !skip.count("components") && oc.total.certificate.has_values();
+      const auto r = qdecomp::selfish_components(mdp, opt, reused ? &oc.total : nullptr);
       const double sec = seconds_since(t0);
       all += sec;
       fmt::print("selfish.seconds: {:.3f}\n", sec);
+      fmt::print("selfish.reused_optimal_total: {}\n", reused);
       report_certificate("selfish", r.certificate);
       for (std::size_t j = 0; j < r.selfish.size(); ++j)
         report_optimal("selfish." + mdp.component_names()[j], r.selfish[j]);
