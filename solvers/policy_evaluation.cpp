@@ -27,7 +27,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-/// automatic method, gamma < 1: chains with at least this many entries are first iterated for
+/// automatic method (any gamma): chains with at least this many entries are first iterated for
 /// at most kIterateFirstSweeps sweeps, and analysed for LU only if that does not certify.
 constexpr std::int64_t kIterateFirstEntries = std::int64_t{1} << 17;
 constexpr long kIterateFirstSweeps = 64;
@@ -404,7 +404,8 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   };
   const char* iterative_name = gs ? "Gauss-Seidel iteration" : "Jacobi iteration (Porteus bounds)";
 
-  // automatic, gamma < 1, large chain: a short iterative run first. UMFPACK's symbolic analysis
+  // automatic, large chain (Jacobi for gamma < 1, ordered Gauss-Seidel for gamma = 1): a short
+  // iterative run first. UMFPACK's symbolic analysis
   // alone costs as much as hundreds of sweeps on a chain that fills in badly (random graphs),
   // while a well-mixing chain is certified in a few dozen sweeps.
   if (opt.method == LinearMethod::automatic && n > 0 &&
