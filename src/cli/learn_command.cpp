@@ -105,21 +105,6 @@ Format parse_format(const std::string& f) {
   throw InputError("--format: unknown format '" + f + "' (table, csv or json)");
 }
 
-std::uint64_t parse_seed(const std::string& text) {
-  std::size_t pos = 0;
-  unsigned long long v = 0;
-  if (text.empty() || text[0] == '-' || text[0] == '+')
-    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
-  try {
-    v = std::stoull(text, &pos);
-  } catch (...) {
-    pos = 0;
-  }
-  if (pos != text.size())
-    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
-  return v;
-}
-
 std::string action_or_dash(const DecomposedMdp<double>& mdp, int a) {
   return a >= 0 ? mdp.action_label(a) : "-";
 }

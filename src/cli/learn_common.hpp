@@ -73,6 +73,22 @@ inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_
       ->capture_default_str();
 }
 
+/// --seed: an integer in [0, 2^64 - 1] (no sign, no trailing characters).
+inline std::uint64_t parse_seed(const std::string& text) {
+  std::size_t pos = 0;
+  unsigned long long v = 0;
+  if (text.empty() || text[0] == '-' || text[0] == '+')
+    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
+  try {
+    v = std::stoull(text, &pos);
+  } catch (...) {
+    pos = 0;
+  }
+  if (pos != text.size())
+    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
+  return v;
+}
+
 inline Rational parse_exact_number(const std::string& option, const std::string& text) {
   std::string why;
   auto q = parse_rational(text, &why);

@@ -113,21 +113,6 @@ void append_line(std::string& out, const StepRecord<Scalar>& r) {
   out += fmt::format(" {} {} {}\n", r.explored ? 1 : 0, r.terminal ? 1 : 0, r.truncated ? 1 : 0);
 }
 
-std::uint64_t parse_trace_seed(const std::string& text) {
-  std::size_t pos = 0;
-  unsigned long long v = 0;
-  if (text.empty() || text[0] == '-' || text[0] == '+')
-    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
-  try {
-    v = std::stoull(text, &pos);
-  } catch (...) {
-    pos = 0;
-  }
-  if (pos != text.size())
-    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
-  return v;
-}
-
 constexpr double kTraceLimitBytes = 10e9;  // 10 GB without --force
 
 template <class Scalar>
@@ -152,7 +137,7 @@ int run_trace(const TraceArgs& args, const DecomposedMdp<Rational>& exact,
   set_start_states(o, args.common, mdp);
   Simulator<Scalar> sim(mdp);
   o.validate(sim);
-  const std::uint64_t seed = parse_trace_seed(args.seed);
+  const std::uint64_t seed = parse_seed(args.seed);
   const std::int64_t N = args.common.steps;
   const int K = mdp.num_components();
   const int T = is_local(o.method) ? K : 1;
