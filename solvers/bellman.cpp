@@ -109,23 +109,26 @@ void q_from_v_policy(const DecomposedMdp<double>& mdp, const RewardColumns& rc, 
 
 namespace {
 constexpr std::int64_t kPrefetchAhead = 256;  // entries (1 KiB of next states, 2 KiB of P)
-}  // namespace
 
-SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
-                             const double* in, double* out) {
-  const int S = mdp.num_states(), A = mdp.num_actions(), C = rc.columns;
-  const double gamma = mdp.gamma();
-  const std::int64_t* off = mdp.row_offsets().data();
-  const int* next = mdp.next_states().data();
-  const double* prob = mdp.probabilities().data();
-  const double* R = rc.expected.data() + column;
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  double dmin = inf, dmax = -inf, dabs = 0;
-  for (int s = 0; s < S; ++s) {
-    if (mdp.is_terminal(s)) {
-      out[s] = 0;
-      continue;
-    }
+/// The raw CSR arrays one sweep reads.
+struct SweepArrays {
+  int A, C;
+  double gamma;
+  const std::int64_t* off;
+  const int* next;
+  const double* prob;
+  const double* R;
+  SweepArrays(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column)
+      : A(mdp.num_actions()),
+        C(rc.columns),
+        gamma(mdp.gamma()),
+        off(mdp.row_offsets().data()),
+        next(mdp.next_states().data()),
+        prob(mdp.probabilities().data()),
+        R(rc.expected.data() + column) {}
+
+  /// max_a R(s,a) + gamma sum P(s'|s,a) v(s') for a non-terminal s.
+  double best(int s, const double* v) const {
     const std::int64_t p0 = static_cast<std::int64_t>(s) * A;
     std::int64_t b = off[p0];
     // The entry arrays are streamed once per sweep; asking for them a few states ahead keeps
@@ -133,7 +136,7 @@ SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColum
     __builtin_prefetch(next + b + kPrefetchAhead);
     __builtin_prefetch(prob + b + kPrefetchAhead);
     __builtin_prefetch(prob + b + kPrefetchAhead + 8);
-    double best = -inf;
+    double best = -std::numeric_limits<double>::infinity();
     for (int a = 0; a < A; ++a) {
       const std::int64_t e = off[p0 + a + 1];
       if (b == e) continue;
@@ -142,56 +145,59 @@ SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColum
         // the common row length, unrolled; the same additions in the same order
         const int* nx = next + b;
         const double* pr = prob + b;
-        acc += pr[0] * in[nx[0]];
-        acc += pr[1] * in[nx[1]];
-        acc += pr[2] * in[nx[2]];
-        acc += pr[3] * in[nx[3]];
-        acc += pr[4] * in[nx[4]];
-        acc += pr[5] * in[nx[5]];
+        acc += pr[0] * v[nx[0]];
+        acc += pr[1] * v[nx[1]];
+        acc += pr[2] * v[nx[2]];
+        acc += pr[3] * v[nx[3]];
+        acc += pr[4] * v[nx[4]];
+        acc += pr[5] * v[nx[5]];
       } else {
-        for (std::int64_t i = b; i < e; ++i) acc += prob[i] * in[next[i]];
+        for (std::int64_t i = b; i < e; ++i) acc += prob[i] * v[next[i]];
       }
       best = std::max(best, R[(p0 + a) * C] + gamma * acc);
       b = e;
     }
-    const double d = best - in[s];
+    return best;
+  }
+};
+
+struct SweepAccumulator {
+  double dmin = std::numeric_limits<double>::infinity(), dmax = -dmin, dabs = 0;
+  void add(double d) {
     dmin = std::min(dmin, d);
     dmax = std::max(dmax, d);
     dabs = std::max(dabs, std::abs(d));
+  }
+  SweepStats stats() const { return {dmin, dmax, dabs}; }
+};
+}  // namespace
+
+SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                             const double* in, double* out) {
+  const SweepArrays arrays(mdp, rc, column);
+  SweepAccumulator acc;
+  for (int s = 0; s < mdp.num_states(); ++s) {
+    if (mdp.is_terminal(s)) {
+      out[s] = 0;
+      continue;
+    }
+    const double best = arrays.best(s, in);
+    acc.add(best - in[s]);
     out[s] = best;
   }
-  return {dmin, dmax, dabs};
+  return acc.stats();
 }
 
 SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const RewardColumns& rc,
                                      int column, double* v, const std::vector<int>& order) {
-  const int A = mdp.num_actions(), C = rc.columns;
-  const double gamma = mdp.gamma();
-  const std::int64_t* off = mdp.row_offsets().data();
-  const int* next = mdp.next_states().data();
-  const double* prob = mdp.probabilities().data();
-  const double* R = rc.expected.data() + column;
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  double dmin = inf, dmax = -inf, dabs = 0;
+  const SweepArrays arrays(mdp, rc, column);
+  SweepAccumulator acc;
   for (const int s : order) {
-    const std::int64_t p0 = static_cast<std::int64_t>(s) * A;
-    std::int64_t b = off[p0];
-    double best = -inf;
-    for (int a = 0; a < A; ++a) {
-      const std::int64_t e = off[p0 + a + 1];
-      if (b == e) continue;
-      double acc = 0;
-      for (std::int64_t i = b; i < e; ++i) acc += prob[i] * v[next[i]];
-      best = std::max(best, R[(p0 + a) * C] + gamma * acc);
-      b = e;
-    }
-    const double d = best - v[s];
-    dmin = std::min(dmin, d);
-    dmax = std::max(dmax, d);
-    dabs = std::max(dabs, std::abs(d));
+    const double best = arrays.best(s, v);
+    acc.add(best - v[s]);
     v[s] = best;
   }
-  return {dmin, dmax, dabs};
+  return acc.stats();
 }
 
 std::vector<int> termination_order(const DecomposedMdp<double>& mdp, const Policy<double>* policy) {
