@@ -254,6 +254,38 @@ class Learner {
     }
   }
 
+  /// Runs until `episodes` more episodes have ended (by termination or truncation; the
+  /// current episode, if one is under way, is the first of them). With no terminal states and
+  /// no step limit an episode never ends: then `max_steps` (> 0) caps the transitions, else
+  /// InputError.
+  void run_episodes(std::int64_t episodes, std::int64_t max_steps = 0) {
+    run_episodes(episodes, NoObserver{}, max_steps);
+  }
+  template <class Observer>
+  void run_episodes(std::int64_t episodes, Observer&& observer, std::int64_t max_steps = 0) {
+    if (!(episodes >= 0))
+      throw InputError("Learner::run_episodes: episodes " + std::to_string(episodes) + " < 0");
+    if (!(max_steps >= 0))
+      throw InputError("Learner::run_episodes: max_steps " + std::to_string(max_steps) + " < 0");
+    if (max_steps == 0 && !sim_->has_terminal_states() && opt_.max_episode_steps == 0)
+      throw InputError(
+          "Learner::run_episodes: the model has no terminal state and max_episode_steps is 0, "
+          "so episodes never end (give max_steps)");
+    if (episodes == 0) return;
+    const std::int64_t count = max_steps > 0 ? max_steps : INT64_MAX;
+    const std::int64_t stop = episodes_ + episodes;
+    switch (opt_.method) {
+      case LearnMethod::local_q:
+      case LearnMethod::global_q:
+        loop<false>(count, observer, stop);
+        break;
+      case LearnMethod::local_sarsa:
+      case LearnMethod::global_sarsa:
+        loop<true>(count, observer, stop);
+        break;
+    }
+  }
+
   LearnResult<Scalar> result() const {
     LearnResult<Scalar> r;
     r.method = opt_.method;
@@ -309,8 +341,9 @@ class Learner {
     return greedy(s);
   }
 
+  /// `count` transitions, or fewer: stops once episodes_ reaches stop_episode (-1: never).
   template <bool Sarsa, class Observer>
-  void loop(std::int64_t count, Observer& observer) {
+  void loop(std::int64_t count, Observer& observer, std::int64_t stop_episode = -1) {
     constexpr bool kObserve = !std::is_same_v<std::decay_t<Observer>, NoObserver>;
     const Simulator<Scalar>& sim = *sim_;
     const bool local = is_local(opt_.method);
@@ -387,6 +420,7 @@ class Learner {
       if (terminal || truncated) {
         ++episodes_;
         need_start_ = true;
+        if (episodes_ == stop_episode) return;
       } else {
         s_ = s2;
         a_ = a2;

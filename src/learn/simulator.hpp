@@ -21,10 +21,16 @@
 ///
 /// Start states are drawn uniformly from a list: one uniform_below(n) draw when n > 1, none
 /// when n = 1. The default list is every non-terminal state (for dollars-and-euros: s0).
+///
+/// Simulators can also be built from SimulatorRows: entries given directly with their
+/// thresholds, where one row may list the same next state more than once (a world's raw,
+/// unmerged outcomes, e.g. the racetrack's, whose collision flag differs between outcomes
+/// reaching the same state). The sampling rule is the same.
 #include <cstdint>
 #include <memory>
 #include <numeric>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -35,11 +41,74 @@
 
 namespace qdecomp {
 
+/// Entries of a simulator given directly (see the file comment). Pair p = s * A + a owns
+/// entries [row_offset[p], row_offset[p+1]); entry i has threshold[i] (non-decreasing within
+/// a row, the last entry of a non-empty row 2^53), next[i], and rewards
+/// reward[i * K .. i * K + K - 1]. A non-terminal state's available actions are its
+/// non-empty rows; terminal states have empty rows.
+template <class Scalar>
+struct SimulatorRows {
+  int num_states = 0, num_actions = 0, num_components = 0;
+  Scalar gamma{1};
+  std::vector<char> terminal;            ///< [s]
+  std::vector<std::int64_t> row_offset;  ///< size S * A + 1
+  std::vector<std::uint64_t> threshold;
+  std::vector<int> next;
+  std::vector<Scalar> reward;
+};
+
 template <class Scalar>
 class Simulator {
  public:
   using Index = std::int64_t;
   static constexpr std::uint64_t kOne = std::uint64_t{1} << 53;
+
+  /// From rows given directly (checked: sizes, thresholds, next states; std::invalid_argument
+  /// on a malformed table, which is a bug of the caller, not user input).
+  explicit Simulator(const SimulatorRows<Scalar>& rows)
+      : num_states_(rows.num_states),
+        num_actions_(rows.num_actions),
+        num_components_(rows.num_components),
+        gamma_(rows.gamma) {
+    const int S = num_states_, A = num_actions_, K = num_components_;
+    const Index pairs = static_cast<Index>(S) * A;
+    if (S < 1 || A < 1 || K < 1 || static_cast<Index>(rows.terminal.size()) != S ||
+        static_cast<Index>(rows.row_offset.size()) != pairs + 1 || rows.row_offset[0] != 0)
+      throw std::invalid_argument("SimulatorRows: inconsistent sizes");
+    const Index entries = rows.row_offset[pairs];
+    if (static_cast<Index>(rows.threshold.size()) != entries ||
+        static_cast<Index>(rows.next.size()) != entries ||
+        static_cast<Index>(rows.reward.size()) != entries * K)
+      throw std::invalid_argument("SimulatorRows: entry arrays do not match row_offset");
+    row_offset_ = rows.row_offset;
+    entry_.resize(entries);
+    reward_.resize(entries * (K + 1));
+    for (Index p = 0; p < pairs; ++p) {
+      const Index b = row_offset_[p], e = row_offset_[p + 1];
+      if (e < b) throw std::invalid_argument("SimulatorRows: row_offset decreases");
+      if (e > b && rows.threshold[e - 1] != kOne)
+        throw std::invalid_argument("SimulatorRows: a row's last threshold is not 2^53");
+      for (Index i = b; i < e; ++i) {
+        if (i > b && rows.threshold[i] < rows.threshold[i - 1])
+          throw std::invalid_argument("SimulatorRows: thresholds decrease within a row");
+        const int t = rows.next[i];
+        if (t < 0 || t >= S) throw std::invalid_argument("SimulatorRows: next state out of range");
+        entry_[i] = {rows.threshold[i], t, rows.terminal[t] ? 1 : 0};
+        Scalar total(0);
+        for (int j = 0; j < K; ++j) {
+          reward_[i * (K + 1) + j] = rows.reward[i * K + j];
+          total += rows.reward[i * K + j];
+        }
+        reward_[i * (K + 1) + K] = total;
+      }
+    }
+    std::vector<std::vector<int>> available(S);
+    for (int s = 0; s < S; ++s)
+      if (!rows.terminal[s])
+        for (int a = 0; a < A; ++a)
+          if (row_offset_[pair(s, a) + 1] > row_offset_[pair(s, a)]) available[s].push_back(a);
+    finish_states(rows.terminal, std::move(available), "rows");
+  }
 
   explicit Simulator(const DecomposedMdp<Scalar>& mdp)
       : num_states_(mdp.num_states()),
@@ -72,27 +141,13 @@ class Simulator {
       if (last_positive >= 0)
         for (Index i = last_positive; i < e; ++i) entry_[i].threshold = kOne;
     }
-    terminal_.resize(num_states_);
-    all_actions_.resize(num_actions_);
-    std::iota(all_actions_.begin(), all_actions_.end(), 0);
-    actions_.resize(num_states_, &no_actions_);
+    std::vector<char> terminal(num_states_);
+    std::vector<std::vector<int>> available(num_states_);
     for (int s = 0; s < num_states_; ++s) {
-      terminal_[s] = mdp.is_terminal(s) ? 1 : 0;
-      if (!terminal_[s]) {
-        auto acts = mdp.available_actions(s);
-        if (acts == all_actions_) {
-          actions_[s] = &all_actions_;  // shared: one cache-resident list for most states
-        } else {
-          partial_actions_.push_back(std::make_unique<std::vector<int>>(std::move(acts)));
-          actions_[s] = partial_actions_.back().get();
-        }
-        default_start_.push_back(s);
-      } else {
-        has_terminal_ = true;
-      }
+      terminal[s] = mdp.is_terminal(s) ? 1 : 0;
+      if (!terminal[s]) available[s] = mdp.available_actions(s);
     }
-    if (default_start_.empty())
-      throw InputError("Simulator: model '" + mdp.name() + "' has no non-terminal state");
+    finish_states(terminal, std::move(available), "model '" + mdp.name() + "'");
   }
 
   int num_states() const { return num_states_; }
@@ -153,6 +208,32 @@ class Simulator {
   }
 
  private:
+  void finish_states(const std::vector<char>& terminal, std::vector<std::vector<int>> available,
+                     const std::string& what) {
+    terminal_.assign(terminal.begin(), terminal.end());
+    all_actions_.resize(num_actions_);
+    std::iota(all_actions_.begin(), all_actions_.end(), 0);
+    actions_.assign(num_states_, &no_actions_);
+    for (int s = 0; s < num_states_; ++s) {
+      if (!terminal_[s]) {
+        if (available[s].empty())
+          throw InputError("Simulator: " + what + ": non-terminal state " + std::to_string(s) +
+                           " has no action");
+        if (available[s] == all_actions_) {
+          actions_[s] = &all_actions_;  // shared: one cache-resident list for most states
+        } else {
+          partial_actions_.push_back(std::make_unique<std::vector<int>>(std::move(available[s])));
+          actions_[s] = partial_actions_.back().get();
+        }
+        default_start_.push_back(s);
+      } else {
+        has_terminal_ = true;
+      }
+    }
+    if (default_start_.empty())
+      throw InputError("Simulator: " + what + " has no non-terminal state");
+  }
+
   int num_states_, num_actions_, num_components_;
   Scalar gamma_;
   /// Everything the sampler reads about an entry, in one 16-byte record.

@@ -54,6 +54,7 @@
 #include <string>
 #include <vector>
 
+#include "learn/simulator.hpp"
 #include "mdp/decomposed_mdp.hpp"
 #include "mdp/rational.hpp"
 #include "random/rng.hpp"
@@ -100,6 +101,8 @@ struct RacetrackOptions {
   /// rewards of the wrong sign, ...). Rationals are compared as given (canonicalised first
   /// by every consumer).
   void validate() const;
+  /// Every field as "name=value" separated by spaces (rationals exact), e.g. for file headers.
+  std::string describe() const;
 
   /// A 5 x 5 grid with a 1 x 1 infield at (2, 2) (track 2 cells wide), V_MAX = 2: 24 cells,
   /// 1,200 non-terminal states. For fast tests with the double solvers and learners.
@@ -301,6 +304,16 @@ DecomposedMdp<double> racetrack_mdp_double(const RacetrackOptions& options = {},
                                            RacetrackModelStats* stats = nullptr);
 DecomposedMdp<double> racetrack_mdp_double(const RacetrackWorld& world,
                                            RacetrackModelStats* stats = nullptr);
+
+/// The learners' simulator of a world (src/learn/simulator.hpp), built from THE enumeration
+/// without merging: every raw outcome of every (s, a) is its own entry, in RacetrackNoise
+/// order, with the thresholds of RacetrackSimulator (so one draw picks the same raw outcome
+/// in both) and the raw rewards: progress the nearest double of the exact value, collision
+/// exactly 0 or the nearest double of collision_reward. A sampled episode's collision count is
+/// therefore an integer, as in the paper; the law of next states and every expected reward
+/// are those of racetrack_mdp_double (which merges the same outcomes). For the default track
+/// about 24M entries (~1 GB).
+Simulator<double> racetrack_learning_simulator(const RacetrackWorld& world);
 
 /// Samples steps of a world without building a model: one raw_outcomes call per step, one
 /// 53-bit draw k = g() >> 11 choosing the first noise entry i with k < T_i = ceil(C_i 2^53),

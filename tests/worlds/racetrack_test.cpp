@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "learn/learner.hpp"
 #include "learn/simulator.hpp"
 #include "mdp/rational.hpp"
 #include "random/rng.hpp"
@@ -660,4 +661,65 @@ TEST_CASE("racetrack: shaping is potential-based (Ng et al. 1999), exactly", "[r
     for (int a = 0; a < 9; ++a)
       REQUIRE(shaped.Q(s, a) == unshaped.Q(s, a) + phi_finish - shaped_world.potential(s));
   }
+}
+
+TEST_CASE("racetrack: the learning simulator is the enumeration, unmerged", "[racetrack]") {
+  // racetrack_learning_simulator lists every raw outcome of (s, a) as its own entry, in noise
+  // order, with RacetrackSimulator's thresholds: so for the same stream both samplers pick
+  // the same raw outcome, draw for draw (bitwise the same rewards), and the expected rewards
+  // equal those of the merged model exactly where no rounding intervenes.
+  const RacetrackWorld w(RacetrackOptions::small());
+  const Simulator<double> learn = racetrack_learning_simulator(w);
+  const RacetrackSimulator raw(w);
+  REQUIRE(learn.num_states() == w.num_states());
+  REQUIRE(learn.num_components() == 2);
+  CHECK(learn.is_terminal(w.finish_state()));
+  CHECK(learn.is_terminal(w.finish_collision_state()));
+  CHECK(learn.default_start_states().size() ==
+        static_cast<std::size_t>(w.num_nonterminal_states()));
+  const double cr = to_double_nearest(w.options().collision_reward);
+  Rng g1 = derive_stream(7, 0, Purpose::kTest), g2 = derive_stream(7, 0, Purpose::kTest);
+  Rng pick = derive_stream(7, 1, Purpose::kTest);
+  for (int k = 0; k < 20000; ++k) {
+    const int s = static_cast<int>(uniform_below(pick, w.num_nonterminal_states()));
+    const int a = static_cast<int>(uniform_below(pick, 9));
+    const auto e = learn.sample(learn.pair(s, a), g1);
+    const auto x = raw.sample(w.decode(s), a, g2);
+    REQUIRE(learn.next_state(e) == x.outcome.next_state);
+    REQUIRE(learn.rewards(e)[0] == x.progress);
+    REQUIRE(learn.rewards(e)[1] == x.collision);
+    REQUIRE((learn.rewards(e)[1] == cr) == x.outcome.step.collision);
+  }
+  // Every row: one entry per noise entry, thresholds of RacetrackSimulator.
+  for (int s = 0; s < w.num_nonterminal_states(); s += 37)
+    for (int a = 0; a < 9; ++a) {
+      const auto p = learn.pair(s, a);
+      REQUIRE(learn.row_end(p) - learn.row_begin(p) ==
+              static_cast<std::int64_t>(w.noise(a).size()));
+      for (auto e = learn.row_begin(p); e < learn.row_end(p); ++e)
+        CHECK(learn.threshold(e) == raw.thresholds(a)[e - learn.row_begin(p)]);
+    }
+}
+
+TEST_CASE("racetrack: learner episodes on the learning simulator", "[racetrack]") {
+  // run_episodes stops exactly at episode boundaries; an episode ends at the lap or at the
+  // 1000-step truncation, so each call of n episodes adds between n and 1000 n steps.
+  const RacetrackWorld w(RacetrackOptions::small());
+  const Simulator<double> sim = racetrack_learning_simulator(w);
+  LearnerOptions<double> o;
+  o.method = LearnMethod::local_sarsa;
+  o.step_size = StepSize<double>::linear(0.3, 0.01, 100);
+  o.exploration = Exploration<double>::linear(0.25, 0.0625, 50);
+  o.max_episode_steps = 1000;
+  for (const auto& s : w.start_states()) o.start_states.push_back(w.encode(s));
+  Learner<double> L(sim, o, 1, 0);
+  std::int64_t steps = 0;
+  for (int k = 1; k <= 5; ++k) {
+    L.run_episodes(10);
+    CHECK(L.episodes() == 10 * k);
+    CHECK(L.steps() - steps >= 10);
+    CHECK(L.steps() - steps <= 10000);
+    steps = L.steps();
+  }
+  CHECK_THROWS_AS(L.run_episodes(-1), InputError);
 }
