@@ -1,0 +1,104 @@
+// Learner speed on the racetrack world (docs/performance.md, "Racetrack learners").
+//
+//   racetrack_learn_bench [--track default|small|tiny] [--episodes N] [--method M]
+//
+// Builds the learning simulator (racetrack_learning_simulator: every raw outcome its own entry)
+// and runs each learner (or only M) for N training episodes of the paper's protocol (exploration
+// linear 0.25 -> 0.0625 over 2500 episodes, alpha linear 0.3 -> 0.01 over 4000, Q = 0, episodes
+// truncated at 1000 steps), root seed 2003, run 0, on one thread. Prints one "key: value" line
+// per figure: simulator build seconds, then per learner the transitions, seconds and million
+// transitions per second, and the peak resident set (VmHWM).
+#include <fmt/core.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "learn/learner.hpp"
+#include "worlds/racetrack.hpp"
+
+namespace {
+
+long peak_rss_kib() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace qdecomp;
+  RacetrackOptions o;
+  std::int64_t episodes = 1000;
+  std::string only;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s: missing value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--track") {
+      const std::string t = next();
+      if (t == "small")
+        o = RacetrackOptions::small();
+      else if (t == "tiny")
+        o = RacetrackOptions::tiny();
+      else if (t != "default") {
+        std::fprintf(stderr, "--track: default, small or tiny\n");
+        return 2;
+      }
+    } else if (a == "--episodes") {
+      episodes = std::stoll(next());
+      if (episodes < 1) {
+        std::fprintf(stderr, "--episodes: must be >= 1\n");
+        return 2;
+      }
+    } else if (a == "--method") {
+      only = next();
+    } else {
+      std::fprintf(stderr, "unknown argument %s\n", a.c_str());
+      return 2;
+    }
+  }
+  try {
+    const RacetrackWorld world(o);
+    auto t0 = std::chrono::steady_clock::now();
+    const Simulator<double> sim = racetrack_learning_simulator(world);
+    fmt::print("simulator.build_seconds: {:.3f}\n", since(t0));
+    fmt::print("simulator.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+    for (LearnMethod m : {LearnMethod::local_q, LearnMethod::local_sarsa, LearnMethod::global_q,
+                          LearnMethod::global_sarsa}) {
+      if (!only.empty() && only != method_name(m)) continue;
+      LearnerOptions<double> lo;
+      lo.method = m;
+      lo.step_size = StepSize<double>::linear(0.3, 0.01, 4000);
+      lo.exploration = Exploration<double>::linear(0.25, 0.0625, 2500);
+      lo.max_episode_steps = o.max_episode_steps;
+      for (const auto& s : world.start_states()) lo.start_states.push_back(world.encode(s));
+      Learner<double> learner(sim, lo, 2003, 0);
+      t0 = std::chrono::steady_clock::now();
+      learner.run_episodes(episodes);
+      const double secs = since(t0);
+      fmt::print("{}.episodes: {}\n", method_name(m), episodes);
+      fmt::print("{}.steps: {}\n", method_name(m), learner.steps());
+      fmt::print("{}.seconds: {:.3f}\n", method_name(m), secs);
+      fmt::print("{}.msteps_per_second: {:.2f}\n", method_name(m), learner.steps() / secs / 1e6);
+    }
+    fmt::print("peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
