@@ -20,7 +20,9 @@ void add_generate_command(CLI::App& app, Runner& run);
 void add_table_command(CLI::App& app, Runner& run);      // dollars_euros_command.cpp
 void add_map_command(CLI::App& app, Runner& run);        // dollars_euros_command.cpp
 void add_reproduce_command(CLI::App& app, Runner& run);  // reproduce_command.cpp
-void add_learn_command(CLI::App& app, Runner& run);      // learn_command.cpp
-void add_trace_command(CLI::App& app, Runner& run);      // trace_command.cpp
+/// `reproduce racetrack` (racetrack_command.cpp), added by add_reproduce_command.
+void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run);
+void add_learn_command(CLI::App& app, Runner& run);  // learn_command.cpp
+void add_trace_command(CLI::App& app, Runner& run);  // trace_command.cpp
 
 }  // namespace qdecomp::cli

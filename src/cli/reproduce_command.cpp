@@ -21,7 +21,9 @@ void add_reproduce_command(CLI::App& app, Runner& run) {
   cmd->add_option("--source-dir", o->source_dir,
                   "source tree with docs/errata.md and docs/claims.md (default: the tree this "
                   "binary was built from, if present)");
-  cmd->callback([&run, o] {
+  add_reproduce_racetrack_command(cmd, run);
+  cmd->callback([&run, o, cmd] {
+    if (cmd->got_subcommand("racetrack")) return;  // `reproduce racetrack` set run itself
     run = [o] {
       try {
         experiments::find_gnuplot();  // fail before writing anything if it is missing

@@ -1,4 +1,5 @@
 #include "experiments/report.hpp"
+#include "experiments/racetrack_experiment.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -25,7 +26,8 @@ const std::vector<ReportPart>& report_parts() {
   static const std::vector<ReportPart> parts = {
       {"dollars-euros", dollars_euros_report_part},
       {"convergence", convergence_report_part},
-      // later issues: learners, racetrack, fishery go here, before the errata and claims
+      {"racetrack", racetrack_report_part},
+      // later issues: fishery goes here, before the errata and claims
       {"errata", errata_report_part},
       {"claims", claims_report_part},
   };
