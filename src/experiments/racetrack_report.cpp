@@ -87,9 +87,19 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
           "global Sarsa and global Q converge to pi* (Theorem 2 and Watkins); local Q to the "
           "selfish pi~ (Theorem 1). Values are ± certified bounds.\n\n"
        << references_markdown(r, world) << "\n"
-       << "Certificates: pi*/Q*_j: " << certificate_line(r.optimal.certificate)
-       << "; Q~_j/pi~: " << certificate_line(r.selfish.certificate) << ". Solved in "
-       << fmt::format("{:.1f}", r.seconds) << " s. Data: `" << pre << "references.csv`.\n\n";
+       << "Certificates. pi*, Q*_j: " << certificate_line(r.optimal.certificate) << ".";
+    for (std::size_t j = 0; j < r.selfish.selfish.size(); ++j)
+      md << " Q~_" << model.component_names()[j] << ": "
+         << certificate_line(r.selfish.selfish[j].certificate) << ".";
+    const Certificate& pv = r.selfish.policy_values.certificate;
+    if (pv.status == SolveStatus::improper_policy)
+      md << " pi~ is improper (it never finishes from " << pv.improper_states.size()
+         << " states), so its untruncated per-component values do not exist; its truncated "
+            "values above do.";
+    else
+      md << " Q_j^{pi~}: " << certificate_line(pv) << ".";
+    md << " Solved in " << fmt::format("{:.1f}", r.seconds) << " s. Data: `" << pre
+       << "references.csv`.\n\n";
     // Theorem (optimism, Section 3.3): sum_j Q~_j >= Q* everywhere, since each Q~_j is the best
     // any policy can do for component j. A violation beyond the bounds is a bug.
     if (r.selfish_sum_start + r.selfish_sum_start_bound < r.v_star_start - r.v_star_start_bound)
