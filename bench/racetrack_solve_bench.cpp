@@ -14,11 +14,14 @@
 //               unless --no-reuse or --skip components)
 // For every solve it prints one "key: value" line per figure: seconds, the certificate (status,
 // accuracy, bound, residual, iterations, method, message), policy_certified_optimal,
-// ssp_certified, policy-iteration steps, the solver's phases (OptimalValues::phase_seconds)
+// ssp_certified, the tie certificate (identical / distinct tied rows, value gap V* - V^pi,
+// expected-visits bound; per-component bounds with their tie gaps), policy-iteration steps, the
+// solver's phases (OptimalValues::phase_seconds)
 // and the mean value over the start states (V*, V~_j, V*_j, V_j^{pi~}); then VmHWM (peak
 // resident set, /proc/self/status).
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -70,6 +73,14 @@ void report_optimal(const std::string& key, const qdecomp::OptimalValues<double>
   fmt::print("{}.policy_certified_optimal: {}\n", key, r.policy_certified_optimal);
   fmt::print("{}.ssp_certified: {}\n", key, r.ssp_certified);
   fmt::print("{}.tied_states: {}\n", key, r.tied_states().size());
+  const auto& tc = r.tie_certificate;
+  fmt::print("{}.ties.identical_row_states: {}\n", key, tc.identical_row_states);
+  fmt::print("{}.ties.distinct_row_states: {}\n", key, tc.distinct_row_states);
+  fmt::print("{}.ties.candidates_proven: {}\n", key, !tc.candidates.empty());
+  fmt::print("{}.ties.max_gain: {:.3e}\n", key, tc.max_gain);
+  fmt::print("{}.ties.value_gap: {:.3e}\n", key, tc.value_gap);
+  fmt::print("{}.ties.tie_states: {}\n", key, tc.tie_states);
+  fmt::print("{}.ties.visits_bound: {:.6g}\n", key, tc.visits_bound);
   fmt::print("{}.improvement_steps: {}\n", key, r.improvement_steps);
   for (const auto& [name, sec] : r.phase_seconds)
     fmt::print("{}.phase: {:8.3f} s  {}\n", key, sec, name);
@@ -165,9 +176,15 @@ int main(int argc, char** argv) {
       report_certificate("components", r.certificate);
       report_optimal("components.total", r.total);
       report_certificate("components.evaluation", r.components.certificate);
-      for (int j = 0; j < mdp.num_components(); ++j)
-        fmt::print("components.{}.v_start_mean: {:.15g}\n", mdp.component_names()[j],
+      fmt::print("components.distinct_candidate_states: {}\n", r.distinct_candidate_states);
+      for (int j = 0; j < mdp.num_components(); ++j) {
+        const std::string name = mdp.component_names()[j];
+        fmt::print("components.{}.v_start_mean: {:.15g}\n", name,
                    start_mean(r.components.v, static_cast<std::size_t>(j) * mdp.num_states()));
+        if (!r.component_bound.empty())
+          fmt::print("components.{}.bound: {:.3e} (tie gap {:.3e})\n", name, r.component_bound[j],
+                     r.tie_gap[j]);
+      }
       fmt::print("components.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
       std::fflush(stdout);
     }
@@ -183,9 +200,19 @@ int main(int argc, char** argv) {
       for (std::size_t j = 0; j < r.selfish.size(); ++j)
         report_optimal("selfish." + mdp.component_names()[j], r.selfish[j]);
       report_certificate("selfish.policy_values", r.policy_values.certificate);
-      for (int j = 0; j < mdp.num_components(); ++j)
-        fmt::print("selfish.policy_values.{}.v_start_mean: {:.15g}\n", mdp.component_names()[j],
+      fmt::print(
+          "selfish.policy_tied_states: {}\n",
+          std::count_if(r.tied.begin(), r.tied.end(), [](const auto& t) { return t.size() > 1; }));
+      fmt::print("selfish.distinct_tied_states: {}\n", r.distinct_tied_states);
+      fmt::print("selfish.visits_bound: {:.6g}\n", r.visits_bound);
+      for (int j = 0; j < mdp.num_components(); ++j) {
+        const std::string name = mdp.component_names()[j];
+        fmt::print("selfish.policy_values.{}.v_start_mean: {:.15g}\n", name,
                    start_mean(r.policy_values.v, static_cast<std::size_t>(j) * mdp.num_states()));
+        if (!r.policy_bound.empty())
+          fmt::print("selfish.policy_values.{}.bound: {:.3e} (tie gap {:.3e})\n", name,
+                     r.policy_bound[j], r.tie_gap[j]);
+      }
       report_optimal("selfish.optimal_total", r.optimal_total);
       fmt::print("selfish.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
     }

@@ -1,6 +1,7 @@
 #include "solvers/bellman.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace qdecomp::detail {
 
@@ -322,6 +323,112 @@ ResidualInterval optimal_residual(const DecomposedMdp<double>& mdp,
   }
   finish(d, S);
   return d;
+}
+
+double identical_row_gap(const DecomposedMdp<double>& mdp, std::int64_t p,
+                         const std::vector<double>& w, const double* v, double v_err) {
+  const long double rep = mdp.representation_error();
+  if (rep == 0) return 0;
+  const int K = mdp.num_components();
+  const long double g = static_cast<long double>(mdp.gamma()) * (1 + rep);
+  long double sum = 0;
+  for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+    long double r_abs = 0;
+    for (int j = 0; j < K; ++j)
+      r_abs += std::abs(static_cast<long double>(w[j]) * mdp.reward(e, j));
+    const int t = mdp.next_state(e);
+    const long double u =
+        mdp.is_terminal(t) ? 0.0L : std::abs(static_cast<long double>(v[t])) + v_err;
+    sum += mdp.probability(e) * (4 * rep * r_abs + 2 * rep * g * u);
+  }
+  // every term is non-negative: the long-double rounding is far below the 2^-40 of round_up
+  return round_up(sum);
+}
+
+VisitsBound expected_visits_bound(const DecomposedMdp<double>& mdp,
+                                  const std::vector<std::vector<int>>& allowed,
+                                  const std::vector<char>& marked, long max_sweeps) {
+  const int S = mdp.num_states();
+  VisitsBound out;
+  // Sweep order: distance to termination under the allowed actions (an iteration order only).
+  Policy<double> choice;
+  choice.offset.assign(static_cast<std::size_t>(S) + 1, 0);
+  for (int s = 0; s < S; ++s) {
+    if (!mdp.is_terminal(s)) {
+      if (allowed[s].empty()) return out;
+      for (const int a : allowed[s]) {
+        choice.action.push_back(a);
+        choice.probability.push_back(1.0 / static_cast<double>(allowed[s].size()));
+      }
+    }
+    choice.offset[s + 1] = static_cast<std::int64_t>(choice.action.size());
+  }
+  const std::vector<int> order = termination_order(mdp, &choice);
+  // The allowed rows and costs, copied once in sweep order (the sweeps then stream through
+  // memory; on a large model with one allowed row of nine per state, reading the rows in place
+  // is latency bound).
+  std::vector<std::int64_t> row_start{0}, state_start{0};
+  std::vector<int> next;
+  std::vector<double> prob, cost;
+  for (const int s : order) {
+    for (const int a : allowed[s]) {
+      const auto p = mdp.pair(s, a);
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+        next.push_back(mdp.next_state(e));
+        prob.push_back(mdp.probability(e));
+      }
+      row_start.push_back(static_cast<std::int64_t>(next.size()));
+    }
+    state_start.push_back(static_cast<std::int64_t>(row_start.size()) - 1);
+    cost.push_back(marked.empty() || marked[s] ? 1.0 : kVisitsFloor);
+  }
+  std::vector<double> z(S, 0.0);  // 0 at terminal states throughout
+  for (long sweep = 0; sweep < max_sweeps; ++sweep) {
+    double dmax = 0, zmax = 0;
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      double best = 0;
+      for (auto r = state_start[i]; r < state_start[i + 1]; ++r) {
+        double acc = 0;
+        for (auto e = row_start[r]; e < row_start[r + 1]; ++e) acc += prob[e] * z[next[e]];
+        best = std::max(best, acc);
+      }
+      const int s = order[i];
+      const double nz = cost[i] + best;
+      dmax = std::max(dmax, std::abs(nz - z[s]));
+      z[s] = nz;
+      zmax = std::max(zmax, nz);
+    }
+    ++out.sweeps;
+    if (!(zmax < 1e300)) return out;
+    if (dmax <= std::max(1e-4 * kVisitsFloor, 1e-15 * zmax)) break;
+  }
+  // Certified lower bound on m = min_s (Z(s) - max_a P_a Z(s)) / c(s) for the exact model: the
+  // terms are non-negative, so the long-double sum of n products is within (n + 1) u_L of the
+  // exact sum of the double products, and the exact probabilities are within rep of the
+  // doubles; c(s) is a power of 2.
+  const long double rep = mdp.representation_error();
+  long double m = std::numeric_limits<long double>::infinity();
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    long double umax = 0;
+    for (auto r = state_start[i]; r < state_start[i + 1]; ++r) {
+      long double acc = 0;
+      for (auto e = row_start[r]; e < row_start[r + 1]; ++e)
+        acc += static_cast<long double>(prob[e]) * z[next[e]];
+      const long double n = static_cast<long double>(row_start[r + 1] - row_start[r]);
+      umax = std::max(umax, acc * (1 + rep + (n + 3) * kUnitLongDouble));
+    }
+    const long double zs = z[order[i]];
+    m = std::min(m, (zs - umax - 2 * kUnitLongDouble * (zs + umax)) / cost[i]);
+  }
+  if (!(m > 0)) return out;
+  out.visits.assign(S, 0.0);
+  out.max = 0;
+  for (const int s : order) {
+    out.visits[s] = round_up(static_cast<long double>(z[s]) / m);
+    out.max = std::max(out.max, out.visits[s]);
+  }
+  out.proven = std::isfinite(out.max);
+  return out;
 }
 
 double gamma_upper(double gamma, double representation_error) {

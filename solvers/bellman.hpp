@@ -123,6 +123,63 @@ SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const Rew
 /// toward termination. Only an iteration order: no result depends on it beyond rounding.
 std::vector<int> termination_order(const DecomposedMdp<double>& mdp, const Policy<double>* policy);
 
+/// Whether pairs p and q have identical rows: the same next states, probabilities and rewards
+/// of every component, entry by entry (rows are sorted by next state without duplicates, so
+/// this is equality of the transition-and-reward distributions of the model). Then
+/// Q_j^mu(p) = Q_j^mu(q) for every policy mu and component j of this model; for a double model
+/// converted from an exact one, of the exact model up to identical_row_gap.
+template <class Scalar>
+bool identical_rows(const DecomposedMdp<Scalar>& mdp, std::int64_t p, std::int64_t q) {
+  const std::int64_t bp = mdp.row_begin(p), ep = mdp.row_end(p), bq = mdp.row_begin(q);
+  if (ep - bp != mdp.row_end(q) - bq) return false;
+  const int K = mdp.num_components();
+  for (std::int64_t i = 0; i < ep - bp; ++i) {
+    if (mdp.next_state(bp + i) != mdp.next_state(bq + i) ||
+        mdp.probability(bp + i) != mdp.probability(bq + i))
+      return false;
+    for (int j = 0; j < K; ++j)
+      if (mdp.reward(bp + i, j) != mdp.reward(bq + i, j)) return false;
+  }
+  return true;
+}
+
+/// For a pair p whose row is identical (identical_rows) to that of another pair q: an upper
+/// bound on |Q_exact(p) - Q_exact(q)| in the *exact* model, for the reward column
+/// sum_j w[j] r_j and any value vector U with |U - v| <= v_err at non-terminal states (U = 0 at
+/// terminal ones). The exact rows may differ because each of their numbers was rounded
+/// separately: with exact p = p^(1 + d), r_j = r^_j(1 + e_j), |d|, |e_j| <= rep,
+///   |Q(p) - Q(q)| <= sum_i p^_i [ 4 rep sum_j |w_j r^_ij| + 2 rep gamma (1 + rep)(|v_i| + v_err)
+///   ].
+/// Exactly 0 when representation_error() == 0 (the rows are then identical in the model).
+double identical_row_gap(const DecomposedMdp<double>& mdp, std::int64_t p,
+                         const std::vector<double>& w, const double* v, double v_err);
+
+/// A certified upper bound on the expected number of visits to the `marked` states (every
+/// non-terminal state if `marked` is empty: the expected number of steps to termination),
+/// simultaneously for every stationary policy that chooses its action at s from allowed[s]
+/// (non-empty at every non-terminal state). With the per-state cost c = 1 on marked states and
+/// c = kVisitsFloor (2^-20) on the others, `visits` satisfies (exact model)
+///   visits(s) >= c(s) + max_{a in allowed[s]} sum_{s' non-terminal} P(s'|s,a) visits(s'),
+/// a supersolution of the maximal expected-cost problem; then for each such policy mu,
+/// visits >= N_mu c >= N_mu 1_marked (iterate visits >= c + P_mu visits; P_mu^n visits >= 0),
+/// and, as c > 0, every such policy is proper (N_mu 1 <= visits / kVisitsFloor).
+/// Found by Gauss-Seidel sweeps Z <- c + max_a P_a Z from Z = 0 (in order of distance to
+/// termination, on a copy of the allowed rows), at most max_sweeps, until the largest change
+/// is <= 1e-4 kVisitsFloor (or 1e-15 max Z); then m = min_s (Z(s) - max_a P_a Z(s)) / c(s) is
+/// bounded from below with rounding and representation error, and if m > 0, visits = Z / m
+/// (rounded up) is the supersolution ((Z - P_a Z) / m >= c). `proven` is false if m <= 0 (not
+/// converged, or some allowed policy is improper).
+inline constexpr double kVisitsFloor = 0x1p-20;
+struct VisitsBound {
+  bool proven = false;
+  std::vector<double> visits;  ///< per state (0 at terminal states); empty unless proven
+  double max = std::numeric_limits<double>::infinity();
+  long sweeps = 0;
+};
+VisitsBound expected_visits_bound(const DecomposedMdp<double>& mdp,
+                                  const std::vector<std::vector<int>>& allowed,
+                                  const std::vector<char>& marked, long max_sweeps = 2000);
+
 /// Porteus shift interval [c_lo, c_hi] (gamma < 1), see file comment.
 struct Shift {
   long double lo, hi;

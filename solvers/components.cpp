@@ -4,6 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "solvers/bellman.hpp"
 
 namespace qdecomp {
 
@@ -43,6 +47,107 @@ std::vector<Scalar> unit(int K, int j) {
   return w;
 }
 
+/// D_j of components.hpp: the largest bound on |Q_j^ref(s, a) - Q_j^ref(s, ref(s))| over
+/// states s and candidates a != ref(s) (exact model), for the evaluated reference policy `ref`
+/// with values `values`. `distinct` counts the states with a candidate whose row differs.
+std::vector<double> candidate_component_gains(const DecomposedMdp<double>& mdp,
+                                              const ComponentValues<double>& values,
+                                              const std::vector<int>& ref,
+                                              const std::vector<std::vector<int>>& candidates,
+                                              int& distinct) {
+  const int S = mdp.num_states(), K = mdp.num_components();
+  std::vector<long double> gain(K, 0);
+  distinct = 0;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    const auto p0 = mdp.pair(s, ref[s]);
+    bool differs = false;
+    for (const int a : candidates[s]) {
+      if (a == ref[s]) continue;
+      const auto p = mdp.pair(s, a);
+      const bool same = detail::identical_rows(mdp, p, p0);
+      differs = differs || !same;
+      for (int j = 0; j < K; ++j) {
+        const double e = values.component_bound[j];
+        long double g;
+        if (same) {
+          g = detail::identical_row_gap(mdp, p, detail::single_component_weights(K, j),
+                                        values.v.data() + static_cast<std::size_t>(j) * S, e);
+        } else {
+          const long double dq =
+              std::abs(static_cast<long double>(values.Q(j, s, a)) - values.Q(j, s, ref[s]));
+          g = dq + 2.0L * e + 2 * detail::kUnitLongDouble * dq;
+        }
+        gain[j] = std::max(gain[j], g);
+      }
+    }
+    if (differs) ++distinct;
+  }
+  std::vector<double> out(K);
+  for (int j = 0; j < K; ++j) out[j] = gain[j] > 0 ? detail::round_up(gain[j]) : 0.0;
+  return out;
+}
+
+/// tie_gap[j] = visits * gains[j] (0 where gains[j] = 0); false if a gain is positive and the
+/// visits bound is not finite.
+bool tie_gaps(const std::vector<double>& gains, double visits, std::vector<double>& gap) {
+  gap.assign(gains.size(), 0.0);
+  for (std::size_t j = 0; j < gains.size(); ++j) {
+    if (gains[j] == 0) continue;
+    if (!std::isfinite(visits)) return false;
+    gap[j] = detail::round_up(static_cast<long double>(gains[j]) * visits);
+  }
+  return true;
+}
+
+std::string fmt_double(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", x);
+  return buf;
+}
+
+void add_message(Certificate& c, const std::string& text) {
+  c.message += (c.message.empty() ? "" : "; ") + text;
+}
+
+/// Q*_j for every optimal policy (components.hpp, "Certificate with ties").
+void certify_optimal_components(const DecomposedMdp<double>& mdp, OptimalComponents<double>& out) {
+  const TieCertificate& tc = out.total.tie_certificate;
+  if (out.total.certificate.accuracy != Accuracy::certified_bound) return;  // already estimated
+  if (tc.candidates.empty()) {
+    out.certificate.accuracy = weakest(out.certificate.accuracy, Accuracy::estimated);
+    add_message(out.certificate,
+                "Q*_j: the optimal actions are not certified, so Q*_j is that of the chosen "
+                "policy, which may not be the lowest-index optimal one");
+    return;
+  }
+  const std::vector<double> gains = candidate_component_gains(
+      mdp, out.components, out.total.policy, tc.candidates, out.distinct_candidate_states);
+  if (!tie_gaps(gains, tc.visits_bound, out.tie_gap)) {
+    out.tie_gap.clear();
+    out.certificate.accuracy = weakest(out.certificate.accuracy, Accuracy::estimated);
+    add_message(out.certificate,
+                "Q*_j: candidate optimal actions differ at " +
+                    std::to_string(out.distinct_candidate_states) +
+                    " state(s) and no bound on the expected visits to them is proven");
+    return;
+  }
+  double top = 0;
+  out.component_bound.assign(gains.size(), 0.0);
+  for (std::size_t j = 0; j < gains.size(); ++j) {
+    out.component_bound[j] = detail::round_up(
+        static_cast<long double>(out.components.component_bound[j]) + out.tie_gap[j]);
+    top = std::max(top, out.tie_gap[j]);
+    out.certificate.bound = std::max(out.certificate.bound, out.component_bound[j]);
+  }
+  if (top > 0)
+    add_message(out.certificate,
+                "Q*_j certified for every optimal policy: candidate optimal actions at " +
+                    std::to_string(out.distinct_candidate_states) +
+                    " state(s) have distinct rows; tie gap up to " + fmt_double(top) +
+                    " (expected visits to the tie states <= " + fmt_double(tc.visits_bound) + ")");
+}
+
 template <class Scalar>
 OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& mdp,
                                                   const OptimalOptions& opt) {
@@ -70,7 +175,51 @@ OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& m
         first = false;
       }
     }
+  if constexpr (!ScalarTraits<Scalar>::is_exact) certify_optimal_components(mdp, out);
   return out;
+}
+
+/// V_j of the exact pi~ (components.hpp, "Ties of pi~"); every Q~_j is certified.
+void certify_selfish_ties(const DecomposedMdp<double>& mdp, SelfishComponents<double>& out) {
+  const std::vector<double> gains = candidate_component_gains(mdp, out.policy_values, out.policy,
+                                                              out.tied, out.distinct_tied_states);
+  bool any = false;
+  for (double g : gains) any = any || g > 0;
+  if (any) {
+    if (mdp.gamma() < 1) {
+      out.visits_bound =
+          detail::round_up(1.0L / (1.0L - static_cast<long double>(detail::gamma_upper(
+                                              mdp.gamma(), mdp.representation_error()))));
+    } else {
+      std::vector<char> marked(mdp.num_states(), 0);
+      for (int s = 0; s < mdp.num_states(); ++s) marked[s] = out.tied[s].size() > 1;
+      const detail::VisitsBound z = detail::expected_visits_bound(mdp, out.tied, marked);
+      if (z.proven) out.visits_bound = z.max;
+    }
+  }
+  if (!tie_gaps(gains, out.visits_bound, out.tie_gap)) {
+    out.tie_gap.clear();
+    out.certificate.accuracy = Accuracy::estimated;
+    add_message(out.certificate,
+                "V_j^{pi~}: pi~ has tied actions with distinct rows at " +
+                    std::to_string(out.distinct_tied_states) +
+                    " state(s), and the policies choosing among them are not proven proper");
+    return;
+  }
+  double top = 0;
+  out.policy_bound.assign(gains.size(), 0.0);
+  for (std::size_t j = 0; j < gains.size(); ++j) {
+    out.policy_bound[j] = detail::round_up(
+        static_cast<long double>(out.policy_values.component_bound[j]) + out.tie_gap[j]);
+    top = std::max(top, out.tie_gap[j]);
+    out.certificate.bound = std::max(out.certificate.bound, out.policy_bound[j]);
+  }
+  if (top > 0)
+    add_message(out.certificate,
+                "V_j^{pi~} certified for the exact pi~: tied actions of pi~ at " +
+                    std::to_string(out.distinct_tied_states) +
+                    " state(s) have distinct rows; tie gap up to " + fmt_double(top) +
+                    " (expected visits to them <= " + fmt_double(out.visits_bound) + ")");
 }
 
 template <class Scalar>
@@ -89,23 +238,38 @@ SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& m
   }
   if (!ok) return out;
   // Arbitrated policy: argmax of the sum, ties within the summed bounds (exact: equality).
+  // In double, the interval [sum - e, sum + e] of an action's sum, computed in long double,
+  // contains the exact sum_j Q~_j (e = summed bounds + rounding of the sum), so `tied` holds
+  // every exact argmax when every Q~_j is certified.
   out.policy.assign(S, -1);
   out.tied.assign(S, {});
-  double err = 0;
+  long double err = 0;
   for (const auto& c : out.selfish) err += c.certificate.bound;
+  err *= 1 + 1e-15L;
   for (int s = 0; s < S; ++s) {
     if (mdp.is_terminal(s)) continue;
     std::vector<const Scalar*> rows;
     for (const auto& c : out.selfish) rows.push_back(&c.q[static_cast<std::size_t>(s) * A]);
     const int best = arbitrate<Scalar>(rows, mdp.available_actions(s));
-    const Scalar top = out.selfish_sum(s, best);
     for (int a = 0; a < A; ++a) {
       if (!mdp.is_available(s, a)) continue;
       bool tie;
-      if constexpr (ScalarTraits<Scalar>::is_exact)
-        tie = out.selfish_sum(s, a) == top;
-      else
-        tie = out.selfish_sum(s, a) + 2 * err * (1 + 1e-12) >= top;
+      if constexpr (ScalarTraits<Scalar>::is_exact) {
+        tie = out.selfish_sum(s, a) == out.selfish_sum(s, best);
+      } else {
+        const auto sum = [&](int b, long double& e) {
+          long double t = 0, t_abs = 0;
+          for (const auto& c : out.selfish) {
+            t += c.Q(s, b);
+            t_abs += std::abs(static_cast<long double>(c.Q(s, b)));
+          }
+          e = err + (K + 2) * detail::kUnitLongDouble * t_abs;
+          return t;
+        };
+        long double ea, eb;
+        const long double sa = sum(a, ea), sb = sum(best, eb);
+        tie = sa + ea >= sb - eb;
+      }
       if (tie) out.tied[s].push_back(a);
     }
     out.policy[s] = out.tied[s].front();
@@ -113,6 +277,11 @@ SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& m
   out.policy_values =
       evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.policy), opt.evaluation);
   out.certificate = combine(out.certificate, out.policy_values.certificate);
+  if constexpr (!ScalarTraits<Scalar>::is_exact) {
+    if (out.policy_values.certificate.has_values() &&
+        out.certificate.accuracy == Accuracy::certified_bound)
+      certify_selfish_ties(mdp, out);
+  }
   out.optimal_total = optimal_total ? *optimal_total : solve_optimal(mdp, ones<Scalar>(K), opt);
   if (out.policy_values.certificate.has_values() && out.optimal_total.certificate.has_values()) {
     out.loss.assign(S, Scalar(0));

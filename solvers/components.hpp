@@ -5,10 +5,31 @@
 /// optimal_components (paper eq. 4, the limit of local Sarsa):
 ///   pi* optimal for the total reward r = sum_j r_j (eq. 1), then
 ///   Q*_j = Q_j^{pi*}:  Q*_j(s,a) = sum_{s'} P(s'|s,a) [ r_j + gamma Q*_j(s', pi*(s')) ],
-///   so sum_j Q*_j = Q*. When pi* is not unique, Q*_j depends on the choice: pi* is chosen by
-///   the named tie rule ("lowest-index" among the actions tied within the certified error),
-///   the tied (s, a) are reported, and range_lo/range_hi give, at each state s and component j,
-///   the range of Q*_j(s, a) over the tied optimal actions a at s.
+///   so sum_j Q*_j = Q*. When pi* is not unique, Q*_j depends on the choice: the convention is
+///   the tie rule "lowest-index" among the *exactly* tied optimal actions (what the rational
+///   solver computes). In double the reported Q*_j are those of the chosen policy pi_c
+///   (lowest index among the actions tied within the certified error), the tied (s, a) are
+///   reported, and range_lo/range_hi give, at each state s and component j, the range of
+///   Q*_j(s, a) over the tied actions a at s.
+///
+///   Certificate with ties (double). For any optimal policy pi* (proper, see optimal.hpp),
+///     V_j^{pi*} - V_j^{pi_c} = N_{pi*} d_j,
+///     d_j(s) = Q_j^{pi_c}(s, pi*(s)) - Q_j^{pi_c}(s, pi_c(s)),
+///   N_{pi*} = (I - gamma P_{pi*})^{-1} >= 0 (check: N (r_{pi*} + gamma P_{pi*} V^{pi_c} -
+///   V^{pi_c}) = V^{pi*} - V^{pi_c}). pi*(s) lies in total.tie_certificate.candidates[s]; d_j(s)
+///   = 0 where pi*(s) = pi_c(s) (so outside the tie states, where candidates[s] = {pi_c(s)}),
+///   and |d_j(s)| <= identical_row_gap (0 in an exact model) where the rows of pi*(s) and
+///   pi_c(s) are identical; elsewhere |d_j(s)| <= |Q_j(s,a) - Q_j(s,pi_c(s))| + 2 e_j with the
+///   evaluation's bound e_j. With D_j the maximum of these bounds over states and candidates,
+///   and visits_bound >= N_{pi*} 1_{tie states} (expected visits, or 1/(1 - gamma)),
+///     |V_j^{pi*} - V_j^{pi_c}| <= visits_bound D_j =: tie_gap[j],   and the same for Q_j
+///   (Q_j^{pi*}(s,a) - Q_j^{pi_c}(s,a) = gamma P_a (V_j^{pi*} - V_j^{pi_c})). So
+///   component_bound[j] = e_j + tie_gap[j] holds for *every* optimal policy, in particular the
+///   lowest-index convention, which double arithmetic cannot decide. It is large when tied
+///   actions genuinely differ in their components (then distinct_candidate_states > 0 and the
+///   message says so); with no candidates besides pi_c (or only identical rows in an exact
+///   model) it is the evaluation bound. If the candidates are not proven (total estimated), or
+///   a needed visits bound is not, the accuracy is `estimated`.
 ///
 /// selfish_components (paper eq. 3, the limit of local Q-learning):
 ///   Q~_j solves component j's own Bellman optimality equation, as if it controlled every
@@ -17,6 +38,17 @@
 ///   value (what local Q-learning really earns); loss(s) = V*(s) - V^{pi~}(s) >= 0.
 ///   With gamma = 1, pi~ may be improper: then policy_values has status improper_policy and
 ///   no numbers, and `loss` is empty.
+///
+///   Ties of pi~ (double). pi~ is defined by the exact sums with the lowest-index rule; the
+///   double solver chooses from `tied` (sums within their certified errors, with rounding),
+///   which contains the exact pi~(s) when every Q~_j is certified. pi~ is not optimal for anything,
+///   so no optimality argument applies, but the same identity bounds V_j of the exact pi~
+///   against the evaluated pi~: every policy choosing from `tied` is proven proper, visiting
+///   the states with several tied actions at most visits_bound times in expectation
+///   (expected_visits_bound; 1/(1 - gamma) for gamma < 1), and policy_bound[j] = e_j +
+///   visits_bound D_j as above. Without that proof (a policy choosing among tied actions may
+///   be improper), the accuracy is `estimated`.
+#include <limits>
 #include <vector>
 
 #include "solvers/optimal.hpp"
@@ -29,7 +61,13 @@ struct OptimalComponents {
   OptimalValues<Scalar> total;             ///< Q*, V*, pi* (chosen), ties
   ComponentValues<Scalar> components;      ///< Q*_j = Q_j^{pi*}, V*_j
   std::vector<Scalar> range_lo, range_hi;  ///< [j*S + s]: min/max of Q*_j(s,a) over tied optimal a
-  Certificate certificate;                 ///< combined: weakest accuracy, largest bound
+  /// Double: bound on |components.Q(j,s,a) - Q*_j(s,a)| and |components.V(j,s) - V*_j(s)| for
+  /// every optimal pi* (see above): components.component_bound[j] + tie_gap[j]. Empty if
+  /// not certified (or in rationals, where the values are exact).
+  std::vector<double> component_bound, tie_gap;
+  /// Double: states where some candidate optimal action's row differs from pi_c's.
+  int distinct_candidate_states = 0;
+  Certificate certificate;  ///< combined: weakest accuracy, largest bound
 };
 
 template <class Scalar>
@@ -40,7 +78,12 @@ struct SelfishComponents {
   ComponentValues<Scalar> policy_values;       ///< Q_j^{pi~}, V_j^{pi~}
   OptimalValues<Scalar> optimal_total;         ///< V*, for the loss
   std::vector<Scalar> loss;                    ///< V*(s) - V^{pi~}(s); empty if pi~ is improper
-  Certificate certificate;                     ///< combined
+  /// Double: bound on |policy_values - V_j, Q_j of the exact pi~| (see above):
+  /// policy_values.component_bound[j] + tie_gap[j]; empty if not certified.
+  std::vector<double> policy_bound, tie_gap;
+  double visits_bound = std::numeric_limits<double>::infinity();  ///< for the policies on `tied`
+  int distinct_tied_states = 0;  ///< states where a tied action's row differs from pi~'s
+  Certificate certificate;       ///< combined
 
   /// sum_j Q~_j(s, a)
   Scalar selfish_sum(int s, int a) const {

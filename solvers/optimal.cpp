@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "mdp/graph.hpp"
@@ -21,6 +22,12 @@ void OptimalOptions::validate() const {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string fmt_double(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", x);
+  return buf;
+}
 
 /// Records the wall-clock time since the previous mark under a phase name.
 class PhaseClock {
@@ -313,6 +320,148 @@ void choose_with_ties(const DecomposedMdp<Scalar>& mdp, OptimalValues<Scalar>& o
   }
 }
 
+/// Counts the tied states whose tied actions all have rows identical to policy[s]'s, and the
+/// others (TieCertificate).
+template <class Scalar>
+void count_tie_rows(const DecomposedMdp<Scalar>& mdp, OptimalValues<Scalar>& out) {
+  TieCertificate& tc = out.tie_certificate;
+  tc.identical_row_states = tc.distinct_row_states = 0;
+  for (int s = 0; s < mdp.num_states(); ++s) {
+    if (mdp.is_terminal(s) || out.tied[s].size() < 2) continue;
+    const auto p0 = mdp.pair(s, out.policy[s]);
+    bool identical = true;
+    for (const int a : out.tied[s])
+      if (a != out.policy[s] && !detail::identical_rows(mdp, mdp.pair(s, a), p0)) identical = false;
+    ++(identical ? tc.identical_row_states : tc.distinct_row_states);
+  }
+}
+
+/// Whether some candidate set holds an action whose exact Q_j^mu may differ from that of
+/// ref[s] (its row is not identical, or identical only up to the representation error): only
+/// then does Q*_j need the visits bound.
+bool candidates_may_differ(const DecomposedMdp<double>& mdp,
+                           const std::vector<std::vector<int>>& candidates,
+                           const std::vector<int>& ref) {
+  const bool exact_rows = mdp.representation_error() == 0;
+  for (int s = 0; s < mdp.num_states(); ++s)
+    for (const int a : candidates[s])
+      if (a != ref[s] &&
+          (!exact_rows || !detail::identical_rows(mdp, mdp.pair(s, a), mdp.pair(s, ref[s]))))
+        return true;
+  return false;
+}
+
+/// The tie states of a candidate set: candidates[s] != {policy[s]}.
+std::vector<char> tie_states(const DecomposedMdp<double>& mdp,
+                             const std::vector<std::vector<int>>& candidates,
+                             const std::vector<int>& policy) {
+  std::vector<char> marked(mdp.num_states(), 0);
+  for (int s = 0; s < mdp.num_states(); ++s)
+    marked[s] =
+        !mdp.is_terminal(s) && !(candidates[s].size() == 1 && candidates[s].front() == policy[s]);
+  return marked;
+}
+
+/// Rounds of the guess Delta_0, and its first value / max(h) (optimal.hpp, "V* despite ties").
+constexpr int kTieRounds = 6;
+constexpr double kTieFirstVisits = 16;
+
+/// gamma = 1, double, SSP assumption proven: the tie rule of optimal.hpp ("V* despite ties").
+/// pi = `pol` is the policy evaluated last, v its value with |v - V^pi| <= bound_v, out.q and
+/// eqs the Q values from v with |out.q - Q^pi| <= eqs; out.policy is chosen. Fills
+/// out.tie_certificate; returns whether 0 <= V* - V^pi <= value_gap was proven (else `why`
+/// says why not).
+bool certify_ssp_ties(const DecomposedMdp<double>& mdp, const std::vector<double>& w,
+                      const std::vector<int>& pol, const std::vector<double>& v, double bound_v,
+                      const std::vector<double>& eqs, OptimalValues<double>& out, std::string& why,
+                      PhaseClock& clock) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  TieCertificate& tc = out.tie_certificate;
+  const auto hi = [&](std::int64_t p) { return static_cast<long double>(out.q[p]) + eqs[p]; };
+  const auto lo = [&](std::int64_t p) { return static_cast<long double>(out.q[p]) - eqs[p]; };
+  // Covers the rounding of the long-double sums below; errs towards larger gains and larger
+  // candidate sets, which is always safe.
+  const auto slack = [&](std::int64_t p, std::int64_t p0, long double delta) {
+    return 4 * detail::kUnitLongDouble *
+           (std::abs(static_cast<long double>(out.q[p])) + eqs[p] +
+            std::abs(static_cast<long double>(out.q[p0])) + eqs[p0] + delta);
+  };
+  // h(s) >= max_a Q^pi(s,a) - Q^pi(s,pi(s)); 0 where pi(s) is certified strictly best.
+  long double hmax = 0;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    const auto p0 = mdp.pair(s, pol[s]);
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      if (a == pol[s] || mdp.row_begin(p) == mdp.row_end(p)) continue;
+      long double g = hi(p) - lo(p0) + slack(p, p0, 0);
+      if (!(g > 0)) continue;
+      if (detail::identical_rows(mdp, p, p0))
+        g = std::min<long double>(g, detail::identical_row_gap(mdp, p, w, v.data(), bound_v));
+      hmax = std::max(hmax, g);
+    }
+  }
+  tc.max_gain = hmax > 0 ? detail::round_up(hmax) : 0.0;
+  clock.mark("tie certificate: gains");
+  const auto candidates_for = [&](double delta) {
+    std::vector<std::vector<int>> c(S);
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      const auto p0 = mdp.pair(s, pol[s]);
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+        if (a == pol[s] || hi(p) + delta + slack(p, p0, delta) >= lo(p0)) c[s].push_back(a);
+      }
+    }
+    return c;
+  };
+  const auto visits = [&](const std::vector<std::vector<int>>& c) {
+    const std::vector<char> marked = tie_states(mdp, c, out.policy);
+    tc.tie_states = static_cast<int>(std::count(marked.begin(), marked.end(), 1));
+    const detail::VisitsBound z = detail::expected_visits_bound(mdp, c, marked);
+    clock.mark("tie certificate: visits bound (" + std::to_string(z.sweeps) + " sweeps)");
+    return z;
+  };
+  if (tc.max_gain == 0) {
+    // T* V^pi = V^pi: V^pi is the unique fixed point V*; the visits bound only serves Q*_j.
+    tc.value_gap = 0;
+    tc.candidates = candidates_for(0);
+    if (candidates_may_differ(mdp, tc.candidates, out.policy)) {
+      const detail::VisitsBound z = visits(tc.candidates);
+      if (z.proven) tc.visits_bound = z.max;
+    }
+    return true;
+  }
+  double cap = kTieFirstVisits;
+  for (int round = 0; round < kTieRounds; ++round) {
+    const double delta0 = detail::round_up(static_cast<long double>(tc.max_gain) * cap);
+    const std::vector<std::vector<int>> c0 = candidates_for(delta0);
+    clock.mark("tie certificate: candidates");
+    const detail::VisitsBound z = visits(c0);
+    if (!z.proven) {
+      why =
+          "no bound on the expected visits to the tie states of the policies choosing among "
+          "the actions within " +
+          fmt_double(delta0) + " of the best (" + std::to_string(z.sweeps) +
+          " sweeps; some such policy may be improper)";
+      return false;
+    }
+    const double gap = detail::round_up(static_cast<long double>(tc.max_gain) * z.max);
+    if (gap <= delta0) {
+      tc.value_gap = gap;
+      tc.visits_bound = z.max;
+      tc.candidates = candidates_for(gap);  // a subset of c0: z bounds its visits too
+      clock.mark("tie certificate: candidates");
+      return true;
+    }
+    cap = 4 * z.max;
+  }
+  why = "the bound on V* - V^pi kept exceeding its guess after " + std::to_string(kTieRounds) +
+        " rounds";
+  return false;
+}
+
 }  // namespace
 
 namespace {
@@ -534,23 +683,52 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     return static_cast<long double>(out.q[p]) + eqs[p] >=
            static_cast<long double>(out.q[pb]) - eqs[pb];
   });
+  count_tie_rows(mdp, out);
+  clock.mark("ties");
   cert.bound = bound;
   cert.method = method;
+  const auto note = [&](const std::string& text) {
+    cert.message += (cert.message.empty() ? "" : "; ") + text;
+  };
+  const std::string tie_counts =
+      std::to_string(out.tied_states().size()) +
+      " tied state(s): " + std::to_string(out.tie_certificate.identical_row_states) +
+      " with identical rows, " + std::to_string(out.tie_certificate.distinct_row_states) +
+      " with distinct rows";
   if (gamma >= 1) {
-    // V^pi is certified; it is V* if pi is optimal, which needs strict margins and the SSP
-    // assumption.
-    const bool optimal = out.policy_certified_optimal && out.ssp_certified;
-    cert.accuracy = optimal ? Accuracy::certified_bound : Accuracy::estimated;
-    if (!out.ssp_certified)
-      cert.message += (cert.message.empty() ? "" : "; ") + std::string(kSspNote);
-    if (!out.policy_certified_optimal)
-      cert.message +=
-          (cert.message.empty() ? "" : "; ") +
-          std::string(
-              "gamma = 1 and some actions are tied within the certified error: the value of "
-              "the chosen policy is certified, its optimality is not");
+    // V = V^pi is certified; V* is certified from it by the tie rule (optimal.hpp), which needs
+    // the SSP assumption and policy iteration to have converged (pi is then the policy of v).
+    std::string why;
+    bool optimal = false;
+    if (!out.ssp_certified) {
+      note(kSspNote);
+    } else if (cert.status != SolveStatus::converged) {
+      why = "policy iteration did not converge";
+    } else {
+      optimal = certify_ssp_ties(mdp, w, pol, v, bound_v, eqs, out, why, clock);
+    }
+    const TieCertificate& tc = out.tie_certificate;
+    if (optimal) {
+      cert.accuracy = Accuracy::certified_bound;
+      cert.bound = detail::round_up(static_cast<long double>(bound) + tc.value_gap);
+      if (!out.policy_certified_optimal)
+        note("gamma = 1, " + tie_counts +
+             "; V* certified by the tie rule: 0 <= V* - V^pi <= " + fmt_double(tc.value_gap) +
+             " (gain <= " + fmt_double(tc.max_gain) + " at " + std::to_string(tc.tie_states) +
+             " tie state(s), expected visits to them <= " + fmt_double(tc.visits_bound) + ")");
+    } else {
+      cert.accuracy = Accuracy::estimated;
+      out.tie_certificate.candidates.clear();
+      if (!why.empty())
+        note("gamma = 1: V^pi is certified, V* is not: " + why +
+             (out.policy_certified_optimal ? std::string() : " (" + tie_counts + ")"));
+    }
   } else {
     cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
+    // Q* is certified directly: tied[s] holds every optimal action.
+    out.tie_certificate.candidates = out.tied;
+    out.tie_certificate.visits_bound =
+        detail::round_up(1.0L / (1.0L - static_cast<long double>(detail::gamma_upper(gamma, rep))));
   }
   if (!ev.certificate.message.empty() && run_pi)
     cert.message += (cert.message.empty() ? "" : "; ") +
@@ -623,6 +801,8 @@ OptimalValues<Rational> solve_optimal_impl(const DecomposedMdp<Rational>& mdp,
   out.v.assign(ev.v.begin(), ev.v.begin() + S);
   out.q.assign(ev.q.begin(), ev.q.begin() + static_cast<std::ptrdiff_t>(S) * A);
   choose_with_ties(mdp, out, [&](int s, int a, int best) { return out.Q(s, a) == out.Q(s, best); });
+  count_tie_rows(mdp, out);
+  out.tie_certificate.candidates = out.tied;
   cert.method = "exact policy iteration (" + ev.certificate.method + ")";
   cert.iterations = step;
   cert.bound = 0;
@@ -729,6 +909,23 @@ bool solve_negative_model(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
   for (int s = 0; s < S; ++s)
     if (!mdp.is_terminal(s) && out.tied[s].size() > 1) out.policy_certified_optimal = false;
   out.ssp_certified = true;
+  count_tie_rows(mdp, out);
+  // Candidates at Z's states: the actions reaching 0. An optimal policy stays in Z once there
+  // (Q*(s, a) = 0 needs reward 0 and V* = 0 on every outcome), so the reduced model's visits
+  // bound counts its visits outside Z. If Z has ties, optimal policies may differ inside Z
+  // (even be improper): the candidates are then not used for Q*_j (left unproven).
+  auto& cand = out.tie_certificate.candidates;
+  if (!cand.empty()) {
+    bool z_ties = false;
+    for (int s : zero_set) {
+      cand[s] = out.tied[s];
+      if (cand[s].size() > 1) z_ties = true;
+    }
+    if (z_ties && !ScalarTraits<Scalar>::is_exact) {
+      cand.clear();
+      out.tie_certificate.visits_bound = std::numeric_limits<double>::infinity();
+    }
+  }
   lift.mark("negative model: lift");
   return true;
 }
