@@ -339,8 +339,9 @@ TEST_CASE("horizon: early stop changes values by at most the reported bound", "[
   ro.successors = 3;
   ro.components = 2;
   ro.terminal_states = 8;  // termination is frequent: early stop happens
+  ro.weight_max = 10;      // small denominators: the exact 300-step evaluation stays fast
   ro.gamma = Rational(1);
-  ro.seed = GENERATE(11, 12, 13);
+  ro.seed = GENERATE(11, 13, 14, 15);  // policies that terminate (seed 12's does not)
   const auto mdp_d = random_mdp_double(ro);
   const auto mdp = random_mdp(ro);
   std::vector<int> policy(mdp_d.num_states(), -1);
@@ -353,29 +354,30 @@ TEST_CASE("horizon: early stop changes values by at most the reported bound", "[
   full.tail_tolerance = 0;
   full.final_state_functions = {f};
   const auto a = evaluate_horizon(mdp_d, policy, std::vector<int>{0, 1, 2}, full);
-  const double tol = GENERATE(1e-12, 1e-6, 1e-2);
-  HorizonOptions early = full;
-  early.tail_tolerance = tol;
-  const auto b = evaluate_horizon(mdp_d, policy, std::vector<int>{0, 1, 2}, early);
-  CAPTURE(ro.seed, tol, b.steps_computed, b.certificate.message);
+  const auto x = evaluate_horizon(mdp, policy, std::vector<int>{0, 1, 2}, full);  // exact
   CHECK(a.steps_computed == full.horizon);
-  if (b.steps_computed < full.horizon) {
+  require_within(a, x);
+  for (const double tol : {1e-12, 1e-6, 1e-2}) {
+    HorizonOptions early = full;
+    early.tail_tolerance = tol;
+    const auto b = evaluate_horizon(mdp_d, policy, std::vector<int>{0, 1, 2}, early);
+    CAPTURE(ro.seed, tol, b.steps_computed, b.certificate.message);
+    CHECK(b.steps_computed < full.horizon);
     CHECK(b.certificate.message.find("early stop") != std::string::npos);
+    for (int j = 0; j < 2; ++j)
+      CHECK(std::abs(a.component_return[j] - b.component_return[j]) <=
+            a.component_bound[j] + b.component_bound[j]);
+    CHECK(std::abs(a.expected_steps - b.expected_steps) <= a.steps_bound + b.steps_bound);
+    CHECK(std::abs(a.termination_probability - b.termination_probability) <=
+          a.probability_bound + b.probability_bound);
+    CHECK(std::abs(a.final_expectation[0] - b.final_expectation[0]) <=
+          a.final_bound[0] + b.final_bound[0]);
+    // the early-stop bound is the tolerance plus rounding (~1e-13), the total's the sum of the
+    // two components'
+    CHECK(b.certificate.bound <= 2 * tol + 1e-9);
+    // and against the exact (all 300 steps) values
+    require_within(b, x, 2 * tol + 1e-9);
   }
-  for (int j = 0; j < 2; ++j)
-    CHECK(std::abs(a.component_return[j] - b.component_return[j]) <=
-          a.component_bound[j] + b.component_bound[j]);
-  CHECK(std::abs(a.expected_steps - b.expected_steps) <= a.steps_bound + b.steps_bound);
-  CHECK(std::abs(a.termination_probability - b.termination_probability) <=
-        a.probability_bound + b.probability_bound);
-  CHECK(std::abs(a.final_expectation[0] - b.final_expectation[0]) <=
-        a.final_bound[0] + b.final_bound[0]);
-  // the early-stop bound is the tolerance plus rounding (~1e-13), the total's the sum of the
-  // two components'
-  CHECK(b.certificate.bound <= 2 * tol + 1e-9);
-  // and against the exact (all 300 steps) values
-  const auto x = evaluate_horizon(mdp, policy, std::vector<int>{0, 1, 2}, full);
-  require_within(b, x, 2 * tol + 1e-9);
 }
 
 TEST_CASE("horizon: pruned mass is within the bound", "[horizon]") {
