@@ -112,9 +112,10 @@ struct HorizonOptions {
 template <class Scalar>
 struct HorizonValues {
   int horizon = 0;
-  int steps_computed = 0;    ///< steps actually propagated (< horizon after an early stop)
-  int reachable_states = 0;  ///< states reachable from the start support under the policy
-                             ///< (terminal ones included)
+  int steps_computed = 0;  ///< steps actually propagated (< horizon after an early stop)
+  /// states reachable from the start support under the policy (terminal ones included); for
+  /// status too_large, the count at which the search stopped (exact_max_states + 1)
+  int reachable_states = 0;
   std::vector<Scalar> component_return;  ///< [j] E[sum_{t<min(T,H)} gamma^t r_j]
   Scalar total_return{0};                ///< sum_j component_return[j]
   Scalar expected_steps{0};              ///< E[min(T, H)]
