@@ -100,11 +100,13 @@ Derived derive(const RacetrackWorld& world, const ValueContext& c, const Horizon
 
 RacetrackPolicyValue policy_value(const RacetrackWorld& world, const DecomposedMdp<double>& model,
                                   const ValueContext& c, const std::vector<int>& policy,
-                                  std::string name, bool with_lap_values) {
+                                  std::string name, bool with_lap_values,
+                                  double tail_tolerance = 1e-12) {
   RacetrackPolicyValue v;
   v.name = std::move(name);
   HorizonOptions ho;
   ho.horizon = world.options().max_episode_steps;
+  ho.tail_tolerance = tail_tolerance;
   ho.final_state_functions = {c.phi};
   ho.final_function_error = kUnit;
   v.truncated = evaluate_horizon(model, policy, c.start, ho);
@@ -272,6 +274,8 @@ void RacetrackProtocol::validate() const {
   if (!(explore_over >= 1)) fail("explore_over " + std::to_string(explore_over) + " must be >= 1");
   if (!(alpha_over >= 1)) fail("alpha_over " + std::to_string(alpha_over) + " must be >= 1");
   if (!std::isfinite(initial_q)) fail("initial_q is not finite");
+  if (!(exact_tolerance >= 0 && exact_tolerance <= 1e-3))
+    fail("exact_tolerance " + fmt::format("{}", exact_tolerance) + " not in [0, 1e-3]");
   if (!(exact_every >= 0)) fail("exact_every " + std::to_string(exact_every) + " must be >= 0");
   if (exact_every > 0 && exact_every % test_every != 0)
     fail("exact_every " + std::to_string(exact_every) + " must be a multiple of test_every " +
@@ -290,10 +294,10 @@ std::string RacetrackProtocol::fingerprint(const RacetrackWorld& world, LearnMet
   return fmt::format(
       "qdecomp racetrack run v1; method={} seed={} root_seed={} episodes={} test_every={} "
       "test_episodes={} explore={:.17g}->{:.17g}/{} alpha={:.17g}->{:.17g}/{} initial_q={:.17g} "
-      "exact_every={}; world: {}",
+      "exact_every={} exact_tolerance={:.17g}; world: {}",
       method_name(method), seed, root_seed, episodes, test_every, test_episodes, explore_from,
       explore_to, explore_over, alpha_from, alpha_to, alpha_over, initial_q, exact_every,
-      world.options().describe());
+      exact_tolerance, world.options().describe());
 }
 
 namespace {
@@ -388,7 +392,8 @@ std::optional<RacetrackRun> run_racetrack_learner(const RacetrackWorld& world,
     if (exact_now) {
       std::vector<int> policy(static_cast<std::size_t>(world.num_states()), -1);
       for (int s = 0; s < world.num_nonterminal_states(); ++s) policy[s] = learner.greedy_action(s);
-      const RacetrackPolicyValue v = policy_value(world, *model, *ctx, policy, "greedy", false);
+      const RacetrackPolicyValue v =
+          policy_value(world, *model, *ctx, policy, "greedy", false, protocol.exact_tolerance);
       c.exact_unshaped = v.unshaped;
       c.exact_bound = v.unshaped_bound;
       c.exact_lap_probability = v.lap_probability;
