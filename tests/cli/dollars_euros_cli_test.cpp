@@ -280,7 +280,9 @@ TEST_CASE("reproduce --quick writes the report folder", "[cli]") {
   REQUIRE(r.exit_code == 0);
   for (const char* f :
        {"report.md", "map.png", "map.svg", "map.csv", "tables/dollars_euros_default.csv",
-        "tables/dollars_euros_outside.csv", "tables/dollars_euros_paper-wrong.csv"}) {
+        "tables/dollars_euros_outside.csv", "tables/dollars_euros_paper-wrong.csv",
+        "racetrack/references.csv", "racetrack/figure2.png", "racetrack/figure2.svg",
+        "racetrack/figure2_curves.csv", "racetrack/figure2_final.csv"}) {
     INFO(f);
     CHECK(fs::exists(dir / f));
   }
@@ -291,7 +293,9 @@ TEST_CASE("reproduce --quick writes the report folder", "[cli]") {
                         "#### Dollars and euros at epsilon = 1/10, gamma = 3/5", "![", "(map.png)",
                         "build/qdecomp map dollars-euros --resolution 41", "## Errata of the paper",
                         "E3.", "## Claims of the paper and their verdicts", "##### Certificates",
-                        "Printed values this run finds wrong", "## Files written"}) {
+                        "Printed values this run finds wrong", "## Files written",
+                        "## The racetrack (paper Section 4, Figure 2)", "### Exact references",
+                        "(racetrack/figure2.png)", "### The paper's findings"}) {
     INFO(s);
     CHECK(md.find(s) != std::string::npos);
   }
