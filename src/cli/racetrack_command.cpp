@@ -32,7 +32,7 @@ struct RacetrackArgs {
   int seeds = 10;
   std::int64_t episodes = 4000;
   std::int64_t explore_over = -1, alpha_over = -1;  ///< -1: derived from episodes
-  std::int64_t test_every = 10, exact_every = 500;
+  std::int64_t test_every = 10, exact_every = 1000;
   int test_episodes = 10;
   int threads = 2;
   std::string root_seed = "2003";

@@ -860,24 +860,24 @@ Figure2Plot plot_figure2(const Figure2Result& result, const RacetrackProtocol& p
     const LearnMethod m = methods[i];
     add(
         fmt::format("\"curves.dat\" index {} using 1:2 with lines lw 2 {} lc rgb \"{}\" title "
-                    "\"{} (test episodes)\"",
+                    "\"{}: test episodes (mean)\"",
                     i, style(m).second, style(m).first, method_name(m)));
   }
   for (std::size_t i = 0; i < methods.size(); ++i) {
     const LearnMethod m = methods[i];
     add(
-        fmt::format("\"exact.dat\" index {} using 1:2 with points pt 7 ps 0.5 lc rgb \"{}\" "
-                    "title \"{} (exact value of the greedy policy)\"",
-                    i, style(m).first, method_name(m)));
+        fmt::format("\"exact.dat\" index {} using 1:2 with points pt {} ps 1.6 lc rgb \"{}\" "
+                    "title \"{}: exact value of its greedy policy\"",
+                    i, 5 + 2 * static_cast<int>(i), style(m).first, method_name(m)));
   }
   if (references) {
     add(
-        fmt::format("{:.9g} with lines lw 1.5 lc rgb \"#000000\" title \"exact value of pi* "
-                    "under the truncation (limit of the Sarsa learners and global Q) = {:.3f}\"",
+        fmt::format("{:.9g} with lines lw 1.5 lc rgb \"#000000\" title \"limit of the Sarsa "
+                    "learners and global Q, pi*: {:.3f}\"",
                     references->optimal_value.unshaped, references->optimal_value.unshaped));
     add(
-        fmt::format("{:.9g} with lines lw 1.5 dt 2 lc rgb \"#555555\" title \"exact value of "
-                    "pi\\\\~ under the truncation (limit of local Q) = {:.3f}\"",
+        fmt::format("{:.9g} with lines lw 1.5 dt 2 lc rgb \"#555555\" title \"limit of local Q, "
+                    "pi\\\\~: {:.3f}\"",
                     references->selfish_value.unshaped, references->selfish_value.unshaped));
   }
   // y range: the first tenth of training (greedy policies that get stuck for 1000 steps) is
@@ -913,16 +913,16 @@ Figure2Plot plot_figure2(const Figure2Result& result, const RacetrackProtocol& p
       R"GP(set xlabel "training episodes"
 set ylabel "unshaped return per test episode"
 set title "{}"
-set key outside below maxrows 6 box opaque font ",10"
+set key outside right top vertical box opaque font ",10"
 set grid lc rgb "#c0c0c0" lw 0.5
 set xrange [0:{}]
 )GP",
       title, protocol.episodes);
   const std::string script =
-      "set terminal pngcairo size 1100,900 enhanced font \"DejaVu Sans,12\"\n"
+      "set terminal pngcairo size 1300,800 enhanced font \"DejaVu Sans,12\"\n"
       "set output \"figure2.png\"\n" +
       body + plot +
-      "set terminal svg size 1100,900 enhanced font \"DejaVu Sans,12\" background rgb "
+      "set terminal svg size 1300,800 enhanced font \"DejaVu Sans,12\" background rgb "
       "\"white\"\nset output \"figure2.svg\"\nreplot\nunset output\n";
   auto out = run_gnuplot(script, {{"curves.dat", data.str()}, {"exact.dat", exact.str()}},
                          {"figure2.png", "figure2.svg"});

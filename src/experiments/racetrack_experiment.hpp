@@ -109,11 +109,11 @@ struct RacetrackProtocol {
   /// multiple of test_every), and always after the last episode; 0 = only after the last.
   /// An evaluation of a learner's greedy policy on the default track takes about 1-3 s (its
   /// probability mass stays spread over ~10^5 states for all 1000 steps; docs/performance.md),
-  /// hence 500 by default.
-  std::int64_t exact_every = 500;
+  /// hence 1000 by default (5 evaluations per run).
+  std::int64_t exact_every = 1000;
   /// tail_tolerance of those evaluations (solvers/finite_horizon.hpp): their certified bounds
-  /// grow by at most about this much, and the pruning it allows saves time.
-  double exact_tolerance = 1e-9;
+  /// grow by at most about K times this, and the pruning it allows saves time.
+  double exact_tolerance = 1e-6;
   std::vector<LearnMethod> methods{LearnMethod::local_q, LearnMethod::local_sarsa,
                                    LearnMethod::global_q, LearnMethod::global_sarsa};
   int seeds = 10;                  ///< seeds 0 .. seeds-1
