@@ -321,3 +321,33 @@ TEST_CASE("racetrack CLI: the tiny track end to end, then resumed", "[racetrack]
   CHECK(qdecomp::testing::slurp(out / "figure2_curves.csv") == curves);
   fs::remove_all(out);
 }
+
+TEST_CASE("racetrack: decomposition identity and optimism on the small track",
+          "[racetrack][experiment]") {
+  // sum_j Q*_j(s, a) = Q*(s, a) (Q*_j = Q_j^{pi*}, and the values of one policy add up), and
+  // sum_j Q~_j(s, a) >= Q*(s, a) (each Q~_j is the best any policy does for component j, so
+  // the sum bounds the best any policy does for the sum), at every state-action pair of the
+  // small track, within the certified bounds of the solves.
+  const auto model = racetrack_mdp_double(RacetrackOptions::small());
+  const auto star = optimal_components(model);
+  const auto tilde = selfish_components(model, {}, &star.total);
+  REQUIRE(star.certificate.accuracy == Accuracy::certified_bound);
+  for (const auto& c : tilde.selfish) REQUIRE(c.certificate.accuracy == Accuracy::certified_bound);
+  const double eq =
+      star.total.certificate.bound + star.component_bound.at(0) + star.component_bound.at(1);
+  double es = star.total.certificate.bound;
+  for (const auto& c : tilde.selfish) es += c.certificate.bound;
+  int checked = 0;
+  for (int s = 0; s < model.num_states(); ++s) {
+    if (model.is_terminal(s)) continue;
+    for (int a = 0; a < model.num_actions(); ++a) {
+      const double q = star.total.Q(s, a);
+      const double sum = star.components.total_q(s, a);
+      INFO("s=" << model.state_names()[s] << " a=" << a);
+      REQUIRE(std::abs(sum - q) <= eq * (1 + 1e-9) + 1e-13 * std::abs(q));
+      REQUIRE(tilde.selfish_sum(s, a) >= q - es * (1 + 1e-9) - 1e-13 * std::abs(q));
+      ++checked;
+    }
+  }
+  CHECK(checked == 1200 * 9);
+}
