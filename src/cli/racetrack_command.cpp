@@ -41,6 +41,7 @@ struct RacetrackArgs {
   // geometry and world overrides (unset = the track's value)
   std::optional<int> grid_width, grid_height, max_speed, max_episode_steps, backward_laps;
   std::vector<int> infield;
+  std::vector<std::string> noise;
   std::string shaping;
 };
 
@@ -77,6 +78,17 @@ experiments::RacetrackReportOptions make_options(const RacetrackArgs& a) {
     o.world.infield_y_max = a.infield[3];
   }
   if (!a.shaping.empty()) o.world.shaping_per_radian = exact_option(a.shaping, "--shaping");
+  if (!a.noise.empty()) {
+    if (a.noise.size() != 4)
+      throw InputError(
+          "--noise: expected P_INTENDED,P_ROTATE_45,P_ROTATE_90,P_ZERO (4 exact "
+          "numbers), got " +
+          std::to_string(a.noise.size()));
+    o.world.p_intended = exact_option(a.noise[0], "--noise");
+    o.world.p_rotate_45 = exact_option(a.noise[1], "--noise");
+    o.world.p_rotate_90 = exact_option(a.noise[2], "--noise");
+    o.world.p_zero = exact_option(a.noise[3], "--noise");
+  }
   o.world.validate();  // InputError "RacetrackOptions.<field>: ..."
 
   auto& p = o.protocol;
@@ -162,6 +174,10 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
                   "override: episode truncation (paper: 1000)");
   cmd->add_option("--backward-laps", a->backward_laps, "override: backward winding cap B");
   cmd->add_option("--shaping", a->shaping, "override: shaping reward per radian (exact)");
+  cmd->add_option("--noise", a->noise,
+                  "override: P_INTENDED,P_ROTATE_45,P_ROTATE_90,P_ZERO (exact; P_INTENDED + 2 "
+                  "P_ROTATE_45 + 2 P_ROTATE_90 + P_ZERO must be 1; paper 0.9,0.03,0.01,0.02)")
+      ->delimiter(',');
   cmd->add_flag("--no-references", a->no_references, "skip the exact references");
   cmd->add_flag("--no-exact", a->no_exact,
                 "skip the exact evaluations of the learners' greedy policies");

@@ -291,6 +291,9 @@ TEST_CASE("racetrack CLI: bad options exit 2 before any work", "[racetrack][cli]
       {"--shaping abc", "--shaping"},
       {"--root-seed -1", "--seed"},
       {"--max-episode-steps 0", "max_episode_steps"},
+      {"--noise 0.9,0.03,0.01,0.03", "RacetrackOptions.p_"},
+      {"--noise 0.9,0.03,0.01", "--noise"},
+      {"--noise 0.9,0.03,x,0.02", "--noise"},
   };
   for (const auto& [args, message] : cases) {
     INFO("qdecomp reproduce racetrack " << args);
