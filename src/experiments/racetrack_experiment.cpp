@@ -647,14 +647,12 @@ std::string figure2_curves_csv(const Figure2Result& result) {
       const auto co = across(runs, c, [](const auto& k) { return k.collisions; });
       const auto st = across(runs, c, [](const auto& k) { return k.steps; });
       const auto ex = across(runs, c, [](const auto& k) { return k.exact_unshaped; });
-      double laps = 0, tests = 0, bmax = 0;
+      double laps = 0, bmax = 0;
       for (const auto* r : runs) {
         laps += r->checkpoints[c].laps;
-        tests += r->checkpoints[c].steps > 0 ? 1 : 0;
         if (!std::isnan(r->checkpoints[c].exact_bound))
           bmax = std::max(bmax, r->checkpoints[c].exact_bound);
       }
-      (void)tests;
       out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                          runs.front()->checkpoints[c].episode, method_name(m), un.runs,
                          num(un.mean), num(un.sd), num(sh.mean), num(sh.sd), num(co.mean),

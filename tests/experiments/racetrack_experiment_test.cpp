@@ -135,9 +135,15 @@ TEST_CASE("racetrack experiment: exact truncated values match sampled episodes",
               1.0 +
           1e-9);
   // The truncated value of pi* equals V*(s0) up to the truncated tail (shaped return: V* is
-  // the expected shaped return; Phi(s0) = 0 on the start line).
+  // the expected shaped return): V*(s0) - E[shaped, H steps] = E[V*(s_H); T > H] by the Markov
+  // property, at most P(T > H) max_s |V*(s)| in magnitude.
+  double vmax = 0;
+  for (double x : refs.optimal.total.v) vmax = std::max(vmax, std::abs(x));
+  const double tail =
+      (1 - refs.optimal_value.lap_probability + refs.optimal_value.lap_probability_bound) *
+      (vmax + refs.optimal.total.certificate.bound);
   CHECK(std::abs(refs.optimal_value.shaped - refs.v_star_start) <=
-        refs.optimal_value.shaped_bound + refs.v_star_start_bound + 1e-6);
+        refs.optimal_value.shaped_bound + refs.v_star_start_bound + tail);
 }
 
 TEST_CASE("racetrack experiment: local and global Sarsa are identical in exact arithmetic",
