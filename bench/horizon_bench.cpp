@@ -36,6 +36,7 @@
 
 #include <ctime>
 
+#include "bench_support.hpp"
 #include "random/rng.hpp"
 #include "solvers/components.hpp"
 #include "solvers/finite_horizon.hpp"
@@ -44,10 +45,6 @@
 #include "worlds/random_mdp.hpp"
 
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 double thread_cpu_ms() {
   timespec ts;
@@ -161,7 +158,7 @@ void run(const std::string& name, const qdecomp::DecomposedMdp<double>& mdp,
     const double c0 = thread_cpu_ms();
     h = qdecomp::evaluate_horizon(mdp, policy, starts, o);
     cpu.push_back(thread_cpu_ms() - c0);
-    ms.push_back(1e3 * seconds_since(t0));
+    ms.push_back(1e3 * qdecomp::bench::seconds_since(t0));
   }
   std::sort(ms.begin(), ms.end());
   std::sort(cpu.begin(), cpu.end());
@@ -200,23 +197,9 @@ int main(int argc, char** argv) {
   bool selfish = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s: missing value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return qdecomp::bench::next_value(argc, argv, i); };
     if (a == "--track") {
-      const std::string t = next();
-      if (t == "small")
-        ro = qdecomp::RacetrackOptions::small();
-      else if (t == "tiny")
-        ro = qdecomp::RacetrackOptions::tiny();
-      else if (t != "default") {
-        std::fprintf(stderr, "--track: default, small or tiny\n");
-        return 2;
-      }
+      ro = qdecomp::bench::track_preset(next());
     } else if (a == "--horizon") {
       o.horizon = std::stoi(next());
     } else if (a == "--repeat") {
@@ -243,7 +226,7 @@ int main(int argc, char** argv) {
     const auto mdp = qdecomp::racetrack_mdp_double(world);
     std::vector<int> starts;
     for (const auto& st : world.start_states()) starts.push_back(world.encode(st));
-    fmt::print("build.seconds: {:.3f}\n", seconds_since(t0));
+    fmt::print("build.seconds: {:.3f}\n", qdecomp::bench::seconds_since(t0));
     fmt::print("build.states: {}\n", mdp.num_states());
     fmt::print("build.entries: {}\n", mdp.num_entries());
     fmt::print("start_states: {}\n", starts.size());
@@ -261,7 +244,7 @@ int main(int argc, char** argv) {
 
     t0 = std::chrono::steady_clock::now();
     const auto opt = qdecomp::solve_optimal_total(mdp);
-    fmt::print("pi_star.solve_seconds: {:.3f}\n", seconds_since(t0));
+    fmt::print("pi_star.solve_seconds: {:.3f}\n", qdecomp::bench::seconds_since(t0));
     double v_start = 0;
     for (const int s : starts) v_start += opt.v[s];
     v_start /= static_cast<double>(starts.size());
@@ -285,7 +268,7 @@ int main(int argc, char** argv) {
     if (selfish) {
       t0 = std::chrono::steady_clock::now();
       const auto sc = qdecomp::selfish_components(mdp, {}, &opt);
-      fmt::print("pi_tilde.solve_seconds: {:.3f}\n", seconds_since(t0));
+      fmt::print("pi_tilde.solve_seconds: {:.3f}\n", qdecomp::bench::seconds_since(t0));
       fmt::print("pi_tilde.evaluation: {}; {}\n",
                  qdecomp::to_string(sc.policy_values.certificate.status),
                  sc.policy_values.certificate.message);

@@ -14,17 +14,10 @@
 #include <fstream>
 #include <string>
 
+#include "bench_support.hpp"
 #include "worlds/racetrack.hpp"
 
 namespace {
-
-long peak_rss_kib() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
-  return -1;
-}
 
 void report(const char* kind, const qdecomp::RacetrackModelStats& s) {
   fmt::print("{}.states: {}\n", kind, s.states);
@@ -33,7 +26,7 @@ void report(const char* kind, const qdecomp::RacetrackModelStats& s) {
   fmt::print("{}.entries: {}\n", kind, s.entries);
   fmt::print("{}.mixed_collision_entries: {}\n", kind, s.mixed_collision_entries);
   fmt::print("{}.build_seconds: {:.3f}\n", kind, s.build_seconds);
-  fmt::print("{}.peak_rss_mib: {:.1f}\n", kind, peak_rss_kib() / 1024.0);
+  fmt::print("{}.peak_rss_mib: {:.1f}\n", kind, qdecomp::bench::peak_rss_kib() / 1024.0);
 }
 
 }  // namespace
@@ -43,23 +36,9 @@ int main(int argc, char** argv) {
   bool rational = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s: missing value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return qdecomp::bench::next_value(argc, argv, i); };
     if (a == "--track") {
-      const std::string t = next();
-      if (t == "small")
-        o = qdecomp::RacetrackOptions::small();
-      else if (t == "tiny")
-        o = qdecomp::RacetrackOptions::tiny();
-      else if (t != "default") {
-        std::fprintf(stderr, "--track: default, small or tiny\n");
-        return 2;
-      }
+      o = qdecomp::bench::track_preset(next());
     } else if (a == "--rational") {
       rational = true;
     } else if (a == "--max-speed") {

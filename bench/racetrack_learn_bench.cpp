@@ -15,24 +15,9 @@
 #include <fstream>
 #include <string>
 
+#include "bench_support.hpp"
 #include "learn/learner.hpp"
 #include "worlds/racetrack.hpp"
-
-namespace {
-
-long peak_rss_kib() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
-  return -1;
-}
-
-double since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   using namespace qdecomp;
@@ -41,23 +26,9 @@ int main(int argc, char** argv) {
   std::string only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s: missing value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return qdecomp::bench::next_value(argc, argv, i); };
     if (a == "--track") {
-      const std::string t = next();
-      if (t == "small")
-        o = RacetrackOptions::small();
-      else if (t == "tiny")
-        o = RacetrackOptions::tiny();
-      else if (t != "default") {
-        std::fprintf(stderr, "--track: default, small or tiny\n");
-        return 2;
-      }
+      o = qdecomp::bench::track_preset(next());
     } else if (a == "--episodes") {
       episodes = std::stoll(next());
       if (episodes < 1) {
@@ -75,8 +46,8 @@ int main(int argc, char** argv) {
     const RacetrackWorld world(o);
     auto t0 = std::chrono::steady_clock::now();
     const Simulator<double> sim = racetrack_learning_simulator(world);
-    fmt::print("simulator.build_seconds: {:.3f}\n", since(t0));
-    fmt::print("simulator.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+    fmt::print("simulator.build_seconds: {:.3f}\n", qdecomp::bench::seconds_since(t0));
+    fmt::print("simulator.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
     for (LearnMethod m : {LearnMethod::local_q, LearnMethod::local_sarsa, LearnMethod::global_q,
                           LearnMethod::global_sarsa}) {
       if (!only.empty() && only != method_name(m)) continue;
@@ -89,13 +60,13 @@ int main(int argc, char** argv) {
       Learner<double> learner(sim, lo, 2003, 0);
       t0 = std::chrono::steady_clock::now();
       learner.run_episodes(episodes);
-      const double secs = since(t0);
+      const double secs = qdecomp::bench::seconds_since(t0);
       fmt::print("{}.episodes: {}\n", method_name(m), episodes);
       fmt::print("{}.steps: {}\n", method_name(m), learner.steps());
       fmt::print("{}.seconds: {:.3f}\n", method_name(m), secs);
       fmt::print("{}.msteps_per_second: {:.2f}\n", method_name(m), learner.steps() / secs / 1e6);
     }
-    fmt::print("peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+    fmt::print("peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 2;

@@ -30,23 +30,12 @@
 #include <set>
 #include <string>
 
+#include "bench_support.hpp"
 #include "solvers/components.hpp"
 #include "solvers/optimal.hpp"
 #include "worlds/racetrack.hpp"
 
 namespace {
-
-long peak_rss_kib() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
-  return -1;
-}
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 void report_certificate(const std::string& key, const qdecomp::Certificate& c) {
   fmt::print("{}.status: {}\n", key, qdecomp::to_string(c.status));
@@ -95,23 +84,9 @@ int main(int argc, char** argv) {
   bool reuse = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s: missing value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+    auto next = [&] { return qdecomp::bench::next_value(argc, argv, i); };
     if (a == "--track") {
-      const std::string t = next();
-      if (t == "small")
-        o = qdecomp::RacetrackOptions::small();
-      else if (t == "tiny")
-        o = qdecomp::RacetrackOptions::tiny();
-      else if (t != "default") {
-        std::fprintf(stderr, "--track: default, small or tiny\n");
-        return 2;
-      }
+      o = qdecomp::bench::track_preset(next());
     } else if (a == "--max-speed") {
       o.max_speed = std::stoi(next());
     } else if (a == "--evaluation") {
@@ -150,19 +125,19 @@ int main(int argc, char** argv) {
     const qdecomp::RacetrackWorld world(o);
     const auto mdp = qdecomp::racetrack_mdp_double(world);
     for (const auto& st : world.start_states()) g_starts.push_back(world.encode(st));
-    fmt::print("build.seconds: {:.3f}\n", seconds_since(t0));
+    fmt::print("build.seconds: {:.3f}\n", qdecomp::bench::seconds_since(t0));
     fmt::print("build.states: {}\n", mdp.num_states());
     fmt::print("build.entries: {}\n", mdp.num_entries());
-    fmt::print("build.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+    fmt::print("build.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
     std::fflush(stdout);
     double all = 0;
     if (!skip.count("total")) {
       t0 = std::chrono::steady_clock::now();
       const auto r = qdecomp::solve_optimal_total(mdp, opt);
-      const double sec = seconds_since(t0);
+      const double sec = qdecomp::bench::seconds_since(t0);
       fmt::print("total.seconds: {:.3f}\n", sec);
       report_optimal("total", r);
-      fmt::print("total.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+      fmt::print("total.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
       std::fflush(stdout);
     }
     qdecomp::OptimalComponents<double> oc;
@@ -170,7 +145,7 @@ int main(int argc, char** argv) {
       t0 = std::chrono::steady_clock::now();
       oc = qdecomp::optimal_components(mdp, opt);
       const auto& r = oc;
-      const double sec = seconds_since(t0);
+      const double sec = qdecomp::bench::seconds_since(t0);
       all += sec;
       fmt::print("components.seconds: {:.3f}\n", sec);
       report_certificate("components", r.certificate);
@@ -185,14 +160,14 @@ int main(int argc, char** argv) {
           fmt::print("components.{}.bound: {:.3e} (tie gap {:.3e})\n", name, r.component_bound[j],
                      r.tie_gap[j]);
       }
-      fmt::print("components.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+      fmt::print("components.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
       std::fflush(stdout);
     }
     if (!skip.count("selfish")) {
       t0 = std::chrono::steady_clock::now();
       const bool reused = reuse && !skip.count("components") && oc.total.certificate.has_values();
       const auto r = qdecomp::selfish_components(mdp, opt, reused ? &oc.total : nullptr);
-      const double sec = seconds_since(t0);
+      const double sec = qdecomp::bench::seconds_since(t0);
       all += sec;
       fmt::print("selfish.seconds: {:.3f}\n", sec);
       fmt::print("selfish.reused_optimal_total: {}\n", reused);
@@ -214,10 +189,10 @@ int main(int argc, char** argv) {
                      r.policy_bound[j], r.tie_gap[j]);
       }
       report_optimal("selfish.optimal_total", r.optimal_total);
-      fmt::print("selfish.peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+      fmt::print("selfish.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
     }
     fmt::print("references.seconds (components + selfish): {:.3f}\n", all);
-    fmt::print("peak_rss_mib: {:.1f}\n", peak_rss_kib() / 1024.0);
+    fmt::print("peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 2;

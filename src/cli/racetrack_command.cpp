@@ -55,14 +55,7 @@ Rational exact_option(const std::string& text, const std::string& option) {
 /// Everything checked before any work: InputError naming the option.
 experiments::RacetrackReportOptions make_options(const RacetrackArgs& a) {
   experiments::RacetrackReportOptions o;
-  if (a.track == "default")
-    o.world = RacetrackOptions{};
-  else if (a.track == "small")
-    o.world = RacetrackOptions::small();
-  else if (a.track == "tiny")
-    o.world = RacetrackOptions::tiny();
-  else
-    throw InputError("--track: '" + a.track + "' is not one of default, small, tiny");
+  o.world = RacetrackOptions::preset(a.track, "--track");
   if (a.grid_width) o.world.grid_width = *a.grid_width;
   if (a.grid_height) o.world.grid_height = *a.grid_height;
   if (a.max_speed) o.world.max_speed = *a.max_speed;

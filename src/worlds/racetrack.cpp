@@ -173,6 +173,13 @@ void RacetrackOptions::validate() const {
                           "grid");
 }
 
+RacetrackOptions RacetrackOptions::preset(const std::string& name, const std::string& what) {
+  if (name == "default") return RacetrackOptions{};
+  if (name == "small") return small();
+  if (name == "tiny") return tiny();
+  throw InputError(what + ": '" + name + "' is not one of default, small, tiny");
+}
+
 RacetrackOptions RacetrackOptions::small() {
   RacetrackOptions o;
   o.grid_width = 5;

@@ -107,6 +107,9 @@ struct RacetrackOptions {
   /// A 5 x 5 grid with a 1 x 1 infield at (2, 2) (track 2 cells wide), V_MAX = 2: 24 cells,
   /// 1,200 non-terminal states. For fast tests with the double solvers and learners.
   static RacetrackOptions small();
+  /// The named preset: "default" (RacetrackOptions{}), "small" or "tiny"; InputError
+  /// "<what>: '<name>' is not one of default, small, tiny" otherwise.
+  static RacetrackOptions preset(const std::string& name, const std::string& what = "track");
   /// A 3 x 3 grid with a 1 x 1 infield at (1, 1) (track 1 cell wide), V_MAX = 1: 8 cells,
   /// 144 non-terminal states. Small enough for the exact rational solvers.
   static RacetrackOptions tiny();
