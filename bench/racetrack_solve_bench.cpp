@@ -156,9 +156,9 @@ int main(int argc, char** argv) {
         const std::string name = mdp.component_names()[j];
         fmt::print("components.{}.v_start_mean: {:.15g}\n", name,
                    start_mean(r.components.v, static_cast<std::size_t>(j) * mdp.num_states()));
-        if (!r.component_bound.empty())
-          fmt::print("components.{}.bound: {:.3e} (tie gap {:.3e})\n", name, r.component_bound[j],
-                     r.tie_gap[j]);
+        if (!r.tie_gap.empty())
+          fmt::print("components.{}.bound: {:.3e} (tie gap {:.3e})\n", name,
+                     r.components.component_bound[j], r.tie_gap[j]);
       }
       fmt::print("components.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
       std::fflush(stdout);
@@ -184,9 +184,9 @@ int main(int argc, char** argv) {
         const std::string name = mdp.component_names()[j];
         fmt::print("selfish.policy_values.{}.v_start_mean: {:.15g}\n", name,
                    start_mean(r.policy_values.v, static_cast<std::size_t>(j) * mdp.num_states()));
-        if (!r.policy_bound.empty())
+        if (!r.tie_gap.empty())
           fmt::print("selfish.policy_values.{}.bound: {:.3e} (tie gap {:.3e})\n", name,
-                     r.policy_bound[j], r.tie_gap[j]);
+                     r.policy_values.component_bound[j], r.tie_gap[j]);
       }
       report_optimal("selfish.optimal_total", r.optimal_total);
       fmt::print("selfish.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);

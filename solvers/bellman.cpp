@@ -436,8 +436,34 @@ double gamma_upper(double gamma, double representation_error) {
   return std::nextafter(gamma * (1.0 + 2.0 * representation_error), 2.0);
 }
 
-Shift porteus_shift(const ResidualInterval& d, double gamma, double representation_error) {
-  const long double g = gamma_upper(gamma, representation_error);
+double gamma_lower(double gamma, double representation_error) {
+  if (!(gamma > 0)) return 0.0;
+  return std::max(0.0, std::nextafter(gamma * (1.0 - 2.0 * representation_error), 0.0));
+}
+
+bool stochastic_rows(const DecomposedMdp<double>& mdp, const Policy<double>* policy) {
+  for (int s = 0; s < mdp.num_states(); ++s) {
+    if (mdp.is_terminal(s)) continue;
+    const auto avoids = [&](int a) {
+      const auto p = mdp.pair(s, a);
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        if (mdp.is_terminal(mdp.next_state(e))) return false;
+      return true;
+    };
+    if (policy) {
+      for (auto k = policy->offset[s]; k < policy->offset[s + 1]; ++k)
+        if (policy->probability[k] > 0 && !avoids(policy->action[k])) return false;
+    } else {
+      for (int a = 0; a < mdp.num_actions(); ++a)
+        if (mdp.is_available(s, a) && !avoids(a)) return false;
+    }
+  }
+  return true;
+}
+
+Shift porteus_shift(const ResidualInterval& d, double gamma, double representation_error,
+                    bool stochastic_rows) {
+  const long double g_hi = gamma_upper(gamma, representation_error);
   long double max_hi = 0, min_lo = 0;
   bool any = false;
   for (std::size_t s = 0; s < d.lo.size(); ++s) {
@@ -451,9 +477,16 @@ Shift porteus_shift(const ResidualInterval& d, double gamma, double representati
     min_lo = std::min(min_lo, d.lo[s]);
   }
   Shift sh;
-  const long double inv = 1.0L / (1.0L - g);
-  sh.hi = max_hi >= 0 ? max_hi * inv * (1 + 0x1p-50L) : max_hi;
-  sh.lo = min_lo <= 0 ? min_lo * inv * (1 + 0x1p-50L) : min_lo;
+  const long double inv_hi = 1.0L / (1.0L - g_hi);  // the larger factor
+  constexpr long double up = 1 + 0x1p-50L, down = 1 - 0x1p-50L;
+  if (stochastic_rows) {
+    const long double inv_lo = 1.0L / (1.0L - gamma_lower(gamma, representation_error));
+    sh.hi = max_hi >= 0 ? max_hi * inv_hi * up : max_hi * inv_lo * down;
+    sh.lo = min_lo <= 0 ? min_lo * inv_hi * up : min_lo * inv_lo * down;
+  } else {
+    sh.hi = max_hi >= 0 ? max_hi * inv_hi * up : max_hi;
+    sh.lo = min_lo <= 0 ? min_lo * inv_hi * up : min_lo;
+  }
   return sh;
 }
 

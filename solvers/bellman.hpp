@@ -181,12 +181,27 @@ VisitsBound expected_visits_bound(const DecomposedMdp<double>& mdp,
                                   const std::vector<char>& marked, long max_sweeps = 2000);
 
 /// Porteus shift interval [c_lo, c_hi] (gamma < 1), see file comment.
+///
+/// With `stochastic_rows` (every row of the operator puts all its mass on non-terminal states,
+/// a structural fact of the exact model: stochastic_rows()), the tighter MacQueen bounds hold
+/// whatever the signs: T(V + c1) = TV + gamma c1 exactly, so U = V + c_hi 1 with
+/// c_hi = max(d_hi)/(1 - gamma) satisfies T U <= U, and V + c_lo 1 with c_lo = min(d_lo)/(1 -
+/// gamma) satisfies T L >= L; gamma is replaced by its upper or lower bound, whichever makes the
+/// shift safe (for c >= 0 a larger gamma enlarges c, for c < 0 a smaller one). The width is then
+/// span(d)/(1 - gamma) instead of (max d_hi / (1 - gamma) - min(0, ...)), which matters when
+/// every d has the same sign (a self-loop: the substochastic bound keeps a factor 1/(1 - gamma)).
 struct Shift {
   long double lo, hi;
 };
-Shift porteus_shift(const ResidualInterval& d, double gamma, double representation_error);
+Shift porteus_shift(const ResidualInterval& d, double gamma, double representation_error,
+                    bool stochastic_rows = false);
 
-/// Gamma rounded up to cover the representation error.
+/// Whether every row used by the operator avoids terminal states (all successors
+/// non-terminal): of the policy's pairs if `policy` is given, else of every available pair.
+bool stochastic_rows(const DecomposedMdp<double>& mdp, const Policy<double>* policy);
+
+/// Gamma rounded up (gamma_upper) or down (gamma_lower) to cover the representation error.
 double gamma_upper(double gamma, double representation_error);
+double gamma_lower(double gamma, double representation_error);
 
 }  // namespace qdecomp::detail

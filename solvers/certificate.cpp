@@ -1,5 +1,9 @@
 #include "solvers/certificate.hpp"
 
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
 namespace qdecomp {
 
 const char* to_string(SolveStatus s) {
@@ -14,6 +18,10 @@ const char* to_string(SolveStatus s) {
       return "improper-policy";
     case SolveStatus::too_large:
       return "too-large";
+    case SolveStatus::not_converged:
+      return "not-converged";
+    case SolveStatus::not_proven:
+      return "not-proven";
   }
   return "?";
 }
@@ -30,6 +38,53 @@ const char* to_string(Accuracy a) {
       return "none";
   }
   return "?";
+}
+
+std::string format_bound(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  if (x == 0) return "0";
+  // d.dd e E in decimal, rounded up in magnitude's direction for positive x (bounds are >= 0;
+  // a negative x is rounded toward +infinity as well, which is the safe side for an upper bound).
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2e", x);
+  if (std::strtod(buf, nullptr) < x) {
+    // increment the last printed digit: parse "D.DDe[+-]EE"
+    const int sign = buf[0] == '-' ? -1 : 1;
+    const char* m = buf + (sign < 0 ? 1 : 0);
+    int mant = (m[0] - '0') * 100 + (m[2] - '0') * 10 + (m[3] - '0');
+    int exp = std::atoi(m + 5);
+    mant += sign;  // toward +infinity
+    if (mant == 1000) {
+      mant = 100;
+      ++exp;
+    } else if (mant == 99) {  // only for negative x: -1.00e+k + 0.01e+k = -9.99e+(k-1)
+      mant = 999;
+      --exp;
+    }
+    std::snprintf(buf, sizeof buf, "%s%d.%02de%+03d", sign < 0 ? "-" : "", mant / 100, mant % 100,
+                  exp);
+  }
+  // Print the (rounded-up) decimal in %g style; it has 3 significant digits, so %.3g of the
+  // nearest double reproduces it exactly.
+  char out[64];
+  std::snprintf(out, sizeof out, "%.3g", std::strtod(buf, nullptr));
+  return out;
+}
+
+void require_tolerance(Certificate& c, double tolerance, const std::string& advice) {
+  if (!c.has_values() || c.accuracy == Accuracy::exact) return;
+  if (c.accuracy == Accuracy::certified_bound && c.bound <= tolerance) return;
+  const std::string reached =
+      c.accuracy == Accuracy::certified_bound
+          ? "certified bound " + format_bound(c.bound) +
+                " does not reach the requested tolerance " + format_bound(tolerance)
+          : "no bound proven (accuracy estimated) for the requested tolerance " +
+                format_bound(tolerance);
+  if (c.status == SolveStatus::converged) c.status = SolveStatus::not_converged;
+  if (c.message.find(reached) == std::string::npos)
+    c.message = reached + (advice.empty() ? "" : "; to reach it: " + advice) +
+                (c.message.empty() ? "" : "; " + c.message);
 }
 
 }  // namespace qdecomp

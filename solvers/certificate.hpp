@@ -15,6 +15,12 @@ enum class SolveStatus {
   singular,         ///< the linear system could not be solved
   improper_policy,  ///< gamma = 1 and termination is not certain from some state: no values
   too_large,        ///< exact (rational) method refused: model larger than the configured limit
+  /// values computed, but their certified bound does not reach the requested tolerance (or no
+  /// bound was proven): the message says what was reached and what to do
+  not_converged,
+  /// values computed (even exactly), but not proven to answer the question asked: gamma = 1 and
+  /// the optimum over *all* policies is not proven to be that of the best proper policy
+  not_proven,
 };
 
 enum class Accuracy {
@@ -42,9 +48,24 @@ struct Certificate {
   std::vector<int> improper_states;  ///< for status improper_policy
 
   bool has_values() const {
-    return status == SolveStatus::converged || status == SolveStatus::max_iterations;
+    return status == SolveStatus::converged || status == SolveStatus::max_iterations ||
+           status == SolveStatus::not_converged || status == SolveStatus::not_proven;
+  }
+  /// Every value meets its requested accuracy: converged, and exact or certified.
+  bool meets_request() const {
+    return status == SolveStatus::converged &&
+           (accuracy == Accuracy::exact || accuracy == Accuracy::certified_bound);
   }
 };
+
+/// A bound printed for humans: three significant digits rounded *up* (never below x, so the
+/// printed number is still a bound), "0", "inf" or "nan". E.g. 9.6907e-07 -> "9.7e-07".
+std::string format_bound(double x);
+
+/// Marks a certificate whose bound exceeds the requested tolerance: status not_converged
+/// (unless already not converged), with the reached bound and the advice in the message.
+/// `advice` completes "to reach it: ...". No effect if bound <= tolerance or the values are exact.
+void require_tolerance(Certificate& c, double tolerance, const std::string& advice);
 
 /// A certificate for "gamma = 1 and termination is not certain": status improper_policy,
 /// no values, the states listed. `what` completes "gamma = 1 and ... from N state(s)".

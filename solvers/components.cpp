@@ -100,52 +100,83 @@ bool tie_gaps(const std::vector<double>& gains, double visits, std::vector<doubl
   return true;
 }
 
-std::string fmt_double(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", x);
-  return buf;
+/// The evaluations of optimal_components and selfish_components aim at the requested
+/// tolerance (or the evaluation's own, if smaller).
+EvaluationOptions evaluation_options(const OptimalOptions& opt) {
+  EvaluationOptions e = opt.evaluation;
+  e.tolerance = std::min(e.tolerance, opt.tolerance);
+  return e;
 }
+
+const char* kTieAdvice =
+    "where the message reports a tie gap, the values depend on the choice among actions tied "
+    "within the certified error: --exact decides the ties exactly, and a smaller --tolerance "
+    "separates near ties; otherwise --exact or a larger --tolerance";
 
 void add_message(Certificate& c, const std::string& text) {
   c.message += (c.message.empty() ? "" : "; ") + text;
 }
 
+/// Marks per-component values whose reference policy is not pinned down: every per-entry
+/// bound becomes infinite and the accuracy `estimated` (so that no printed bound claims what
+/// was not proven), with the reason.
+void mark_unproven(ComponentValues<double>& values, Certificate& combined, const std::string& why) {
+  std::fill(values.component_bound.begin(), values.component_bound.end(),
+            std::numeric_limits<double>::infinity());
+  for (Certificate* c : {&values.certificate, &combined}) {
+    c->accuracy = weakest(c->accuracy, Accuracy::estimated);
+    c->bound = std::numeric_limits<double>::infinity();
+    add_message(*c, why);
+  }
+}
+
+/// Adds the tie gaps to the per-component bounds (values.component_bound[j] += tie_gap[j]) and
+/// to both certificates, keeping the evaluation's own bounds in `evaluation_bound`.
+void add_tie_gaps(ComponentValues<double>& values, Certificate& combined,
+                  const std::vector<double>& tie_gap, std::vector<double>& evaluation_bound,
+                  const std::string& note) {
+  evaluation_bound = values.component_bound;
+  double top = 0;
+  for (std::size_t j = 0; j < tie_gap.size(); ++j) {
+    values.component_bound[j] =
+        detail::round_up(static_cast<long double>(evaluation_bound[j]) + tie_gap[j]);
+    top = std::max(top, tie_gap[j]);
+    values.certificate.bound = std::max(values.certificate.bound, values.component_bound[j]);
+    combined.bound = std::max(combined.bound, values.component_bound[j]);
+  }
+  if (top > 0) {
+    add_message(values.certificate, note);
+    add_message(combined, note);
+  }
+}
+
 /// Q*_j for every optimal policy (components.hpp, "Certificate with ties").
 void certify_optimal_components(const DecomposedMdp<double>& mdp, OptimalComponents<double>& out) {
   const TieCertificate& tc = out.total.tie_certificate;
-  if (out.total.certificate.accuracy != Accuracy::certified_bound) return;  // already estimated
-  if (tc.candidates.empty()) {
-    out.certificate.accuracy = weakest(out.certificate.accuracy, Accuracy::estimated);
-    add_message(out.certificate,
-                "Q*_j: the optimal actions are not certified, so Q*_j is that of the chosen "
-                "policy, which may not be the lowest-index optimal one");
+  out.evaluation_bound = out.components.component_bound;
+  if (out.total.certificate.accuracy != Accuracy::certified_bound || tc.candidates.empty()) {
+    mark_unproven(out.components, out.certificate,
+                  "Q*_j: the optimal actions are not certified, so Q*_j is that of the chosen "
+                  "policy, which may not be the lowest-index optimal one");
     return;
   }
   const std::vector<double> gains = candidate_component_gains(
       mdp, out.components, out.total.policy, tc.candidates, out.distinct_candidate_states);
   if (!tie_gaps(gains, tc.visits_bound, out.tie_gap)) {
     out.tie_gap.clear();
-    out.certificate.accuracy = weakest(out.certificate.accuracy, Accuracy::estimated);
-    add_message(out.certificate,
-                "Q*_j: candidate optimal actions differ at " +
-                    std::to_string(out.distinct_candidate_states) +
-                    " state(s) and no bound on the expected visits to them is proven");
+    mark_unproven(out.components, out.certificate,
+                  "Q*_j: candidate optimal actions differ at " +
+                      std::to_string(out.distinct_candidate_states) +
+                      " state(s) and no bound on the expected visits to them is proven");
     return;
   }
-  double top = 0;
-  out.component_bound.assign(gains.size(), 0.0);
-  for (std::size_t j = 0; j < gains.size(); ++j) {
-    out.component_bound[j] = detail::round_up(
-        static_cast<long double>(out.components.component_bound[j]) + out.tie_gap[j]);
-    top = std::max(top, out.tie_gap[j]);
-    out.certificate.bound = std::max(out.certificate.bound, out.component_bound[j]);
-  }
-  if (top > 0)
-    add_message(out.certificate,
-                "Q*_j certified for every optimal policy: candidate optimal actions at " +
-                    std::to_string(out.distinct_candidate_states) +
-                    " state(s) have distinct rows; tie gap up to " + fmt_double(top) +
-                    " (expected visits to the tie states <= " + fmt_double(tc.visits_bound) + ")");
+  const double top =
+      out.tie_gap.empty() ? 0.0 : *std::max_element(out.tie_gap.begin(), out.tie_gap.end());
+  add_tie_gaps(out.components, out.certificate, out.tie_gap, out.evaluation_bound,
+               "Q*_j certified for every optimal policy: candidate optimal actions at " +
+                   std::to_string(out.distinct_candidate_states) +
+                   " state(s) have distinct rows; tie gap up to " + format_bound(top) +
+                   " (expected visits to the tie states <= " + format_bound(tc.visits_bound) + ")");
 }
 
 template <class Scalar>
@@ -155,8 +186,8 @@ OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& m
   out.total = solve_optimal(mdp, ones<Scalar>(mdp.num_components()), opt);
   out.certificate = out.total.certificate;
   if (!out.total.certificate.has_values()) return out;
-  out.components =
-      evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy), opt.evaluation);
+  out.components = evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy),
+                                   evaluation_options(opt));
   out.certificate = combine(out.certificate, out.components.certificate);
   if (!out.components.certificate.has_values()) return out;
   const int S = mdp.num_states(), K = mdp.num_components();
@@ -175,12 +206,17 @@ OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& m
         first = false;
       }
     }
-  if constexpr (!ScalarTraits<Scalar>::is_exact) certify_optimal_components(mdp, out);
+  if constexpr (!ScalarTraits<Scalar>::is_exact) {
+    certify_optimal_components(mdp, out);
+    for (Certificate* c : {&out.components.certificate, &out.certificate})
+      require_tolerance(*c, opt.tolerance, kTieAdvice);
+  }
   return out;
 }
 
 /// V_j of the exact pi~ (components.hpp, "Ties of pi~"); every Q~_j is certified.
 void certify_selfish_ties(const DecomposedMdp<double>& mdp, SelfishComponents<double>& out) {
+  out.evaluation_bound = out.policy_values.component_bound;
   const std::vector<double> gains = candidate_component_gains(mdp, out.policy_values, out.policy,
                                                               out.tied, out.distinct_tied_states);
   bool any = false;
@@ -199,27 +235,19 @@ void certify_selfish_ties(const DecomposedMdp<double>& mdp, SelfishComponents<do
   }
   if (!tie_gaps(gains, out.visits_bound, out.tie_gap)) {
     out.tie_gap.clear();
-    out.certificate.accuracy = Accuracy::estimated;
-    add_message(out.certificate,
-                "V_j^{pi~}: pi~ has tied actions with distinct rows at " +
-                    std::to_string(out.distinct_tied_states) +
-                    " state(s), and the policies choosing among them are not proven proper");
+    mark_unproven(out.policy_values, out.certificate,
+                  "V_j^{pi~}: pi~ has tied actions with distinct rows at " +
+                      std::to_string(out.distinct_tied_states) +
+                      " state(s), and the policies choosing among them are not proven proper");
     return;
   }
-  double top = 0;
-  out.policy_bound.assign(gains.size(), 0.0);
-  for (std::size_t j = 0; j < gains.size(); ++j) {
-    out.policy_bound[j] = detail::round_up(
-        static_cast<long double>(out.policy_values.component_bound[j]) + out.tie_gap[j]);
-    top = std::max(top, out.tie_gap[j]);
-    out.certificate.bound = std::max(out.certificate.bound, out.policy_bound[j]);
-  }
-  if (top > 0)
-    add_message(out.certificate,
-                "V_j^{pi~} certified for the exact pi~: tied actions of pi~ at " +
-                    std::to_string(out.distinct_tied_states) +
-                    " state(s) have distinct rows; tie gap up to " + fmt_double(top) +
-                    " (expected visits to them <= " + fmt_double(out.visits_bound) + ")");
+  const double top =
+      out.tie_gap.empty() ? 0.0 : *std::max_element(out.tie_gap.begin(), out.tie_gap.end());
+  add_tie_gaps(out.policy_values, out.certificate, out.tie_gap, out.evaluation_bound,
+               "V_j^{pi~} certified for the exact pi~: tied actions of pi~ at " +
+                   std::to_string(out.distinct_tied_states) +
+                   " state(s) have distinct rows; tie gap up to " + format_bound(top) +
+                   " (expected visits to them <= " + format_bound(out.visits_bound) + ")");
 }
 
 template <class Scalar>
@@ -275,12 +303,19 @@ SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& m
     out.policy[s] = out.tied[s].front();
   }
   out.policy_values =
-      evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.policy), opt.evaluation);
+      evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.policy), evaluation_options(opt));
   out.certificate = combine(out.certificate, out.policy_values.certificate);
   if constexpr (!ScalarTraits<Scalar>::is_exact) {
-    if (out.policy_values.certificate.has_values() &&
-        out.certificate.accuracy == Accuracy::certified_bound)
-      certify_selfish_ties(mdp, out);
+    if (out.policy_values.certificate.has_values()) {
+      if (out.certificate.accuracy == Accuracy::certified_bound)
+        certify_selfish_ties(mdp, out);
+      else
+        mark_unproven(out.policy_values, out.certificate,
+                      "V_j^{pi~}: some Q~_j is not certified, so the evaluated pi~ may not be the "
+                      "exact arbitrated policy");
+      for (Certificate* c : {&out.policy_values.certificate, &out.certificate})
+        require_tolerance(*c, opt.tolerance, kTieAdvice);
+    }
   }
   out.optimal_total = optimal_total ? *optimal_total : solve_optimal(mdp, ones<Scalar>(K), opt);
   if (out.policy_values.certificate.has_values() && out.optimal_total.certificate.has_values()) {

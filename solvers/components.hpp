@@ -24,10 +24,10 @@
 ///   and visits_bound >= N_{pi*} 1_{tie states} (expected visits, or 1/(1 - gamma)),
 ///     |V_j^{pi*} - V_j^{pi_c}| <= visits_bound D_j =: tie_gap[j],   and the same for Q_j
 ///   (Q_j^{pi*}(s,a) - Q_j^{pi_c}(s,a) = gamma P_a (V_j^{pi*} - V_j^{pi_c})). So
-///   component_bound[j] = e_j + tie_gap[j] holds for *every* optimal policy, in particular the
-///   lowest-index convention, which double arithmetic cannot decide. It is large when tied
-///   actions genuinely differ in their components (then distinct_candidate_states > 0 and the
-///   message says so); with no candidates besides pi_c (or only identical rows in an exact
+///   components.component_bound[j] = e_j + tie_gap[j] holds for *every* optimal policy, in
+///   particular the lowest-index convention, which double arithmetic cannot decide. It is large
+///   when tied actions genuinely differ in their components (then distinct_candidate_states > 0 and
+///   the message says so); with no candidates besides pi_c (or only identical rows in an exact
 ///   model) it is the evaluation bound. If the candidates are not proven (total estimated), or
 ///   a needed visits bound is not, the accuracy is `estimated`.
 ///
@@ -45,8 +45,8 @@
 ///   so no optimality argument applies, but the same identity bounds V_j of the exact pi~
 ///   against the evaluated pi~: every policy choosing from `tied` is proven proper, visiting
 ///   the states with several tied actions at most visits_bound times in expectation
-///   (expected_visits_bound; 1/(1 - gamma) for gamma < 1), and policy_bound[j] = e_j +
-///   visits_bound D_j as above. Without that proof (a policy choosing among tied actions may
+///   (expected_visits_bound; 1/(1 - gamma) for gamma < 1), and policy_values.component_bound[j] =
+///   e_j + visits_bound D_j as above. Without that proof (a policy choosing among tied actions may
 ///   be improper), the accuracy is `estimated`.
 #include <limits>
 #include <vector>
@@ -61,10 +61,12 @@ struct OptimalComponents {
   OptimalValues<Scalar> total;             ///< Q*, V*, pi* (chosen), ties
   ComponentValues<Scalar> components;      ///< Q*_j = Q_j^{pi*}, V*_j
   std::vector<Scalar> range_lo, range_hi;  ///< [j*S + s]: min/max of Q*_j(s,a) over tied optimal a
-  /// Double: bound on |components.Q(j,s,a) - Q*_j(s,a)| and |components.V(j,s) - V*_j(s)| for
-  /// every optimal pi* (see above): components.component_bound[j] + tie_gap[j]. Empty if
-  /// not certified (or in rationals, where the values are exact).
-  std::vector<double> component_bound, tie_gap;
+  /// components.component_bound[j] (double) bounds |components.Q(j,s,a) - Q*_j(s,a)| and
+  /// |components.V(j,s) - V*_j(s)| for *every* optimal pi* (see above): the evaluation's own
+  /// bound (kept in evaluation_bound) plus tie_gap[j]; components.certificate says the same.
+  /// If the optimal actions are not pinned down, component_bound is infinite and the accuracy
+  /// `estimated`. Empty in rationals (the values are exact).
+  std::vector<double> evaluation_bound, tie_gap;
   /// Double: states where some candidate optimal action's row differs from pi_c's.
   int distinct_candidate_states = 0;
   Certificate certificate;  ///< combined: weakest accuracy, largest bound
@@ -78,9 +80,10 @@ struct SelfishComponents {
   ComponentValues<Scalar> policy_values;       ///< Q_j^{pi~}, V_j^{pi~}
   OptimalValues<Scalar> optimal_total;         ///< V*, for the loss
   std::vector<Scalar> loss;                    ///< V*(s) - V^{pi~}(s); empty if pi~ is improper
-  /// Double: bound on |policy_values - V_j, Q_j of the exact pi~| (see above):
-  /// policy_values.component_bound[j] + tie_gap[j]; empty if not certified.
-  std::vector<double> policy_bound, tie_gap;
+  /// policy_values.component_bound[j] (double) bounds |policy_values - V_j, Q_j of the exact
+  /// pi~| (see above): the evaluation's own bound (evaluation_bound) plus tie_gap[j]; infinite
+  /// (accuracy `estimated`) if not proven. Empty in rationals.
+  std::vector<double> evaluation_bound, tie_gap;
   double visits_bound = std::numeric_limits<double>::infinity();  ///< for the policies on `tied`
   int distinct_tied_states = 0;  ///< states where a tied action's row differs from pi~'s
   Certificate certificate;       ///< combined

@@ -23,12 +23,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::string fmt_double(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", x);
-  return buf;
-}
-
 /// Records the wall-clock time since the previous mark under a phase name.
 class PhaseClock {
  public:
@@ -198,6 +192,11 @@ bool ssp_assumption_holds(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
   return ssp_potential_exists(mdp, w);
 }
 
+const char* kToleranceAdvice =
+    "--exact (exact rational arithmetic, small models), a larger --tolerance, or more "
+    "iterations; double rounding and the representation error of the model's numbers set a "
+    "floor that no iteration count removes";
+
 const char* kSspNote =
     "gamma = 1: values are those of the best proper policy; improper policies exist and not every "
     "transition "
@@ -256,23 +255,26 @@ std::vector<int> greedy_policy(const DecomposedMdp<double>& mdp, const detail::R
 }
 
 /// Value-iteration sweeps in place on v. Returns sweeps done; stops when the estimated bound
-/// (Porteus for Jacobi, gamma/(1-gamma) max|dV| for Gauss-Seidel; max|dV| for gamma = 1)
-/// is below `target`, or after max_sweeps.
+/// is below `target`, or after max_sweeps. The estimate is the width of the Porteus interval
+/// that the certificate will compute (bellman.hpp), from the sweep's d = TV - V: with stochastic
+/// rows (no mass to terminal states) half of gamma/(1-gamma) span(d); otherwise the
+/// substochastic bounds, which keep a factor 1/(1-gamma) on the largest |d| of each sign (a
+/// span estimate would be 0 on a single state and stop every round after one sweep).
+/// Gauss-Seidel: gamma/(1-gamma) max|dV|; gamma = 1: max|dV| (only a warm start).
 long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::RewardColumns& rc,
                             std::vector<double>& v, ValueIterationScheme scheme, double target,
-                            long max_sweeps) {
+                            long max_sweeps, bool stochastic) {
   const int S = mdp.num_states();
   const double gamma = mdp.gamma();
   const double g = detail::gamma_upper(gamma, mdp.representation_error());
   std::vector<double> next(S, 0.0);
   const bool gs = scheme == ValueIterationScheme::gauss_seidel;
-  // Without terminal states every row is stochastic, and MacQueen's extrapolation applies:
-  // V* lies in [TV + gamma/(1-gamma) min(TV - V), TV + gamma/(1-gamma) max(TV - V)], so the
-  // iteration continues from the midpoint. This only moves the iterate (by a constant): the
-  // certificate is computed a posteriori from the final V, whatever the iteration did. Without
-  // it the certified interval of a residual of one sign shrinks only like gamma^k.
-  bool stochastic = gamma < 1 && !gs;
-  for (int s = 0; s < S && stochastic; ++s) stochastic = !mdp.is_terminal(s);
+  // With stochastic rows MacQueen's extrapolation applies: V* lies in [TV + gamma/(1-gamma)
+  // min(TV - V), TV + gamma/(1-gamma) max(TV - V)], so the iteration continues from the
+  // midpoint. This only moves the iterate (by a constant): the certificate is computed a
+  // posteriori from the final V, whatever the iteration did. Without it the certified interval
+  // of a residual of one sign shrinks only like gamma^k.
+  const bool extrapolate = stochastic && gamma < 1 && !gs;
   long sweeps = 0;
   double dmin = 0, dmax = 0;
   while (sweeps < max_sweeps) {
@@ -284,19 +286,80 @@ long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::Rewa
     if (!gs) v.swap(next);
     ++sweeps;
     double estimate;
-    if (gamma >= 1)
+    if (gamma >= 1) {
       estimate = dabs;
-    else if (gs)
+    } else if (gs) {
       estimate = g / (1 - g) * dabs;
-    else
+    } else if (extrapolate) {
       estimate = g / (1 - g) * (dmax - dmin) / 2;
+    } else {
+      // the interval of V* around the new iterate TV: [TV + lo, TV + hi]
+      const double hi = dmax >= 0 ? g / (1 - g) * dmax : 0.0;
+      const double lo = dmin <= 0 ? g / (1 - g) * dmin : 0.0;
+      estimate = (hi - lo) / 2;
+    }
     if (estimate <= target || dabs == 0) break;
   }
-  if (stochastic && sweeps > 0 && std::isfinite(dmin) && std::isfinite(dmax)) {
+  if (extrapolate && sweeps > 0 && std::isfinite(dmin) && std::isfinite(dmax)) {
     const double shift = gamma / (1 - gamma) * (dmin + dmax) / 2;
-    for (double& x : v) x += shift;
+    for (int s = 0; s < S; ++s)
+      if (!mdp.is_terminal(s)) v[s] += shift;
   }
   return sweeps;
+}
+
+/// The bound of a reported Q = R + gamma P V (stored as the double qv) from the error eq of its
+/// evaluation for the given V and a bound bound_v on |V - V_exact|.
+double q_bound(double eq, double gamma, double bound_v, double qv) {
+  return detail::round_up(eq + static_cast<long double>(gamma) * (1 + 1e-11L) * bound_v +
+                          detail::kUnitDouble * std::abs(qv));
+}
+
+/// gamma < 1: the a-posteriori certificate of V* from an iterate v (bellman.hpp): v is moved to
+/// the middle of its Porteus interval, and the bounds of V and of every Q = R + gamma P V
+/// follow. Used both to decide when value iteration may stop and for the final result, so that
+/// the stopping test is the reported bound itself.
+struct OptimalVCertificate {
+  std::vector<double> v;       ///< the iterate, shifted to the middle of its interval
+  std::vector<long double> q;  ///< Q from the shifted v
+  std::vector<double> eq;      ///< their evaluation error (for this v)
+  double bound_v = kInf;       ///< |v - V*| <= bound_v
+  double bound = kInf;         ///< max(bound_v, every Q bound)
+  double residual = 0;
+  int worst_state = -1;
+};
+
+OptimalVCertificate certify_optimal_v(const DecomposedMdp<double>& mdp,
+                                      const detail::RewardColumns& rc, std::vector<double> v,
+                                      bool stochastic) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  const double gamma = mdp.gamma();
+  OptimalVCertificate c;
+  detail::q_from_v(mdp, rc, 0, v, c.q, c.eq);
+  const detail::ResidualInterval d = detail::optimal_residual(mdp, c.q, c.eq, v);
+  const detail::Shift sh = detail::porteus_shift(d, gamma, mdp.representation_error(), stochastic);
+  const long double center = (sh.hi + sh.lo) / 2;
+  double vmax = 0;
+  for (int s = 0; s < S; ++s) {
+    if (!mdp.is_terminal(s)) v[s] = static_cast<double>(v[s] + center);
+    vmax = std::max(vmax, std::abs(v[s]));
+  }
+  c.bound_v = detail::round_up((sh.hi - sh.lo) / 2 + 2 * detail::kUnitDouble * vmax);
+  c.residual = d.max_abs;
+  c.worst_state = d.worst_state;
+  detail::q_from_v(mdp, rc, 0, v, c.q, c.eq);
+  c.bound = c.bound_v;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+      const double qv = static_cast<double>(c.q[p]);
+      c.bound = std::max(c.bound, q_bound(c.eq[p], gamma, c.bound_v, qv));
+    }
+  }
+  c.v = std::move(v);
+  return c;
 }
 
 /// Per-pair Q intervals -> ties and chosen policy (lowest index).
@@ -443,7 +506,7 @@ bool certify_ssp_ties(const DecomposedMdp<double>& mdp, const std::vector<double
       why =
           "no bound on the expected visits to the tie states of the policies choosing among "
           "the actions within " +
-          fmt_double(delta0) + " of the best (" + std::to_string(z.sweeps) +
+          format_bound(delta0) + " of the best (" + std::to_string(z.sweeps) +
           " sweeps; some such policy may be improper)";
       return false;
     }
@@ -525,23 +588,36 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   }
 
   long sweeps = 0;
-  bool run_pi = true;
+  bool run_pi = true, vi_stalled = false;
+  const bool stochastic = gamma < 1 && detail::stochastic_rows(mdp, nullptr);
   if (opt.method == OptimalMethod::value_iteration) {
     method = opt.scheme == ValueIterationScheme::jacobi ? "value iteration (Jacobi)"
                                                         : "value iteration (Gauss-Seidel)";
-    // sweep, then certify; repeat with a tighter target if the certificate is not yet good enough
-    double target = opt.tolerance / 4;
+    // Sweep, then certify; repeat with a tighter target while the certificate (the reported
+    // bound itself) is not good enough. The target follows the ratio of certified bound to
+    // estimate; the loop ends when the bound stops improving (it has reached the floor set by
+    // double rounding and the model's representation error) or at max_iterations.
+    double target = opt.tolerance / 4, best = kInf;
+    int stalls = 0;
     std::vector<long double> q;
     std::vector<double> eq;
     while (sweeps < opt.max_iterations) {
-      sweeps += value_iteration_sweeps(mdp, rc, v, opt.scheme, target, opt.max_iterations - sweeps);
+      sweeps += value_iteration_sweeps(mdp, rc, v, opt.scheme, target, opt.max_iterations - sweeps,
+                                       stochastic);
       if (gamma >= 1) break;
-      detail::q_from_v(mdp, rc, 0, v, q, eq);
-      detail::ResidualInterval d = detail::optimal_residual(mdp, q, eq, v);
-      detail::Shift sh = detail::porteus_shift(d, gamma, rep);
-      if (static_cast<double>((sh.hi - sh.lo) / 2) <= opt.tolerance) break;
-      target /= 8;
-      if (target < 1e-300) break;
+      const double b = certify_optimal_v(mdp, rc, v, stochastic).bound;
+      if (b <= opt.tolerance) break;
+      stalls = b < best / 2 ? 0 : stalls + 1;
+      best = std::min(best, b);
+      if (stalls >= 4) {
+        vi_stalled = true;
+        break;
+      }
+      target *= std::clamp(opt.tolerance / b / 2, 1.0 / 64, 0.5);
+      if (target < 1e-300) {
+        vi_stalled = true;
+        break;
+      }
     }
     if (gamma < 1) {
       run_pi = false;
@@ -644,21 +720,16 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   // Certify V* (gamma < 1: Porteus bounds on T* V - V), then Q* = R + gamma P V*.
   std::vector<long double> q;
   std::vector<double> eq;
-  detail::q_from_v(mdp, rc, 0, v, q, eq);
   if (gamma < 1) {
-    detail::ResidualInterval d = detail::optimal_residual(mdp, q, eq, v);
-    detail::Shift sh = detail::porteus_shift(d, gamma, rep);
-    const long double center = (sh.hi + sh.lo) / 2;
-    double vmax = 0;
-    for (int s = 0; s < S; ++s) {
-      if (!mdp.is_terminal(s)) v[s] = static_cast<double>(v[s] + center);
-      vmax = std::max(vmax, std::abs(v[s]));
-    }
-    bound_v = detail::round_up((sh.hi - sh.lo) / 2 + 2 * detail::kUnitDouble * vmax);
-    cert.residual = d.max_abs;
-    cert.worst_state = d.worst_state;
-    detail::q_from_v(mdp, rc, 0, v, q, eq);
+    OptimalVCertificate c = certify_optimal_v(mdp, rc, std::move(v), stochastic);
+    v = std::move(c.v);
+    q = std::move(c.q);
+    eq = std::move(c.eq);
+    bound_v = c.bound_v;
+    cert.residual = c.residual;
+    cert.worst_state = c.worst_state;
   } else {
+    detail::q_from_v(mdp, rc, 0, v, q, eq);
     cert.residual = ev.certificate.residual;
     cert.worst_state = ev.certificate.worst_state;
   }
@@ -673,9 +744,20 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
       const auto p = mdp.pair(s, a);
       if (mdp.row_begin(p) == mdp.row_end(p)) continue;
       out.q[p] = static_cast<double>(q[p]);
-      eqs[p] = detail::round_up(eq[p] + static_cast<long double>(gamma) * (1 + 1e-11L) * bound_v +
-                                detail::kUnitDouble * std::abs(out.q[p]));
+      eqs[p] = q_bound(eq[p], gamma, bound_v, out.q[p]);
       bound = std::max(bound, eqs[p]);
+    }
+  }
+  if (!run_pi && bound > opt.tolerance) {
+    if (vi_stalled) {
+      cert.message = "value iteration: the certified bound stopped improving at " +
+                     format_bound(bound) + " after " + std::to_string(sweeps) +
+                     " sweeps (the floor set by double rounding and the representation error of "
+                     "the model's numbers)";
+    } else if (sweeps >= opt.max_iterations) {
+      cert.status = SolveStatus::max_iterations;
+      cert.message = "value iteration: sweep limit " + std::to_string(opt.max_iterations) +
+                     " reached at certified bound " + format_bound(bound);
     }
   }
   choose_with_ties(mdp, out, [&](int s, int a, int best) {
@@ -709,13 +791,13 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     }
     const TieCertificate& tc = out.tie_certificate;
     if (optimal) {
-      cert.accuracy = Accuracy::certified_bound;
       cert.bound = detail::round_up(static_cast<long double>(bound) + tc.value_gap);
+      cert.accuracy = std::isfinite(cert.bound) ? Accuracy::certified_bound : Accuracy::estimated;
       if (!out.policy_certified_optimal)
         note("gamma = 1, " + tie_counts +
-             "; V* certified by the tie rule: 0 <= V* - V^pi <= " + fmt_double(tc.value_gap) +
-             " (gain <= " + fmt_double(tc.max_gain) + " at " + std::to_string(tc.tie_states) +
-             " tie state(s), expected visits to them <= " + fmt_double(tc.visits_bound) + ")");
+             "; V* certified by the tie rule: 0 <= V* - V^pi <= " + format_bound(tc.value_gap) +
+             " (gain <= " + format_bound(tc.max_gain) + " at " + std::to_string(tc.tie_states) +
+             " tie state(s), expected visits to them <= " + format_bound(tc.visits_bound) + ")");
     } else {
       cert.accuracy = Accuracy::estimated;
       out.tie_certificate.candidates.clear();
@@ -733,6 +815,9 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   if (!ev.certificate.message.empty() && run_pi)
     cert.message += (cert.message.empty() ? "" : "; ") +
                     ("evaluation: " + ev.certificate.method + "; " + ev.certificate.message);
+  if (gamma >= 1 && !out.ssp_certified && cert.status == SolveStatus::converged)
+    cert.status = SolveStatus::not_proven;
+  require_tolerance(cert, opt.tolerance, kToleranceAdvice);
   clock.mark("final certificate");
   return out;
 }
@@ -808,7 +893,14 @@ OptimalValues<Rational> solve_optimal_impl(const DecomposedMdp<Rational>& mdp,
   cert.bound = 0;
   cert.residual = 0;
   cert.accuracy = cert.status == SolveStatus::converged ? Accuracy::exact : Accuracy::none;
-  if (mdp.gamma() == 1 && !out.ssp_certified) cert.message = kSspNote;
+  if (mdp.gamma() == 1 && !out.ssp_certified) {
+    // exact, but only for "the best proper policy": not the answer to "the optimum"
+    cert.message = kSspNote;
+    if (cert.status == SolveStatus::converged) {
+      cert.status = SolveStatus::not_proven;
+      cert.accuracy = Accuracy::estimated;
+    }
+  }
   return out;
 }
 

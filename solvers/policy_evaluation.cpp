@@ -302,6 +302,9 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   std::vector<double> eq;
   // Certifies the current X; fills per-column certificates and possibly shifts X (Porteus).
   std::vector<ColumnCertificate> cc(C);
+  // Rows of the policy that never reach a terminal state: the tighter MacQueen bounds apply.
+  const bool stochastic_chain = gamma < 1 && stochastic_rows(mdp, &policy);
+  double tau_seen = kInf;  // the last bound on ||A^{-1}|| (for the message)
   auto certify = [&](bool apply_shift) -> double {
     // tau: bound on ||A^{-1}||_inf from the all-ones column.
     std::vector<double> t = full_vector(C);
@@ -311,6 +314,7 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
     for (double x : t) tmax = std::max(tmax, std::abs(x));
     double tau = dt.max_abs < 1 ? round_up(tmax / (1.0L - dt.max_abs)) : kInf;
     if (gamma < 1) tau = std::min(tau, round_up(1.0L / (1.0L - gamma_upper(gamma, rep))));
+    tau_seen = tau;
     double worst = 0;
     for (int c = 0; c < C; ++c) {
       std::vector<double> v = full_vector(c);
@@ -320,7 +324,7 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
       double bound = bound_tau;
       long double center = 0;
       if (gamma < 1) {
-        Shift sh = porteus_shift(d, gamma, rep);
+        Shift sh = porteus_shift(d, gamma, rep, stochastic_chain);
         const double half = round_up((sh.hi - sh.lo) / 2);
         if (half < bound) {
           bound = half;
@@ -484,6 +488,14 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   cert.bound = bound;
   cert.residual = residual;
   cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
+  require_tolerance(
+      cert, opt.tolerance,
+      "--exact (exact rational arithmetic, small models) or a larger --tolerance: the bound is "
+      "the residual's rounding and representation error amplified by the expected (discounted) "
+      "time to termination, here " +
+          (std::isfinite(tau_seen) ? "at most " + format_bound(tau_seen)
+                                   : std::string("not bounded in double")) +
+          " steps");
   return out;
 }
 

@@ -1,6 +1,7 @@
 // qdecomp validate / solve.
 #include <fmt/format.h>
 
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -101,8 +102,8 @@ class Report {
                       {"components", comps},
                       {"gamma", jvalue(mdp_.gamma())},
                       {"arithmetic", ScalarTraits<Scalar>::is_exact ? "exact" : "double"}};
-    csv_ << csv_line(
-        {"section", "quantity", "component", "state", "action", "value", "decimal", "bound"});
+    csv_ << csv_line({"section", "quantity", "component", "state", "action", "value", "decimal",
+                      "bound", "accuracy", "flags"});
   }
 
   void note(const std::string& n) {
@@ -139,7 +140,12 @@ class Report {
         nlohmann::json jr{{"state", mdp_.state_label(s)},
                           {"action", mdp_.action_label(a)},
                           {"Q", jvalue(r.total.Q(s, a))}};
-        add_csv("optimal", "Q*", "total", s, a, r.total.Q(s, a), r.total.certificate.bound);
+        const auto& tied = r.total.tied[s];
+        const bool is_tied =
+            tied.size() > 1 && std::find(tied.begin(), tied.end(), a) != tied.end();
+        const std::string flags = flag_list(r.total.policy[s] == a ? "pi*" : "", is_tied);
+        add_csv("optimal", "Q*", "total", s, a, r.total.Q(s, a), r.total.certificate.bound,
+                r.total.certificate, flags);
         const bool have = r.components.certificate.has_values();
         nlohmann::json jc;
         for (int c = 0; c < K; ++c) {
@@ -147,7 +153,7 @@ class Report {
             row.push_back(show(r.components.Q(c, s, a)));
             jc[mdp_.component_names()[c]] = jvalue(r.components.Q(c, s, a));
             add_csv("optimal", "Q*_j", mdp_.component_names()[c], s, a, r.components.Q(c, s, a),
-                    r.components.component_bound[c]);
+                    component_bound(r.components, c), r.components.certificate, flags);
           } else {
             row.push_back("-");
           }
@@ -155,9 +161,6 @@ class Report {
         jr["Q_j"] = jc;
         std::string mark;
         if (r.total.policy[s] == a) mark = "pi*";
-        const auto& tied = r.total.tied[s];
-        const bool is_tied =
-            tied.size() > 1 && std::find(tied.begin(), tied.end(), a) != tied.end();
         if (is_tied) mark += mark.empty() ? "tie" : " (tie)";
         jr["pi_star"] = r.total.policy[s] == a;
         jr["tied"] = is_tied;
@@ -186,7 +189,8 @@ class Report {
     for (int s : states_)
       if (!mdp_.is_terminal(s))
         csv_ << csv_line({"optimal", "pi*", "", mdp_.state_label(s),
-                          mdp_.action_label(r.total.policy[s]), "", "", ""});
+                          mdp_.action_label(r.total.policy[s]), "", "", "", "",
+                          r.total.tied[s].size() > 1 ? "tie" : ""});
   }
 
   void selfish(const SelfishComponents<Scalar>& r) {
@@ -205,7 +209,12 @@ class Report {
     }
     // bound of a sum: the sum of the component bounds (plus the rounding of the K-1 additions)
     double sum_bound = 0;
-    for (const auto& c : r.selfish) sum_bound += c.certificate.bound;
+    Certificate sum_cert;
+    sum_cert.accuracy = Accuracy::exact;
+    for (const auto& c : r.selfish) {
+      sum_bound += c.certificate.bound;
+      sum_cert.accuracy = weakest(sum_cert.accuracy, c.certificate.accuracy);
+    }
     sum_bound *= 1 + 1e-15 * K;
     Table t;
     t.header = {"state", "action"};
@@ -221,25 +230,31 @@ class Report {
         nlohmann::json jr{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
         nlohmann::json jc;
         std::string mark;
+        const bool is_tied = r.tied[s].size() > 1 &&
+                             std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end();
         for (int c = 0; c < K; ++c) {
           row.push_back(show(r.selfish[c].Q(s, a)));
           jc[mdp_.component_names()[c]] = jvalue(r.selfish[c].Q(s, a));
+          const auto& tied_c = r.selfish[c].tied[s];
           add_csv("selfish", "Q~_j", mdp_.component_names()[c], s, a, r.selfish[c].Q(s, a),
-                  r.selfish[c].certificate.bound);
+                  r.selfish[c].certificate.bound, r.selfish[c].certificate,
+                  flag_list(r.selfish[c].policy[s] == a ? "best" : "",
+                            tied_c.size() > 1 &&
+                                std::find(tied_c.begin(), tied_c.end(), a) != tied_c.end()));
           if (r.selfish[c].policy[s] == a)
             mark += (mark.empty() ? "" : ", ") + ("best for " + mdp_.component_names()[c]);
         }
         const Scalar sum = r.selfish_sum(s, a);
         row.push_back(show(sum));
-        add_csv("selfish", "sum_j Q~_j", "total", s, a, sum, sum_bound);
+        add_csv("selfish", "sum_j Q~_j", "total", s, a, sum, sum_bound, sum_cert,
+                flag_list(r.policy[s] == a ? "pi~" : "", is_tied));
         if (r.policy[s] == a) mark = "pi~" + (mark.empty() ? "" : ", " + mark);
-        if (r.tied[s].size() > 1 &&
-            std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end())
-          mark += mark.empty() ? "tie" : " (tie)";
+        if (is_tied) mark += mark.empty() ? "tie" : " (tie)";
         row.push_back(mark);
         jr["Q_j"] = jc;
         jr["sum"] = jvalue(sum);
         jr["pi_tilde"] = r.policy[s] == a;
+        jr["tied"] = is_tied;
         t.rows.push_back(row);
         rows.push_back(jr);
       }
@@ -267,7 +282,7 @@ class Report {
           row.push_back(show(r.policy_values.V(c, s)));
           jr["V_j"][mdp_.component_names()[c]] = jvalue(r.policy_values.V(c, s));
           add_csv("selfish", "V^pi~_j", mdp_.component_names()[c], s, -1, r.policy_values.V(c, s),
-                  r.policy_values.component_bound[c]);
+                  component_bound(r.policy_values, c), r.policy_values.certificate, "");
         }
         row.push_back(show(r.policy_values.total_v(s)));
         if (!r.loss.empty()) {
@@ -276,8 +291,12 @@ class Report {
           jr["V_star"] = jvalue(r.optimal_total.v[s]);
           jr["loss"] = jvalue(r.loss[s]);
           double loss_bound = r.optimal_total.certificate.bound;
-          for (double b : r.policy_values.component_bound) loss_bound += b;
-          add_csv("selfish", "loss", "total", s, -1, r.loss[s], loss_bound * (1 + 1e-15 * (K + 1)));
+          for (int c = 0; c < K; ++c) loss_bound += component_bound(r.policy_values, c);
+          Certificate loss_cert;
+          loss_cert.accuracy =
+              weakest(r.optimal_total.certificate.accuracy, r.policy_values.certificate.accuracy);
+          add_csv("selfish", "loss", "total", s, -1, r.loss[s], loss_bound * (1 + 1e-15 * (K + 1)),
+                  loss_cert, "");
         }
         v.rows.push_back(row);
         vr.push_back(jr);
@@ -289,7 +308,7 @@ class Report {
     for (int s : states_)
       if (!mdp_.is_terminal(s))
         csv_ << csv_line({"selfish", "pi~", "", mdp_.state_label(s), mdp_.action_label(r.policy[s]),
-                          "", "", ""});
+                          "", "", "", "", r.tied[s].size() > 1 ? "tie" : ""});
   }
 
   void evaluation(const ComponentValues<Scalar>& r, const std::string& policy_path) {
@@ -315,7 +334,7 @@ class Report {
             row.push_back(show(r.Q(c, s, a)));
             jr["Q_j"][mdp_.component_names()[c]] = jvalue(r.Q(c, s, a));
             add_csv("evaluate", "Q^pi_j", mdp_.component_names()[c], s, a, r.Q(c, s, a),
-                    r.component_bound[c]);
+                    component_bound(r, c), r.certificate, "");
           }
           row.push_back(show(r.total_q(s, a)));
           jr["Q"] = jvalue(r.total_q(s, a));
@@ -333,7 +352,7 @@ class Report {
         for (int c = 0; c < K; ++c) {
           row.push_back(show(r.V(c, s)));
           add_csv("evaluate", "V^pi_j", mdp_.component_names()[c], s, -1, r.V(c, s),
-                  r.component_bound[c]);
+                  component_bound(r, c), r.certificate, "");
         }
         row.push_back(show(r.total_v(s)));
         v.rows.push_back(row);
@@ -376,11 +395,32 @@ class Report {
       if (!mdp_.is_terminal(s)) p[mdp_.state_label(s)] = mdp_.action_label(policy[s]);
     return p;
   }
+  /// Per-component bound (rationals: the vector holds zeros; missing entries are unproven).
+  static double component_bound(const ComponentValues<Scalar>& r, int c) {
+    return static_cast<std::size_t>(c) < r.component_bound.size()
+               ? r.component_bound[c]
+               : std::numeric_limits<double>::infinity();
+  }
+  static std::string flag_list(const std::string& first, bool tied) {
+    if (!tied) return first;
+    return first.empty() ? "tie" : first + " tie";
+  }
+  /// One value row. The bound column is a bound only where the accuracy is exact (0) or
+  /// certified; an estimated value gets "inf" (its estimate is in the certificate's message),
+  /// so that no printed bound claims what was not proven.
   void add_csv(const std::string& section, const std::string& quantity,
-               const std::string& component, int s, int a, const Scalar& value, double bound) {
+               const std::string& component, int s, int a, const Scalar& value, double bound,
+               const Certificate& cert, const std::string& flags) {
+    std::string b;
+    if (cert.accuracy == Accuracy::exact)
+      b = "0";
+    else if (cert.accuracy == Accuracy::certified_bound)
+      b = show_bound(bound);
+    else
+      b = "inf";
     csv_ << csv_line({section, quantity, component, mdp_.state_label(s),
-                      a >= 0 ? mdp_.action_label(a) : "", show(value), show(approx(value)),
-                      ScalarTraits<Scalar>::is_exact ? "0" : show_bound(bound)});
+                      a >= 0 ? mdp_.action_label(a) : "", show(value), show(approx(value)), b,
+                      to_string(cert.accuracy), flags});
   }
 
   const DecomposedMdp<Scalar>& mdp_;
@@ -404,7 +444,9 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
   rep.note(note);
   bool all_ok = true;
   auto ok = [&](const Certificate& c) {
-    all_ok = all_ok && c.status == SolveStatus::converged && c.accuracy != Accuracy::none;
+    // exit 0 only when every reported value meets its requested accuracy (docs/solvers.md)
+    all_ok =
+        all_ok && c.meets_request() && (c.accuracy == Accuracy::exact || c.bound <= opt.tolerance);
   };
   std::optional<OptimalValues<Scalar>> total;
   if (o.what == "optimal" || o.what == "all") {

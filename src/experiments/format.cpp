@@ -25,11 +25,7 @@ std::string csv_row(const std::vector<std::string>& fields) {
 }
 
 std::string format_bound(double bound) {
-  if (std::isinf(bound)) return "inf";
-  if (std::isnan(bound)) return "nan";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", bound);
-  return buf;
+  return qdecomp::format_bound(bound);
 }
 
 std::string certificate_line(const Certificate& c) {

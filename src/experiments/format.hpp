@@ -14,7 +14,8 @@ namespace qdecomp::experiments {
 /// One CSV line (RFC 4180 quoting), ending in "\n".
 std::string csv_row(const std::vector<std::string>& fields);
 
-/// A bound as "%.3g" ("0", "2.22e-16", "inf").
+/// A bound with three significant digits rounded up ("0", "2.23e-16", "inf"):
+/// qdecomp::format_bound (solvers/certificate.hpp).
 std::string format_bound(double bound);
 
 /// "converged, certified-bound, bound 2.2e-16, residual ..., 3 iterations, method M" (the

@@ -342,8 +342,8 @@ TEST_CASE("racetrack: decomposition identity and optimism on the small track",
   const auto tilde = selfish_components(model, {}, &star.total);
   REQUIRE(star.certificate.accuracy == Accuracy::certified_bound);
   for (const auto& c : tilde.selfish) REQUIRE(c.certificate.accuracy == Accuracy::certified_bound);
-  const double eq =
-      star.total.certificate.bound + star.component_bound.at(0) + star.component_bound.at(1);
+  const double eq = star.total.certificate.bound + star.components.component_bound.at(0) +
+                    star.components.component_bound.at(1);
   double es = star.total.certificate.bound;
   for (const auto& c : tilde.selfish) es += c.certificate.bound;
   int checked = 0;

@@ -117,7 +117,7 @@ int check_components_against_exact(const DecomposedMdp<Rational>& mdp,
         REQUIRE(within(d.total.Q(s, a), exact.Q(s, a), d.total.certificate.bound));
   }
   if (d.certificate.accuracy != Accuracy::certified_bound) return 0;
-  REQUIRE(d.component_bound.size() == static_cast<std::size_t>(K));
+  REQUIRE(d.components.component_bound.size() == static_cast<std::size_t>(K));
   int checked = 0;
   for_each_optimal_policy(exact, [&](const std::vector<int>& pol) {
     const auto ev = evaluate_policy(mdp, Policy<Rational>::deterministic(mdp, pol));
@@ -125,10 +125,11 @@ int check_components_against_exact(const DecomposedMdp<Rational>& mdp,
     ++checked;
     for (int j = 0; j < K; ++j)
       for (int s = 0; s < S; ++s) {
-        REQUIRE(within(d.components.V(j, s), ev.V(j, s), d.component_bound[j]));
+        REQUIRE(within(d.components.V(j, s), ev.V(j, s), d.components.component_bound[j]));
         for (int a = 0; a < A; ++a)
           if (mdp.is_available(s, a))
-            REQUIRE(within(d.components.Q(j, s, a), ev.Q(j, s, a), d.component_bound[j]));
+            REQUIRE(
+                within(d.components.Q(j, s, a), ev.Q(j, s, a), d.components.component_bound[j]));
       }
   });
   return checked;
@@ -237,8 +238,9 @@ TEST_CASE("ties: an exact tie with distinct components, bound covers both choice
     CHECK(check_components_against_exact(mdp, d, exact.total) == 2);
     for (int j = 0; j < 2; ++j) {
       CHECK(d.tie_gap[j] >= 1);
-      CHECK(d.component_bound[j] >= 1);
-      CHECK(d.component_bound[j] <= 1.01 * (gamma == 1 ? 1 : 10));  // visits <= 1, or 1/(1-gamma)
+      CHECK(d.components.component_bound[j] >= 1);
+      CHECK(d.components.component_bound[j] <=
+            1.01 * (gamma == 1 ? 1 : 10));  // visits <= 1, or 1/(1-gamma)
     }
     if (gamma == 1) CHECK(d.total.tie_certificate.visits_bound <= 1.01);  // s0 is visited once
   }
@@ -256,7 +258,7 @@ TEST_CASE("ties: selfish pi~ with tied sums, V_j of either choice within the bou
     const auto d = selfish_components(md);
     INFO("gamma = " << gamma.get_str() << ": " << d.certificate.message);
     REQUIRE(d.certificate.accuracy == Accuracy::certified_bound);
-    REQUIRE(d.policy_bound.size() == 2);
+    REQUIRE(d.policy_values.component_bound.size() == 2);
     for (int s = 0; s < mdp.num_states(); ++s)
       for (int a : exact.tied[s])
         CHECK(std::find(d.tied[s].begin(), d.tied[s].end(), a) != d.tied[s].end());
@@ -271,7 +273,7 @@ TEST_CASE("ties: selfish pi~ with tied sums, V_j of either choice within the bou
       ++checked;
       for (int j = 0; j < 2; ++j)
         for (int s = 0; s < mdp.num_states(); ++s)
-          REQUIRE(within(d.policy_values.V(j, s), ev.V(j, s), d.policy_bound[j]));
+          REQUIRE(within(d.policy_values.V(j, s), ev.V(j, s), d.policy_values.component_bound[j]));
     });
     CHECK(checked >= 1);
   }
@@ -322,10 +324,11 @@ TEST_CASE("ties: random gamma = 1 models, every certified bound holds against th
     const auto ds = selfish_components(md, {}, &d.total);
     if (xs.certificate.accuracy == Accuracy::exact &&
         ds.certificate.accuracy == Accuracy::certified_bound) {
-      REQUIRE(ds.policy_bound.size() == 2);
+      REQUIRE(ds.policy_values.component_bound.size() == 2);
       for (int j = 0; j < 2; ++j)
         for (int s = 0; s < mdp.num_states(); ++s)
-          REQUIRE(within(ds.policy_values.V(j, s), xs.policy_values.V(j, s), ds.policy_bound[j]));
+          REQUIRE(within(ds.policy_values.V(j, s), xs.policy_values.V(j, s),
+                         ds.policy_values.component_bound[j]));
     }
   }
   INFO(cases << " SSP cases, " << estimated << " estimated, " << certified_with_ties
