@@ -1,8 +1,11 @@
 #include "solvers/certificate.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+
+#include "mdp/rational.hpp"
 
 namespace qdecomp {
 
@@ -48,7 +51,10 @@ std::string format_bound(double x) {
   // a negative x is rounded toward +infinity as well, which is the safe side for an upper bound).
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2e", x);
-  if (std::strtod(buf, nullptr) < x) {
+  // The printed decimal is >= x if its nearest double is > x (rounding is monotone and x is a
+  // double); if that double equals x, compare exactly (1 prints as "1", not "1.01").
+  const double near = std::strtod(buf, nullptr);
+  if (near < x || (near == x && *parse_rational(buf) < from_double_exact(x))) {
     // increment the last printed digit: parse "D.DDe[+-]EE"
     const int sign = buf[0] == '-' ? -1 : 1;
     const char* m = buf + (sign < 0 ? 1 : 0);
@@ -72,15 +78,23 @@ std::string format_bound(double x) {
   return out;
 }
 
+namespace {
+std::string shortest(double x) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+}  // namespace
+
 void require_tolerance(Certificate& c, double tolerance, const std::string& advice) {
   if (!c.has_values() || c.accuracy == Accuracy::exact) return;
   if (c.accuracy == Accuracy::certified_bound && c.bound <= tolerance) return;
   const std::string reached =
       c.accuracy == Accuracy::certified_bound
           ? "certified bound " + format_bound(c.bound) +
-                " does not reach the requested tolerance " + format_bound(tolerance)
+                " does not reach the requested tolerance " + shortest(tolerance)
           : "no bound proven (accuracy estimated) for the requested tolerance " +
-                format_bound(tolerance);
+                shortest(tolerance);
   if (c.status == SolveStatus::converged) c.status = SolveStatus::not_converged;
   if (c.message.find(reached) == std::string::npos)
     c.message = reached + (advice.empty() ? "" : "; to reach it: " + advice) +

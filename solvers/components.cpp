@@ -101,10 +101,10 @@ bool tie_gaps(const std::vector<double>& gains, double visits, std::vector<doubl
 }
 
 /// The evaluations of optimal_components and selfish_components aim at the requested
-/// tolerance (or the evaluation's own, if smaller).
+/// tolerance, OptimalOptions::tolerance.
 EvaluationOptions evaluation_options(const OptimalOptions& opt) {
   EvaluationOptions e = opt.evaluation;
-  e.tolerance = std::min(e.tolerance, opt.tolerance);
+  e.tolerance = opt.tolerance;
   return e;
 }
 

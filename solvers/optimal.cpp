@@ -544,7 +544,7 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   const detail::RewardColumns rc = detail::make_reward_columns(mdp, weights);
   clock.mark("reward columns");
   EvaluationOptions eval = opt.evaluation;
-  eval.tolerance = std::min(eval.tolerance, opt.tolerance);
+  eval.tolerance = opt.tolerance;  // the request for every value (optimal.hpp)
 
   std::vector<int> pol;
   std::vector<double> v(S, 0.0);
@@ -939,7 +939,13 @@ bool solve_negative_model(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
   const std::vector<int> zero_set = zero_reward_closed_states(mdp, w);
   clock.mark("negative model: zero-reward closed set (" + std::to_string(zero_set.size()) +
              " states)");
-  if (zero_set.empty()) return false;
+  if (zero_set.empty()) {
+    // No zero-reward closed set: every closed class of an improper policy contains a negative
+    // reward (or it would be one), so every improper policy earns -infinity: the SSP
+    // assumption holds on the model itself.
+    out = solve_optimal_impl(mdp, w, opt, true);
+    return true;
+  }
   const DecomposedMdp<Scalar> reduced = with_terminal_states(mdp, zero_set);
   clock.mark("negative model: reduced model");
   OptimalValues<Scalar> r = solve_optimal_impl(reduced, w, opt, true);

@@ -82,7 +82,9 @@ struct OptimalOptions {
   /// Value iteration: Jacobi allows the tight Porteus bounds; Gauss-Seidel uses the
   /// classical gamma/(1-gamma) ||V_k - V_{k-1}|| rule to decide when to certify.
   ValueIterationScheme scheme = ValueIterationScheme::jacobi;
-  /// Target certified bound (absolute) for value iteration and iterative evaluations.
+  /// The requested accuracy: target certified bound (absolute) of every value reported, for
+  /// value iteration and for every evaluation made on the way (evaluation.tolerance is not
+  /// used here). A result whose bound exceeds it has status not_converged (certificate.hpp).
   double tolerance = 1e-9;
   /// Policy-iteration steps, or value-iteration sweeps.
   long max_iterations = 100000;

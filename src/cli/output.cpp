@@ -50,8 +50,11 @@ nlohmann::json to_json(const Certificate& c) {
 
 std::string describe(const Certificate& c) {
   std::string d = std::string(to_string(c.status)) + ", " + to_string(c.accuracy);
-  if (c.accuracy == Accuracy::certified_bound || c.accuracy == Accuracy::estimated)
+  if (c.accuracy == Accuracy::certified_bound)
     d += ", bound " + show_bound(c.bound);
+  else if (c.accuracy == Accuracy::estimated)
+    d += std::isfinite(c.bound) ? ", no proven bound (estimate " + show_bound(c.bound) + ")"
+                                : ", no proven bound";
   if (std::isfinite(c.residual) && c.accuracy != Accuracy::exact)
     d += ", residual " + show_bound(c.residual);
   d += ", " + std::to_string(c.iterations) + " iterations, " + c.method;

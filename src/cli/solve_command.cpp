@@ -124,6 +124,7 @@ class Report {
       return;
     }
     text_ << "certificate (Q*_j): " << describe(r.components.certificate) << "\n";
+    j["certificate_components"] = to_json(r.components.certificate);
     text_ << "tie rule: " << r.total.tie_rule
           << (r.total.policy_certified_optimal ? " (no ties: pi* is unique)\n" : "\n");
     Table t;
@@ -200,9 +201,12 @@ class Report {
              "sum_j Q~_j ==\n";
     nlohmann::json j;
     j["certificate"] = to_json(r.certificate);
-    for (int c = 0; c < static_cast<int>(r.selfish.size()); ++c)
+    j["certificates_selfish"] = nlohmann::json::array();
+    for (int c = 0; c < static_cast<int>(r.selfish.size()); ++c) {
       text_ << "certificate (Q~_" << mdp_.component_names()[c]
             << "): " << describe(r.selfish[c].certificate) << "\n";
+      j["certificates_selfish"].push_back(to_json(r.selfish[c].certificate));
+    }
     if (static_cast<int>(r.selfish.size()) < K || r.policy.empty()) {
       json_["selfish"] = j;
       return;
@@ -437,6 +441,7 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
   OptimalOptions opt;
   opt.method = o.method == "vi" ? OptimalMethod::value_iteration : OptimalMethod::policy_iteration;
   opt.tolerance = o.tolerance;
+  opt.evaluation.tolerance = o.tolerance;  // --what evaluate
   opt.validate();
   std::string note;
   Report<Scalar> rep(mdp, f, selected_states(mdp, o.states, f, &note));

@@ -16,47 +16,15 @@
 #include <string>
 #include <vector>
 
+#include "support/csv.hpp"
 #include "support/run_cli.hpp"
 
+using qdecomp::testing::parse_csv;
 using qdecomp::testing::run_cli;
 using qdecomp::testing::slurp;
 namespace fs = std::filesystem;
 
 namespace {
-
-/// RFC 4180 CSV (quotes, doubled quotes); enough for our own output.
-std::vector<std::vector<std::string>> parse_csv(const std::string& text) {
-  std::vector<std::vector<std::string>> rows;
-  std::vector<std::string> row;
-  std::string field;
-  bool quoted = false;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
-        field += '"';
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        field += c;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      row.push_back(field);
-      field.clear();
-    } else if (c == '\n') {
-      row.push_back(field);
-      field.clear();
-      rows.push_back(row);
-      row.clear();
-    } else {
-      field += c;
-    }
-  }
-  return rows;
-}
 
 /// CSV rows keyed by "quantity/action" (header row dropped), columns by header name.
 std::map<std::string, std::map<std::string, std::string>> table_rows(const std::string& csv) {

@@ -129,17 +129,19 @@ TEST_CASE("every example model reads and writes back byte-identical", "[io]") {
     const std::string comment = leading_comment(text);
     REQUIRE_FALSE(comment.empty());  // each example says how it was made
     REQUIRE(write_text(m, comment) == text);
-    // as doubles: the shortest decimals read back to the same doubles when the model's
-    // probabilities are decimals; thirds and sevenths round, and then the writer refuses
+    // as doubles: the shortest decimals read back to the same doubles when every row's double
+    // probabilities still sum to exactly 1; otherwise (thirds, sevenths) the writer refuses
     const auto d = m.convert<double>();
-    const bool decimal =
-        path.ends_with("/unavailable_action.qdm") || path.ends_with("/minimal.qdm");
-    if (decimal)
-      require_same_model(read_text(write_text(d)).convert<double>(), d);
+    std::string written, why;
+    try {
+      written = write_text(d);
+    } catch (const InputError& e) {
+      why = e.what();
+    }
+    if (why.empty())
+      require_same_model(read_text(written).convert<double>(), d);
     else
-      CHECK(error_of([&] {
-              write_text(d);
-            }).find("not exactly 1, so the file would not read back") != std::string::npos);
+      CHECK(why.find("not exactly 1, so the file would not read back") != std::string::npos);
   }
 }
 

@@ -1,0 +1,135 @@
+// Issue 9, "certificates that never lie": the hand-made hard models of tests/data/models, each
+// run through check_certificate_invariant (every certified double value within its printed bound
+// of the --exact value, in CSV, JSON and table), plus the specific expectation of each case.
+#include <rapidcheck.h>
+#include <rapidcheck/catch.h>
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+
+#include <cstdlib>
+#include <string>
+
+#include "mdp/rational.hpp"
+#include "solvers/certificate.hpp"
+#include "support/certificate_invariant.hpp"
+#include "support/csv.hpp"
+#include "support/run_cli.hpp"
+
+using qdecomp::testing::check_certificate_invariant;
+using qdecomp::testing::data_path;
+using qdecomp::testing::parse_csv;
+using qdecomp::testing::run_cli;
+
+namespace {
+
+/// The CSV row (section, quantity, component, state, action) of a solve, or an empty row.
+std::vector<std::string> csv_row(const std::string& csv, const std::string& key) {
+  for (const auto& r : parse_csv(csv))
+    if (r.size() >= 5 && r[0] + "|" + r[1] + "|" + r[2] + "|" + r[3] + "|" + r[4] == key) return r;
+  return {};
+}
+
+}  // namespace
+
+TEST_CASE("format_bound rounds up to three significant digits", "[certificate]") {
+  using qdecomp::format_bound;
+  CHECK(format_bound(9.6907732e-07) == "9.7e-07");  // %.3g would print 9.69e-07 < the bound
+  CHECK(format_bound(0) == "0");
+  CHECK(format_bound(1) == "1");
+  CHECK(format_bound(0.999999) == "1");
+  CHECK(format_bound(9.999e-5) == "0.0001");
+  CHECK(format_bound(10.000000000036415) == "10.1");
+  CHECK(format_bound(std::numeric_limits<double>::infinity()) == "inf");
+  // the printed decimal, read exactly, is never below the bound
+  rc::prop("format_bound(x) >= x", [] {
+    const int e = *rc::gen::inRange(-300, 300);
+    const double m = *rc::gen::inRange(1000000, 9999999) / 1e6;
+    const double x = m * std::pow(10.0, e);
+    const auto printed = qdecomp::parse_rational(format_bound(x));
+    RC_ASSERT(printed.has_value());
+    RC_ASSERT(*printed >= qdecomp::from_double_exact(x));
+    RC_ASSERT(format_bound(x).size() <= 9);  // three significant digits
+  });
+}
+
+TEST_CASE("tie below double resolution: Q*_j and V^pi~_j bounds cover every tied policy",
+          "[certificate][cli]") {
+  for (const char* m : {"models/tie_below_double.qdm", "models/tie_below_double_g1.qdm"}) {
+    INFO(m);
+    const auto st = check_certificate_invariant(data_path(m));
+    CHECK(st.checked > 10);
+    // exactly Q*_j(p, a0) = (0, gamma); double picks a0 at s0 (tied) and prints (5 gamma, -4
+    // gamma): the bound must be the tie gap, at least |5 gamma - 0|
+    const auto r = run_cli("solve " + data_path(m) + " --format csv");
+    const auto row = csv_row(r.out, "optimal|Q*_j|c0|p|a0");
+    REQUIRE(row.size() == 10);
+    CHECK(std::stod(row[7]) >= std::abs(std::stod(row[5])));
+    CHECK(row[9].find("pi*") != std::string::npos);
+    CHECK(csv_row(r.out, "optimal|Q*|total|s0|a1")[9] == "tie");
+    // the tie gap exceeds the default tolerance: exit 1, and the message says what to do
+    CHECK(r.exit_code == 1);
+    const auto t = run_cli("solve " + data_path(m));
+    CHECK(t.out.find("tie gap") != std::string::npos);
+    CHECK(t.out.find("--exact") != std::string::npos);
+    // --exact decides the tie: pi*(s0) = a1, exit 0
+    const auto x = run_cli("solve " + data_path(m) + " --exact --format csv");
+    CHECK(x.exit_code == 0);
+    CHECK(csv_row(x.out, "optimal|pi*||s0|a1").size() == 10);
+    CHECK(csv_row(x.out, "optimal|Q*_j|c0|p|a0")[5] == "0");
+  }
+}
+
+TEST_CASE("requested tolerances are met or the exit code says not", "[certificate][cli]") {
+  struct Case {
+    const char* model;
+    const char* args;
+    int exit_code;
+  };
+  // exit 0 only if the reported bound meets the tolerance (checked by the invariant against the
+  // JSON certificates); these are the cases of issue 9 with the outcome each must have.
+  const Case cases[] = {
+      {"models/policy_flip.qdm", "--what optimal --method vi", 0},
+      {"models/policy_flip.qdm", "--what optimal --method pi", 0},
+      // 4.5e-12 is the floor set by gamma = 99/100's representation error
+      {"models/policy_flip.qdm", "--what optimal --method vi --tolerance 1e-12", 1},
+      // VI used to stop after one sweep per round (a span estimate of 0 on one state)
+      {"models/selfloop999.qdm", "--what optimal --method vi", 0},
+      {"models/selfloop999.qdm", "--what optimal --method vi --tolerance 1e-12", 1},
+      {"models/selfloop_close.qdm", "--what optimal --method pi", 1},
+      {"models/huge_tiny.qdm", "--what all", 1},
+      {"models/huge_tiny.qdm", "--what all --tolerance 100", 0},
+      {"models/haddad_monmege_30.qdm", "--what optimal", 1},
+      {"models/haddad_monmege_30.qdm", "--what optimal --tolerance 1e-6", 0},
+      {"models/haddad_monmege_100.qdm", "--what optimal", 1},
+  };
+  for (const auto& c : cases) {
+    INFO(c.model << " " << c.args);
+    const auto st = check_certificate_invariant(data_path(c.model), c.args);
+    CHECK(st.double_exit == c.exit_code);
+    if (c.exit_code == 1) {
+      const auto r = run_cli("solve " + data_path(c.model) + " " + c.args);
+      const bool says = r.out.find("does not reach the requested tolerance") != std::string::npos ||
+                        r.out.find("no bound proven") != std::string::npos;
+      CHECK(says);
+      CHECK(r.out.find("--exact") != std::string::npos);
+    }
+  }
+  // value iteration reaches a reachable tolerance in few sweeps (not one per round)
+  const auto r = run_cli("solve " + data_path("models/selfloop999.qdm") +
+                         " --what optimal --method vi --format json");
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j["optimal"]["certificate_total"]["status"] == "converged");
+  CHECK(j["optimal"]["certificate_total"]["iterations"].get<long>() < 50);
+  // the Haddad-Monmege chain: exactly 7/10 at N, for any N
+  for (const char* m : {"models/haddad_monmege_30.qdm", "models/haddad_monmege_100.qdm"}) {
+    const auto x = run_cli("solve " + data_path(m) + " --what optimal --exact --format csv");
+    CHECK(x.exit_code == 0);
+    const std::string n = std::string(m).find("30") != std::string::npos ? "30" : "100";
+    CHECK(csv_row(x.out, "optimal|Q*|total|" + n + "|go")[5] == "7/10");
+  }
+  // N = 100 in double: no bound, never "certified-bound, bound inf"
+  const auto d = run_cli("solve " + data_path("models/haddad_monmege_100.qdm") + " --what optimal");
+  CHECK(d.out.find("certified-bound, bound inf") == std::string::npos);
+}
