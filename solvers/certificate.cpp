@@ -25,6 +25,8 @@ const char* to_string(SolveStatus s) {
       return "not-converged";
     case SolveStatus::not_proven:
       return "not-proven";
+    case SolveStatus::unbounded:
+      return "unbounded";
   }
   return "?";
 }

@@ -21,6 +21,9 @@ enum class SolveStatus {
   /// values computed (even exactly), but not proven to answer the question asked: gamma = 1 and
   /// the optimum over *all* policies is not proven to be that of the best proper policy
   not_proven,
+  /// gamma = 1: the optimal value is +infinity at some states (improper_states lists them): a
+  /// cycle of non-negative rewards, one of them positive, can be repeated forever; no values
+  unbounded,
 };
 
 enum class Accuracy {

@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <string>
 
+#include "mdp/graph.hpp"
+#include "mdp/transform.hpp"
 #include "solvers/bellman.hpp"
 
 namespace qdecomp {
@@ -179,6 +181,56 @@ void certify_optimal_components(const DecomposedMdp<double>& mdp, OptimalCompone
                    " (expected visits to the tie states <= " + format_bound(tc.visits_bound) + ")");
 }
 
+/// Whether every internal action of every end component earns exactly 0 in every component
+/// (not only in their sum): then how a policy walks inside a component changes no Q_j.
+template <class Scalar>
+bool walks_are_free(const DecomposedMdp<Scalar>& mdp, const std::vector<EndComponent>& ecs) {
+  const std::vector<Scalar> all(mdp.num_components(), Scalar(1));
+  for (const auto& ec : ecs)
+    for (std::size_t i = 0; i < ec.states.size(); ++i)
+      for (int a : ec.actions[i])
+        if (!zero_reward_pair(mdp, mdp.pair(ec.states[i], a), all)) return false;
+  return true;
+}
+
+/// gamma = 1 with zero-reward end components collapsed by solve_optimal (components.hpp): the
+/// lifted pi* is evaluated on the model; its tie gap comes from optimal_components on the
+/// quotient, where the SSP argument of the tie rule applies. It transfers to the model when
+/// the walks inside the components earn 0 in every component (walks_are_free): then Q_j of a
+/// lifted policy on the model equals Q_j of the quotient policy, for the chosen pi_c and for
+/// the exact convention alike. Otherwise Q*_j depends on the walk, which the convention fixes
+/// but a double computation of near ties cannot: estimated (exact in rationals).
+void certify_on_quotient(const DecomposedMdp<double>& mdp, const OptimalOptions& opt,
+                         OptimalComponents<double>& out) {
+  out.evaluation_bound = out.components.component_bound;
+  const std::vector<double> ones_w(mdp.num_components(), 1.0);
+  std::vector<EndComponent> ecs = zero_reward_end_components(mdp, ones_w);
+  if (!walks_are_free(mdp, ecs)) {
+    mark_unproven(out.components, out.certificate,
+                  "Q*_j depends on how an optimal policy moves inside the zero-reward end "
+                  "components, whose internal transitions earn non-zero component rewards "
+                  "(summing to 0): the convention (docs/solvers.md) is decided exactly by --exact");
+    return;
+  }
+  const EndComponentQuotient<double> q = collapse_end_components(mdp, std::move(ecs));
+  const OptimalComponents<double> oq = optimal_components(q.model, opt);
+  if (oq.components.certificate.accuracy != Accuracy::certified_bound ||
+      oq.tie_gap.size() != static_cast<std::size_t>(mdp.num_components())) {
+    mark_unproven(out.components, out.certificate,
+                  "Q*_j on the model with its zero-reward end components collapsed is not "
+                  "certified: " +
+                      oq.components.certificate.message);
+    return;
+  }
+  out.tie_gap = oq.tie_gap;
+  out.distinct_candidate_states = oq.distinct_candidate_states;
+  const double top = *std::max_element(out.tie_gap.begin(), out.tie_gap.end());
+  add_tie_gaps(out.components, out.certificate, out.tie_gap, out.evaluation_bound,
+               "Q*_j certified for every optimal policy on the model with its zero-reward end "
+               "components collapsed; tie gap up to " +
+                   format_bound(top));
+}
+
 template <class Scalar>
 OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& mdp,
                                                   const OptimalOptions& opt) {
@@ -207,7 +259,10 @@ OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& m
       }
     }
   if constexpr (!ScalarTraits<Scalar>::is_exact) {
-    certify_optimal_components(mdp, out);
+    if (out.total.collapsed_end_components > 0)
+      certify_on_quotient(mdp, opt, out);
+    else
+      certify_optimal_components(mdp, out);
     for (Certificate* c : {&out.components.certificate, &out.certificate})
       require_tolerance(*c, opt.tolerance, kTieAdvice);
   }

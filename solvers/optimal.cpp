@@ -176,6 +176,104 @@ bool ssp_potential_exists(const DecomposedMdp<Rational>& mdp, const std::vector<
   return true;
 }
 
+/// gamma = 1: a potential on the maximal end components, in expectation. If y (0 off the end
+/// components) satisfies, for every internal pair (s, a) of every maximal end component,
+///   R_w(s, a) + sum_{s'} P(s'|s,a) y(s') - y(s) < 0     (expected immediate reward R_w),
+/// then every improper stationary policy earns -infinity: each of its recurrent classes lies in
+/// one maximal end component and uses internal pairs only, and its average reward there,
+/// sum_s mu(s) [R_w(s, pi(s)) + P y - y](s) with mu the stationary distribution (the y terms
+/// telescope), is negative. This is weaker than the per-transition test above (a cycle may
+/// contain positive rewards if it is left or compensated in expectation, e.g. the random walk
+/// of tests/data/models/chain_terminal.qdm). y is found by Gauss-Seidel sweeps of
+///   y(s) = max(0, max_{a internal} R_w(s,a) + eps + P_a y),  eps = 1e-3 max |R_w| (internal),
+/// which stay bounded iff every policy inside has average reward < -eps; at most
+/// kMecPotentialSweeps sweeps, until the largest change is below eps/1000; then the
+/// inequality is checked rigorously (double: with the error bounds of R_w, of the sum and of
+/// the model's representation; rationals: exactly).
+constexpr int kMecPotentialSweeps = 10000;
+
+template <class Scalar>
+bool mec_potential_exists(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
+  const std::vector<EndComponent> ecs = maximal_end_components(mdp);
+  if (ecs.empty()) return true;  // every policy proper
+  const DecomposedMdp<double>* dm = nullptr;
+  DecomposedMdp<double> converted;
+  std::vector<double> wd;
+  if constexpr (ScalarTraits<Scalar>::is_exact) {
+    converted = mdp.template convert<double>();
+    dm = &converted;
+    for (const auto& x : w) wd.push_back(to_double_nearest(x));
+  } else {
+    dm = &mdp;
+    wd = w;
+  }
+  const detail::RewardColumns rc = detail::make_reward_columns(*dm, {wd});
+  long double rmax = 0;
+  for (const auto& ec : ecs)
+    for (std::size_t i = 0; i < ec.states.size(); ++i)
+      for (int a : ec.actions[i])
+        rmax = std::max(rmax,
+                        std::abs(static_cast<long double>(rc.expected[dm->pair(ec.states[i], a)])));
+  if (!(rmax > 0) || !std::isfinite(static_cast<double>(rmax))) return false;
+  const long double eps = 1e-3L * rmax;
+  std::vector<double> y(mdp.num_states(), 0.0);
+  bool settled = false;
+  for (int sweep = 0; sweep < kMecPotentialSweeps && !settled; ++sweep) {
+    long double change = 0;
+    for (const auto& ec : ecs)
+      for (std::size_t i = 0; i < ec.states.size(); ++i) {
+        long double best = 0;
+        for (int a : ec.actions[i]) {
+          const auto p = dm->pair(ec.states[i], a);
+          long double acc = rc.expected[p] + eps;
+          for (auto e = dm->row_begin(p); e < dm->row_end(p); ++e)
+            acc += dm->probability(e) * static_cast<long double>(y[dm->next_state(e)]);
+          best = std::max(best, acc);
+        }
+        double& ys = y[ec.states[i]];
+        change = std::max(change, std::abs(best - ys));
+        ys = static_cast<double>(best);
+      }
+    for (double x : y)
+      if (!std::isfinite(x)) return false;
+    settled = change <= eps * 1e-3L;
+  }
+  if (!settled) return false;
+  for (const auto& ec : ecs)
+    for (std::size_t i = 0; i < ec.states.size(); ++i) {
+      const int s = ec.states[i];
+      for (int a : ec.actions[i]) {
+        const auto p = mdp.pair(s, a);
+        if constexpr (ScalarTraits<Scalar>::is_exact) {
+          Rational d = -Rational(y[s]);
+          for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+            Rational r(0);
+            for (int j = 0; j < mdp.num_components(); ++j) r += w[j] * mdp.reward(e, j);
+            d += mdp.probability(e) * (r + Rational(y[mdp.next_state(e)]));
+          }
+          if (!(d < 0)) return false;
+        } else {
+          long double sum = 0, abs_sum = 0;
+          for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+            const long double t =
+                mdp.probability(e) * static_cast<long double>(y[mdp.next_state(e)]);
+            sum += t;
+            abs_sum += std::abs(t);
+          }
+          const long double n = static_cast<long double>(mdp.row_end(p) - mdp.row_begin(p));
+          const long double d = rc.expected[p] + sum - y[s];
+          const long double err =
+              rc.error[p] +
+              (n + 4) * detail::kUnitLongDouble *
+                  (abs_sum + std::abs(rc.expected[p]) + std::abs(static_cast<long double>(y[s]))) +
+              3.0L * mdp.representation_error() * abs_sum;
+          if (!(d + err < 0)) return false;
+        }
+      }
+    }
+  return true;
+}
+
 /// gamma = 1: is "best proper policy" provably the optimum over all policies?
 template <class Scalar>
 bool ssp_assumption_holds(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
@@ -189,7 +287,7 @@ bool ssp_assumption_holds(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
       if (!(r < 0)) negative = false;
     }
   if (negative) return true;
-  return ssp_potential_exists(mdp, w);
+  return ssp_potential_exists(mdp, w) || mec_potential_exists(mdp, w);
 }
 
 const char* kToleranceAdvice =
@@ -1028,6 +1126,156 @@ bool solve_negative_model(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
   return true;
 }
 
+const char* kEndComponentTieRule =
+    "lowest-index on the model with its zero-reward end components collapsed (exits before "
+    "stopping); inside a component, walk to the chosen exit's state by the lowest-index action "
+    "that gets closer (docs/solvers.md)";
+
+/// gamma = 1: the solution of the quotient by the zero-reward end components, lifted to the
+/// model (transform.hpp, collapse_end_components): V is constant on each component, Q is
+/// recomputed on the model from V (its bound: the quotient's bound on V plus the evaluation
+/// error), the policy walks inside each component to the chosen exit, ties are recomputed on
+/// the model. The tie certificate's candidates are left empty: Q*_j is certified on the
+/// quotient by optimal_components itself.
+template <class Scalar>
+OptimalValues<Scalar> lift_from_quotient(const DecomposedMdp<Scalar>& mdp,
+                                         const std::vector<Scalar>& w,
+                                         const EndComponentQuotient<Scalar>& q,
+                                         OptimalValues<Scalar>&& rq) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  OptimalValues<Scalar> out;
+  out.num_states = S;
+  out.num_actions = A;
+  out.certificate = std::move(rq.certificate);
+  out.phase_seconds = std::move(rq.phase_seconds);
+  out.improvement_steps = rq.improvement_steps;
+  out.ssp_certified = rq.ssp_certified;
+  out.tie_rule = kEndComponentTieRule;
+  out.collapsed_end_components = static_cast<int>(q.components.size());
+  Certificate& cert = out.certificate;
+  cert.method += " on the model with " + std::to_string(q.components.size()) +
+                 " zero-reward end component(s) collapsed";
+  const std::string note =
+      "gamma = 1: " + std::to_string(q.components.size()) +
+      " zero-reward end component(s) (an improper policy can earn 0 forever there) collapsed "
+      "into single states with a 'stop' action, so that the optimum over all policies is "
+      "solved as a stochastic shortest path";
+  cert.message = note + (cert.message.empty() ? "" : "; " + cert.message);
+  if (!cert.has_values()) {
+    std::vector<int> bad;
+    for (int s : cert.improper_states)
+      if (s < S) bad.push_back(s);
+    cert.improper_states = std::move(bad);
+    return out;
+  }
+  out.v.assign(S, Scalar(0));
+  for (int s = 0; s < S; ++s) {
+    const int c = q.component_of[s];
+    out.v[s] = c < 0 ? rq.v[s] : rq.v[q.representative(c)];
+  }
+  out.q.assign(static_cast<std::size_t>(S) * A, Scalar(0));
+  std::vector<double> eqs(static_cast<std::size_t>(S) * A, 0.0);
+  if constexpr (ScalarTraits<Scalar>::is_exact) {
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        Scalar acc(0);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+          Scalar r(0);
+          for (int j = 0; j < mdp.num_components(); ++j) r += w[j] * mdp.reward(e, j);
+          acc += mdp.probability(e) * (r + out.v[mdp.next_state(e)]);
+        }
+        out.q[p] = acc;
+      }
+    }
+    choose_with_ties(mdp, out,
+                     [&](int s, int a, int best) { return out.Q(s, a) == out.Q(s, best); });
+  } else {
+    const detail::RewardColumns rc = detail::make_reward_columns(mdp, {w});
+    std::vector<long double> qq;
+    std::vector<double> eq;
+    detail::q_from_v(mdp, rc, 0, out.v, qq, eq);
+    const double bound_v = cert.bound;
+    double bound = bound_v;
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+        out.q[p] = static_cast<double>(qq[p]);
+        eqs[p] = q_bound(eq[p], 1.0, bound_v, out.q[p]);
+        bound = std::max(bound, eqs[p]);
+      }
+    }
+    cert.bound = bound;
+    choose_with_ties(mdp, out, [&](int s, int a, int best) {
+      const auto p = mdp.pair(s, a), pb = mdp.pair(s, best);
+      return static_cast<long double>(out.q[p]) + eqs[p] >=
+             static_cast<long double>(out.q[pb]) - eqs[pb];
+    });
+    if (cert.accuracy == Accuracy::certified_bound && !std::isfinite(bound))
+      cert.accuracy = Accuracy::estimated;
+  }
+  // the lifted policy: the quotient's outside the components, the walk to the exit inside
+  for (int s = 0; s < S; ++s)
+    if (!mdp.is_terminal(s) && q.component_of[s] < 0) out.policy[s] = rq.policy[s];
+  for (std::size_t c = 0; c < q.components.size(); ++c) {
+    const EndComponent& ec = q.components[c];
+    const int rep = q.representative(static_cast<int>(c));
+    const int k = rq.policy[rep];
+    const bool exits = k >= 0 && k < static_cast<int>(q.exits[c].size());
+    const int target = exits ? q.exits[c][k].first : rep;
+    const std::vector<int> walk = lift_walk(mdp, ec, target);
+    for (std::size_t i = 0; i < ec.states.size(); ++i) out.policy[ec.states[i]] = walk[i];
+    out.policy[target] = exits ? q.exits[c][k].second : ec.actions[0].front();
+  }
+  out.policy_certified_optimal = true;
+  for (int s = 0; s < S; ++s)
+    if (!mdp.is_terminal(s) && out.tied[s].size() > 1) out.policy_certified_optimal = false;
+  count_tie_rows(mdp, out);
+  out.tie_certificate = TieCertificate{};
+  out.tie_certificate.value_gap = rq.tie_certificate.value_gap;
+  out.tie_certificate.max_gain = rq.tie_certificate.max_gain;
+  return out;
+}
+
+/// gamma = 1 with zero-reward end components: solve the quotient, lift (see above). Returns
+/// false if there is none.
+template <class Scalar>
+bool solve_with_end_components(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w,
+                               const OptimalOptions& opt, OptimalValues<Scalar>& out) {
+  if (!(mdp.gamma() == 1)) return false;
+  std::vector<EndComponent> ecs = zero_reward_end_components(mdp, w);
+  if (ecs.empty()) return false;
+  const EndComponentQuotient<Scalar> q = collapse_end_components(mdp, std::move(ecs));
+  out = lift_from_quotient(mdp, w, q, solve_optimal(q.model, w, opt));
+  return true;
+}
+
+/// gamma = 1: +infinity at the states that reach a non-negative cycle with a positive reward
+/// (graph.hpp, positive_cycle_states). Returns false if there is none.
+template <class Scalar>
+bool unbounded_states(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w,
+                      OptimalValues<Scalar>& out) {
+  if (!(mdp.gamma() == 1)) return false;
+  std::vector<int> up = positive_cycle_states(mdp, w);
+  if (up.empty()) return false;
+  out = OptimalValues<Scalar>{};
+  out.num_states = mdp.num_states();
+  out.num_actions = mdp.num_actions();
+  Certificate& c = out.certificate;
+  c.status = SolveStatus::unbounded;
+  c.accuracy = Accuracy::none;
+  c.method = "graph analysis (end components of non-negative rewards)";
+  c.message = "gamma = 1: the optimal value is +infinity at " + std::to_string(up.size()) +
+              " state(s), e.g. s=" + std::to_string(up.front()) +
+              ": from there a policy reaches a cycle of non-negative rewards with a positive one "
+              "and repeats it forever";
+  c.improper_states = std::move(up);
+  return true;
+}
+
 }  // namespace
 
 OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std::vector<double>& w,
@@ -1035,7 +1283,9 @@ OptimalValues<double> solve_optimal(const DecomposedMdp<double>& mdp, const std:
   opt.validate();
   check_weights(mdp, w);
   OptimalValues<double> out;
+  if (unbounded_states(mdp, w, out)) return out;
   if (solve_negative_model(mdp, w, opt, out)) return out;
+  if (solve_with_end_components(mdp, w, opt, out)) return out;
   return solve_optimal_impl(mdp, w, opt, false);
 }
 
@@ -1044,7 +1294,9 @@ OptimalValues<Rational> solve_optimal(const DecomposedMdp<Rational>& mdp,
   opt.validate();
   check_weights(mdp, w);
   OptimalValues<Rational> out;
+  if (unbounded_states(mdp, w, out)) return out;
   if (solve_negative_model(mdp, w, opt, out)) return out;
+  if (solve_with_end_components(mdp, w, opt, out)) return out;
   return solve_optimal_impl(mdp, w, opt, false);
 }
 

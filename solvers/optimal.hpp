@@ -125,6 +125,11 @@ struct OptimalValues {
   std::string tie_rule = "lowest-index";
   TieCertificate tie_certificate;
   long improvement_steps = 0;  ///< policy-iteration steps taken
+  /// gamma = 1: the number of zero-reward end components collapsed before solving (then the
+  /// values are the optimum over all policies, the policy walks inside each component to its
+  /// exit, and tie_certificate.candidates is empty: docs/solvers.md, "Zero-reward end
+  /// components"); 0 otherwise.
+  int collapsed_end_components = 0;
   std::vector<std::vector<Scalar>>
       step_values;  ///< V after each policy-iteration step (record_steps)
   /// Wall-clock seconds of the solver's phases, in order (double solver only; for profiling,

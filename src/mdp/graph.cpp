@@ -1,5 +1,6 @@
 #include "mdp/graph.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 
@@ -228,6 +229,209 @@ std::vector<int> zero_reward_closed_states(const DecomposedMdp<Scalar>& mdp,
     if (in[s]) out.push_back(s);
   return out;
 }
+
+namespace {
+
+/// Strongly connected components (iterative Tarjan) of the graph s -> successors of the
+/// allowed actions; comp[s] = component index, -1 for states not in `active`.
+template <class Scalar>
+std::vector<int> strongly_connected(const DecomposedMdp<Scalar>& mdp,
+                                    const std::vector<std::vector<int>>& acts) {
+  const int n = mdp.num_states();
+  std::vector<int> index(n, -1), low(n, 0), comp(n, -1), stack;
+  std::vector<char> on_stack(n, 0);
+  int counter = 0, ncomp = 0;
+  struct Frame {
+    int s;
+    std::size_t action;
+    std::int64_t entry;
+  };
+  std::vector<Frame> call;
+  for (int root = 0; root < n; ++root) {
+    if (index[root] >= 0 || acts[root].empty()) continue;
+    call.push_back({root, 0, -1});
+    index[root] = low[root] = counter++;
+    stack.push_back(root);
+    on_stack[root] = 1;
+    while (!call.empty()) {
+      Frame& f = call.back();
+      const int s = f.s;
+      bool descended = false;
+      while (f.action < acts[s].size()) {
+        const auto p = mdp.pair(s, acts[s][f.action]);
+        if (f.entry < 0) f.entry = mdp.row_begin(p);
+        if (f.entry >= mdp.row_end(p)) {
+          ++f.action;
+          f.entry = -1;
+          continue;
+        }
+        const int t = mdp.next_state(f.entry++);
+        if (index[t] < 0) {
+          if (acts[t].empty()) continue;  // no outgoing allowed edges: a component of its own
+          index[t] = low[t] = counter++;
+          stack.push_back(t);
+          on_stack[t] = 1;
+          call.push_back({t, 0, -1});
+          descended = true;
+          break;
+        }
+        if (on_stack[t]) low[s] = std::min(low[s], index[t]);
+      }
+      if (descended) continue;
+      if (low[s] == index[s]) {
+        int t;
+        do {
+          t = stack.back();
+          stack.pop_back();
+          on_stack[t] = 0;
+          comp[t] = ncomp;
+        } while (t != s);
+        ++ncomp;
+      }
+      call.pop_back();
+      if (!call.empty()) {
+        const int parent = call.back().s;
+        low[parent] = std::min(low[parent], low[s]);
+      }
+    }
+  }
+  return comp;
+}
+
+}  // namespace
+
+template <class Scalar, class Allowed>
+std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Scalar>& mdp,
+                                                 Allowed allowed) {
+  const int n = mdp.num_states();
+  std::vector<std::vector<int>> acts(n);
+  for (int s = 0; s < n; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    for (int a = 0; a < mdp.num_actions(); ++a) {
+      if (!mdp.is_available(s, a) || !allowed(s, a)) continue;
+      const auto p = mdp.pair(s, a);
+      bool inside = true;
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && inside; ++e)
+        inside = !mdp.is_terminal(mdp.next_state(e));
+      if (inside) acts[s].push_back(a);
+    }
+  }
+  std::vector<int> comp;
+  for (bool changed = true; changed;) {
+    changed = false;
+    comp = strongly_connected(mdp, acts);
+    for (int s = 0; s < n; ++s) {
+      auto& as = acts[s];
+      const auto keep_end = std::remove_if(as.begin(), as.end(), [&](int a) {
+        const auto p = mdp.pair(s, a);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+          const int t = mdp.next_state(e);
+          if (acts[t].empty() || comp[t] != comp[s]) return true;
+        }
+        return false;
+      });
+      if (keep_end != as.end()) {
+        as.erase(keep_end, as.end());
+        changed = true;
+      }
+    }
+  }
+  std::vector<int> slot(n, -1);
+  std::vector<EndComponent> out;
+  for (int s = 0; s < n; ++s) {
+    if (acts[s].empty()) continue;
+    int& k = slot[comp[s]];
+    if (k < 0) {
+      k = static_cast<int>(out.size());
+      out.emplace_back();
+    }
+    out[k].states.push_back(s);
+    out[k].actions.push_back(acts[s]);
+  }
+  return out;
+}
+
+template <class Scalar>
+bool zero_reward_pair(const DecomposedMdp<Scalar>& mdp, std::int64_t p,
+                      const std::vector<Scalar>& w) {
+  for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+    for (int j = 0; j < mdp.num_components(); ++j)
+      if (!(w[j] == 0) && !(mdp.reward(e, j) == 0)) return false;
+  return true;
+}
+
+template <class Scalar>
+std::vector<EndComponent> zero_reward_end_components(const DecomposedMdp<Scalar>& mdp,
+                                                     const std::vector<Scalar>& w) {
+  return maximal_end_components(
+      mdp, [&](int s, int a) { return zero_reward_pair(mdp, mdp.pair(s, a), w); });
+}
+
+template <class Scalar>
+std::vector<int> positive_cycle_states(const DecomposedMdp<Scalar>& mdp,
+                                       const std::vector<Scalar>& w) {
+  const int n = mdp.num_states(), K = mdp.num_components();
+  const auto reward = [&](std::int64_t e) {
+    Scalar r(0);
+    for (int j = 0; j < K; ++j) r += w[j] * mdp.reward(e, j);
+    return r;
+  };
+  const auto ecs = maximal_end_components(mdp, [&](int s, int a) {
+    const auto p = mdp.pair(s, a);
+    for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+      if (reward(e) < 0) return false;
+    return true;
+  });
+  std::vector<char> mark(n, 0);
+  for (const auto& c : ecs) {
+    bool positive = false;
+    for (std::size_t i = 0; i < c.states.size() && !positive; ++i)
+      for (int a : c.actions[i]) {
+        const auto p = mdp.pair(c.states[i], a);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+          if (reward(e) > 0) positive = true;
+      }
+    if (positive)
+      for (int s : c.states) mark[s] = 1;
+  }
+  // every state that can reach a marked one under some action
+  Csr fwd;
+  fwd.offset.assign(n + 1, 0);
+  for (int s = 0; s < n; ++s) {
+    if (!mdp.is_terminal(s))
+      for (int a = 0; a < mdp.num_actions(); ++a) {
+        const auto p = mdp.pair(s, a);
+        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+          fwd.target.push_back(mdp.next_state(e));
+      }
+    fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
+  }
+  mark = backward_closure(n, reverse(n, fwd), std::move(mark));
+  std::vector<int> out;
+  for (int s = 0; s < n; ++s)
+    if (mark[s]) out.push_back(s);
+  return out;
+}
+
+template <class Scalar>
+std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Scalar>& mdp) {
+  return maximal_end_components(mdp, [](int, int) { return true; });
+}
+
+template std::vector<EndComponent> maximal_end_components(const DecomposedMdp<double>&);
+template std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Rational>&);
+template std::vector<EndComponent> zero_reward_end_components(const DecomposedMdp<double>&,
+                                                              const std::vector<double>&);
+template std::vector<EndComponent> zero_reward_end_components(const DecomposedMdp<Rational>&,
+                                                              const std::vector<Rational>&);
+template bool zero_reward_pair(const DecomposedMdp<double>&, std::int64_t,
+                               const std::vector<double>&);
+template bool zero_reward_pair(const DecomposedMdp<Rational>&, std::int64_t,
+                               const std::vector<Rational>&);
+template std::vector<int> positive_cycle_states(const DecomposedMdp<double>&,
+                                                const std::vector<double>&);
+template std::vector<int> positive_cycle_states(const DecomposedMdp<Rational>&,
+                                                const std::vector<Rational>&);
 
 template std::vector<int> zero_reward_closed_states(const DecomposedMdp<double>&,
                                                     const std::vector<double>&);

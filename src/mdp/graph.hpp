@@ -5,6 +5,7 @@
 /// A policy is *proper* when termination is reached with probability 1 from every state.
 /// In a finite chain this holds at s iff every state reachable from s can reach a terminal
 /// state, so the improper states are those that can reach a state that cannot terminate.
+#include <cstdint>
 #include <vector>
 
 #include "mdp/decomposed_mdp.hpp"
@@ -29,6 +30,46 @@ std::vector<int> states_with_improper_policy(const DecomposedMdp<Scalar>& mdp);
 template <class Scalar>
 std::vector<int> zero_reward_closed_states(const DecomposedMdp<Scalar>& mdp,
                                            const std::vector<Scalar>& w);
+
+/// An end component: a set of non-terminal states and, for each, a non-empty set of actions
+/// whose every outcome stays in the set, strongly connected under those actions. A policy
+/// choosing only these actions never leaves the set and (randomising over them) visits every
+/// state and action of it infinitely often.
+struct EndComponent {
+  std::vector<int> states;                ///< sorted
+  std::vector<std::vector<int>> actions;  ///< actions[i]: the internal actions of states[i], sorted
+};
+
+/// The maximal end components of the whole model (every available pair allowed): every
+/// recurrent class of every stationary policy lies in one, using its internal actions.
+template <class Scalar>
+std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Scalar>& mdp);
+
+/// gamma = 1: whether every outcome of pair p earns exactly 0 in every component j with
+/// w_j != 0 (so r_w = 0 whatever the other components' signs: components that cancel are not
+/// treated as zero, which is the safe side: such a cycle stays a cycle).
+template <class Scalar>
+bool zero_reward_pair(const DecomposedMdp<Scalar>& mdp, std::int64_t p,
+                      const std::vector<Scalar>& w);
+
+/// The zero-reward end components of column w: the maximal end components of the sub-MDP of
+/// the pairs with zero_reward_pair (classic refinement: strongly connected components of the
+/// allowed graph, drop every allowed action with a successor outside its state's component,
+/// repeat until nothing changes; pairs with a terminal successor never belong to one). Sorted
+/// by first state. Inside one, every policy can stay forever earning 0, or walk to any of its
+/// states at zero reward with probability 1.
+template <class Scalar>
+std::vector<EndComponent> zero_reward_end_components(const DecomposedMdp<Scalar>& mdp,
+                                                     const std::vector<Scalar>& w);
+
+/// gamma = 1: the states where the optimal total reward of column w is +infinity because some
+/// policy reaches, with positive probability, an end component of pairs whose every outcome
+/// earns r_w >= 0 with at least one outcome earning r_w > 0 (staying there, visiting that
+/// outcome infinitely often, earns +infinity). Sorted; empty if there is none. (Only this
+/// sufficient condition is decided: a cycle of mixed signs with a positive mean is not found.)
+template <class Scalar>
+std::vector<int> positive_cycle_states(const DecomposedMdp<Scalar>& mdp,
+                                       const std::vector<Scalar>& w);
 
 /// A proper deterministic policy on the states from which one exists (almost-sure
 /// reachability of the terminal set). `no_proper` receives the states from which every

@@ -124,11 +124,12 @@ TEST_CASE("CLI: bad invocations exit 2 with a message naming the problem", "[cli
 }
 
 TEST_CASE("CLI: solve exit codes follow the certificates", "[cli]") {
-  // chain_terminal has gamma = 1 and a component (progress) whose own optimum is unbounded:
-  // its selfish solve reaches an improper policy, so `solve` reports it and exits 1.
+  // chain_terminal has gamma = 1 and a component (progress) whose own optimum is unbounded
+  // (a cycle of non-negative rewards with a positive one): `solve` says +infinity and exits 1.
   const auto r = run_cli("solve '" + data_path("models/chain_terminal.qdm") + "' --what selfish");
   CHECK(r.exit_code == 1);
-  CHECK_THAT(r.out, Catch::Contains("improper-policy"));
+  CHECK_THAT(r.out, Catch::Contains("unbounded"));
+  CHECK_THAT(r.out, Catch::Contains("the optimal value is +infinity at 2 state(s)"));
   const auto ok = run_cli("solve '" + data_path("models/three_components.qdm") + "' --exact");
   CHECK(ok.exit_code == 0);
   CHECK(ok.err.empty());

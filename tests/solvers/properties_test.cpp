@@ -109,9 +109,11 @@ TEST_CASE("gamma = 1 models with a proper policy", "[solvers][property]") {
     const auto mdp = *gen_model(true);
     const auto exact = solve_optimal_total(mdp);
     if (!exact.certificate.has_values()) {
-      // only allowed for gamma = 1 when PI meets an improper policy (SSP assumption violated)
+      // only allowed for gamma = 1: the optimum is +infinity (a non-negative cycle with a
+      // positive reward), or PI meets an improper policy (SSP assumption violated)
       RC_ASSERT(mdp.gamma() == 1);
-      RC_ASSERT(exact.certificate.status == SolveStatus::improper_policy);
+      RC_ASSERT((exact.certificate.status == SolveStatus::improper_policy ||
+                 exact.certificate.status == SolveStatus::unbounded));
       return;
     }
     const auto r = solve_optimal_total(mdp.convert<double>());
