@@ -49,20 +49,19 @@ std::string format_bound(double x) {
   if (std::isnan(x)) return "nan";
   if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
   if (x == 0) return "0";
-  // d.dd e E in decimal, rounded up in magnitude's direction for positive x (bounds are >= 0;
-  // a negative x is rounded toward +infinity as well, which is the safe side for an upper bound).
+  // Three significant digits D.DD x 10^E, rounded toward +infinity: print "%.2e" (to nearest)
+  // and add one unit in the last digit if the printed decimal is below x. The printed decimal
+  // is >= x if its nearest double is > x (rounding is monotone and x is a double); if that
+  // double equals x, compare exactly (1 prints as "1", not "1.01").
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2e", x);
-  // The printed decimal is >= x if its nearest double is > x (rounding is monotone and x is a
-  // double); if that double equals x, compare exactly (1 prints as "1", not "1.01").
+  const bool negative = buf[0] == '-';
+  const char* m = buf + (negative ? 1 : 0);
+  int mant = (m[0] - '0') * 100 + (m[2] - '0') * 10 + (m[3] - '0');
+  int exp = std::atoi(m + 5);
   const double near = std::strtod(buf, nullptr);
   if (near < x || (near == x && *parse_rational(buf) < from_double_exact(x))) {
-    // increment the last printed digit: parse "D.DDe[+-]EE"
-    const int sign = buf[0] == '-' ? -1 : 1;
-    const char* m = buf + (sign < 0 ? 1 : 0);
-    int mant = (m[0] - '0') * 100 + (m[2] - '0') * 10 + (m[3] - '0');
-    int exp = std::atoi(m + 5);
-    mant += sign;  // toward +infinity
+    mant += negative ? -1 : 1;  // toward +infinity
     if (mant == 1000) {
       mant = 100;
       ++exp;
@@ -70,14 +69,28 @@ std::string format_bound(double x) {
       mant = 999;
       --exp;
     }
-    std::snprintf(buf, sizeof buf, "%s%d.%02de%+03d", sign < 0 ? "-" : "", mant / 100, mant % 100,
-                  exp);
   }
-  // Print the (rounded-up) decimal in %g style; it has 3 significant digits, so %.3g of the
-  // nearest double reproduces it exactly.
-  char out[64];
-  std::snprintf(out, sizeof out, "%.3g", std::strtod(buf, nullptr));
-  return out;
+  // "%.3g" style from the digits themselves (a round trip through double could round the
+  // decimal down again, e.g. among subnormals): fixed notation for -4 <= E < 3, else
+  // scientific; trailing zeros dropped.
+  std::string digits = std::to_string(mant);  // three digits
+  std::string out = negative ? "-" : "";
+  if (exp >= -4 && exp < 3) {
+    std::string fixed;
+    if (exp >= 0) {
+      fixed = digits.substr(0, exp + 1) + "." + digits.substr(exp + 1);
+    } else {
+      fixed = "0." + std::string(-exp - 1, '0') + digits;
+    }
+    while (fixed.back() == '0') fixed.pop_back();
+    if (fixed.back() == '.') fixed.pop_back();
+    return out + fixed;
+  }
+  std::string frac = digits.substr(1);
+  while (!frac.empty() && frac.back() == '0') frac.pop_back();
+  char e[16];
+  std::snprintf(e, sizeof e, "e%c%02d", exp < 0 ? '-' : '+', std::abs(exp));
+  return out + digits.substr(0, 1) + (frac.empty() ? "" : "." + frac) + e;
 }
 
 namespace {

@@ -59,6 +59,7 @@ TEST_CASE("tie below double resolution: Q*_j and V^pi~_j bounds cover every tied
   for (const char* m : {"models/tie_below_double.qdm", "models/tie_below_double_g1.qdm"}) {
     INFO(m);
     const auto st = check_certificate_invariant(data_path(m));
+    for (const auto& v : st.violations) FAIL_CHECK(v);
     CHECK(st.checked > 10);
     // exactly Q*_j(p, a0) = (0, gamma); double picks a0 at s0 (tied) and prints (5 gamma, -4
     // gamma): the bound must be the tie gap, at least |5 gamma - 0|
@@ -107,6 +108,7 @@ TEST_CASE("requested tolerances are met or the exit code says not", "[certificat
   for (const auto& c : cases) {
     INFO(c.model << " " << c.args);
     const auto st = check_certificate_invariant(data_path(c.model), c.args);
+    for (const auto& v : st.violations) FAIL_CHECK(v);
     CHECK(st.double_exit == c.exit_code);
     if (c.exit_code == 1) {
       const auto r = run_cli("solve " + data_path(c.model) + " " + c.args);

@@ -1,0 +1,112 @@
+// gamma = 1 with rewards of both signs and zero-reward loops (issue 9, case 3): whatever the
+// solver reports as converged must be the optimum over ALL deterministic stationary policies,
+// improper ones included (tests/support/policy_enumeration.hpp values each from its chain), and
+// "exact" must never label a value that is not that optimum. Where the optimum is +infinity
+// or undefined, the solver must not report converged values. Completeness is measured too: on
+// most generated models with a finite optimum the solver must prove it (zero-reward end
+// components collapsed, or the SSP assumption proven), not merely decline.
+#include <rapidcheck/catch.h>
+#include <catch2/catch.hpp>
+
+#include "solvers/components.hpp"
+#include "solvers/optimal.hpp"
+#include "support/policy_enumeration.hpp"
+#include "support/random_models.hpp"
+
+using namespace qdecomp;
+using qdecomp::testing::TotalValue;
+
+namespace {
+
+/// gamma = 1, every action available, rewards in {0 (half the time), +-1/2, +-1, 2}: zero
+/// loops, positive cycles and mixed cycles all occur; K = 2 components whose sum is the reward
+/// of one of them in half the models (so Q*_j walks are free of component rewards there).
+rc::Gen<DecomposedMdp<Rational>> gen_mixed_model() {
+  return rc::gen::exec([] {
+    const int S = *rc::gen::inRange(1, 5), T = *rc::gen::inRange(0, 2), A = *rc::gen::inRange(1, 3);
+    const bool split = *rc::gen::arbitrary<bool>();
+    DecomposedMdpBuilder<Rational> b(S + T, A, {"c0", "c1"});
+    b.set_gamma(Rational(1));
+    for (int t = 0; t < T; ++t) b.set_terminal(S + t);
+    const Rational values[] = {0, 0, 0, 0, Rational(1, 2), Rational(-1, 2), 1, -1, 2};
+    for (int s = 0; s < S; ++s)
+      for (int a = 0; a < A; ++a) {
+        const int support = *rc::gen::inRange(1, std::min(2, S + T) + 1);
+        const auto next = *rc::gen::unique<std::vector<int>>(support, rc::gen::inRange(0, S + T));
+        std::vector<int> w;
+        int total = 0;
+        for (std::size_t i = 0; i < next.size(); ++i)
+          total += w.emplace_back(*rc::gen::inRange(1, 4));
+        for (std::size_t i = 0; i < next.size(); ++i) {
+          const Rational r = values[*rc::gen::inRange(0, 9)];
+          // split: the reward shared between the components as (r + x, -x) with x != 0 when r = 0
+          Rational x = split ? values[*rc::gen::inRange(4, 9)] : Rational(0);
+          Rational p(w[i], total);
+          p.canonicalize();
+          b.add_transition(s, a, next[i], p, {r + x, -x});
+        }
+      }
+    return b.build();
+  });
+}
+
+}  // namespace
+
+TEST_CASE("gamma = 1, mixed signs: V* is the optimum over all policies or is not claimed",
+          "[solvers][property]") {
+  int finite_models = 0, proven = 0;
+  rc::prop("exact and double solvers against policy enumeration", [&] {
+    const auto m = *gen_mixed_model();
+    const int n = m.num_states();
+    const std::vector<Rational> ones{Rational(1), Rational(1)};
+    const auto best = qdecomp::testing::optimum_over_policies(m, ones);
+    bool finite = true, open = false;
+    for (int s = 0; s < n; ++s) {
+      if (m.is_terminal(s)) continue;
+      finite = finite && best[s].kind == TotalValue::finite;
+      open = open || best[s].kind == TotalValue::plus_inf || best[s].kind == TotalValue::undefined;
+    }
+    const auto r = solve_optimal_total(m);
+    const auto d = solve_optimal_total(m.convert<double>());
+    if (!finite) {
+      // +infinity, undefined or -infinity somewhere: never a converged answer
+      RC_ASSERT(r.certificate.status != SolveStatus::converged);
+      RC_ASSERT(!d.certificate.meets_request());
+      if (open) RC_ASSERT(r.certificate.accuracy != Accuracy::exact);
+      return;
+    }
+    ++finite_models;
+    if (r.certificate.accuracy == Accuracy::exact) {
+      RC_ASSERT(r.certificate.status == SolveStatus::converged);
+      ++proven;
+      for (int s = 0; s < n; ++s)
+        if (!m.is_terminal(s)) RC_ASSERT(r.v[s] == best[s].value);
+      // the returned policy attains the optimum (proper unless only staying forever does)
+      const auto pv = qdecomp::testing::total_reward_value(m, r.policy, ones);
+      for (int s = 0; s < n; ++s)
+        if (!m.is_terminal(s)) {
+          RC_ASSERT(pv[s].kind == TotalValue::finite);
+          RC_ASSERT(pv[s].value == best[s].value);
+        }
+    }
+    if (d.certificate.accuracy == Accuracy::certified_bound) {
+      RC_ASSERT(r.certificate.accuracy == Accuracy::exact);  // double proves no more than exact
+      for (int s = 0; s < n; ++s)
+        if (!m.is_terminal(s))
+          RC_ASSERT(qdecomp::testing::within(d.v[s], best[s].value, d.certificate.bound));
+    }
+    // Q*_j of the exact convention: equal in double within the per-component bounds
+    const auto xc = optimal_components(m);
+    const auto dc = optimal_components(m.convert<double>());
+    if (xc.components.certificate.accuracy == Accuracy::exact &&
+        dc.components.certificate.accuracy == Accuracy::certified_bound)
+      for (int j = 0; j < 2; ++j)
+        for (int s = 0; s < n; ++s)
+          RC_ASSERT(qdecomp::testing::within(dc.components.V(j, s), xc.components.V(j, s),
+                                             dc.components.component_bound[j]));
+  });
+  // completeness: the optimum is proven on most models where it is finite
+  WARN("finite optimum on " << finite_models << " models, proven exactly on " << proven);
+  CHECK(finite_models >= 30);
+  CHECK(proven >= finite_models * 9 / 10);
+}
