@@ -242,9 +242,10 @@ ReportSection convergence_report_part(ReportContext& ctx) {
   for (const auto& x : d.series) {
     const auto& a = x.error.front();
     const auto& b = x.error.back();
-    md << fmt::format("| {} | {} | {} | {:.3g} ± {:.2g} | {:.3g} ± {:.2g} | {} in {}/{} runs |\n",
+    // half-widths rounded up (format_bound), like every printed bound
+    md << fmt::format("| {} | {} | {} | {:.3g} ± {} | {:.3g} ± {} | {} in {}/{} runs |\n",
                       method_name(x.method), x.component == 0 ? "dollars" : "euros", x.target,
-                      a.mean, a.half_width, b.mean, b.half_width,
+                      a.mean, format_bound(a.half_width), b.mean, format_bound(b.half_width),
                       x.expected_action >= 0 ? actions[x.expected_action] : "-", x.greedy_expected,
                       o.seeds);
   }

@@ -354,7 +354,7 @@ std::string double_cell(const DeTableRow& r) {
 std::string learned_cell(const DeTableRow& r) {
   if (!r.learned.present) return "";
   if (r.is_policy) return r.learned.text + " (" + r.learned.method + ")";
-  return fmt::format("{:.5f} ± {:.2g}{} ({})", r.learned.mean, r.learned.half_width,
+  return fmt::format("{:.5f} ± {}{} ({})", r.learned.mean, format_bound(r.learned.half_width),
                      r.learned.inside ? "" : " (exact outside)", r.learned.method);
 }
 std::string flag_cell(const DeTableRow& r, bool paper_applies) {

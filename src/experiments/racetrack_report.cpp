@@ -21,7 +21,7 @@ std::string references_csv(const RacetrackReferences& r) {
   std::string out = "policy,quantity,value,bound\n";
   auto put = [&](const RacetrackPolicyValue& v) {
     auto row = [&](const char* q, double x, double b) {
-      out += csv_row({v.name, q, fmt::format("{:.17g}", x), fmt::format("{:.3g}", b)});
+      out += csv_row({v.name, q, fmt::format("{:.17g}", x), format_bound(b)});
     };
     row("truncated_unshaped_return", v.unshaped, v.unshaped_bound);
     row("truncated_shaped_return", v.shaped, v.shaped_bound);
@@ -37,9 +37,9 @@ std::string references_csv(const RacetrackReferences& r) {
   put(r.optimal_value);
   put(r.selfish_value);
   out += csv_row({"pi*", "v_star_start_mean", fmt::format("{:.17g}", r.v_star_start),
-                  fmt::format("{:.3g}", r.v_star_start_bound)});
+                  format_bound(r.v_star_start_bound)});
   out += csv_row({"pi~", "selfish_sum_start_mean", fmt::format("{:.17g}", r.selfish_sum_start),
-                  fmt::format("{:.3g}", r.selfish_sum_start_bound)});
+                  format_bound(r.selfish_sum_start_bound)});
   return out;
 }
 
