@@ -357,6 +357,15 @@ SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& m
     }
     out.policy[s] = out.tied[s].front();
   }
+  // gamma = 1, refined tie rule: if the lowest-index arbitrated policy is improper, choose
+  // among the tied actions a policy that is proper wherever some choice among them is
+  // (proper_policy over `tied`: lowest-index action that moves closer to termination).
+  if (mdp.gamma() == 1 &&
+      !improper_states(mdp, Policy<Scalar>::deterministic(mdp, out.policy)).empty()) {
+    std::vector<int> none;
+    out.policy = proper_policy(mdp, &none, &out.tied);
+    out.tie_rule = "lowest-index, made proper among the tied actions (docs/solvers.md)";
+  }
   out.policy_values =
       evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.policy), evaluation_options(opt));
   out.certificate = combine(out.certificate, out.policy_values.certificate);

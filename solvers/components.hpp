@@ -49,6 +49,7 @@
 ///   e_j + visits_bound D_j as above. Without that proof (a policy choosing among tied actions may
 ///   be improper), the accuracy is `estimated`.
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "solvers/optimal.hpp"
@@ -77,9 +78,12 @@ struct SelfishComponents {
   std::vector<OptimalValues<Scalar>> selfish;  ///< Q~_j, one per component
   std::vector<int> policy;                     ///< pi~, -1 at terminal states
   std::vector<std::vector<int>> tied;          ///< actions tied with the best sum at each state
-  ComponentValues<Scalar> policy_values;       ///< Q_j^{pi~}, V_j^{pi~}
-  OptimalValues<Scalar> optimal_total;         ///< V*, for the loss
-  std::vector<Scalar> loss;                    ///< V*(s) - V^{pi~}(s); empty if pi~ is improper
+  /// "lowest-index"; at gamma = 1, if that policy is improper, the choice among the tied
+  /// actions of proper_policy (src/mdp/graph.hpp), proper wherever some choice among them is
+  std::string tie_rule = "lowest-index";
+  ComponentValues<Scalar> policy_values;  ///< Q_j^{pi~}, V_j^{pi~}
+  OptimalValues<Scalar> optimal_total;    ///< V*, for the loss
+  std::vector<Scalar> loss;               ///< V*(s) - V^{pi~}(s); empty if pi~ is improper
   /// policy_values.component_bound[j] (double) bounds |policy_values - V_j, Q_j of the exact
   /// pi~| (see above): the evaluation's own bound (evaluation_bound) plus tie_gap[j]; infinite
   /// (accuracy `estimated`) if not proven. Empty in rationals.

@@ -61,7 +61,7 @@ std::string describe(const Certificate& c) {
   if (c.worst_state >= 0 && c.accuracy != Accuracy::exact)
     d += ", worst state " + std::to_string(c.worst_state);
   if (!c.improper_states.empty()) {
-    d += ", improper at states";
+    d += c.status == SolveStatus::unbounded ? ", +infinity at states" : ", improper at states";
     for (std::size_t i = 0; i < c.improper_states.size() && i < 10; ++i)
       d += " " + std::to_string(c.improper_states[i]);
     if (c.improper_states.size() > 10) d += " ...";

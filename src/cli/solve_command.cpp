@@ -264,7 +264,8 @@ class Report {
       }
     }
     text_ << t.render();
-    text_ << "pi~:" << policy_line(r.policy) << "\n";
+    text_ << "pi~:" << policy_line(r.policy) << " (tie rule: " << r.tie_rule << ")\n";
+    j["tie_rule"] = r.tie_rule;
     j["q"] = rows;
     j["policy"] = policy_json(r.policy);
     text_ << "value of pi~ per component (what local Q-learning really earns): "

@@ -118,8 +118,16 @@ std::vector<int> states_with_improper_policy(const DecomposedMdp<Scalar>& mdp) {
 }
 
 template <class Scalar>
-std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int>* no_proper) {
+std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int>* no_proper,
+                               const std::vector<std::vector<int>>* allowed) {
   const int n = mdp.num_states(), A = mdp.num_actions();
+  std::vector<std::vector<int>> all;
+  if (!allowed) {
+    all.resize(n);
+    for (int s = 0; s < n; ++s)
+      if (!mdp.is_terminal(s)) all[s] = mdp.available_actions(s);
+    allowed = &all;
+  }
   // W: candidate winning set; shrink until the states that can reach a terminal using only
   // actions whose support stays inside W are exactly W (almost-sure reachability).
   std::vector<char> win(n, 1);
@@ -142,7 +150,7 @@ std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int
       ++k;
       for (int s = 0; s < n; ++s) {
         if (reached[s] || !win[s]) continue;
-        for (int a = 0; a < A; ++a) {
+        for (const int a : (*allowed)[s]) {
           const auto p = mdp.pair(s, a);
           if (mdp.row_begin(p) == mdp.row_end(p)) continue;
           bool inside = true, closer = false;
@@ -175,11 +183,7 @@ std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int
     if (mdp.is_terminal(s)) continue;
     if (!win[s]) {
       if (no_proper) no_proper->push_back(s);
-      for (int a = 0; a < A; ++a)
-        if (mdp.is_available(s, a)) {
-          choice[s] = a;
-          break;
-        }
+      choice[s] = (*allowed)[s].empty() ? -1 : (*allowed)[s].front();
     }
   }
   return choice;
@@ -441,7 +445,9 @@ template std::vector<int> improper_states(const DecomposedMdp<double>&, const Po
 template std::vector<int> improper_states(const DecomposedMdp<Rational>&, const Policy<Rational>&);
 template std::vector<int> states_with_improper_policy(const DecomposedMdp<double>&);
 template std::vector<int> states_with_improper_policy(const DecomposedMdp<Rational>&);
-template std::vector<int> proper_policy(const DecomposedMdp<double>&, std::vector<int>*);
-template std::vector<int> proper_policy(const DecomposedMdp<Rational>&, std::vector<int>*);
+template std::vector<int> proper_policy(const DecomposedMdp<double>&, std::vector<int>*,
+                                        const std::vector<std::vector<int>>*);
+template std::vector<int> proper_policy(const DecomposedMdp<Rational>&, std::vector<int>*,
+                                        const std::vector<std::vector<int>>*);
 
 }  // namespace qdecomp

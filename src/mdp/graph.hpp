@@ -74,7 +74,13 @@ std::vector<int> positive_cycle_states(const DecomposedMdp<Scalar>& mdp,
 /// A proper deterministic policy on the states from which one exists (almost-sure
 /// reachability of the terminal set). `no_proper` receives the states from which every
 /// policy is improper; at those the returned policy picks the first available action.
+/// With `allowed` (per state, sorted available actions), only those actions are used: the
+/// result chooses from allowed[s] everywhere (allowed[s].front() where no proper choice exists).
+/// At the states where a proper choice exists it takes, in the layers of distance to
+/// termination, the lowest-index allowed action whose support stays inside those states and
+/// that reaches a lower layer with positive probability.
 template <class Scalar>
-std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int>* no_proper);
+std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int>* no_proper,
+                               const std::vector<std::vector<int>>* allowed = nullptr);
 
 }  // namespace qdecomp

@@ -135,3 +135,63 @@ TEST_CASE("requested tolerances are met or the exit code says not", "[certificat
   const auto d = run_cli("solve " + data_path("models/haddad_monmege_100.qdm") + " --what optimal");
   CHECK(d.out.find("certified-bound, bound inf") == std::string::npos);
 }
+
+TEST_CASE("gamma = 1: the optimum over all policies, or +infinity, never the best proper policy",
+          "[certificate][cli]") {
+  // the end-component trap: pi*(s1) = go (proper), certified in double, exact with --exact
+  {
+    const std::string m = data_path("models/end_component_trap.qdm");
+    const auto st = check_certificate_invariant(m);
+    for (const auto& v : st.violations) FAIL_CHECK(v);
+    // pi~ ties cycle and go at s1 exactly: the refined rule makes it proper (go); --exact
+    // decides it, double cannot prove that every policy among the tied actions is proper
+    CHECK(st.double_exit == 1);
+    CHECK(st.exact_exit == 0);
+    const auto opt = check_certificate_invariant(m, "--what optimal");
+    for (const auto& v : opt.violations) FAIL_CHECK(v);
+    CHECK(opt.double_exit == 0);
+    const auto sx = run_cli("solve " + m + " --exact --what selfish --format csv");
+    CHECK(csv_row(sx.out, "selfish|pi~||s1|go").size() == 10);
+    for (const char* mode : {"", " --exact"}) {
+      INFO(mode);
+      const auto r = run_cli("solve " + m + mode + " --format csv");
+      CHECK(csv_row(r.out, "optimal|pi*||s1|go").size() == 10);
+      CHECK(csv_row(r.out, "optimal|Q*|total|s0|go")[5] == (*mode ? "1/2" : "0.5"));
+      CHECK(csv_row(r.out, "optimal|Q*_j|r|s0|go")[8] == (*mode ? "exact" : "certified-bound"));
+    }
+  }
+  // a zero-reward loop: V*(s0) = 0 (loop forever), V*(s1) = 5; the best proper policy's -1 and
+  // 9/2 must not be printed as the answer
+  {
+    const std::string m = data_path("models/zero_loop_positive.qdm");
+    const auto st = check_certificate_invariant(m);
+    for (const auto& v : st.violations) FAIL_CHECK(v);
+    const auto x = run_cli("solve " + m + " --exact --what optimal --format csv");
+    CHECK(csv_row(x.out, "optimal|Q*|total|s0|loopgo")[5] == "0");
+    CHECK(csv_row(x.out, "optimal|Q*|total|s1|loopgo")[5] == "5");
+    CHECK(csv_row(x.out, "optimal|Q*|total|s0|loopgo")[8] == "exact");
+    // pi* loops forever (improper): Q*_j of an improper policy is reported as such, exit 1
+    CHECK(x.exit_code == 1);
+    CHECK(x.out.find("improper") == std::string::npos);  // CSV: no Q*_j rows, no claim
+    const auto t = run_cli("solve " + m + " --exact --what optimal");
+    CHECK(t.out.find("certificate (Q*): converged, exact") != std::string::npos);
+    CHECK(t.out.find("certificate (Q*_j): improper-policy") != std::string::npos);
+  }
+  // every policy improper with a positive reward: +infinity, said so, no numbers
+  for (const char* mode : {"", " --exact"}) {
+    const auto r = run_cli("solve " + data_path("models/positive_loop.qdm") + mode);
+    CHECK(r.exit_code == 1);
+    CHECK(r.out.find("the optimal value is +infinity at 2 state(s)") != std::string::npos);
+    CHECK(r.out.find("unbounded") != std::string::npos);
+  }
+  // chain_terminal: V* proven optimal over all policies (the end-component potential), Q*_j
+  // tied exactly between actions with distinct components: exit 1 in double, exact with --exact
+  {
+    const std::string m = data_path("models/chain_terminal.qdm");
+    const auto st = check_certificate_invariant(m, "--what optimal");
+    for (const auto& v : st.violations) FAIL_CHECK(v);
+    const auto x = run_cli("solve " + m + " --exact --what optimal");
+    CHECK(x.exit_code == 0);
+    CHECK(x.out.find("certificate (Q*): converged, exact") != std::string::npos);
+  }
+}
