@@ -915,7 +915,9 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
                     ("evaluation: " + ev.certificate.method + "; " + ev.certificate.message);
   if (gamma >= 1 && !out.ssp_certified && cert.status == SolveStatus::converged)
     cert.status = SolveStatus::not_proven;
-  require_tolerance(cert, opt.tolerance, kToleranceAdvice);
+  require_tolerance(
+      cert, opt.tolerance,
+      run_pi ? detail::evaluation_advice(ev) + "; or more iterations" : kToleranceAdvice);
   clock.mark("final certificate");
   return out;
 }

@@ -488,15 +488,17 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   cert.bound = bound;
   cert.residual = residual;
   cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
-  require_tolerance(
-      cert, opt.tolerance,
-      "--exact (exact rational arithmetic, small models) or a larger --tolerance: the bound is "
-      "the residual's rounding and representation error amplified by the expected (discounted) "
-      "time to termination, here " +
-          (std::isfinite(tau_seen) ? "at most " + format_bound(tau_seen)
-                                   : std::string("not bounded in double")) +
-          " steps");
+  out.termination_time_bound = tau_seen;
   return out;
+}
+
+std::string evaluation_advice(const ComponentValues<double>& values) {
+  const double tau = values.termination_time_bound;
+  return "--exact (exact rational arithmetic, small models) or a larger --tolerance: the bound "
+         "is the residual's rounding and representation error amplified by the expected "
+         "(discounted) time to termination, here " +
+         (std::isfinite(tau) ? "at most " + format_bound(tau) + " steps"
+                             : std::string("not bounded in double"));
 }
 
 ComponentValues<Rational> evaluate_columns(const DecomposedMdp<Rational>& mdp,
@@ -623,8 +625,11 @@ ComponentValues<Rational> evaluate_columns(const DecomposedMdp<Rational>& mdp,
 ComponentValues<double> evaluate_policy(const DecomposedMdp<double>& mdp,
                                         const Policy<double>& policy,
                                         const EvaluationOptions& options) {
-  return detail::evaluate_columns(mdp, policy, detail::component_weights(mdp.num_components()),
-                                  options, nullptr);
+  ComponentValues<double> out = detail::evaluate_columns(
+      mdp, policy, detail::component_weights(mdp.num_components()), options, nullptr);
+  // the requested accuracy (policy iteration's own evaluations are judged by solve_optimal)
+  require_tolerance(out.certificate, options.tolerance, detail::evaluation_advice(out));
+  return out;
 }
 
 ComponentValues<Rational> evaluate_policy(const DecomposedMdp<Rational>& mdp,

@@ -19,6 +19,8 @@
 /// gamma = 1: the policy must be proper (termination with probability 1 from every state);
 /// this is checked on the graph first, and an improper policy yields status improper_policy,
 /// the offending states, and no values.
+#include <limits>
+#include <string>
 #include <vector>
 
 #include "mdp/decomposed_mdp.hpp"
@@ -56,6 +58,9 @@ struct ComponentValues {
   std::vector<Scalar> q, v;
   /// Certified bound per component (double; 0 for exact), each <= certificate.bound.
   std::vector<double> component_bound;
+  /// Double: the certified bound tau >= ||(I - gamma P_pi)^{-1}||_inf (the largest expected,
+  /// discounted, time to termination) used by the certificate; infinity if none was proven.
+  double termination_time_bound = std::numeric_limits<double>::infinity();
   Certificate certificate;
 
   const Scalar& Q(int j, int s, int a) const {
@@ -94,6 +99,8 @@ ComponentValues<Rational> evaluate_columns(const DecomposedMdp<Rational>& mdp,
                                            const Policy<Rational>& policy,
                                            const std::vector<std::vector<Rational>>& weights,
                                            const EvaluationOptions& options);
+/// What to do when an evaluation misses its tolerance (the message of require_tolerance).
+std::string evaluation_advice(const ComponentValues<double>& values);
 }  // namespace detail
 
 }  // namespace qdecomp
