@@ -27,6 +27,8 @@ const char* to_string(SolveStatus s) {
       return "not-proven";
     case SolveStatus::unbounded:
       return "unbounded";
+    case SolveStatus::overflow:
+      return "overflow";
   }
   return "?";
 }

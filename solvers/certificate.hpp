@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "mdp/scalar.hpp"
+
 namespace qdecomp {
 
 enum class SolveStatus {
@@ -24,6 +26,9 @@ enum class SolveStatus {
   /// gamma = 1: the optimal value is +infinity at some states (improper_states lists them): a
   /// cycle of non-negative rewards, one of them positive, can be repeated forever; no values
   unbounded,
+  /// the values exceed the range of double (about 1e301 is the limit used); no values:
+  /// rescale the rewards or solve with --exact
+  overflow,
 };
 
 enum class Accuracy {
@@ -81,6 +86,19 @@ inline Certificate improper_certificate(std::vector<int> states, const std::stri
       "gamma = 1 and " + what + " from " + std::to_string(states.size()) +
       " state(s), e.g. s=" + (states.empty() ? std::string("?") : std::to_string(states.front()));
   c.improper_states = std::move(states);
+  return c;
+}
+
+/// A certificate for "the values overflow double": status overflow, no values.
+/// `what` says which values and how large, e.g. "|V| may reach 1.8e+308".
+inline Certificate overflow_certificate(const std::string& what) {
+  Certificate c;
+  c.status = SolveStatus::overflow;
+  c.accuracy = Accuracy::none;
+  c.method = "range check";
+  c.message = "values exceed the range of double arithmetic (" + what +
+              "; the limit is 1.07e+301): rescale the rewards, or solve in exact arithmetic "
+              "(--exact, small models)";
   return c;
 }
 

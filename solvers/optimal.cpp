@@ -643,6 +643,22 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   clock.mark("reward columns");
   EvaluationOptions eval = opt.evaluation;
   eval.tolerance = opt.tolerance;  // the request for every value (optimal.hpp)
+  {
+    // a priori range check: |V| <= max |R| / (1 - gamma) for gamma < 1 (and every expected
+    // reward must be finite); gamma = 1 is checked after the solve
+    long double rmax = 0;
+    for (std::size_t i = 0; i < rc.expected.size(); ++i)
+      rmax = std::max(rmax, std::abs(static_cast<long double>(rc.expected[i])) + rc.error[i]);
+    const long double vmax = gamma < 1 ? rmax / (1.0L - detail::gamma_upper(gamma, rep)) : rmax;
+    if (!(vmax <= kMaxDoubleMagnitude)) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.3Lg", vmax);
+      cert = overflow_certificate(
+          (gamma < 1 ? "|V| may reach max |R| / (1 - gamma) = " : "an expected reward reaches ") +
+          std::string(buf));
+      return out;
+    }
+  }
 
   std::vector<int> pol;
   std::vector<double> v(S, 0.0);
@@ -844,6 +860,22 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
       out.q[p] = static_cast<double>(q[p]);
       eqs[p] = q_bound(eq[p], gamma, bound_v, out.q[p]);
       bound = std::max(bound, eqs[p]);
+    }
+  }
+  {
+    // a posteriori range check (gamma = 1 has no a priori bound): every value and bound finite
+    // and within range, or no values at all
+    double vmax = 0;
+    for (double x : out.v) vmax = std::max(vmax, std::abs(x));
+    for (double x : out.q) vmax = std::max(vmax, std::abs(x));
+    if (!(vmax <= kMaxDoubleMagnitude)) {  // (an infinite *bound* is "not certified", not this)
+      Certificate c = overflow_certificate(std::isfinite(vmax) ? "|V| reaches " + format_bound(vmax)
+                                                               : "|V| is not finite");
+      c.method = method;
+      cert = c;
+      out.v.clear();
+      out.q.clear();
+      return out;
     }
   }
   if (!run_pi && bound > opt.tolerance) {

@@ -489,6 +489,18 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   cert.residual = residual;
   cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
   out.termination_time_bound = tau_seen;
+  double vmax = 0;
+  for (double x : out.v) vmax = std::max(vmax, std::abs(x));
+  for (double x : out.q) vmax = std::max(vmax, std::abs(x));
+  if (!(vmax <= kMaxDoubleMagnitude)) {
+    const std::string method = cert.method;
+    cert = overflow_certificate(std::isfinite(vmax) ? "|V| reaches " + format_bound(vmax)
+                                                    : "|V| is not finite");
+    cert.method = method;
+    out.v.clear();
+    out.q.clear();
+    out.component_bound.assign(C, kInf);
+  }
   return out;
 }
 

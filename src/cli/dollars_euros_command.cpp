@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "cli/commands.hpp"
+#include "cli/options.hpp"
 #include "cli/output.hpp"
 #include "experiments/dollars_euros_map.hpp"
 #include "experiments/dollars_euros_table.hpp"
@@ -123,12 +124,16 @@ void add_table_command(CLI::App& app, Runner& run) {
   auto learn = std::make_shared<ex::DeLearnOptions>();
   cmd->add_option("--learn-steps", learn->steps,
                   "learned columns: steps per run of local Q and local Sarsa (0 = off)")
+      ->transform(decimal_integer(0, kMaxSteps))
       ->capture_default_str();
   cmd->add_option("--learn-seeds", learn->seeds, "learned columns: runs per learner (>= 2)")
+      ->transform(decimal_integer(1, kMaxSeeds))
       ->capture_default_str();
   cmd->add_option("--learn-seed", learn->root_seed, "learned columns: root seed")
+      ->transform(decimal_integer_of<std::uint64_t>())
       ->capture_default_str();
   cmd->add_option("--threads", learn->threads, "learned columns: threads (output independent)")
+      ->transform(decimal_integer(1, kMaxThreads))
       ->capture_default_str();
   cmd->callback([&run, w, format, output, learn] {
     run = [w, format, output, learn] {
@@ -164,6 +169,7 @@ void add_map_command(CLI::App& app, Runner& run) {
       "map.svg");
   cmd->add_option("--resolution", mo->resolution,
                   "N: grid epsilon = i/(N-1), i = 0..N-1, gamma = k/(N+1), k = 1..N")
+      ->transform(decimal_integer_of<int>())
       ->capture_default_str();
   cmd->add_option("--output-dir", *dir, "directory for map.csv, map.png, map.svg (created)")
       ->capture_default_str();

@@ -4,7 +4,10 @@
 #include <memory>
 #include <sstream>
 
+#include <limits>
 #include "cli/commands.hpp"
+
+#include "cli/options.hpp"
 #include "cli/output.hpp"
 #include "mdp/model_io.hpp"
 #include "worlds/random_mdp.hpp"
@@ -19,16 +22,26 @@ void add_generate_command(CLI::App& app, Runner& run) {
   auto output = std::make_shared<std::string>();
   auto* cmd =
       gen->add_subcommand("random", "A seeded random decomposed MDP with exact rational numbers");
-  cmd->add_option("--states", o->states, "number of states S")->required();
-  cmd->add_option("--actions", o->actions, "number of actions A")->required();
-  cmd->add_option("--successors", o->successors, "distinct next states per (s, a)")->required();
-  cmd->add_option("--components", o->components, "number of reward components")->required();
+  cmd->add_option("--states", o->states, "number of states S")
+      ->transform(decimal_integer(1, std::numeric_limits<int>::max()))
+      ->required();
+  cmd->add_option("--actions", o->actions, "number of actions A")
+      ->transform(decimal_integer(1, std::numeric_limits<int>::max()))
+      ->required();
+  cmd->add_option("--successors", o->successors, "distinct next states per (s, a)")
+      ->transform(decimal_integer(1, std::numeric_limits<int>::max()))
+      ->required();
+  cmd->add_option("--components", o->components, "number of reward components")
+      ->transform(decimal_integer(1, std::numeric_limits<int>::max()))
+      ->required();
   cmd->add_option("--seed", o->seed, "root seed (0 .. 2^64-1)")
+      ->transform(decimal_integer_of<std::uint64_t>())
       ->required()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--gamma", *gamma, "discount in (0, 1], exact (e.g. 0.99 or 99/100)")
       ->capture_default_str();
   cmd->add_option("--terminals", o->terminal_states, "the last this many states are terminal")
+      ->transform(decimal_integer(0, std::numeric_limits<int>::max()))
       ->capture_default_str();
   cmd->add_option("-o,--output", *output, "model file to write (atomically); default stdout");
   cmd->callback([&run, o, gamma, output] {

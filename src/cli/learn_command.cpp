@@ -17,6 +17,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/learn_common.hpp"
+#include "cli/options.hpp"
 #include "cli/output.hpp"
 #include "experiments/format.hpp"
 #include "experiments/learned_columns.hpp"
@@ -187,11 +188,12 @@ int run_learn(const LearnCommandArgs& args) {
       t.rows.push_back({mdp.state_label(e.state), mdp.action_label(e.action), table_name(e.table),
                         fmt::format("{:.6f}", e.stats.mean),
                         runs >= 2 ? fmt::format("{:.6f}", e.stats.half_width) : "-",
-                        e.reference_text == show(e.reference)
+                        !ref.converged ? "-"
+                        : e.reference_text == show(e.reference)
                             ? e.reference_text
                             : fmt::format("{:.6f} ({})", e.reference, e.reference_text),
-                        fmt::format("{:+.6f}", e.stats.mean - e.reference),
-                        runs >= 2 ? (e.inside ? "yes" : "NO") : "-"});
+                        ref.converged ? fmt::format("{:+.6f}", e.stats.mean - e.reference) : "-",
+                        runs >= 2 && ref.converged ? (e.inside ? "yes" : "NO") : "-"});
     os << "\n" << t.render();
     Table p;
     p.header = {"state", "learned greedy", "seeds agreeing", "pi*", "pi~"};
@@ -294,11 +296,15 @@ void add_learn_command(CLI::App& app, Runner& run) {
       "Q*_j, Q*) and the learned greedy policy beside pi* and pi~");
   add_learn_args(cmd, a->common, "visit-count:1:0.7", "glie:100");
   a->common.steps = 100000;
-  cmd->add_option("--steps", a->common.steps, "transitions per run (>= 1)")->capture_default_str();
+  cmd->add_option("--steps", a->common.steps, "transitions per run (>= 1)")
+      ->transform(decimal_integer(1, kMaxSteps))
+      ->capture_default_str();
   cmd->add_option("--seeds", a->seeds, "number of runs K (>= 1): runs 0..K-1 of the root seed")
+      ->transform(decimal_integer(1, kMaxSeeds))
       ->capture_default_str();
   cmd->add_option("--threads", a->threads,
                   "worker threads (>= 1); the output does not depend on it")
+      ->transform(decimal_integer(1, kMaxThreads))
       ->capture_default_str();
   cmd->add_option("--seed", a->seed, "root seed, 0 .. 2^64-1")->capture_default_str();
   cmd->add_option("--states", a->states, "states to show, by name or index (comma-separated)")

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/options.hpp"
 #include "learn/learner.hpp"
 #include "mdp/error.hpp"
 #include "mdp/model_io.hpp"
@@ -60,6 +61,7 @@ inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_
       ->capture_default_str();
   cmd->add_option("--max-episode-steps", a.max_episode_steps,
                   "time limit per episode (0 = none); a truncation bootstraps through s'")
+      ->transform(decimal_integer(0, kMaxSteps))
       ->capture_default_str();
   cmd->add_flag("--truncation-terminal", a.truncation_terminal,
                 "treat a time-limit truncation as terminal (bootstrap 0)");
@@ -70,23 +72,15 @@ inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_
   cmd->add_option("--components", a.components,
                   "expected number of reward components (subagents); refused if the model has "
                   "another count (0 = no check)")
+      ->transform(decimal_integer_of<int>())
       ->capture_default_str();
 }
 
-/// --seed: an integer in [0, 2^64 - 1] (no sign, no trailing characters).
-inline std::uint64_t parse_seed(const std::string& text) {
-  std::size_t pos = 0;
-  unsigned long long v = 0;
-  if (text.empty() || text[0] == '-' || text[0] == '+')
-    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
-  try {
-    v = std::stoull(text, &pos);
-  } catch (...) {
-    pos = 0;
-  }
-  if (pos != text.size())
-    throw InputError("--seed: '" + text + "' is not an integer in [0, 2^64 - 1]");
-  return v;
+/// --seed: a decimal integer in [0, 2^64 - 1] (options.hpp: no sign, no prefix, no trailing
+/// characters).
+inline std::uint64_t parse_seed(const std::string& text, const std::string& option = "--seed") {
+  return static_cast<std::uint64_t>(
+      parse_decimal_integer(option, text, 0, std::numeric_limits<std::uint64_t>::max()));
 }
 
 inline Rational parse_exact_number(const std::string& option, const std::string& text) {
@@ -115,16 +109,9 @@ inline std::vector<std::string> split(const std::string& s, char sep) {
 }
 
 inline std::int64_t parse_count(const std::string& option, const std::string& text) {
-  std::size_t pos = 0;
-  long long v = 0;
-  try {
-    v = std::stoll(text, &pos);
-  } catch (...) {
-    pos = 0;
-  }
-  if (pos != text.size() || text.empty())
-    throw InputError(option + ": '" + text + "' is not an integer");
-  return v;
+  return static_cast<std::int64_t>(parse_decimal_integer(option, text,
+                                                         std::numeric_limits<std::int64_t>::min(),
+                                                         std::numeric_limits<std::int64_t>::max()));
 }
 
 inline ScheduleUnit parse_unit(const std::string& option, const std::string& text) {

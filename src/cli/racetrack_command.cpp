@@ -7,6 +7,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/learn_common.hpp"
+#include "cli/options.hpp"
 #include "experiments/gnuplot.hpp"
 #include "experiments/racetrack_experiment.hpp"
 #include "experiments/report.hpp"
@@ -104,7 +105,7 @@ experiments::RacetrackReportOptions make_options(const RacetrackArgs& a) {
   p.test_episodes = a.test_episodes;
   p.exact_every = a.exact_every;
   p.threads = a.threads;
-  p.root_seed = parse_seed(a.root_seed);
+  p.root_seed = parse_seed(a.root_seed, "--root-seed");
   if (!a.methods.empty()) {
     p.methods.clear();
     for (const auto& m : a.methods) p.methods.push_back(parse_method(m));
@@ -134,9 +135,13 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
   cmd->add_option("--output", a->output, "output directory (created; files replaced atomically)")
       ->capture_default_str();
   cmd->add_option("--seeds", a->seeds, "seeds per learner (runs 0..K-1 of the root seed)")
+      ->transform(decimal_integer(1, kMaxSeeds))
       ->capture_default_str();
-  cmd->add_option("--episodes", a->episodes, "training episodes per run")->capture_default_str();
+  cmd->add_option("--episodes", a->episodes, "training episodes per run")
+      ->transform(decimal_integer(1, kMaxEpisodes))
+      ->capture_default_str();
   cmd->add_option("--threads", a->threads, "runs in parallel; the output does not depend on it")
+      ->transform(decimal_integer(1, kMaxThreads))
       ->capture_default_str();
   cmd->add_option("--root-seed", a->root_seed, "root seed, 0 .. 2^64-1")->capture_default_str();
   cmd->add_option("--methods", a->methods,
@@ -145,27 +150,38 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
   cmd->add_flag("--quick", a->quick, "300 episodes, 2 seeds (explicit options win)");
   cmd->add_option("--explore-over", a->explore_over,
                   "episodes over which exploration decays 0.25 -> 0.0625 (default 5/8 of "
-                  "--episodes: the paper's 2500 of 4000)");
+                  "--episodes: the paper's 2500 of 4000)")
+      ->transform(decimal_integer(1, kMaxEpisodes));
   cmd->add_option("--alpha-over", a->alpha_over,
-                  "episodes over which the step size decays 0.3 -> 0.01 (default --episodes)");
+                  "episodes over which the step size decays 0.3 -> 0.01 (default --episodes)")
+      ->transform(decimal_integer(1, kMaxEpisodes));
   cmd->add_option("--test-every", a->test_every, "training episodes between test blocks")
+      ->transform(decimal_integer(1, kMaxEpisodes))
       ->capture_default_str();
   cmd->add_option("--test-episodes", a->test_episodes, "greedy test episodes per block")
+      ->transform(decimal_integer_of<int>())
       ->capture_default_str();
   cmd->add_option("--exact-every", a->exact_every,
                   "exact evaluation of the greedy policy every N training episodes (a multiple "
                   "of --test-every; 0 = only at the end)")
+      ->transform(decimal_integer(1, kMaxEpisodes))
       ->capture_default_str();
   cmd->add_option("--track", a->track, "default (35 x 40, paper), small (5 x 5) or tiny (3 x 3)")
       ->capture_default_str();
-  cmd->add_option("--grid-width", a->grid_width, "override: grid width W");
-  cmd->add_option("--grid-height", a->grid_height, "override: grid height H");
+  cmd->add_option("--grid-width", a->grid_width, "override: grid width W")
+      ->transform(decimal_integer_of<int>());
+  cmd->add_option("--grid-height", a->grid_height, "override: grid height H")
+      ->transform(decimal_integer_of<int>());
   cmd->add_option("--infield", a->infield, "override: infield X0,X1,Y0,Y1 (inclusive cells)")
+      ->transform(decimal_integer_of<int>())
       ->delimiter(',');
-  cmd->add_option("--max-speed", a->max_speed, "override: V_MAX");
+  cmd->add_option("--max-speed", a->max_speed, "override: V_MAX")
+      ->transform(decimal_integer_of<int>());
   cmd->add_option("--max-episode-steps", a->max_episode_steps,
-                  "override: episode truncation (paper: 1000)");
-  cmd->add_option("--backward-laps", a->backward_laps, "override: backward winding cap B");
+                  "override: episode truncation (paper: 1000)")
+      ->transform(decimal_integer(0, kMaxSteps));
+  cmd->add_option("--backward-laps", a->backward_laps, "override: backward winding cap B")
+      ->transform(decimal_integer_of<int>());
   cmd->add_option("--shaping", a->shaping, "override: shaping reward per radian (exact)");
   cmd->add_option("--noise", a->noise,
                   "override: P_INTENDED,P_ROTATE_45,P_ROTATE_90,P_ZERO (exact; P_INTENDED + 2 "

@@ -1,6 +1,7 @@
 // qdecomp validate / solve.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <limits>
 #include <map>
 #include <memory>
@@ -472,6 +473,8 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
     if constexpr (ScalarTraits<Scalar>::is_exact) {
       r = evaluate_policy(mdp, exact_policy, opt.evaluation);
     } else {
+      if (!exact_policy.double_conversion_issue.empty())
+        throw InputError(exact_policy.double_conversion_issue);
       Policy<double> p;
       p.offset = exact_policy.offset;
       p.action = exact_policy.action;
@@ -542,7 +545,8 @@ void add_solve_command(CLI::App& app, Runner& run) {
         throw InputError("--what evaluate needs --policy FILE");
       if (o->what != "evaluate" && !o->policy.empty())
         throw InputError("--policy is only used with --what evaluate");
-      if (!(o->tolerance > 0)) throw InputError("--tolerance: must be > 0");
+      if (!(o->tolerance > 0) || !std::isfinite(o->tolerance))
+        throw InputError("--tolerance: must be a finite number > 0");
       const auto exact = read_model_file(o->model);
       if (o->exact) return run_solve(exact, exact, *o);
       const auto mdp = exact.convert<double>();

@@ -15,6 +15,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/learn_common.hpp"
+#include "cli/options.hpp"
 #include "learn/learner.hpp"
 
 namespace qdecomp::cli {
@@ -238,7 +239,9 @@ void add_trace_command(CLI::App& app, Runner& run) {
       "Write every step of one learner run (s, a, r_j, s', a', Q before/after per table, alpha, "
       "flags) in the golden-trace format of docs/trace-format.md; --exact in rationals");
   add_learn_args(cmd, a->common, "visit-count:1:1", "glie:100");
-  cmd->add_option("--steps", a->common.steps, "number of steps (>= 1)")->required();
+  cmd->add_option("--steps", a->common.steps, "number of steps (>= 1)")
+      ->transform(decimal_integer(1, kMaxSteps))
+      ->required();
   cmd->add_option("--seed", a->seed, "root seed, 0 .. 2^64-1 (run 0 of it)")->required();
   cmd->add_flag("--exact", a->exact,
                 "exact rational learner (rational model and schedules: constant, linear, or "

@@ -54,10 +54,12 @@ LearnReference reference_impl(const DecomposedMdp<Scalar>& mdp, LearnMethod meth
   r.certificates = {opt.total.certificate, opt.components.certificate, sel.certificate};
   for (const auto& c : r.certificates)
     r.converged = r.converged && c.status == SolveStatus::converged && c.has_values();
-  r.pi_star = opt.total.policy;
-  r.pi_star_tied = opt.total.tied;
-  r.pi_tilde = sel.policy;
-  r.pi_tilde_tied = sel.tied;
+  // A solver without values (improper, unbounded, overflow) leaves its policy empty: keep the
+  // reference well-formed (-1: no reference policy at that state, no tied actions).
+  r.pi_star = opt.total.policy.empty() ? std::vector<int>(S, -1) : opt.total.policy;
+  r.pi_star_tied = opt.total.tied.empty() ? std::vector<std::vector<int>>(S) : opt.total.tied;
+  r.pi_tilde = sel.policy.empty() ? std::vector<int>(S, -1) : sel.policy;
+  r.pi_tilde_tied = sel.tied.empty() ? std::vector<std::vector<int>>(S) : sel.tied;
   r.q.assign(static_cast<std::size_t>(S) * T * A, 0.0);
   r.q_text.assign(r.q.size(), "");
   r.bound.assign(T, 0.0);
@@ -119,7 +121,7 @@ LearnSummary summarize_learners(const std::vector<LearnResult<double>>& results,
         e.stats = summarize(v);
         e.reference = ref.Q(t, s, a);
         e.reference_text = ref.Q_text(t, s, a);
-        e.inside = e.stats.covers(e.reference);
+        e.inside = ref.converged && e.stats.covers(e.reference);  // no reference, no verdict
         out.inside += e.inside;
         out.entries.push_back(std::move(e));
       }

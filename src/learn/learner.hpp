@@ -37,6 +37,7 @@
 /// derive_stream(root_seed, run, Purpose::kExploration) (explore-or-not, random action), so a
 /// run is determined by (root_seed, run, options, model) whatever thread executes it.
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -306,6 +307,15 @@ class Learner {
   }
 
  private:
+  /// A double learner's value left the range of double (|x| > kMaxDoubleMagnitude, or NaN):
+  /// no number computed from here on would mean anything, so the run stops. An InputError,
+  /// because the model's rewards (with gamma) are what makes the values this large.
+  [[noreturn]] void overflow(int s, int a, int t, double x) const {
+    throw InputError("learned values overflow double arithmetic at step " + std::to_string(steps_) +
+                     " (table " + std::to_string(t) + ", state " + std::to_string(s) + ", action " +
+                     std::to_string(a) + ": " + ScalarTraits<double>::format(x) +
+                     ", the limit is 1.07e+301): rescale the model's rewards");
+  }
   /// counts_ per state: [n(s) decisions, n(s,0), ..., n(s,A-1)] (one cache line or two).
   std::size_t visit_index(int s, int a) const {
     return static_cast<std::size_t>(s) * (A_ + 1) + 1 + a;
@@ -396,6 +406,8 @@ class Learner {
           x += alpha * (rt + gamma_ * boot_[t] - x);
         else
           x += alpha * (rt - x);
+        if constexpr (!ScalarTraits<Scalar>::is_exact)
+          if (!(std::abs(x) <= kMaxDoubleMagnitude)) overflow(s, a, t, x);
         if constexpr (kObserve) after_[t] = x;
       }
       if constexpr (!Sarsa)

@@ -77,6 +77,12 @@ class DecomposedMdp {
   /// exact model it was converted from: 0 when built directly, 2^-53 after rational -> double.
   double representation_error() const { return representation_error_; }
 
+  /// Why this (exact) model cannot be converted to double without changing a number, e.g.
+  /// "m.qdm:7: transition (s=0, a=0) -> 1: reward of component 'c': 1e-400 underflows double
+  /// ..." (empty if it can). Set by the model reader, which knows the file, line and field;
+  /// convert<double>() refuses with this message. Exact solvers do not need it.
+  const std::string& double_conversion_issue() const { return double_conversion_issue_; }
+
   /// Actions available at s, increasing.
   std::vector<int> available_actions(int s) const {
     std::vector<int> out;
@@ -106,6 +112,7 @@ class DecomposedMdp {
   std::vector<Scalar> probability_;
   std::vector<Scalar> reward_;
   double representation_error_ = 0.0;
+  std::string double_conversion_issue_;
 };
 
 /// Collects a model and validates it in build(). Indices are checked as they are added;
@@ -128,6 +135,11 @@ class DecomposedMdpBuilder {
   /// rational); 0 (the default) when the numbers given are the model. Solvers widen their
   /// certificates by it, so that they cover the exact model. Must be in [0, 2^-20].
   DecomposedMdpBuilder& set_representation_error(double relative_error);
+  /// See DecomposedMdp::double_conversion_issue (the first such number, named by its source).
+  DecomposedMdpBuilder& set_double_conversion_issue(std::string why) {
+    model_.double_conversion_issue_ = std::move(why);
+    return *this;
+  }
   /// Adds P(next|s,a) = probability with reward vector r_j(s,a,next). `line` (> 0) is the
   /// source line for messages. The probability is taken by value (pass an rvalue to move it
   /// in); the rewards are copied, or moved from an rvalue vector.

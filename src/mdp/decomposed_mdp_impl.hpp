@@ -13,7 +13,7 @@ std::string show(const Scalar& x) {
 
 /// "probability 0.3" style, plus the decimal value for exact fractions.
 inline std::string show_with_decimal(const Rational& x) {
-  std::string s = format_rational(x);
+  std::string s = abbreviated(format_rational(x));
   if (x.get_den() != 1) {
     std::ostringstream os;
     os.precision(17);
@@ -310,6 +310,8 @@ DecomposedMdp<Scalar> DecomposedMdpBuilder<Scalar>::build() {
 template <class Scalar>
 template <class To>
 DecomposedMdp<To> DecomposedMdp<Scalar>::convert() const {
+  if constexpr (std::is_same_v<To, double> && !std::is_same_v<Scalar, double>)
+    if (!double_conversion_issue_.empty()) throw InputError(double_conversion_issue_);
   DecomposedMdp<To> out;
   out.num_states_ = num_states_;
   out.num_actions_ = num_actions_;
@@ -331,6 +333,14 @@ DecomposedMdp<To> DecomposedMdp<Scalar>::convert() const {
     }
   };
   out.gamma_ = cv(gamma_);
+  if constexpr (std::is_same_v<To, double> && !std::is_same_v<Scalar, double>) {
+    // gamma must stay what it is: in (0, 1) stays in (0, 1), a normal double (models built
+    // without the reader; the reader names the line, double_conversion_issue)
+    if (!(out.gamma_ >= DBL_MIN) || (out.gamma_ == 1 && gamma_ != 1))
+      throw InputError("convert to double: gamma " + abbreviated(format_rational(gamma_)) +
+                       " does not survive conversion to double (it would become " +
+                       detail::show(out.gamma_) + "): solve it exactly with --exact");
+  }
   out.probability_.resize(probability_.size());
   out.reward_.resize(reward_.size());
   bool rounded = false;
@@ -338,8 +348,9 @@ DecomposedMdp<To> DecomposedMdp<Scalar>::convert() const {
     out.probability_[e] = cv(probability_[e]);
     if constexpr (std::is_same_v<To, double> && !std::is_same_v<Scalar, double>) {
       if (!(out.probability_[e] >= DBL_MIN))
-        throw InputError("convert to double: probability " + format_rational(probability_[e]) +
-                         " underflows (not a normal double)");
+        throw InputError("convert to double: probability " +
+                         abbreviated(format_rational(probability_[e])) +
+                         " underflows (not a normal double): solve it exactly with --exact");
       rounded = rounded || Rational(out.probability_[e]) != probability_[e];
     }
   }
@@ -347,10 +358,12 @@ DecomposedMdp<To> DecomposedMdp<Scalar>::convert() const {
     out.reward_[e] = cv(reward_[e]);
     if constexpr (std::is_same_v<To, double> && !std::is_same_v<Scalar, double>) {
       if (!std::isfinite(out.reward_[e]))
-        throw InputError("convert to double: reward " + format_rational(reward_[e]) + " overflows");
-      if (out.reward_[e] != 0 && std::abs(out.reward_[e]) < DBL_MIN)
-        throw InputError("convert to double: reward " + format_rational(reward_[e]) +
-                         " underflows");
+        throw InputError("convert to double: reward " + abbreviated(format_rational(reward_[e])) +
+                         " overflows: solve it exactly with --exact, or rescale");
+      if (reward_[e] != 0 && !(std::abs(out.reward_[e]) >= DBL_MIN))
+        throw InputError("convert to double: reward " + abbreviated(format_rational(reward_[e])) +
+                         " underflows (not a normal double, or 0): solve it exactly with --exact, "
+                         "or rescale");
       rounded = rounded || Rational(out.reward_[e]) != reward_[e];
     }
   }

@@ -120,7 +120,7 @@ std::vector<int> states_with_improper_policy(const DecomposedMdp<Scalar>& mdp) {
 template <class Scalar>
 std::vector<int> proper_policy(const DecomposedMdp<Scalar>& mdp, std::vector<int>* no_proper,
                                const std::vector<std::vector<int>>* allowed) {
-  const int n = mdp.num_states(), A = mdp.num_actions();
+  const int n = mdp.num_states();
   std::vector<std::vector<int>> all;
   if (!allowed) {
     all.resize(n);

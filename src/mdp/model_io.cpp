@@ -311,7 +311,18 @@ class ModelReader {
         if (tok.size() < 2) r_.fail("gamma: missing value");
         if (tok.size() > 2) r_.fail("gamma: unexpected " + quote(tok[2]) + " after the value");
         Rational g = parse_number(r_, tok[1], "gamma");
-        if (!(g > 0 && g <= 1)) r_.fail("gamma: must be in (0, 1], got " + format_rational(g));
+        if (!(g > 0 && g <= 1))
+          r_.fail("gamma: must be in (0, 1], got " + abbreviated(format_rational(g)));
+        {
+          const double d = to_double_nearest(g);
+          if (!(d >= DBL_MIN))
+            note_double_issue("gamma: " + quote(tok[1]) +
+                              " underflows double (it would become 0 or subnormal)");
+          else if (d == 1 && g != 1)
+            note_double_issue("gamma: " + quote(tok[1]) +
+                              " rounds to 1 in double (a discounted model would become "
+                              "undiscounted)");
+        }
         gamma_ = g;
         break;
       }
@@ -424,9 +435,10 @@ class ModelReader {
     const std::string to = where + " -> " + std::to_string(n);
     Rational p = parse_number(r_, tok[4], to + ": probability");
     if (!(p > 0))
-      r_.fail(to + ": probability " + format_rational(p) +
+      r_.fail(to + ": probability " + abbreviated(format_rational(p)) +
               " must be positive (omit zero-probability entries)");
-    if (!(p <= 1)) r_.fail(to + ": probability " + format_rational(p) + " exceeds 1");
+    if (!(p <= 1)) r_.fail(to + ": probability " + abbreviated(format_rational(p)) + " exceeds 1");
+    check_double(p, tok[4], to + ": probability");
     const long long given = static_cast<long long>(tok.size()) - 5;
     if (given != K)
       r_.fail(to + ": " + std::to_string(given) + " rewards given for " + std::to_string(K) +
@@ -434,9 +446,25 @@ class ModelReader {
     transitions_.push_back({static_cast<std::int64_t>(s) * actions_.count + a, n, r_.line(),
                             static_cast<std::int64_t>(probability_.size())});
     probability_.push_back(std::move(p));
-    for (long long j = 0; j < K; ++j)
-      reward_.push_back(
-          parse_number(r_, tok[5 + j], to + ": reward of component '" + component_names_[j] + "'"));
+    for (long long j = 0; j < K; ++j) {
+      const std::string field = to + ": reward of component '" + component_names_[j] + "'";
+      reward_.push_back(parse_number(r_, tok[5 + j], field));
+      check_double(reward_.back(), tok[5 + j], field);
+    }
+  }
+
+  /// The first number that would not survive conversion to double (DecomposedMdp::
+  /// double_conversion_issue): the file, line and field, the number abbreviated.
+  void note_double_issue(const std::string& what) {
+    if (double_issue_.empty())
+      double_issue_ = r_.source() + ":" + std::to_string(r_.line()) + ": " + what +
+                      ": the model cannot be solved in double without changing it; solve it "
+                      "exactly with --exact (small models) or rescale";
+  }
+  void check_double(const Rational& x, std::string_view tok, const std::string& field) {
+    if (!double_issue_.empty()) return;
+    const std::string why = double_conversion_problem(x);
+    if (!why.empty()) note_double_issue(field + ": " + quote(tok) + " " + why);
   }
 
   void read_unavailable(const std::vector<std::string_view>& tok) {
@@ -572,6 +600,7 @@ class ModelReader {
                                        static_cast<int>(actions_.count), component_names_);
       b.set_name(name_);
       b.set_gamma(*gamma_);
+      b.set_double_conversion_issue(double_issue_);
       b.set_action_names(action_names_);
       if (!state_names_.empty()) b.set_state_names(state_names_);
       for (int s : terminal_) b.set_terminal(s);
@@ -599,6 +628,7 @@ class ModelReader {
   std::vector<TransitionRecord> transitions_;
   std::vector<UnavailableRecord> unavailable_;
   std::vector<Rational> probability_, reward_;
+  std::string double_issue_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -757,6 +787,7 @@ Policy<Rational> read_policy_impl(std::istream& in, const std::string& source,
   int states_line = 0, actions_line = 0;
   bool records = false;
   std::vector<PolicyRecord> recs;
+  std::string double_issue;  // Policy::double_conversion_issue
   std::string content;
   std::vector<std::string_view> tok;
   while (r.next(content, tok)) {
@@ -812,7 +843,13 @@ Policy<Rational> read_policy_impl(std::istream& in, const std::string& source,
     if (!det) {
       p = parse_number(r, tok[3], where + ": probability");
       if (!(p > 0 && p <= 1))
-        r.fail(where + ": probability " + format_rational(p) + " not in (0, 1]");
+        r.fail(where + ": probability " + abbreviated(format_rational(p)) + " not in (0, 1]");
+      const std::string why = double_conversion_problem(p);
+      if (!why.empty() && double_issue.empty())
+        double_issue = r.source() + ":" + std::to_string(r.line()) + ": " + where +
+                       ": probability " + quote(tok[3]) + " " + why +
+                       ": the policy cannot be evaluated in double without changing it; "
+                       "evaluate it exactly with --exact";
     }
     recs.push_back({s, a, r.line(), std::move(p)});
   }
@@ -835,6 +872,7 @@ Policy<Rational> read_policy_impl(std::istream& in, const std::string& source,
     r.fail(dup->line, "policy " + pair_name(dup->s, dup->a) + ": listed twice (first on line " +
                           std::to_string(dup_first) + ")");
   Policy<Rational> pol;
+  pol.double_conversion_issue = std::move(double_issue);
   pol.offset.assign(mdp.num_states() + 1, 0);
   std::size_t i = 0;
   for (int s = 0; s < mdp.num_states(); ++s) {

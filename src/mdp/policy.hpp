@@ -19,6 +19,9 @@ struct Policy {
   /// Relative rounding of each probability with respect to an exact policy it was converted
   /// from (0 when built directly); solvers widen their bounds by it.
   double representation_error = 0.0;
+  /// Why converting this (exact) policy to double would change a probability beyond rounding
+  /// (file:line: field, set by the policy reader), or empty.
+  std::string double_conversion_issue;
 
   int num_states() const { return static_cast<int>(offset.size()) - 1; }
   bool is_deterministic() const {

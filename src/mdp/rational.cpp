@@ -1,5 +1,7 @@
 #include "mdp/rational.hpp"
 
+#include <cfloat>
+
 #include <cmath>
 #include <stdexcept>
 
@@ -117,6 +119,25 @@ Rational from_double_exact(double value) {
   if (!std::isfinite(value)) throw std::invalid_argument("from_double_exact: value not finite");
   Rational q(value);  // mpq_set_d is exact
   return q;
+}
+
+std::string abbreviated(std::string_view text) {
+  if (text.size() <= 40) return std::string(text);
+  return std::string(text.substr(0, 24)) + "..." + std::string(text.substr(text.size() - 8)) +
+         " (" + std::to_string(text.size()) + " characters)";
+}
+
+std::string double_conversion_problem(const Rational& value) {
+  if (value == 0) return {};
+  // log2 |value| lies within 1 of bits(num) - bits(den): far from +-1000, nothing to decide
+  const long bits = static_cast<long>(mpz_sizeinbase(value.get_num_mpz_t(), 2)) -
+                    static_cast<long>(mpz_sizeinbase(value.get_den_mpz_t(), 2));
+  if (bits > -1000 && bits < 1000) return {};
+  const double d = to_double_nearest(value);
+  if (!std::isfinite(d)) return "overflows double";
+  if (d == 0) return "underflows double (a non-zero number would become 0)";
+  if (std::abs(d) < DBL_MIN) return "underflows to a subnormal double (precision lost)";
+  return {};
 }
 
 }  // namespace qdecomp

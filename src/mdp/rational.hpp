@@ -32,4 +32,15 @@ double to_double_nearest(const Rational& value);
 /// The exact rational value of a finite double.
 Rational from_double_exact(double value);
 
+/// `text` for a message: unchanged up to 40 characters, else its first 24 and last 8
+/// characters around "..." and the length, so that a 10-million-digit number gives a short
+/// line: "12345678901234567890123...45678901 (10000000 characters)".
+std::string abbreviated(std::string_view text);
+
+/// How converting `value` to double would change it beyond rounding, or empty: "overflows
+/// double", "underflows double (a non-zero number would become 0)", "underflows to a subnormal
+/// double". Cheap when |value| is far from both limits (decided from the sizes of numerator
+/// and denominator), exact otherwise.
+std::string double_conversion_problem(const Rational& value);
+
 }  // namespace qdecomp

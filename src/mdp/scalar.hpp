@@ -10,6 +10,11 @@
 
 namespace qdecomp {
 
+/// Magnitude above which double values are refused as overflowing (2^1000, about 1.07e301:
+/// sums and error bounds of such values stay far from the largest double, 1.8e308). Solvers
+/// report status overflow, learners stop with an InputError.
+inline constexpr double kMaxDoubleMagnitude = 0x1p1000;
+
 template <class Scalar>
 struct ScalarTraits;
 

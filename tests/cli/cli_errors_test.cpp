@@ -85,7 +85,7 @@ TEST_CASE("CLI: bad invocations exit 2 with a message naming the problem", "[cli
       {"solve " + model + " --method newton", "--method"},
       {"solve " + model + " --what evaluate", "--what evaluate needs --policy FILE"},
       {"solve " + model + " --policy x.qdp", "--policy is only used with --what evaluate"},
-      {"solve " + model + " --tolerance 0", "--tolerance: must be > 0"},
+      {"solve " + model + " --tolerance 0", "--tolerance: must be a finite number > 0"},
       {"solve " + model + " --tolerance -1", "--tolerance"},
       {"solve " + model + " --tolerance abc", "--tolerance"},
       {"solve " + model + " --states nowhere", "--states: no state 'nowhere'"},

@@ -295,7 +295,7 @@ TEST_CASE("racetrack CLI: bad options exit 2 before any work", "[racetrack][cli]
       {"--methods local-q,foo", "foo"},
       {"--track huge", "--track"},
       {"--shaping abc", "--shaping"},
-      {"--root-seed -1", "--seed"},
+      {"--root-seed -1", "--root-seed"},
       {"--max-episode-steps 0", "max_episode_steps"},
       {"--noise 0.9,0.03,0.01,0.03", "RacetrackOptions.p_"},
       {"--noise 0.9,0.03,0.01", "--noise"},

@@ -1,0 +1,84 @@
+// The hostile-input catalogue of the CLI (issue 10): tests/data/hostile/CASES.tsv lists, per
+// case, the arguments, the exit code and a substring of the message. Every case must end with
+// its exit code (never a signal: run_cli reports a crash as -1), contain its message, and, for
+// bad input (exit 2), print exactly one line on stderr and nothing on stdout.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "support/run_cli.hpp"
+
+using qdecomp::testing::data_path;
+using qdecomp::testing::run_cli;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct HostileCase {
+  std::string name;
+  int exit_code = 0;
+  std::string stream, substring, args;
+};
+
+std::vector<HostileCase> read_cases() {
+  std::ifstream in(data_path("hostile/CASES.tsv"));
+  REQUIRE(in);
+  std::vector<HostileCase> out;
+  std::string l;
+  while (std::getline(in, l)) {
+    if (l.empty() || l[0] == '#') continue;
+    std::vector<std::string> f;
+    std::size_t start = 0;
+    for (;;) {
+      const auto tab = l.find('\t', start);
+      f.push_back(l.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
+      if (tab == std::string::npos) break;
+      start = tab + 1;
+    }
+    INFO(l);
+    REQUIRE(f.size() == 5);
+    out.push_back({f[0], std::stoi(f[1]), f[2], f[3], f[4]});
+  }
+  return out;
+}
+
+std::string replace_all(std::string s, const std::string& from, const std::string& to) {
+  for (std::size_t i = s.find(from); i != std::string::npos; i = s.find(from, i + to.size()))
+    s.replace(i, from.size(), to);
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("CLI: the hostile-input catalogue", "[cli][hostile]") {
+  const auto cases = read_cases();
+  CHECK(cases.size() >= 150);
+  std::set<std::string> names;
+  const fs::path root =
+      fs::temp_directory_path() / ("qdecomp_hostile_" + std::to_string(::getpid()));
+  int n = 0;
+  for (const auto& c : cases) {
+    INFO("case " << c.name);
+    CHECK(names.insert(c.name).second);  // unique names
+    const fs::path tmp = root / std::to_string(n++);
+    fs::create_directories(tmp);
+    std::string args = replace_all(c.args, "{data}", std::string(QDECOMP_TEST_DATA_DIR));
+    args = replace_all(args, "{tmp}", tmp.string());
+    INFO("qdecomp " << args);
+    const auto r = run_cli(args);
+    INFO("stdout: " << r.out.substr(0, 2000) << "\nstderr: " << r.err.substr(0, 2000));
+    CHECK(r.exit_code == c.exit_code);
+    const std::string& text = c.stream == "err" ? r.err : r.out;
+    CHECK(text.find(c.substring) != std::string::npos);
+    if (c.exit_code == 2) {
+      CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+      CHECK(r.err.rfind("qdecomp: error: ", 0) == 0);
+      CHECK(r.out.empty());
+    }
+  }
+  fs::remove_all(root);
+}
