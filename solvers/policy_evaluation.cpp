@@ -212,7 +212,7 @@ double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B,
   }
   std::vector<double>& target = gauss_seidel ? X : scratch;
   if (!gauss_seidel) scratch.resize(X.size());
-  long double acc[64];
+  std::vector<long double> acc(static_cast<std::size_t>(C));
   const bool ordered = gauss_seidel && !order.empty();
   for (int r = 0; r < n; ++r) {
     const int i = ordered ? order[r] : r;
@@ -253,7 +253,6 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   opt.validate();
   validate_policy(mdp, policy);
   const int S = mdp.num_states(), A = mdp.num_actions(), C = static_cast<int>(weights.size());
-  if (C > 63) throw InputError("evaluate_policy: at most 63 reward columns are supported");
   ComponentValues<double> out;
   out.num_states = S;
   out.num_actions = A;
@@ -386,7 +385,9 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
         X = B;
       }
     }
-    double dmin[64], dmax[64];
+    std::vector<double> dmin_v(static_cast<std::size_t>(CT)), dmax_v(dmin_v.size());
+    double* dmin = dmin_v.data();
+    double* dmax = dmax_v.data();
     while (iterations < limit) {
       const double change = sweep(chain, gamma, B, CT, X, scratch, gs, dmin, dmax, order);
       ++iterations;

@@ -125,6 +125,9 @@ int run_learn(const LearnCommandArgs& args) {
   LearnerOptions<double> lo = learner_options<double>(args.common);
   std::string label;
   const auto exact = load_learn_model(args.common, &label);
+  check_memory("learn",
+               estimate_learn(exact, is_local(lo.method) ? exact.num_components() : 1, args.seeds),
+               args.common.memory_limit_gib);
   const auto mdp = exact.convert<double>();
   set_start_states(lo, args.common, mdp);
   Simulator<double> sim(mdp);

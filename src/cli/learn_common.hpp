@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/memory.hpp"
 #include "cli/options.hpp"
 #include "learn/learner.hpp"
 #include "mdp/error.hpp"
@@ -33,7 +34,8 @@ struct LearnArgs {
   std::string initial_q = "0";
   std::int64_t max_episode_steps = 0;
   bool truncation_terminal = false;
-  int components = 0;                     ///< expected number of components (0 = do not check)
+  int components = 0;  ///< expected number of components (0 = do not check)
+  double memory_limit_gib = kDefaultMemoryLimitGiB;  ///< --memory-limit
   std::vector<std::string> start_states;  ///< names or indices; empty = every non-terminal
 };
 
@@ -74,6 +76,7 @@ inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_
                   "another count (0 = no check)")
       ->transform(decimal_integer_of<int>())
       ->capture_default_str();
+  add_memory_limit_option(cmd, a.memory_limit_gib);
 }
 
 /// --seed: a decimal integer in [0, 2^64 - 1] (options.hpp: no sign, no prefix, no trailing

@@ -1,10 +1,12 @@
 // qdecomp: exact references and learners for Q-decomposition (Russell & Zimdars 2003).
 #include <CLI/CLI.hpp>
 
+#include <filesystem>
 #include <iostream>
 #include <new>
 
 #include "cli/commands.hpp"
+#include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
 
 int main(int argc, char** argv) {
@@ -46,11 +48,21 @@ int main(int argc, char** argv) {
     std::cerr << "qdecomp: error: " << e.what() << " (run 'qdecomp --help')\n";
     return 2;
   }
+  qdecomp::install_temporary_cleanup();
   try {
-    return run ? run() : 2;
+    const int code = run ? run() : 2;
+    qdecomp::flush_stdout();  // a full or closed stdout is an error, never exit 0
+    return code;
   } catch (const qdecomp::InputError& e) {
     std::cerr << "qdecomp: error: " << e.what() << "\n";
     return 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // a path given by the user that the file system refuses: bad input, with the reason
+    std::cerr << "qdecomp: error: " << e.what() << "\n";
+    return 2;
+  } catch (const qdecomp::OutputError& e) {
+    std::cerr << "qdecomp: error: " << e.what() << "\n";
+    return 3;
   } catch (const std::bad_alloc&) {
     std::cerr << "qdecomp: error: out of memory\n";
     return 3;

@@ -72,7 +72,7 @@ std::string describe(const Certificate& c) {
 
 void emit(const std::string& path, const std::string& content) {
   if (path.empty() || path == "-") {
-    std::cout << content << std::flush;
+    write_stdout(content);
     return;
   }
   write_file_atomically(path, content);

@@ -23,8 +23,9 @@ std::atomic<bool> g_interrupted{false};
 
 extern "C" void on_interrupt(int) {
   g_interrupted.store(true);
-  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C kills at once
-  std::signal(SIGTERM, SIG_DFL);
+  // a second Ctrl-C kills at once (removing the temporary files of unfinished writes)
+  std::signal(SIGINT, remove_temporaries_and_die);
+  std::signal(SIGTERM, remove_temporaries_and_die);
 }
 
 struct RacetrackArgs {
@@ -38,7 +39,7 @@ struct RacetrackArgs {
   int threads = 2;
   std::string root_seed = "2003";
   std::vector<std::string> methods;
-  bool quick = false, no_references = false, no_exact = false;
+  bool quick = false, no_references = false, no_exact = false, force = false;
   // geometry and world overrides (unset = the track's value)
   std::optional<int> grid_width, grid_height, max_speed, max_episode_steps, backward_laps;
   std::vector<int> infield;
@@ -120,6 +121,7 @@ experiments::RacetrackReportOptions make_options(const RacetrackArgs& a) {
   named("options", [&] { p.validate(); });
   o.references = !a.no_references;
   o.exact_greedy = !a.no_exact;
+  o.force = a.force;
   return o;
 }
 
@@ -188,6 +190,9 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
                   "P_ROTATE_45 + 2 P_ROTATE_90 + P_ZERO must be 1; paper 0.9,0.03,0.01,0.02)")
       ->delimiter(',');
   cmd->add_flag("--no-references", a->no_references, "skip the exact references");
+  cmd->add_flag("--force", a->force,
+                "recompute runs whose files were written with other settings or altered "
+                "(otherwise refused)");
   cmd->add_flag("--no-exact", a->no_exact,
                 "skip the exact evaluations of the learners' greedy policies");
   cmd->callback([&run, a] {
@@ -210,7 +215,7 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
       std::signal(SIGINT, on_interrupt);
       std::signal(SIGTERM, on_interrupt);
       o.interrupted = [] { return g_interrupted.load(); };
-      std::filesystem::create_directories(a->output);
+      create_output_directory("--output", a->output);
       experiments::ReportContext ctx(a->output, false, experiments::default_source_dir());
       ctx.output_arg = a->output;
       bool interrupted = false;

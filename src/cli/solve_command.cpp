@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "cli/commands.hpp"
+#include "cli/memory.hpp"
 #include "cli/output.hpp"
 #include "mdp/model_io.hpp"
 #include "solvers/components.hpp"
@@ -26,6 +27,7 @@ struct SolveOptions {
   double tolerance = 1e-9;
   std::string output;
   std::vector<std::string> states;
+  double memory_limit_gib = kDefaultMemoryLimitGiB;
 };
 
 Format parse_format(const std::string& f) {
@@ -539,6 +541,7 @@ void add_solve_command(CLI::App& app, Runner& run) {
                   "states to show (indices or names); default all (tables: first 20 if > 50)")
       ->delimiter(',');
   cmd->add_option("-o,--output", o->output, "write to this file (atomically) instead of stdout");
+  add_memory_limit_option(cmd, o->memory_limit_gib);
   cmd->callback([&run, o] {
     run = [o] {
       if (o->what == "evaluate" && o->policy.empty())
@@ -548,6 +551,7 @@ void add_solve_command(CLI::App& app, Runner& run) {
       if (!(o->tolerance > 0) || !std::isfinite(o->tolerance))
         throw InputError("--tolerance: must be a finite number > 0");
       const auto exact = read_model_file(o->model);
+      check_memory("solve", estimate_solve(exact, o->exact, o->what), o->memory_limit_gib);
       if (o->exact) return run_solve(exact, exact, *o);
       const auto mdp = exact.convert<double>();
       return run_solve(mdp, exact, *o);

@@ -17,6 +17,7 @@
 #include "cli/learn_common.hpp"
 #include "cli/options.hpp"
 #include "learn/learner.hpp"
+#include "mdp/atomic_file.hpp"
 
 namespace qdecomp::cli {
 namespace {
@@ -29,68 +30,26 @@ struct TraceArgs {
   std::string output;
 };
 
-/// Writes a stream to a temporary file in the target's directory and renames it over the
-/// target on commit() (after fsync); without commit() the temporary file is removed, so an
-/// interrupted or failed trace never leaves a partial target. Empty path or "-": stdout.
-class AtomicStream {
+/// The trace's output: stdout (empty path or "-"), or an AtomicFile (mdp/atomic_file.hpp)
+/// published by commit(); an interrupted or failed trace never leaves a partial target, nor
+/// its temporary file.
+class TraceSink {
  public:
-  explicit AtomicStream(const std::string& path) : path_(path) {
-    if (path.empty() || path == "-") return;
-    namespace fs = std::filesystem;
-    const fs::path target(path);
-    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-    std::string pattern = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
-    std::vector<char> name(pattern.begin(), pattern.end());
-    name.push_back('\0');
-    fd_ = ::mkstemp(name.data());
-    if (fd_ < 0)
-      throw InputError(path + ": cannot create a temporary file: " + std::strerror(errno));
-    tmp_ = name.data();
-  }
-  ~AtomicStream() {
-    if (fd_ >= 0) {
-      ::close(fd_);
-      ::unlink(tmp_.c_str());
-    }
+  explicit TraceSink(const std::string& path) {
+    if (!path.empty() && path != "-") file_ = std::make_unique<AtomicFile>(path);
   }
   void write(const std::string& s) {
-    if (fd_ < 0) {
-      std::fwrite(s.data(), 1, s.size(), stdout);
-      return;
-    }
-    std::size_t done = 0;
-    while (done < s.size()) {
-      const ssize_t n = ::write(fd_, s.data() + done, s.size() - done);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        throw InputError(path_ + ": write failed: " + std::strerror(errno));
-      }
-      done += static_cast<std::size_t>(n);
-    }
+    if (file_)
+      file_->write(s);
+    else
+      write_stdout(s);
   }
   void commit() {
-    if (fd_ < 0) {
-      std::fflush(stdout);
-      return;
-    }
-    if (::fchmod(fd_, 0644) != 0 || ::fsync(fd_) != 0)
-      throw InputError(path_ + ": fsync failed: " + std::strerror(errno));
-    const int fd = fd_;
-    fd_ = -1;
-    if (::close(fd) != 0) {
-      ::unlink(tmp_.c_str());
-      throw InputError(path_ + ": close failed: " + std::strerror(errno));
-    }
-    if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
-      const int err = errno;
-      ::unlink(tmp_.c_str());
-      throw InputError(path_ + ": rename failed: " + std::strerror(err));
-    }
+    if (file_) file_->commit();
   }
 
  private:
-  std::string path_, tmp_;
-  int fd_ = -1;
+  std::unique_ptr<AtomicFile> file_;
 };
 
 /// One trace line (docs/trace-format.md).
@@ -176,7 +135,7 @@ int run_trace(const TraceArgs& args, const DecomposedMdp<Rational>& exact,
     }
   }
 
-  AtomicStream out(args.output);
+  TraceSink out(args.output);
   std::string header = "qdecomp-trace 1";
   auto field = [&](const std::string& k, const std::string& v) { header += "\t" + k + "=" + v; };
   field("seed", std::to_string(seed));
@@ -226,6 +185,8 @@ int trace(const TraceArgs& a) {
   parse_method(a.common.method);
   std::string label;
   const auto exact = load_learn_model(a.common, &label);
+  check_memory("trace", estimate_learn(exact, exact.num_components(), 1),
+               a.common.memory_limit_gib);
   if (a.exact) return run_trace<Rational>(a, exact, label);
   return run_trace<double>(a, exact, label);
 }

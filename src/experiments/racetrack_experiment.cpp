@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -443,7 +444,65 @@ bool parse_int(const std::string& t, I& x) {
   return r.ec == std::errc() && r.ptr == b + t.size();
 }
 
+/// FNV-1a, 64 bits: a checksum against edits and truncation (not against an adversary).
+std::uint64_t fnv1a64(std::string_view data) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : data) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+constexpr std::string_view kChecksumPrefix = "# checksum fnv1a64=";
+
+/// The text before the checksum line if the checksum matches, else nullopt.
+std::optional<std::string_view> checked_body(std::string_view text) {
+  if (text.empty() || text.back() != '\n') return std::nullopt;
+  const std::size_t last = text.rfind('\n', text.size() - 2);
+  const std::size_t start = last == std::string_view::npos ? 0 : last + 1;
+  const std::string_view line = text.substr(start, text.size() - 1 - start);
+  if (line.substr(0, kChecksumPrefix.size()) != kChecksumPrefix) return std::nullopt;
+  const std::string_view body = text.substr(0, start);
+  if (fmt::format("{:016x}", fnv1a64(body)) != line.substr(kChecksumPrefix.size()))
+    return std::nullopt;
+  return body;
+}
+
+/// "key=value" fields of a fingerprint, in order.
+std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::string& fp) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::istringstream in(fp);
+  std::string tok;
+  while (in >> tok) {
+    while (!tok.empty() && tok.back() == ';') tok.pop_back();
+    const auto eq = tok.find('=');
+    if (eq != std::string::npos && eq > 0) out.emplace_back(tok.substr(0, eq), tok.substr(eq + 1));
+  }
+  return out;
+}
+
 }  // namespace
+
+std::string run_file_problem(const std::string& text, const std::string& fingerprint) {
+  const std::size_t nl = text.find('\n');
+  const std::string first = text.substr(0, nl);
+  if (first != "# " + fingerprint) {
+    if (first.rfind("# qdecomp racetrack run", 0) != 0) return "incomplete or malformed";
+    const auto now = fingerprint_fields(fingerprint);
+    const auto then = fingerprint_fields(first.substr(2));
+    std::string diff;
+    for (const auto& [k, v] : now) {
+      std::string old = "(absent)";
+      for (const auto& [k2, v2] : then)
+        if (k2 == k) old = v2;
+      if (old != v) diff += (diff.empty() ? "" : ", ") + k + "=" + old + " (now " + v + ")";
+    }
+    return "written with other settings: " + (diff.empty() ? std::string("format") : diff);
+  }
+  if (!checked_body(text)) return "altered: its checksum does not match (edited by hand?)";
+  return {};
+}
 
 std::string racetrack_run_csv(const RacetrackRun& run, const std::string& fingerprint) {
   std::string out = "# " + fingerprint + "\n" + kRunHeader + "\n";
@@ -453,13 +512,16 @@ std::string racetrack_run_csv(const RacetrackRun& run, const std::string& finger
                     g17(c.shaped), g17(c.collisions), g17(c.steps), c.laps, g17(c.exact_unshaped),
                     g17(c.exact_bound), g17(c.exact_lap_probability), g17(c.exact_collisions));
   out += fmt::format("# end train_steps={} test_steps={}\n", run.train_steps, run.test_steps);
+  out += fmt::format("{}{:016x}\n", kChecksumPrefix, fnv1a64(out));
   return out;
 }
 
 std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
                                                     const std::string& fingerprint,
                                                     LearnMethod method, int seed) {
-  std::istringstream in(text);
+  const auto body = checked_body(text);
+  if (!body) return std::nullopt;
+  std::istringstream in{std::string(*body)};
   std::string line;
   if (!std::getline(in, line) || line != "# " + fingerprint) return std::nullopt;
   if (!std::getline(in, line) || line != kRunHeader) return std::nullopt;
@@ -502,6 +564,45 @@ std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
   return run;
 }
 
+void prepare_run_files(const RacetrackWorld& world, const Figure2Options& options) {
+  const RacetrackProtocol& p = options.protocol;
+  std::filesystem::create_directories(options.run_dir);
+  auto say = [&](const std::string& m) {
+    if (options.progress) options.progress(m);
+  };
+  std::set<std::string> planned;
+  std::vector<std::pair<LearnMethod, int>> jobs;
+  for (LearnMethod m : p.methods)
+    for (int seed = 0; seed < p.seeds; ++seed) {
+      jobs.emplace_back(m, seed);
+      planned.insert(run_file_name(m, seed));
+    }
+  for (const auto& e : std::filesystem::directory_iterator(options.run_dir)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_regular_file() || name.size() < 12 || name.substr(name.size() - 4) != ".csv" ||
+        name.find("-seed") == std::string::npos || planned.count(name))
+      continue;
+    std::filesystem::remove(e.path());
+    say("removed " + e.path().string() + " (not a run of these settings)");
+  }
+  if (options.force) return;
+  for (const auto& [m, seed] : jobs) {
+    const auto path = options.run_dir / run_file_name(m, seed);
+    if (!std::filesystem::exists(path)) continue;
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string why = run_file_problem(ss.str(), p.fingerprint(world, m, seed));
+    if (!why.empty())
+      throw InputError(path.string() + ": cannot be resumed: " + why +
+                       "; delete it, use another --output, or --force to recompute");
+  }
+}
+
+std::string run_file_name(LearnMethod method, int seed) {
+  return fmt::format("{}-seed{:03d}.csv", method_name(method), seed);
+}
+
 Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<double>& learning,
                                 const DecomposedMdp<double>* model, const Figure2Options& options) {
   const RacetrackProtocol& p = options.protocol;
@@ -521,12 +622,11 @@ Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<dou
   std::exception_ptr error;
   std::mutex mutex;
   int computed = 0, resumed = 0;
-  auto path_of = [&](const Job& j) {
-    return options.run_dir / fmt::format("{}-seed{:03d}.csv", method_name(j.method), j.seed);
-  };
+  auto path_of = [&](const Job& j) { return options.run_dir / run_file_name(j.method, j.seed); };
   auto say = [&](const std::string& m) {
     if (options.progress) options.progress(m);
   };
+  prepare_run_files(world, options);
   auto stop = [&] {
     if (failed.load()) return true;
     if (options.interrupted && options.interrupted()) {

@@ -161,12 +161,18 @@ std::optional<RacetrackRun> run_racetrack_learner(const RacetrackWorld& world,
                                                   LearnMethod method, int seed,
                                                   const std::function<bool()>& stop = {});
 
-/// A run as CSV (the fingerprint as the first line "# ..."), and back: nullopt if the file
-/// does not start with `fingerprint` or is incomplete (then the run is redone).
+/// A run as CSV: the fingerprint as the first line "# ...", the checkpoints, "# end ...", and
+/// a last line "# checksum fnv1a64=<16 hex digits>" of every byte before it. And back: nullopt
+/// if the file does not start with `fingerprint`, is incomplete, or fails its checksum (a
+/// number edited by hand); run_file_problem says which.
 std::string racetrack_run_csv(const RacetrackRun& run, const std::string& fingerprint);
 std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
                                                     const std::string& fingerprint,
                                                     LearnMethod method, int seed);
+/// Why an existing run file cannot be resumed, or empty: "written with other settings:
+/// episodes=300 (now 4000), ..." (the differing fields of the fingerprints), "altered: its
+/// checksum does not match (edited by hand?)", or "incomplete or malformed".
+std::string run_file_problem(const std::string& text, const std::string& fingerprint);
 
 struct Figure2Options {
   RacetrackProtocol protocol;
@@ -178,6 +184,11 @@ struct Figure2Options {
   std::function<void(const std::string&)> progress;
   /// Polled between test blocks; true = stop (finished runs are kept on disk).
   std::function<bool()> interrupted;
+  /// Existing run files that cannot be resumed (other settings, altered, malformed) are an
+  /// InputError naming the file and the problem, before any work, unless `force` (then they
+  /// are recomputed). Run files of runs that are not part of the protocol (e.g. seeds beyond
+  /// --seeds) are removed in either case, and said so.
+  bool force = false;
 };
 
 struct Figure2Result {
@@ -185,6 +196,14 @@ struct Figure2Result {
   int computed = 0, resumed = 0;
   bool interrupted = false;
 };
+
+/// The file name of a run in Figure2Options::run_dir: "<method>-seed<NNN>.csv".
+std::string run_file_name(LearnMethod method, int seed);
+
+/// Before any work (also called by reproduce_figure2): creates run_dir, removes the run files
+/// that are not part of the protocol, and throws an InputError naming the first existing run
+/// file that cannot be resumed (other settings, altered, malformed), unless `force`.
+void prepare_run_files(const RacetrackWorld& world, const Figure2Options& options);
 
 /// Every (method, seed) run of the protocol, in parallel.
 Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<double>& learning,
@@ -231,6 +250,7 @@ struct ReportSection;
 struct RacetrackReportOptions {
   RacetrackOptions world;      ///< the track (validated first)
   RacetrackProtocol protocol;  ///< Figure 2's protocol (validated first)
+  bool force = false;          ///< Figure2Options::force
   bool references = true;      ///< compute the exact references (and the reference lines)
   bool exact_greedy = true;    ///< exact evaluations of the learners' greedy policies
   /// Files go to DIR/prefix... (e.g. "racetrack/"); runs to DIR/prefix "runs/".

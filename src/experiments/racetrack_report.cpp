@@ -58,6 +58,13 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
   const std::string& pre = options.prefix;
   std::ostringstream md;
 
+  Figure2Options fo;
+  fo.protocol = options.protocol;
+  fo.run_dir = ctx.dir() / (pre + "runs");
+  fo.progress = options.progress;
+  fo.interrupted = options.interrupted;
+  fo.force = options.force;
+  prepare_run_files(world, fo);  // refuses stale or altered run files before any work
   say("racetrack: building the exact model (" + std::to_string(world.num_states()) + " states)");
   RacetrackModelStats stats;
   const DecomposedMdp<double> model = racetrack_mdp_double(world, &stats);
@@ -110,11 +117,6 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
 
   say("racetrack: building the learning simulator");
   const Simulator<double> learning = racetrack_learning_simulator(world);
-  Figure2Options fo;
-  fo.protocol = options.protocol;
-  fo.run_dir = ctx.dir() / (pre + "runs");
-  fo.progress = options.progress;
-  fo.interrupted = options.interrupted;
   const Figure2Result result =
       reproduce_figure2(world, learning, options.exact_greedy ? &model : nullptr, fo);
   if (interrupted) *interrupted = result.interrupted;

@@ -46,10 +46,7 @@ ReportResult write_report(const ReproduceOptions& options) {
   if (options.output.empty()) throw InputError("--output: must not be empty");
   const fs::path dir(options.output);
   std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
-    throw InputError("--output: " + options.output + " exists and is not a directory");
-  fs::create_directories(dir, ec);
-  if (ec) throw InputError("--output: cannot create " + options.output + ": " + ec.message());
+  create_output_directory("--output", options.output);
   std::optional<fs::path> src;
   if (!options.source_dir.empty()) {
     src = fs::path(options.source_dir);

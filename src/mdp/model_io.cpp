@@ -81,7 +81,22 @@ class LineReader {
 
   /// The next raw line (without '\n'), byte-checked; false at end of input.
   bool next_raw(std::string& raw) {
-    if (!std::getline(in_, raw)) {
+    // std::getline with a bound: an endless line (/dev/zero, a file without newlines) stops at
+    // kMaxLineBytes instead of filling memory
+    raw.clear();
+    std::streambuf* sb = in_.rdbuf();
+    bool any = false;
+    for (;;) {
+      const int c = sb->sbumpc();
+      if (c == std::char_traits<char>::eof()) break;
+      any = true;
+      if (c == '\n') break;
+      if (raw.size() >= ModelFileLimits::max_line_bytes)
+        fail(line_ + 1, "line longer than " + std::to_string(ModelFileLimits::max_line_bytes) +
+                            " bytes (the limit of the format)");
+      raw.push_back(static_cast<char>(c));
+    }
+    if (!any) {
       if (in_.bad()) fail(std::max(line_, 1), "read error");
       return false;
     }
@@ -940,7 +955,25 @@ DecomposedMdp<Rational> read_model(std::istream& in, const std::string& source_n
   return ModelReader(in, source_name).read();
 }
 
+namespace {
+/// Input files must be regular files: a FIFO without a writer would block forever, a device
+/// such as /dev/zero never ends.
+void require_regular_input(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0)
+    throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode))
+    throw InputError(path + ": " +
+                     (S_ISDIR(st.st_mode)    ? "is a directory"
+                      : S_ISCHR(st.st_mode)  ? "is a character device"
+                      : S_ISFIFO(st.st_mode) ? "is a FIFO"
+                                             : "is not a regular file") +
+                     ", not a regular file: give the path of a model file");
+}
+}  // namespace
+
 DecomposedMdp<Rational> read_model_file(const std::string& path) {
+  require_regular_input(path);
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
   return read_model(f, path);
@@ -973,6 +1006,7 @@ Policy<Rational> read_policy(std::istream& in, const std::string& source_name,
 }
 
 Policy<Rational> read_policy_file(const std::string& path, const DecomposedMdp<Rational>& mdp) {
+  require_regular_input(path);
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
   return read_policy_impl(f, path, mdp);

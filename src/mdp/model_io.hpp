@@ -23,7 +23,8 @@ struct ModelFileLimits {
   static constexpr long long max_states = 1LL << 24;
   static constexpr long long max_actions = 4096;  // the builder checks names pairwise
   static constexpr long long max_components = 4096;
-  static constexpr long long max_pairs = 1LL << 24;  ///< states * actions
+  static constexpr long long max_pairs = 1LL << 24;                    ///< states * actions
+  static constexpr std::size_t max_line_bytes = std::size_t{1} << 24;  ///< 16 MiB per line
 };
 
 /// Reads a model file. `source_name` is used as the SOURCE in messages.

@@ -1,0 +1,43 @@
+#pragma once
+/// \file
+/// Memory estimates checked before the work that would need the memory (issue 10): a command
+/// whose estimate exceeds --memory-limit (default kDefaultMemoryLimitGiB, for the 24 GB machines
+/// this project runs on) is refused with exit 2, naming the estimate and its parts, instead of
+/// running for a minute and then failing (or swapping). The estimates are deliberately
+/// generous upper bounds of the solvers' and learners' largest allocations (bench/ measures the
+/// real peaks: docs/performance.md); they are a guard against absurd inputs, not a forecast.
+#include <CLI/CLI.hpp>
+
+#include <cstdint>
+#include <string>
+
+#include "mdp/decomposed_mdp.hpp"
+
+namespace qdecomp::cli {
+
+inline constexpr double kDefaultMemoryLimitGiB = 16;
+
+/// One estimate: bytes and the sizes it was computed from (for the message).
+struct MemoryEstimate {
+  double bytes = 0;
+  std::string detail;
+};
+
+/// `solve`: the exact model, its double conversion (unless exact), and the solvers' per-pair,
+/// per-transition and per-component arrays for `what` (optimal, selfish, all, evaluate).
+MemoryEstimate estimate_solve(const DecomposedMdp<Rational>& m, bool exact,
+                              const std::string& what);
+/// `learn` / `trace`: the model, `runs` learners' tables (T tables of states x actions) kept
+/// until the summary, and the references.
+MemoryEstimate estimate_learn(const DecomposedMdp<Rational>& m, int tables, std::int64_t runs);
+/// `generate random`: the exact model being built and its text.
+MemoryEstimate estimate_generate(std::int64_t states, std::int64_t actions, std::int64_t successors,
+                                 std::int64_t components);
+
+/// Throws an InputError naming `command`, the estimate and the limit if bytes > limit.
+void check_memory(const std::string& command, const MemoryEstimate& e, double limit_gib);
+
+/// Adds --memory-limit GIB (a positive number, default kDefaultMemoryLimitGiB) to a command.
+void add_memory_limit_option(CLI::App* cmd, double& limit_gib);
+
+}  // namespace qdecomp::cli
