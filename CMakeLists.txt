@@ -14,11 +14,18 @@ option(QDECOMP_BUILD_TESTS "Build the tests" ON)
 option(QDECOMP_BUILD_PROOFS "Build the symbolic proofs (needs GiNaC)" ON)
 option(QDECOMP_BUILD_BENCH "Build the benchmarks" ON)
 option(QDECOMP_SLOW_TESTS "Enable the ctest entry for tests tagged [slow] (ctest -L slow)" OFF)
+option(QDECOMP_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; docs/testing.md)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC 12 reports false -Wrestrict positives inside std::string concatenation (GCC PR 105329).
   add_compile_options(-Wno-restrict)
+endif()
+if(QDECOMP_FUZZ)
+  # every object instrumented for coverage-guided fuzzing, address and undefined behaviour
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 if(QDECOMP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -58,10 +65,14 @@ target_include_directories(qdecomp_analytic INTERFACE
   $<INSTALL_INTERFACE:include/qdecomp>)
 
 # ---- CLI ----
+# the commands as a library (also parsed by tests/fuzz/fuzz_options.cpp), main() apart
 file(GLOB QDECOMP_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-add_executable(qdecomp ${QDECOMP_CLI_SOURCES})
-target_link_libraries(qdecomp PRIVATE qdecomp_core qdecomp_analytic CLI11::CLI11 nlohmann_json::nlohmann_json
-  fmt::fmt)
+list(REMOVE_ITEM QDECOMP_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/main.cpp)
+add_library(qdecomp_cli STATIC ${QDECOMP_CLI_SOURCES})
+target_link_libraries(qdecomp_cli PUBLIC qdecomp_core qdecomp_analytic CLI11::CLI11
+  nlohmann_json::nlohmann_json fmt::fmt)
+add_executable(qdecomp src/cli/main.cpp)
+target_link_libraries(qdecomp PRIVATE qdecomp_cli)
 
 enable_testing()
 if(QDECOMP_BUILD_TESTS)
@@ -72,6 +83,9 @@ if(QDECOMP_BUILD_PROOFS)
 endif()
 if(QDECOMP_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(QDECOMP_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---- install / export so that other projects can find_package(qdecomp) ----

@@ -4,6 +4,9 @@
 // bad input (exit 2), print exactly one line on stderr and nothing on stdout.
 #include <catch2/catch.hpp>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -56,20 +59,31 @@ std::string replace_all(std::string s, const std::string& from, const std::strin
 
 TEST_CASE("CLI: the hostile-input catalogue", "[cli][hostile]") {
   const auto cases = read_cases();
-  CHECK(cases.size() >= 150);
+  CHECK(cases.size() >= 230);
   std::set<std::string> names;
   const fs::path root =
       fs::temp_directory_path() / ("qdecomp_hostile_" + std::to_string(::getpid()));
+  const fs::path shared = root / "shared";
+  fs::create_directories(shared);
+  {
+    std::ofstream f(shared / "long.qdm", std::ios::binary);
+    f << "qdecomp-model 1\n#" << std::string(std::size_t{17} << 20, 'x') << "\n";
+  }
   int n = 0;
   for (const auto& c : cases) {
     INFO("case " << c.name);
     CHECK(names.insert(c.name).second);  // unique names
     const fs::path tmp = root / std::to_string(n++);
     fs::create_directories(tmp);
+    REQUIRE(::mkfifo((tmp / "fifo").c_str(), 0600) == 0);
+    fs::create_symlink("real", tmp / "link");
     std::string args = replace_all(c.args, "{data}", std::string(QDECOMP_TEST_DATA_DIR));
     args = replace_all(args, "{tmp}", tmp.string());
-    INFO("qdecomp " << args);
-    const auto r = run_cli(args);
+    args = replace_all(args, "{shared}", shared.string());
+    const bool shell = args.find("{qdecomp}") != std::string::npos;
+    args = replace_all(args, "{qdecomp}", std::string("'") + QDECOMP_CLI_PATH + "'");
+    INFO((shell ? "" : "qdecomp ") << args);
+    const auto r = shell ? qdecomp::testing::run_shell(args) : run_cli(args);
     INFO("stdout: " << r.out.substr(0, 2000) << "\nstderr: " << r.err.substr(0, 2000));
     CHECK(r.exit_code == c.exit_code);
     const std::string& text = c.stream == "err" ? r.err : r.out;

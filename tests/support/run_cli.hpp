@@ -23,8 +23,9 @@ inline std::string slurp(const std::filesystem::path& p) {
   return os.str();
 }
 
-/// `args` is appended to the CLI path verbatim (shell syntax); stdin is /dev/null.
-inline CliResult run_cli(const std::string& args) {
+/// Runs a whole shell command (in a subshell, so that its own redirections apply), stdin
+/// /dev/null, capturing its stdout and stderr.
+inline CliResult run_shell(const std::string& command) {
   namespace fs = std::filesystem;
   static int counter = 0;
   const fs::path dir =
@@ -32,8 +33,8 @@ inline CliResult run_cli(const std::string& args) {
   fs::create_directories(dir);
   const fs::path out = dir / ("out" + std::to_string(counter) + ".txt");
   const fs::path err = dir / ("err" + std::to_string(counter++) + ".txt");
-  const std::string cmd = std::string("'") + QDECOMP_CLI_PATH + "' " + args + " </dev/null >'" +
-                          out.string() + "' 2>'" + err.string() + "'";
+  const std::string cmd =
+      "( " + command + " ) </dev/null >'" + out.string() + "' 2>'" + err.string() + "'";
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -42,6 +43,11 @@ inline CliResult run_cli(const std::string& args) {
   fs::remove(out);
   fs::remove(err);
   return r;
+}
+
+/// `args` is appended to the CLI path verbatim (shell syntax); stdin is /dev/null.
+inline CliResult run_cli(const std::string& args) {
+  return run_shell(std::string("'") + QDECOMP_CLI_PATH + "' " + args);
 }
 
 inline std::string data_path(const std::string& rel) {
