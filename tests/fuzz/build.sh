@@ -1,14 +1,11 @@
 #!/bin/sh
-# Builds the libFuzzer target (not part of the CMake build). Usage, from anywhere:
-#   tests/fuzz/build.sh [output]     (default output: build-fuzz/fuzz_model_reader)
+# Builds the libFuzzer targets with CMake and clang 14 into build-fuzz/ (docs/testing.md):
+#   tests/fuzz/build.sh            -> build-fuzz/tests/fuzz/{fuzz_model_reader,fuzz_solve,fuzz_options}
+# Every object is instrumented (-DQDECOMP_FUZZ=ON: fuzzer-no-link, address, undefined).
 set -eu
 root=$(cd "$(dirname "$0")/../.." && pwd)
-out=${1:-"$root/build-fuzz/fuzz_model_reader"}
-mkdir -p "$(dirname "$out")"
-clang++-14 -std=c++20 -O1 -g -fno-omit-frame-pointer \
-  -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
-  -I "$root/src" $(pkg-config --cflags gmpxx gmp) \
-  "$root/tests/fuzz/fuzz_model_reader.cpp" \
-  "$root/src/mdp/model_io.cpp" "$root/src/mdp/atomic_file.cpp" "$root/src/mdp/rational.cpp" "$root/src/mdp/decomposed_mdp.cpp" \
-  $(pkg-config --libs gmpxx gmp) -o "$out"
-echo "built $out"
+cmake -S "$root" -B "$root/build-fuzz" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14 -DQDECOMP_FUZZ=ON \
+  -DQDECOMP_BUILD_TESTS=OFF -DQDECOMP_BUILD_BENCH=OFF -DQDECOMP_BUILD_PROOFS=OFF >/dev/null
+cmake --build "$root/build-fuzz" -j"$(nproc)" --target fuzz_model_reader fuzz_solve fuzz_options
+echo "built $root/build-fuzz/tests/fuzz/fuzz_model_reader fuzz_solve fuzz_options"
