@@ -511,6 +511,9 @@ void add_validate_command(CLI::App& app, Runner& run) {
           "{}\n",
           *model, mdp.num_states(), terminal, mdp.num_actions(), mdp.num_components(),
           mdp.num_entries(), show_with_decimal(mdp.gamma()));
+      if (!mdp.double_conversion_issue().empty())
+        std::cout << "note: valid, but not solvable in double (solve it with --exact): "
+                  << mdp.double_conversion_issue() << "\n";
       return 0;
     };
   });
