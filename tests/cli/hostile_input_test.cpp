@@ -96,3 +96,58 @@ TEST_CASE("CLI: the hostile-input catalogue", "[cli][hostile]") {
   }
   fs::remove_all(root);
 }
+
+TEST_CASE("CLI: a killed writer leaves no temporary file behind", "[cli][hostile]") {
+  const fs::path dir = fs::temp_directory_path() / ("qdecomp_kill_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string cli = std::string("'") + QDECOMP_CLI_PATH + "'";
+  const std::string model = "'" + data_path("models/three_components.qdm") + "'";
+  const std::string out = (dir / "trace.txt").string();
+  const auto temporaries = [&] {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(dir))
+      n += e.path().filename().string().rfind(".trace.txt.tmp.", 0) == 0;
+    return n;
+  };
+  // a long trace written to -o, stopped by SIGTERM (then SIGINT) while it writes: the handler
+  // removes the temporary file, and the target never appears
+  for (const char* sig : {"TERM", "INT"}) {
+    INFO("SIG" << sig);
+    const auto r = qdecomp::testing::run_shell(
+        cli + " trace " + model + " --method local-q --steps 100000000 --seed 1 --force -o '" +
+        out + "' & pid=$!; sleep 1; kill -" + sig + " $pid; wait $pid; echo exit=$?");
+    CHECK(r.out.find("exit=0") == std::string::npos);
+    CHECK(temporaries() == 0);
+    CHECK(!fs::exists(out));
+  }
+  // SIGKILL cannot be handled: the temporary file stays, and the next write to the same target
+  // removes it (its process is gone)
+  qdecomp::testing::run_shell(cli + " trace " + model +
+                              " --method local-q --steps 100000000 --seed 1 --force -o '" + out +
+                              "' & pid=$!; sleep 1; kill -KILL $pid; wait $pid");
+  CHECK(temporaries() == 1);
+  const auto r = run_cli("trace " + model + " --method local-q --steps 10 --seed 1 -o '" + out + "'");
+  CHECK(r.exit_code == 0);
+  CHECK(temporaries() == 0);
+  CHECK(fs::exists(out));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("CLI: a 10-million-digit number is abbreviated in messages", "[cli][hostile]") {
+  const fs::path dir = fs::temp_directory_path() / ("qdecomp_digits_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path model = dir / "digits.qdm";
+  {
+    std::ofstream f(model, std::ios::binary);
+    f << "qdecomp-model 1\ngamma 1/2\nstates 2 s0 T\nactions 1 go\ncomponents 1 r\nterminal 1\n"
+      << "t 0 0 1 1 1/1" << std::string(10'000'000, '0') << "\n";
+  }
+  const auto r = run_cli("solve '" + model.string() + "'");
+  CHECK(r.exit_code == 2);
+  CHECK(r.err.size() < 1000);
+  CHECK(r.err.find(":7: transition (s=0, a=0) -> 1: reward of component 'r'") != std::string::npos);
+  CHECK(r.err.find("underflows double") != std::string::npos);
+  CHECK(r.err.find("characters)") != std::string::npos);
+  fs::remove_all(dir);
+}
