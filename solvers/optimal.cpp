@@ -1036,6 +1036,19 @@ OptimalValues<Rational> solve_optimal_impl(const DecomposedMdp<Rational>& mdp,
   return out;
 }
 
+/// Q(p) = sum_{s'} P(s'|p) (r_w(p, s') + V(s')) exactly (gamma = 1; rationals).
+template <class Scalar>
+Scalar exact_q(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w,
+               const std::vector<Scalar>& v, std::int64_t p) {
+  Scalar q(0);
+  for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
+    Scalar r(0);
+    for (int j = 0; j < mdp.num_components(); ++j) r += w[j] * mdp.reward(e, j);
+    q += mdp.probability(e) * (r + v[mdp.next_state(e)]);
+  }
+  return q;
+}
+
 template <class Scalar>
 bool all_rewards_nonpositive(const DecomposedMdp<Scalar>& mdp, const std::vector<Scalar>& w) {
   const int K = mdp.num_components();
@@ -1096,16 +1109,7 @@ bool solve_negative_model(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
   double bound = out.certificate.bound;
   if constexpr (ScalarTraits<Scalar>::is_exact) {
     for (int s : zero_set)
-      for (int a = 0; a < A; ++a) {
-        const auto p = mdp.pair(s, a);
-        Scalar q(0);
-        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
-          Scalar r_e(0);
-          for (int j = 0; j < mdp.num_components(); ++j) r_e += w[j] * mdp.reward(e, j);
-          q += mdp.probability(e) * (r_e + out.v[mdp.next_state(e)]);
-        }
-        out.q[p] = q;
-      }
+      for (int a = 0; a < A; ++a) out.q[mdp.pair(s, a)] = exact_q(mdp, w, out.v, mdp.pair(s, a));
   } else {
     const detail::RewardColumns rc = detail::make_reward_columns(mdp, {w});
     std::vector<long double> q;
@@ -1212,16 +1216,7 @@ OptimalValues<Scalar> lift_from_quotient(const DecomposedMdp<Scalar>& mdp,
   if constexpr (ScalarTraits<Scalar>::is_exact) {
     for (int s = 0; s < S; ++s) {
       if (mdp.is_terminal(s)) continue;
-      for (int a = 0; a < A; ++a) {
-        const auto p = mdp.pair(s, a);
-        Scalar acc(0);
-        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e) {
-          Scalar r(0);
-          for (int j = 0; j < mdp.num_components(); ++j) r += w[j] * mdp.reward(e, j);
-          acc += mdp.probability(e) * (r + out.v[mdp.next_state(e)]);
-        }
-        out.q[p] = acc;
-      }
+      for (int a = 0; a < A; ++a) out.q[mdp.pair(s, a)] = exact_q(mdp, w, out.v, mdp.pair(s, a));
     }
     choose_with_ties(mdp, out,
                      [&](int s, int a, int best) { return out.Q(s, a) == out.Q(s, best); });

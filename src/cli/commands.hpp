@@ -25,4 +25,16 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run);
 void add_learn_command(CLI::App& app, Runner& run);  // learn_command.cpp
 void add_trace_command(CLI::App& app, Runner& run);  // trace_command.cpp
 
+/// Every command above, in the order of `qdecomp --help` (main.cpp, tests/fuzz/fuzz_options.cpp).
+inline void add_all_commands(CLI::App& app, Runner& run) {
+  add_validate_command(app, run);
+  add_solve_command(app, run);
+  add_generate_command(app, run);
+  add_table_command(app, run);
+  add_map_command(app, run);
+  add_reproduce_command(app, run);
+  add_learn_command(app, run);
+  add_trace_command(app, run);
+}
+
 }  // namespace qdecomp::cli

@@ -15,14 +15,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "qdecomp 0.1.0");
   qdecomp::cli::Runner run;
-  qdecomp::cli::add_validate_command(app, run);
-  qdecomp::cli::add_solve_command(app, run);
-  qdecomp::cli::add_generate_command(app, run);
-  qdecomp::cli::add_table_command(app, run);
-  qdecomp::cli::add_map_command(app, run);
-  qdecomp::cli::add_reproduce_command(app, run);
-  qdecomp::cli::add_learn_command(app, run);
-  qdecomp::cli::add_trace_command(app, run);
+  qdecomp::cli::add_all_commands(app, run);
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
     std::string names;

@@ -45,21 +45,32 @@ std::vector<char> backward_closure(int n, const Csr& rev, std::vector<char> mark
   return mark;
 }
 
+/// The successor graph (CSR) of the pairs that pairs_of(s, add) passes to add(p) for each
+/// state s (every next state of each such pair, duplicates kept).
+template <class Scalar, class PairsOf>
+Csr successor_graph(const DecomposedMdp<Scalar>& mdp, PairsOf pairs_of) {
+  const int n = mdp.num_states();
+  Csr fwd;
+  fwd.offset.assign(n + 1, 0);
+  for (int s = 0; s < n; ++s) {
+    pairs_of(s, [&](std::int64_t p) {
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        fwd.target.push_back(mdp.next_state(e));
+    });
+    fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
+  }
+  return fwd;
+}
+
 }  // namespace
 
 template <class Scalar>
 std::vector<int> improper_states(const DecomposedMdp<Scalar>& mdp, const Policy<Scalar>& policy) {
   const int n = mdp.num_states();
-  Csr fwd;
-  fwd.offset.assign(n + 1, 0);
-  for (int s = 0; s < n; ++s) {
-    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
-      const auto p = mdp.pair(s, policy.action[k]);
-      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
-        fwd.target.push_back(mdp.next_state(e));
-    }
-    fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
-  }
+  const Csr fwd = successor_graph(mdp, [&](int s, auto add) {
+    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k)
+      add(mdp.pair(s, policy.action[k]));
+  });
   Csr rev = reverse(n, fwd);
   std::vector<char> terminal(n, 0);
   for (int s = 0; s < n; ++s) terminal[s] = mdp.is_terminal(s);
@@ -399,17 +410,10 @@ std::vector<int> positive_cycle_states(const DecomposedMdp<Scalar>& mdp,
       for (int s : c.states) mark[s] = 1;
   }
   // every state that can reach a marked one under some action
-  Csr fwd;
-  fwd.offset.assign(n + 1, 0);
-  for (int s = 0; s < n; ++s) {
+  const Csr fwd = successor_graph(mdp, [&](int s, auto add) {
     if (!mdp.is_terminal(s))
-      for (int a = 0; a < mdp.num_actions(); ++a) {
-        const auto p = mdp.pair(s, a);
-        for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
-          fwd.target.push_back(mdp.next_state(e));
-      }
-    fwd.offset[s + 1] = static_cast<std::int64_t>(fwd.target.size());
-  }
+      for (int a = 0; a < mdp.num_actions(); ++a) add(mdp.pair(s, a));
+  });
   mark = backward_closure(n, reverse(n, fwd), std::move(mark));
   std::vector<int> out;
   for (int s = 0; s < n; ++s)

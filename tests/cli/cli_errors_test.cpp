@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "support/run_cli.hpp"
+#include "support/tsv.hpp"
 
 using qdecomp::testing::data_path;
 using qdecomp::testing::run_cli;
@@ -19,26 +20,10 @@ struct Expected {
 };
 
 std::vector<Expected> read_manifest() {
-  std::ifstream in(data_path("malformed/EXPECTED.tsv"));
   std::vector<Expected> out;
-  std::string l;
-  while (std::getline(in, l)) {
-    if (l.empty() || l[0] == '#') continue;
-    Expected e;
-    std::vector<std::string> f;
-    std::size_t start = 0;
-    for (;;) {
-      const auto tab = l.find('\t', start);
-      f.push_back(l.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
-      if (tab == std::string::npos) break;
-      start = tab + 1;
-    }
+  for (const auto& f : qdecomp::testing::read_tsv(data_path("malformed/EXPECTED.tsv"))) {
     REQUIRE(f.size() >= 3);
-    e.file = f[0];
-    e.line = f[1];
-    e.message = f[2];
-    e.model = f.size() > 3 ? f[3] : "";
-    out.push_back(e);
+    out.push_back({f[0], f[1], f[2], f.size() > 3 ? f[3] : ""});
   }
   return out;
 }

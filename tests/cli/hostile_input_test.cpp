@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "support/run_cli.hpp"
+#include "support/tsv.hpp"
 
 using qdecomp::testing::data_path;
 using qdecomp::testing::run_cli;
@@ -28,24 +29,13 @@ struct HostileCase {
 };
 
 std::vector<HostileCase> read_cases() {
-  std::ifstream in(data_path("hostile/CASES.tsv"));
-  REQUIRE(in);
   std::vector<HostileCase> out;
-  std::string l;
-  while (std::getline(in, l)) {
-    if (l.empty() || l[0] == '#') continue;
-    std::vector<std::string> f;
-    std::size_t start = 0;
-    for (;;) {
-      const auto tab = l.find('\t', start);
-      f.push_back(l.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
-      if (tab == std::string::npos) break;
-      start = tab + 1;
-    }
-    INFO(l);
+  for (const auto& f : qdecomp::testing::read_tsv(data_path("hostile/CASES.tsv"))) {
+    INFO(f[0]);
     REQUIRE(f.size() == 5);
     out.push_back({f[0], std::stoi(f[1]), f[2], f[3], f[4]});
   }
+  REQUIRE(!out.empty());
   return out;
 }
 
@@ -127,7 +117,8 @@ TEST_CASE("CLI: a killed writer leaves no temporary file behind", "[cli][hostile
                               " --method local-q --steps 100000000 --seed 1 --force -o '" + out +
                               "' & pid=$!; sleep 1; kill -KILL $pid; wait $pid");
   CHECK(temporaries() == 1);
-  const auto r = run_cli("trace " + model + " --method local-q --steps 10 --seed 1 -o '" + out + "'");
+  const auto r =
+      run_cli("trace " + model + " --method local-q --steps 10 --seed 1 -o '" + out + "'");
   CHECK(r.exit_code == 0);
   CHECK(temporaries() == 0);
   CHECK(fs::exists(out));

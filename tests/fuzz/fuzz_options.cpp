@@ -35,14 +35,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   CLI::App app{"qdecomp (fuzz)"};
   app.require_subcommand(1);
   qdecomp::cli::Runner run;
-  qdecomp::cli::add_validate_command(app, run);
-  qdecomp::cli::add_solve_command(app, run);
-  qdecomp::cli::add_generate_command(app, run);
-  qdecomp::cli::add_table_command(app, run);
-  qdecomp::cli::add_map_command(app, run);
-  qdecomp::cli::add_reproduce_command(app, run);
-  qdecomp::cli::add_learn_command(app, run);
-  qdecomp::cli::add_trace_command(app, run);
+  qdecomp::cli::add_all_commands(app, run);
   try {
     app.parse(static_cast<int>(argv.size()), argv.data());
   } catch (const CLI::Error&) {
