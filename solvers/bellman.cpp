@@ -431,6 +431,71 @@ VisitsBound expected_visits_bound(const DecomposedMdp<double>& mdp,
   return out;
 }
 
+double discounted_visits_bound(const DecomposedMdp<double>& mdp,
+                               const std::vector<std::vector<int>>& allowed,
+                               const std::vector<char>& marked, long max_sweeps) {
+  const int S = mdp.num_states();
+  const long double g = gamma_upper(mdp.gamma(), mdp.representation_error());
+  const double trivial = round_up(1.0L / (1.0L - g));
+  if (!(g < 1)) return std::numeric_limits<double>::infinity();
+  std::vector<double> z(S, 0.0), cost(S, 0.0);
+  for (int s = 0; s < S; ++s)
+    if (!mdp.is_terminal(s)) {
+      if (allowed[s].empty()) return trivial;
+      cost[s] = marked[s] ? 1.0 : kVisitsFloor;
+    }
+  const auto backup = [&](int s) {  // max_a P_a z, in long double
+    long double best = 0;
+    for (const int a : allowed[s]) {
+      const auto p = mdp.pair(s, a);
+      long double acc = 0;
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        acc += static_cast<long double>(mdp.probability(e)) * z[mdp.next_state(e)];
+      best = std::max(best, acc);
+    }
+    return best;
+  };
+  double d = 0, zmax = 0;
+  for (long sweep = 0; sweep < max_sweeps; ++sweep) {
+    d = 0;
+    zmax = 0;
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      const double nz = static_cast<double>(cost[s] + g * backup(s));
+      d = std::max(d, std::abs(nz - z[s]));
+      z[s] = nz;
+      zmax = std::max(zmax, nz);
+    }
+    if (d / (1 - static_cast<double>(g)) <= 1e-3 * zmax) break;
+  }
+  const double shift = static_cast<double>(2.0L * d / (1.0L - g));
+  for (int s = 0; s < S; ++s)
+    if (!mdp.is_terminal(s)) z[s] += shift;
+  // certified m = min (Z - gamma' max P Z) / c, with the rounding of the sums and the
+  // representation error of the probabilities (all terms non-negative)
+  const long double rep = mdp.representation_error();
+  long double m = std::numeric_limits<long double>::infinity();
+  zmax = 0;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    long double umax = 0;
+    for (const int a : allowed[s]) {
+      const auto p = mdp.pair(s, a);
+      long double acc = 0;
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        acc += static_cast<long double>(mdp.probability(e)) * z[mdp.next_state(e)];
+      const long double n = static_cast<long double>(mdp.row_end(p) - mdp.row_begin(p));
+      umax = std::max(umax, acc * (1 + rep + (n + 3) * kUnitLongDouble));
+    }
+    const long double zs = z[s];
+    m = std::min(m,
+                 (zs - g * umax * (1 + 2 * kUnitLongDouble) - 2 * kUnitLongDouble * zs) / cost[s]);
+    zmax = std::max(zmax, z[s]);
+  }
+  if (!(m > 0)) return trivial;
+  return std::min(trivial, round_up(static_cast<long double>(zmax) / m));
+}
+
 double gamma_upper(double gamma, double representation_error) {
   if (gamma >= 1) return 1.0;
   return std::nextafter(gamma * (1.0 + 2.0 * representation_error), 2.0);

@@ -180,6 +180,20 @@ VisitsBound expected_visits_bound(const DecomposedMdp<double>& mdp,
                                   const std::vector<std::vector<int>>& allowed,
                                   const std::vector<char>& marked, long max_sweeps = 2000);
 
+/// gamma < 1: a certified upper bound on the expected *discounted* visits to the `marked`
+/// states, sum_k gamma^k P(s_k marked), of every policy choosing from allowed[s]: the smaller of
+/// 1/(1 - gamma') and max Z for a certified supersolution Z >= c + gamma' max_{a in allowed}
+/// P_a Z (c = 1 on marked states, kVisitsFloor elsewhere; gamma' = gamma rounded up by the
+/// representation error). Then N c <= Z for N = (I - gamma P_mu)^{-1} of each such mu (iterate
+/// Z >= c + gamma P_mu Z). Z comes from Gauss-Seidel sweeps from 0 until the largest change d
+/// satisfies d/(1 - gamma) <= 1e-3 max(Z), shifted up by 2 d/(1 - gamma) (then Z - gamma P Z >=
+/// c - d + 2d, a supersolution up to rounding, which the check m = min (Z - gamma' P Z)/c > 0
+/// decides: the bound is max Z / m). When few states are marked and rarely revisited this is
+/// far below 1/(1 - gamma): the tie gap of Q*_j shrinks by that factor.
+double discounted_visits_bound(const DecomposedMdp<double>& mdp,
+                               const std::vector<std::vector<int>>& allowed,
+                               const std::vector<char>& marked, long max_sweeps = 5000);
+
 /// Porteus shift interval [c_lo, c_hi] (gamma < 1), see file comment.
 ///
 /// With `stochastic_rows` (every row of the operator puts all its mass on non-terminal states,

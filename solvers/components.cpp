@@ -278,9 +278,9 @@ void certify_selfish_ties(const DecomposedMdp<double>& mdp, SelfishComponents<do
   for (double g : gains) any = any || g > 0;
   if (any) {
     if (mdp.gamma() < 1) {
-      out.visits_bound =
-          detail::round_up(1.0L / (1.0L - static_cast<long double>(detail::gamma_upper(
-                                              mdp.gamma(), mdp.representation_error()))));
+      std::vector<char> marked(mdp.num_states(), 0);
+      for (int s = 0; s < mdp.num_states(); ++s) marked[s] = out.tied[s].size() > 1;
+      out.visits_bound = detail::discounted_visits_bound(mdp, out.tied, marked);
     } else {
       std::vector<char> marked(mdp.num_states(), 0);
       for (int s = 0; s < mdp.num_states(); ++s) marked[s] = out.tied[s].size() > 1;

@@ -937,10 +937,14 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     }
   } else {
     cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
-    // Q* is certified directly: tied[s] holds every optimal action.
+    // Q* is certified directly: tied[s] holds every optimal action. The visits bound (only
+    // needed where candidates differ) counts the discounted visits to the tie states.
     out.tie_certificate.candidates = out.tied;
     out.tie_certificate.visits_bound =
         detail::round_up(1.0L / (1.0L - static_cast<long double>(detail::gamma_upper(gamma, rep))));
+    if (candidates_may_differ(mdp, out.tied, out.policy))
+      out.tie_certificate.visits_bound =
+          detail::discounted_visits_bound(mdp, out.tied, tie_states(mdp, out.tied, out.policy));
   }
   if (!ev.certificate.message.empty() && run_pi)
     cert.message += (cert.message.empty() ? "" : "; ") +
