@@ -18,6 +18,9 @@ void add_reproduce_command(CLI::App& app, Runner& run) {
   cmd->add_option("--output", o->output, "report directory (created; files replaced atomically)")
       ->capture_default_str();
   cmd->add_flag("--quick", o->quick, "smaller grids (finishes in about a second)");
+  cmd->add_flag("--force", o->force,
+                "recompute racetrack runs whose files were written with other settings or "
+                "altered (otherwise refused)");
   cmd->add_option("--source-dir", o->source_dir,
                   "source tree with docs/errata.md and docs/claims.md (default: the tree this "
                   "binary was built from, if present)");

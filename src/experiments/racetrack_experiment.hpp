@@ -253,8 +253,11 @@ struct RacetrackReportOptions {
   bool force = false;          ///< Figure2Options::force
   bool references = true;      ///< compute the exact references (and the reference lines)
   bool exact_greedy = true;    ///< exact evaluations of the learners' greedy policies
-  /// Files go to DIR/prefix... (e.g. "racetrack/"); runs to DIR/prefix "runs/".
+  /// Files go to DIR/prefix... (e.g. "racetrack/"); runs to DIR/prefix runs_dir "/".
   std::string prefix = "racetrack/";
+  /// The run files' folder under prefix: runs of different protocols (the report's --quick and
+  /// full parts) keep apart, so that neither refuses the other's files.
+  std::string runs_dir = "runs";
   /// The command that regenerates the section, quoted in it.
   std::string command;
   std::function<void(const std::string&)> progress;

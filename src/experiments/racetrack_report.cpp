@@ -60,7 +60,7 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
 
   Figure2Options fo;
   fo.protocol = options.protocol;
-  fo.run_dir = ctx.dir() / (pre + "runs");
+  fo.run_dir = ctx.dir() / (pre + options.runs_dir);
   fo.progress = options.progress;
   fo.interrupted = options.interrupted;
   fo.force = options.force;
@@ -123,8 +123,8 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
   const RacetrackProtocol& p = options.protocol;
   if (result.interrupted) {
     md << "Interrupted: " << result.runs.size() << " of " << p.methods.size() * p.seeds
-       << " runs are finished and kept in `" << pre
-       << "runs/`; rerun the same command to resume.\n";
+       << " runs are finished and kept in `" << pre << options.runs_dir
+       << "/`; rerun the same command to resume.\n";
     sec.markdown = md.str();
     sec.converged = false;
     return sec;
@@ -157,7 +157,7 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
      << "![Figure 2](" << pre << "figure2.png)\n\n"
      << "Figure: `" << pre << "figure2.png` (also `.svg`); data `" << pre
      << "figure2_curves.csv` (mean and sd over seeds per test block), per-run CSVs in `" << pre
-     << "runs/`.\n\n"
+     << options.runs_dir << "/`.\n\n"
      << "Final values (unshaped return per test episode, the paper's \"value\"):\n\n"
      << sum.table_markdown << "\n"
      << "Data: `" << pre << "figure2_final.csv`.\n\n"
@@ -188,6 +188,8 @@ ReportSection racetrack_report_part(ReportContext& ctx) {
     o.protocol.seeds = 2;
   }
   o.prefix = "racetrack/";
+  o.runs_dir = ctx.quick() ? "runs-quick" : "runs";
+  o.force = ctx.force;
   o.command =
       "build/qdecomp reproduce --output " + ctx.output_arg + (ctx.quick() ? " --quick" : "");
   return racetrack_section(ctx, o);

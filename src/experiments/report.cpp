@@ -56,6 +56,7 @@ ReportResult write_report(const ReproduceOptions& options) {
     src = default_source_dir();
   }
   ReportContext ctx(dir, options.quick, src);
+  ctx.force = options.force;
   ctx.output_arg = options.output;
 
   ReportResult result;
