@@ -484,11 +484,12 @@ std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::s
 
 }  // namespace
 
-std::string run_file_problem(const std::string& text, const std::string& fingerprint) {
+RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint) {
   const std::size_t nl = text.find('\n');
   const std::string first = text.substr(0, nl);
   if (first != "# " + fingerprint) {
-    if (first.rfind("# qdecomp racetrack run", 0) != 0) return "incomplete or malformed";
+    if (first.rfind("# qdecomp racetrack run", 0) != 0)
+      return {RunFileCheck::unverifiable, "not a run file"};
     const auto now = fingerprint_fields(fingerprint);
     const auto then = fingerprint_fields(first.substr(2));
     std::string diff;
@@ -498,10 +499,14 @@ std::string run_file_problem(const std::string& text, const std::string& fingerp
         if (k2 == k) old = v2;
       if (old != v) diff += (diff.empty() ? "" : ", ") + k + "=" + old + " (now " + v + ")";
     }
-    return "written with other settings: " + (diff.empty() ? std::string("format") : diff);
+    return {RunFileCheck::other_settings,
+            "written with other settings: " + (diff.empty() ? std::string("format") : diff)};
   }
-  if (!checked_body(text)) return "altered: its checksum does not match (edited by hand?)";
-  return {};
+  if (checked_body(text)) return {RunFileCheck::ok, {}};
+  if (text.find(std::string(kChecksumPrefix)) == std::string::npos)
+    return {RunFileCheck::unverifiable,
+            "no checksum (written by an earlier version, or cut short)"};
+  return {RunFileCheck::altered, "altered: its checksum does not match (edited by hand?)"};
 }
 
 std::string racetrack_run_csv(const RacetrackRun& run, const std::string& fingerprint) {
@@ -592,9 +597,11 @@ void prepare_run_files(const RacetrackWorld& world, const Figure2Options& option
     std::ifstream f(path, std::ios::binary);
     std::stringstream ss;
     ss << f.rdbuf();
-    const std::string why = run_file_problem(ss.str(), p.fingerprint(world, m, seed));
-    if (!why.empty())
-      throw InputError(path.string() + ": cannot be resumed: " + why +
+    const RunFileCheck c = check_run_file(ss.str(), p.fingerprint(world, m, seed));
+    if (c.kind == RunFileCheck::unverifiable)
+      say(path.string() + ": " + c.why + ": it will be recomputed");
+    else if (c.kind != RunFileCheck::ok)
+      throw InputError(path.string() + ": cannot be resumed: " + c.why +
                        "; delete it, use another --output, or --force to recompute");
   }
 }

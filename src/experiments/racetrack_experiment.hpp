@@ -164,15 +164,21 @@ std::optional<RacetrackRun> run_racetrack_learner(const RacetrackWorld& world,
 /// A run as CSV: the fingerprint as the first line "# ...", the checkpoints, "# end ...", and
 /// a last line "# checksum fnv1a64=<16 hex digits>" of every byte before it. And back: nullopt
 /// if the file does not start with `fingerprint`, is incomplete, or fails its checksum (a
-/// number edited by hand); run_file_problem says which.
+/// number edited by hand); check_run_file says which.
 std::string racetrack_run_csv(const RacetrackRun& run, const std::string& fingerprint);
 std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
                                                     const std::string& fingerprint,
                                                     LearnMethod method, int seed);
-/// Why an existing run file cannot be resumed, or empty: "written with other settings:
-/// episodes=300 (now 4000), ..." (the differing fields of the fingerprints), "altered: its
-/// checksum does not match (edited by hand?)", or "incomplete or malformed".
-std::string run_file_problem(const std::string& text, const std::string& fingerprint);
+/// Whether an existing run file can be resumed. other_settings: "written with other settings:
+/// episodes=300 (now 4000), ..." (the differing fields of the fingerprints); altered: its
+/// checksum does not match (a number edited by hand); both are refused unless --force.
+/// unverifiable: not a run file, or no checksum (an earlier version, or cut short): nothing in
+/// it can be trusted or lost, so it is recomputed.
+struct RunFileCheck {
+  enum Kind { ok, other_settings, altered, unverifiable } kind = ok;
+  std::string why;
+};
+RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint);
 
 struct Figure2Options {
   RacetrackProtocol protocol;
