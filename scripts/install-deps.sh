@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages qdecomp needs, only those that are missing.
+# Installs the Debian 12 packages qdecomp needs, only those that are missing, plus any package
+# named as an argument (e.g. CI's clang-14 libclang-rt-14-dev for the sanitizer build).
 # Safe to run repeatedly; needs root (or sudo) only when something is missing.
 set -euo pipefail
 packages=(
@@ -7,6 +8,7 @@ packages=(
   libeigen3-dev libsuitesparse-dev libnlopt-cxx-dev catch2 librapidcheck-dev
   libgmp-dev libflint-dev libginac-dev libcli11-dev nlohmann-json3-dev libfmt-dev
   libboost-math-dev gnuplot-nox libbenchmark-dev
+  "$@"
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -444,13 +444,20 @@ double discounted_visits_bound(const DecomposedMdp<double>& mdp,
       if (allowed[s].empty()) return trivial;
       cost[s] = marked[s] ? 1.0 : kVisitsFloor;
     }
-  const auto backup = [&](int s) {  // max_a P_a z, in long double
+  // max_a P_a z in long double; with `upper`, each sum is enlarged to an upper bound of the
+  // exact model's (the rounding of the n non-negative products and the representation error
+  // of the probabilities)
+  const long double rep = mdp.representation_error();
+  const auto backup = [&](int s, bool upper) {
     long double best = 0;
     for (const int a : allowed[s]) {
       const auto p = mdp.pair(s, a);
       long double acc = 0;
       for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
         acc += static_cast<long double>(mdp.probability(e)) * z[mdp.next_state(e)];
+      if (upper)
+        acc *= 1 + rep +
+               (static_cast<long double>(mdp.row_end(p) - mdp.row_begin(p)) + 3) * kUnitLongDouble;
       best = std::max(best, acc);
     }
     return best;
@@ -461,7 +468,7 @@ double discounted_visits_bound(const DecomposedMdp<double>& mdp,
     zmax = 0;
     for (int s = 0; s < S; ++s) {
       if (mdp.is_terminal(s)) continue;
-      const double nz = static_cast<double>(cost[s] + g * backup(s));
+      const double nz = static_cast<double>(cost[s] + g * backup(s, false));
       d = std::max(d, std::abs(nz - z[s]));
       z[s] = nz;
       zmax = std::max(zmax, nz);
@@ -471,22 +478,12 @@ double discounted_visits_bound(const DecomposedMdp<double>& mdp,
   const double shift = static_cast<double>(2.0L * d / (1.0L - g));
   for (int s = 0; s < S; ++s)
     if (!mdp.is_terminal(s)) z[s] += shift;
-  // certified m = min (Z - gamma' max P Z) / c, with the rounding of the sums and the
-  // representation error of the probabilities (all terms non-negative)
-  const long double rep = mdp.representation_error();
+  // certified m = min (Z - gamma' max P Z) / c for the exact model (all terms non-negative)
   long double m = std::numeric_limits<long double>::infinity();
   zmax = 0;
   for (int s = 0; s < S; ++s) {
     if (mdp.is_terminal(s)) continue;
-    long double umax = 0;
-    for (const int a : allowed[s]) {
-      const auto p = mdp.pair(s, a);
-      long double acc = 0;
-      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
-        acc += static_cast<long double>(mdp.probability(e)) * z[mdp.next_state(e)];
-      const long double n = static_cast<long double>(mdp.row_end(p) - mdp.row_begin(p));
-      umax = std::max(umax, acc * (1 + rep + (n + 3) * kUnitLongDouble));
-    }
+    const long double umax = backup(s, true);
     const long double zs = z[s];
     m = std::min(m,
                  (zs - g * umax * (1 + 2 * kUnitLongDouble) - 2 * kUnitLongDouble * zs) / cost[s]);

@@ -1,5 +1,6 @@
 #include "solvers/certificate.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -102,6 +103,22 @@ std::string shortest(double x) {
   return std::string(buf, r.ptr);
 }
 }  // namespace
+
+std::optional<Certificate> overflow_check(const std::vector<double>& v,
+                                          const std::vector<double>& q, const std::string& method) {
+  double vmax = 0;
+  bool finite = true;  // apart from vmax: std::max(vmax, NaN) would keep vmax
+  for (const auto* values : {&v, &q})
+    for (double x : *values) {
+      finite = finite && std::isfinite(x);
+      vmax = std::max(vmax, std::abs(x));
+    }
+  if (finite && vmax <= kMaxDoubleMagnitude) return std::nullopt;
+  Certificate c =
+      overflow_certificate(finite ? "|V| reaches " + format_bound(vmax) : "|V| is not finite");
+  c.method = method;
+  return c;
+}
 
 void require_tolerance(Certificate& c, double tolerance, const std::string& advice) {
   if (!c.has_values() || c.accuracy == Accuracy::exact) return;

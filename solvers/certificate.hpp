@@ -4,6 +4,7 @@
 /// Modelled on Ceres' Solver::Summary and PRISM's result accuracy levels. A solver never
 /// reports an accuracy it does not have; non-convergence is a status, not an exception.
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -101,6 +102,11 @@ inline Certificate overflow_certificate(const std::string& what) {
               "(--exact, small models)";
   return c;
 }
+
+/// A posteriori range check of computed values: the overflow certificate (keeping `method`) if
+/// some |value| of `v` or `q` exceeds kMaxDoubleMagnitude or is not finite, else nothing.
+std::optional<Certificate> overflow_check(const std::vector<double>& v,
+                                          const std::vector<double>& q, const std::string& method);
 
 /// The more pessimistic of two accuracies (exact < certified < estimated < none).
 inline Accuracy weakest(Accuracy a, Accuracy b) {

@@ -133,10 +133,11 @@ void mark_unproven(ComponentValues<double>& values, Certificate& combined, const
 }
 
 /// Adds the tie gaps to the per-component bounds (values.component_bound[j] += tie_gap[j]) and
-/// to both certificates, keeping the evaluation's own bounds in `evaluation_bound`.
+/// to both certificates, keeping the evaluation's own bounds in `evaluation_bound`; if some gap
+/// is positive, both messages get `what` + "; tie gap up to <largest gap>" + `detail`.
 void add_tie_gaps(ComponentValues<double>& values, Certificate& combined,
                   const std::vector<double>& tie_gap, std::vector<double>& evaluation_bound,
-                  const std::string& note) {
+                  const std::string& what, const std::string& detail = "") {
   evaluation_bound = values.component_bound;
   double top = 0;
   for (std::size_t j = 0; j < tie_gap.size(); ++j) {
@@ -147,6 +148,7 @@ void add_tie_gaps(ComponentValues<double>& values, Certificate& combined,
     combined.bound = std::max(combined.bound, values.component_bound[j]);
   }
   if (top > 0) {
+    const std::string note = what + "; tie gap up to " + format_bound(top) + detail;
     add_message(values.certificate, note);
     add_message(combined, note);
   }
@@ -172,13 +174,10 @@ void certify_optimal_components(const DecomposedMdp<double>& mdp, OptimalCompone
                       " state(s) and no bound on the expected visits to them is proven");
     return;
   }
-  const double top =
-      out.tie_gap.empty() ? 0.0 : *std::max_element(out.tie_gap.begin(), out.tie_gap.end());
   add_tie_gaps(out.components, out.certificate, out.tie_gap, out.evaluation_bound,
                "Q*_j certified for every optimal policy: candidate optimal actions at " +
-                   std::to_string(out.distinct_candidate_states) +
-                   " state(s) have distinct rows; tie gap up to " + format_bound(top) +
-                   " (expected visits to the tie states <= " + format_bound(tc.visits_bound) + ")");
+                   std::to_string(out.distinct_candidate_states) + " state(s) have distinct rows",
+               " (expected visits to the tie states <= " + format_bound(tc.visits_bound) + ")");
 }
 
 /// Whether every internal action of every end component earns exactly 0 in every component
@@ -224,11 +223,9 @@ void certify_on_quotient(const DecomposedMdp<double>& mdp, const OptimalOptions&
   }
   out.tie_gap = oq.tie_gap;
   out.distinct_candidate_states = oq.distinct_candidate_states;
-  const double top = *std::max_element(out.tie_gap.begin(), out.tie_gap.end());
   add_tie_gaps(out.components, out.certificate, out.tie_gap, out.evaluation_bound,
                "Q*_j certified for every optimal policy on the model with its zero-reward end "
-               "components collapsed; tie gap up to " +
-                   format_bound(top));
+               "components collapsed");
 }
 
 template <class Scalar>
@@ -296,13 +293,10 @@ void certify_selfish_ties(const DecomposedMdp<double>& mdp, SelfishComponents<do
                       " state(s), and the policies choosing among them are not proven proper");
     return;
   }
-  const double top =
-      out.tie_gap.empty() ? 0.0 : *std::max_element(out.tie_gap.begin(), out.tie_gap.end());
   add_tie_gaps(out.policy_values, out.certificate, out.tie_gap, out.evaluation_bound,
                "V_j^{pi~} certified for the exact pi~: tied actions of pi~ at " +
-                   std::to_string(out.distinct_tied_states) +
-                   " state(s) have distinct rows; tie gap up to " + format_bound(top) +
-                   " (expected visits to them <= " + format_bound(out.visits_bound) + ")");
+                   std::to_string(out.distinct_tied_states) + " state(s) have distinct rows",
+               " (expected visits to them <= " + format_bound(out.visits_bound) + ")");
 }
 
 template <class Scalar>

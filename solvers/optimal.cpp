@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 
 #include "mdp/graph.hpp"
 #include "mdp/transform.hpp"
@@ -413,6 +414,33 @@ double q_bound(double eq, double gamma, double bound_v, double qv) {
                           detail::kUnitDouble * std::abs(qv));
 }
 
+/// The reported Q (rounded to double) and the bound of each (q_bound) at every available pair
+/// of a non-terminal state, from the long-double Q and its evaluation error eq for a V with
+/// |V - V_exact| <= bound_v; returns max(bound_v, every Q bound). The outputs are sized S * A
+/// (0 elsewhere); either may be null when only the bound is wanted.
+double store_q(const DecomposedMdp<double>& mdp, const std::vector<long double>& q,
+               const std::vector<double>& eq, double bound_v, std::vector<double>* q_out,
+               std::vector<double>* eq_out) {
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  const double gamma = mdp.gamma();
+  if (q_out) q_out->assign(static_cast<std::size_t>(S) * A, 0.0);
+  if (eq_out) eq_out->assign(static_cast<std::size_t>(S) * A, 0.0);
+  double bound = bound_v;
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    for (int a = 0; a < A; ++a) {
+      const auto p = mdp.pair(s, a);
+      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+      const double qv = static_cast<double>(q[p]);
+      const double e = q_bound(eq[p], gamma, bound_v, qv);
+      if (q_out) (*q_out)[p] = qv;
+      if (eq_out) (*eq_out)[p] = e;
+      bound = std::max(bound, e);
+    }
+  }
+  return bound;
+}
+
 /// gamma < 1: the a-posteriori certificate of V* from an iterate v (bellman.hpp): v is moved to
 /// the middle of its Porteus interval, and the bounds of V and of every Q = R + gamma P V
 /// follow. Used both to decide when value iteration may stop and for the final result, so that
@@ -430,7 +458,7 @@ struct OptimalVCertificate {
 OptimalVCertificate certify_optimal_v(const DecomposedMdp<double>& mdp,
                                       const detail::RewardColumns& rc, std::vector<double> v,
                                       bool stochastic) {
-  const int S = mdp.num_states(), A = mdp.num_actions();
+  const int S = mdp.num_states();
   const double gamma = mdp.gamma();
   OptimalVCertificate c;
   detail::q_from_v(mdp, rc, 0, v, c.q, c.eq);
@@ -446,16 +474,7 @@ OptimalVCertificate certify_optimal_v(const DecomposedMdp<double>& mdp,
   c.residual = d.max_abs;
   c.worst_state = d.worst_state;
   detail::q_from_v(mdp, rc, 0, v, c.q, c.eq);
-  c.bound = c.bound_v;
-  for (int s = 0; s < S; ++s) {
-    if (mdp.is_terminal(s)) continue;
-    for (int a = 0; a < A; ++a) {
-      const auto p = mdp.pair(s, a);
-      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
-      const double qv = static_cast<double>(c.q[p]);
-      c.bound = std::max(c.bound, q_bound(c.eq[p], gamma, c.bound_v, qv));
-    }
-  }
+  c.bound = store_q(mdp, c.q, c.eq, c.bound_v, nullptr, nullptr);
   c.v = std::move(v);
   return c;
 }
@@ -703,6 +722,9 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
 
   long sweeps = 0;
   bool run_pi = true, vi_stalled = false;
+  // the last certificate value iteration computed, reused as the final one if no sweep followed
+  std::optional<OptimalVCertificate> vi_certificate;
+  long vi_certificate_sweeps = -1;
   const bool stochastic = gamma < 1 && detail::stochastic_rows(mdp, nullptr);
   if (opt.method == OptimalMethod::value_iteration) {
     method = opt.scheme == ValueIterationScheme::jacobi ? "value iteration (Jacobi)"
@@ -719,7 +741,9 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
       sweeps += value_iteration_sweeps(mdp, rc, v, opt.scheme, target, opt.max_iterations - sweeps,
                                        stochastic);
       if (gamma >= 1) break;
-      const double b = certify_optimal_v(mdp, rc, v, stochastic).bound;
+      vi_certificate = certify_optimal_v(mdp, rc, v, stochastic);
+      vi_certificate_sweeps = sweeps;
+      const double b = vi_certificate->bound;
       if (b <= opt.tolerance) break;
       stalls = b < best / 2 ? 0 : stalls + 1;
       best = std::min(best, b);
@@ -835,7 +859,9 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   std::vector<long double> q;
   std::vector<double> eq;
   if (gamma < 1) {
-    OptimalVCertificate c = certify_optimal_v(mdp, rc, std::move(v), stochastic);
+    OptimalVCertificate c = !run_pi && vi_certificate && vi_certificate_sweeps == sweeps
+                                ? std::move(*vi_certificate)
+                                : certify_optimal_v(mdp, rc, std::move(v), stochastic);
     v = std::move(c.v);
     q = std::move(c.q);
     eq = std::move(c.eq);
@@ -849,34 +875,15 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   }
   if (!run_pi) cert.iterations = sweeps;
   out.v = v;
-  out.q.assign(static_cast<std::size_t>(S) * A, 0.0);
-  std::vector<double> eqs(static_cast<std::size_t>(S) * A, 0.0);
-  double bound = bound_v;
-  for (int s = 0; s < S; ++s) {
-    if (mdp.is_terminal(s)) continue;
-    for (int a = 0; a < A; ++a) {
-      const auto p = mdp.pair(s, a);
-      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
-      out.q[p] = static_cast<double>(q[p]);
-      eqs[p] = q_bound(eq[p], gamma, bound_v, out.q[p]);
-      bound = std::max(bound, eqs[p]);
-    }
-  }
-  {
-    // a posteriori range check (gamma = 1 has no a priori bound): every value and bound finite
-    // and within range, or no values at all
-    double vmax = 0;
-    for (double x : out.v) vmax = std::max(vmax, std::abs(x));
-    for (double x : out.q) vmax = std::max(vmax, std::abs(x));
-    if (!(vmax <= kMaxDoubleMagnitude)) {  // (an infinite *bound* is "not certified", not this)
-      Certificate c = overflow_certificate(std::isfinite(vmax) ? "|V| reaches " + format_bound(vmax)
-                                                               : "|V| is not finite");
-      c.method = method;
-      cert = c;
-      out.v.clear();
-      out.q.clear();
-      return out;
-    }
+  std::vector<double> eqs;
+  double bound = store_q(mdp, q, eq, bound_v, &out.q, &eqs);
+  // a posteriori range check (gamma = 1 has no a priori bound): values in range, or no values
+  // (an infinite *bound* is "not certified", not this)
+  if (auto over = overflow_check(out.v, out.q, method)) {
+    cert = *over;
+    out.v.clear();
+    out.q.clear();
+    return out;
   }
   if (!run_pi && bound > opt.tolerance) {
     if (vi_stalled) {
@@ -1229,18 +1236,7 @@ OptimalValues<Scalar> lift_from_quotient(const DecomposedMdp<Scalar>& mdp,
     std::vector<long double> qq;
     std::vector<double> eq;
     detail::q_from_v(mdp, rc, 0, out.v, qq, eq);
-    const double bound_v = cert.bound;
-    double bound = bound_v;
-    for (int s = 0; s < S; ++s) {
-      if (mdp.is_terminal(s)) continue;
-      for (int a = 0; a < A; ++a) {
-        const auto p = mdp.pair(s, a);
-        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
-        out.q[p] = static_cast<double>(qq[p]);
-        eqs[p] = q_bound(eq[p], 1.0, bound_v, out.q[p]);
-        bound = std::max(bound, eqs[p]);
-      }
-    }
+    const double bound = store_q(mdp, qq, eq, cert.bound, &out.q, &eqs);
     cert.bound = bound;
     choose_with_ties(mdp, out, [&](int s, int a, int best) {
       const auto p = mdp.pair(s, a), pb = mdp.pair(s, best);

@@ -351,16 +351,11 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
 
   long iterations = 0;
   const bool gs = gamma >= 1.0;
-  // Every row of the chain stochastic (no mass to terminal states): MacQueen's extrapolation
-  // V^pi in [TV + gamma/(1-gamma) min(TV - V), TV + gamma/(1-gamma) max(TV - V)] applies, and
-  // the iterate is moved to the midpoint before each certification. It only moves the
-  // iterate; the certificate is computed a posteriori from the result.
-  bool stochastic = !gs && gamma < 1;
-  for (int i = 0; i < n && stochastic; ++i) {
-    long double mass = 0;
-    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) mass += chain.prob[e];
-    stochastic = std::abs(mass - 1.0L) <= 1e-12L;
-  }
+  // Every row of the chain stochastic (no mass to terminal states, stochastic_chain):
+  // MacQueen's extrapolation V^pi in [TV + gamma/(1-gamma) min(TV - V), TV + gamma/(1-gamma)
+  // max(TV - V)] applies, and the iterate is moved to the midpoint before each certification.
+  // It only moves the iterate; the certificate is computed a posteriori from the result.
+  const bool stochastic = !gs && stochastic_chain;
   std::vector<double> scratch;
   // Gauss-Seidel (gamma = 1) on a large chain: rows in order of distance to termination, so
   // that a row is mostly updated after its successors (only the iteration order changes).
@@ -490,14 +485,8 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   cert.residual = residual;
   cert.accuracy = std::isfinite(bound) ? Accuracy::certified_bound : Accuracy::estimated;
   out.termination_time_bound = tau_seen;
-  double vmax = 0;
-  for (double x : out.v) vmax = std::max(vmax, std::abs(x));
-  for (double x : out.q) vmax = std::max(vmax, std::abs(x));
-  if (!(vmax <= kMaxDoubleMagnitude)) {
-    const std::string method = cert.method;
-    cert = overflow_certificate(std::isfinite(vmax) ? "|V| reaches " + format_bound(vmax)
-                                                    : "|V| is not finite");
-    cert.method = method;
+  if (auto over = overflow_check(out.v, out.q, cert.method)) {
+    cert = *over;
     out.v.clear();
     out.q.clear();
     out.component_bound.assign(C, kInf);

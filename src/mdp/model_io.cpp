@@ -81,25 +81,17 @@ class LineReader {
 
   /// The next raw line (without '\n'), byte-checked; false at end of input.
   bool next_raw(std::string& raw) {
-    // std::getline with a bound: an endless line (/dev/zero, a file without newlines) stops at
-    // kMaxLineBytes instead of filling memory
-    raw.clear();
-    std::streambuf* sb = in_.rdbuf();
-    bool any = false;
-    for (;;) {
-      const int c = sb->sbumpc();
-      if (c == std::char_traits<char>::eof()) break;
-      any = true;
-      if (c == '\n') break;
-      if (raw.size() >= ModelFileLimits::max_line_bytes)
-        fail(line_ + 1, "line longer than " + std::to_string(ModelFileLimits::max_line_bytes) +
-                            " bytes (the limit of the format)");
-      raw.push_back(static_cast<char>(c));
-    }
-    if (!any) {
+    // std::getline, then the format's line limit. Reading the line first costs at most the
+    // file's size in memory: files are regular files (require_regular_input), so an endless
+    // line (/dev/zero) never reaches here; a bounded character-by-character read would make
+    // every file 4x slower to split into lines.
+    if (!std::getline(in_, raw)) {
       if (in_.bad()) fail(std::max(line_, 1), "read error");
       return false;
     }
+    if (raw.size() > ModelFileLimits::max_line_bytes)
+      fail(line_ + 1, "line longer than " + std::to_string(ModelFileLimits::max_line_bytes) +
+                          " bytes (the limit of the format)");
     if (line_ == INT_MAX) fail("too many lines");
     ++line_;
     check_bytes(raw);

@@ -4,6 +4,7 @@
 # Every object is instrumented (-DQDECOMP_FUZZ=ON: fuzzer-no-link, address, undefined).
 set -eu
 root=$(cd "$(dirname "$0")/../.." && pwd)
+bash "$root/scripts/install-deps.sh" clang-14 libclang-rt-14-dev
 cmake -S "$root" -B "$root/build-fuzz" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14 -DQDECOMP_FUZZ=ON \
   -DQDECOMP_BUILD_TESTS=OFF -DQDECOMP_BUILD_BENCH=OFF -DQDECOMP_BUILD_PROOFS=OFF >/dev/null

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 #include <string>
 
@@ -24,11 +25,11 @@ using qdecomp::Rational;
   std::abort();
 }
 
+/// |x - exact| <= bound, decided in rationals; an infinite bound claims nothing.
 bool within(double x, const Rational& exact, double bound) {
+  if (bound == std::numeric_limits<double>::infinity()) return true;
   if (!std::isfinite(x) || !(bound >= 0)) return false;
-  return abs(qdecomp::from_double_exact(x) - exact) <=
-             (std::isfinite(bound) ? qdecomp::from_double_exact(bound) : Rational(0)) ||
-         !std::isfinite(bound);
+  return abs(qdecomp::from_double_exact(x) - exact) <= qdecomp::from_double_exact(bound);
 }
 
 void check_components(const qdecomp::DecomposedMdp<Rational>& m,

@@ -1,4 +1,5 @@
 #include "mdp/model_io.hpp"
+#include "support/tsv.hpp"
 
 #include <rapidcheck.h>
 #include <rapidcheck/catch.h>
@@ -232,21 +233,10 @@ TEST_CASE("names, comments, tabs, any header order and any record order", "[io]"
 
 TEST_CASE("malformed catalogue: each file fails with its named message and line", "[io]") {
   const std::string dir = kData + "/malformed";
-  std::ifstream manifest(dir + "/EXPECTED.tsv");
-  REQUIRE(manifest);
+  REQUIRE(fs::exists(dir + "/EXPECTED.tsv"));
   std::set<std::string> listed;
-  std::string row;
   int cases = 0;
-  while (std::getline(manifest, row)) {
-    if (row.empty() || row[0] == '#') continue;
-    std::vector<std::string> col;
-    std::size_t b = 0;
-    for (;;) {
-      const auto t = row.find('\t', b);
-      col.push_back(row.substr(b, t == std::string::npos ? std::string::npos : t - b));
-      if (t == std::string::npos) break;
-      b = t + 1;
-    }
+  for (const auto& col : qdecomp::testing::read_tsv(dir + "/EXPECTED.tsv")) {
     REQUIRE(col.size() >= 3);
     const std::string path = dir + "/" + col[0];
     const std::string prefix = path + ":" + col[1] + ": ";

@@ -15,32 +15,9 @@ using namespace qdecomp;
 
 namespace {
 
+/// Rewards in {0, -1/2, -1, -2}: zeros are frequent, so zero-reward loops occur.
 rc::Gen<DecomposedMdp<Rational>> gen_negative_model() {
-  return rc::gen::exec([] {
-    const int S = *rc::gen::inRange(1, 5), T = *rc::gen::inRange(0, 2), A = *rc::gen::inRange(1, 3);
-    DecomposedMdpBuilder<Rational> b(S + T, A, {"cost"});
-    b.set_gamma(Rational(1));
-    for (int t = 0; t < T; ++t) b.set_terminal(S + t);
-    for (int s = 0; s < S; ++s)
-      for (int a = 0; a < A; ++a) {
-        const int support = *rc::gen::inRange(1, std::min(2, S + T) + 1);
-        const auto next = *rc::gen::unique<std::vector<int>>(support, rc::gen::inRange(0, S + T));
-        std::vector<int> w;
-        int total = 0;
-        for (std::size_t i = 0; i < next.size(); ++i)
-          total += w.emplace_back(*rc::gen::inRange(1, 4));
-        for (std::size_t i = 0; i < next.size(); ++i) {
-          // rewards in {0, -1/2, -1, -2}: zeros are frequent, so zero-reward loops occur
-          const int k = *rc::gen::inRange(0, 4);
-          Rational r = k == 0 ? Rational(0) : k == 1 ? Rational(-1, 2) : Rational(-(k - 1));
-          r.canonicalize();
-          Rational p(w[i], total);
-          p.canonicalize();
-          b.add_transition(s, a, next[i], p, {r});
-        }
-      }
-    return b.build();
-  });
+  return qdecomp::testing::gen_total_reward_model({0, Rational(-1, 2), -1, -2}, 1, {});
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // rational, shrinking towards fewer states/actions/components and simpler numbers.
 #include <rapidcheck.h>
 
+#include <string>
 #include <vector>
 
 #include "mdp/decomposed_mdp.hpp"
@@ -59,6 +60,47 @@ inline rc::Gen<DecomposedMdp<Rational>> gen_model(bool allow_gamma_one = false,
           for (int j = 0; j < K; ++j)
             r.push_back(Rational(*rc::gen::inRange(-6, 7), *rc::gen::inRange(1, 4)));
           b.add_transition(s, a, next[i], Rational(weight[i], total), std::span<const Rational>(r));
+        }
+      }
+    return b.build();
+  });
+}
+
+/// gamma = 1, for comparisons with the enumeration of every policy (policy_enumeration.hpp):
+/// 1..4 non-terminal states, 0..1 terminal, 1..2 actions all available, one or two successors
+/// with weights 1..3, each transition's reward drawn uniformly from `values`. `components` is
+/// 1 (the reward itself) or 2: (r, 0), or, in half the models ("split"), (r + x, -x) with x
+/// drawn from `split_values`, so that the components are non-zero where their sum is 0.
+inline rc::Gen<DecomposedMdp<Rational>> gen_total_reward_model(std::vector<Rational> values,
+                                                               int components,
+                                                               std::vector<Rational> split_values) {
+  return rc::gen::exec([values, components, split_values] {
+    const int S = *rc::gen::inRange(1, 5), T = *rc::gen::inRange(0, 2), A = *rc::gen::inRange(1, 3);
+    const bool split = components == 2 && *rc::gen::arbitrary<bool>();
+    DecomposedMdpBuilder<Rational> b(
+        S + T, A,
+        components == 1 ? std::vector<std::string>{"r"} : std::vector<std::string>{"c0", "c1"});
+    b.set_gamma(Rational(1));
+    for (int t = 0; t < T; ++t) b.set_terminal(S + t);
+    for (int s = 0; s < S; ++s)
+      for (int a = 0; a < A; ++a) {
+        const int support = *rc::gen::inRange(1, std::min(2, S + T) + 1);
+        const auto next = *rc::gen::unique<std::vector<int>>(support, rc::gen::inRange(0, S + T));
+        std::vector<int> w;
+        int total = 0;
+        for (std::size_t i = 0; i < next.size(); ++i)
+          total += w.emplace_back(*rc::gen::inRange(1, 4));
+        for (std::size_t i = 0; i < next.size(); ++i) {
+          Rational r = values[*rc::gen::inRange<std::size_t>(0, values.size())];
+          Rational p(w[i], total);
+          p.canonicalize();
+          if (components == 1) {
+            b.add_transition(s, a, next[i], p, {r});
+          } else {
+            Rational x =
+                split ? split_values[*rc::gen::inRange<std::size_t>(0, split_values.size())] : 0;
+            b.add_transition(s, a, next[i], p, {r + x, -x});
+          }
         }
       }
     return b.build();
