@@ -144,10 +144,8 @@ class Report {
         nlohmann::json jr{{"state", mdp_.state_label(s)},
                           {"action", mdp_.action_label(a)},
                           {"Q", jvalue(r.total.Q(s, a))}};
-        const auto& tied = r.total.tied[s];
-        const bool is_tied =
-            tied.size() > 1 && std::find(tied.begin(), tied.end(), a) != tied.end();
-        const std::string flags = flag_list(r.total.policy[s] == a ? "pi*" : "", is_tied);
+        const bool tied = is_tied(r.total.tied[s], a);
+        const std::string flags = flag_list(r.total.policy[s] == a ? "pi*" : "", tied);
         add_csv("optimal", "Q*", "total", s, a, r.total.Q(s, a), r.total.certificate.bound,
                 r.total.certificate, flags);
         const bool have = r.components.certificate.has_values();
@@ -165,9 +163,9 @@ class Report {
         jr["Q_j"] = jc;
         std::string mark;
         if (r.total.policy[s] == a) mark = "pi*";
-        if (is_tied) mark += mark.empty() ? "tie" : " (tie)";
+        if (tied) mark += mark.empty() ? "tie" : " (tie)";
         jr["pi_star"] = r.total.policy[s] == a;
-        jr["tied"] = is_tied;
+        jr["tied"] = tied;
         row.push_back(mark);
         t.rows.push_back(row);
         rows.push_back(jr);
@@ -237,31 +235,28 @@ class Report {
         nlohmann::json jr{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
         nlohmann::json jc;
         std::string mark;
-        const bool is_tied = r.tied[s].size() > 1 &&
-                             std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end();
+        const bool tied = is_tied(r.tied[s], a);
         for (int c = 0; c < K; ++c) {
           row.push_back(show(r.selfish[c].Q(s, a)));
           jc[mdp_.component_names()[c]] = jvalue(r.selfish[c].Q(s, a));
-          const auto& tied_c = r.selfish[c].tied[s];
           add_csv("selfish", "Q~_j", mdp_.component_names()[c], s, a, r.selfish[c].Q(s, a),
                   r.selfish[c].certificate.bound, r.selfish[c].certificate,
                   flag_list(r.selfish[c].policy[s] == a ? "best" : "",
-                            tied_c.size() > 1 &&
-                                std::find(tied_c.begin(), tied_c.end(), a) != tied_c.end()));
+                            is_tied(r.selfish[c].tied[s], a)));
           if (r.selfish[c].policy[s] == a)
             mark += (mark.empty() ? "" : ", ") + ("best for " + mdp_.component_names()[c]);
         }
         const Scalar sum = r.selfish_sum(s, a);
         row.push_back(show(sum));
         add_csv("selfish", "sum_j Q~_j", "total", s, a, sum, sum_bound, sum_cert,
-                flag_list(r.policy[s] == a ? "pi~" : "", is_tied));
+                flag_list(r.policy[s] == a ? "pi~" : "", tied));
         if (r.policy[s] == a) mark = "pi~" + (mark.empty() ? "" : ", " + mark);
-        if (is_tied) mark += mark.empty() ? "tie" : " (tie)";
+        if (tied) mark += mark.empty() ? "tie" : " (tie)";
         row.push_back(mark);
         jr["Q_j"] = jc;
         jr["sum"] = jvalue(sum);
         jr["pi_tilde"] = r.policy[s] == a;
-        jr["tied"] = is_tied;
+        jr["tied"] = tied;
         t.rows.push_back(row);
         rows.push_back(jr);
       }
@@ -409,6 +404,10 @@ class Report {
                ? r.component_bound[c]
                : std::numeric_limits<double>::infinity();
   }
+  /// Whether action a is one of several tied at its state.
+  static bool is_tied(const std::vector<int>& tied, int a) {
+    return tied.size() > 1 && std::find(tied.begin(), tied.end(), a) != tied.end();
+  }
   static std::string flag_list(const std::string& first, bool tied) {
     if (!tied) return first;
     return first.empty() ? "tie" : first + " tie";
@@ -453,9 +452,9 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
   rep.note(note);
   bool all_ok = true;
   auto ok = [&](const Certificate& c) {
-    // exit 0 only when every reported value meets its requested accuracy (docs/solvers.md)
-    all_ok =
-        all_ok && c.meets_request() && (c.accuracy == Accuracy::exact || c.bound <= opt.tolerance);
+    // exit 0 only when every reported value meets its requested accuracy (docs/solvers.md; the
+    // solvers mark a bound above the tolerance not-converged, require_tolerance)
+    all_ok = all_ok && c.meets_request();
   };
   std::optional<OptimalValues<Scalar>> total;
   if (o.what == "optimal" || o.what == "all") {
