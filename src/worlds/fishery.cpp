@@ -1,0 +1,288 @@
+#include "worlds/fishery.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "mdp/error.hpp"
+
+namespace qdecomp {
+namespace {
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw InputError("fishery: " + what);
+}
+
+double ricker(const FisheryOptions& o, double x) {
+  return x * std::exp(o.growth_rate * (1 - x / o.carrying_capacity));
+}
+
+std::int64_t rounded_ricker(const FisheryOptions& o, std::int64_t x) {
+  return std::llround(ricker(o, static_cast<double>(x)));
+}
+
+/// Upper tail of P ~ Poisson(mean) beyond n (mean <= n): P(P > n) and E[(P - n)^+], summed
+/// upward from n + 1 with the ratio recurrence until the geometric bound of the rest is below
+/// `tail`; `error` bounds what is left out (of the probability and of the mean).
+struct UpperTail {
+  double probability = 0, excess = 0, error = 0;
+};
+UpperTail poisson_upper_tail(std::int64_t n, double mean, double tail) {
+  UpperTail out;
+  if (mean == 0) return out;
+  double p = poisson_pmf(n + 1, mean);
+  for (std::int64_t c = n + 1;; ++c) {
+    out.probability += p;
+    out.excess += static_cast<double>(c - n) * p;
+    const double r = mean / static_cast<double>(c + 1);  // < 1 since c >= n >= mean
+    // sum_{i>=1} p r^i = p r/(1-r); sum_{i>=1} (c - n + i) p r^i <= (c - n + 1/(1-r)) p r/(1-r)
+    const double rest = p * r / (1 - r);
+    const double rest_excess = (static_cast<double>(c - n) + 1 / (1 - r)) * rest;
+    if (rest_excess < tail || p == 0) {
+      out.error = rest_excess + rest;
+      break;
+    }
+    p *= r;
+  }
+  out.error += 0x1p-50 * (out.probability + out.excess);
+  return out;
+}
+
+/// Adds weight * law shifted by `shift` into out (out.lo fixed, out.p large enough).
+void add_shifted(PmfWindow& out, const PmfWindow& law, std::int64_t shift, double weight) {
+  const std::int64_t start = law.lo + shift - out.lo;
+  for (std::size_t i = 0; i < law.p.size(); ++i)
+    out.p[static_cast<std::size_t>(start) + i] += weight * law.p[i];
+}
+
+/// Drops exact zeros at both ends of a window.
+void trim(PmfWindow& w) {
+  std::size_t a = 0, b = w.p.size();
+  while (a + 1 < b && w.p[a] == 0) ++a;
+  while (b > a + 1 && w.p[b - 1] == 0) --b;
+  w.p = std::vector<double>(w.p.begin() + static_cast<std::ptrdiff_t>(a),
+                            w.p.begin() + static_cast<std::ptrdiff_t>(b));
+  w.lo += static_cast<std::int64_t>(a);
+}
+
+/// One boat fishing at rate lambda, the others idle: e = (f - N) + max(N - P, 0).
+PmfWindow single_boat_law(const FisheryOptions& o, std::int64_t f, double lambda, double tail) {
+  const PmfWindow counts = binomial_window(f, 1.0 / o.boats, tail);
+  std::vector<PmfWindow> regions;
+  regions.reserve(counts.p.size());
+  std::int64_t lo = f, hi = 0;
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const std::int64_t N = counts.lo + static_cast<std::int64_t>(i);
+    regions.push_back(region_escapement(N, lambda, tail));
+    lo = std::min(lo, f - N + regions.back().lo);
+    hi = std::max(hi, f - N + regions.back().hi());
+  }
+  PmfWindow out{lo, std::vector<double>(static_cast<std::size_t>(hi - lo + 1), 0.0),
+                counts.neglected};
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const std::int64_t N = counts.lo + static_cast<std::int64_t>(i);
+    add_shifted(out, regions[i], f - N, counts.p[i]);
+    out.neglected += counts.p[i] * regions[i].neglected;
+  }
+  return out;
+}
+
+/// n = 2, both fishing: mixture over f_1 ~ Bin(f, 1/2) of L(f_1, lambda_1) * L(f - f_1, lambda_2).
+PmfWindow two_boat_law(std::int64_t f, double lambda1, double lambda2, double tail) {
+  const PmfWindow counts = binomial_window(f, 0.5, tail);
+  std::vector<PmfWindow> first, second;
+  std::int64_t lo = f, hi = 0;
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const std::int64_t k = counts.lo + static_cast<std::int64_t>(i);
+    first.push_back(region_escapement(k, lambda1, tail));
+    second.push_back(region_escapement(f - k, lambda2, tail));
+    lo = std::min(lo, first.back().lo + second.back().lo);
+    hi = std::max(hi, first.back().hi() + second.back().hi());
+  }
+  PmfWindow out{lo, std::vector<double>(static_cast<std::size_t>(hi - lo + 1), 0.0),
+                counts.neglected};
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const PmfWindow& a = first[i];
+    const PmfWindow& b = second[i];
+    const double w = counts.p[i];
+    double* dst = out.p.data() + (a.lo + b.lo - lo);
+    for (std::size_t x = 0; x < a.p.size(); ++x) {
+      const double wa = w * a.p[x];
+      double* d = dst + x;
+      for (std::size_t y = 0; y < b.p.size(); ++y) d[y] += wa * b.p[y];
+    }
+    out.neglected += w * (a.neglected + b.neglected);
+  }
+  return out;
+}
+
+}  // namespace
+
+const char* to_string(FisheryGrowth g) {
+  return g == FisheryGrowth::escapement ? "escapement" : "pre-harvest";
+}
+
+void FisheryOptions::validate() const {
+  require(boats >= 1 && boats <= 1000,
+          "boats = " + std::to_string(boats) + " (must be in [1, 1000])");
+  require(end_below >= 1, "end-below = " + std::to_string(end_below) + " (must be >= 1)");
+  require(initial_stock >= end_below && initial_stock <= kFisheryMaxStock,
+          "initial stock f(0) = " + std::to_string(initial_stock) + " (must be in [end-below = " +
+              std::to_string(end_below) + ", " + std::to_string(kFisheryMaxStock) + "])");
+  require(growth_rate > 0 && growth_rate <= 3,
+          "growth rate R = " + std::to_string(growth_rate) + " (must be in (0, 3])");
+  require(carrying_capacity >= 1 && carrying_capacity <= static_cast<double>(kFisheryMaxStock),
+          "carrying capacity f_max = " + std::to_string(carrying_capacity) + " (must be in [1, " +
+              std::to_string(kFisheryMaxStock) + "])");
+  require(efficiency > 0 && efficiency <= 1,
+          "efficiency eta = " + std::to_string(efficiency) + " (must be in (0, 1])");
+  require(effort_cost >= 0 && std::isfinite(effort_cost),
+          "effort cost zeta = " + std::to_string(effort_cost) + " (must be finite and >= 0)");
+  require(gamma > 0 && gamma < 1, "gamma = " + std::to_string(gamma) + " (must be in (0, 1))");
+  require(max_seasons >= 1, "max seasons = " + std::to_string(max_seasons) + " (must be >= 1)");
+}
+
+FisheryOptions small_fishery_options() {
+  FisheryOptions o;
+  o.boats = 2;
+  o.initial_stock = 1500;
+  o.carrying_capacity = 2000;
+  o.effort_cost = 10;
+  return o;
+}
+
+std::int64_t fishery_next_stock(const FisheryOptions& o, std::int64_t f, std::int64_t e) {
+  if (o.growth == FisheryGrowth::escapement) return rounded_ricker(o, e);
+  return std::max<std::int64_t>(rounded_ricker(o, f) - (f - e), 0);
+}
+
+std::int64_t fishery_stock_bound(const FisheryOptions& o) {
+  // The next stock from any stock <= F is <= max_{x <= F} round(G(x)) (G of the escapement,
+  // or of the pre-harvest stock minus a catch >= 0). G increases up to f_max / R and decreases
+  // after it, so the maximum over x <= F is at min(F, f_max / R) or at an integer next to it.
+  const double peak = o.carrying_capacity / o.growth_rate;
+  std::int64_t F = o.initial_stock;
+  for (int round = 0; round < 1000; ++round) {
+    const double x = std::min(static_cast<double>(F), peak);
+    std::int64_t best = 0;
+    for (std::int64_t c :
+         {static_cast<std::int64_t>(std::floor(x)), static_cast<std::int64_t>(std::ceil(x))})
+      if (c <= F) best = std::max(best, rounded_ricker(o, c));
+    if (best <= F) return F;
+    F = best;
+  }
+  return F;
+}
+
+FisherySeason sample_fishery_season(const FisheryOptions& o, std::int64_t f,
+                                    std::span<const double> efforts, Rng& rng) {
+  if (static_cast<int>(efforts.size()) != o.boats)
+    throw std::invalid_argument("sample_fishery_season: one effort per boat needed");
+  FisherySeason s;
+  const std::vector<double> equal(static_cast<std::size_t>(o.boats), 1.0 / o.boats);
+  s.region_stock = multinomial(rng, f, std::span<const double>(equal));
+  s.catches.resize(efforts.size());
+  s.rewards.resize(efforts.size());
+  std::int64_t caught = 0;
+  for (std::size_t j = 0; j < efforts.size(); ++j) {
+    const double mean = o.efficiency * efforts[j] * static_cast<double>(s.region_stock[j]);
+    const std::int64_t draw = mean > 0 ? poisson(rng, mean) : 0;
+    s.catches[j] = std::min(draw, s.region_stock[j]);
+    s.rewards[j] = static_cast<double>(s.catches[j]) - o.effort_cost * efforts[j] * efforts[j];
+    caught += s.catches[j];
+  }
+  s.escapement = f - caught;
+  s.next_stock = fishery_next_stock(o, f, s.escapement);
+  s.ends = s.next_stock < o.end_below;
+  return s;
+}
+
+PmfWindow region_escapement(std::int64_t k, double lambda, double tail) {
+  if (k == 0 || lambda == 0) return PmfWindow{k, {1.0}, 0.0};
+  const PmfWindow catches = poisson_window(lambda * static_cast<double>(k), tail);
+  // e = k - c for c < k, and e = 0 for every c >= k (the cap).
+  const std::int64_t hi = std::max<std::int64_t>(k - catches.lo, 0);
+  const std::int64_t lo = std::max<std::int64_t>(k - catches.hi(), 0);
+  PmfWindow out{lo, std::vector<double>(static_cast<std::size_t>(hi - lo + 1), 0.0),
+                catches.neglected};
+  for (std::size_t i = 0; i < catches.p.size(); ++i) {
+    const std::int64_t c = catches.lo + static_cast<std::int64_t>(i);
+    const std::int64_t e = std::max<std::int64_t>(k - c, 0);
+    out.p[static_cast<std::size_t>(e - lo)] += catches.p[i];
+  }
+  return out;
+}
+
+EscapementLaw escapement_law(const FisheryOptions& o, std::int64_t f,
+                             std::span<const double> efforts, double tail) {
+  if (static_cast<int>(efforts.size()) != o.boats)
+    throw std::invalid_argument("escapement_law: one effort per boat needed");
+  if (f < 0) throw std::invalid_argument("escapement_law: negative stock");
+  std::vector<int> fishing;
+  for (int j = 0; j < o.boats; ++j) {
+    if (!(efforts[j] >= 0 && efforts[j] <= 1))
+      throw std::invalid_argument("escapement_law: effort outside [0, 1]");
+    if (efforts[j] > 0) fishing.push_back(j);
+  }
+  EscapementLaw out;
+  if (fishing.empty() || f == 0) {
+    out.law = PmfWindow{f, {1.0}, 0.0};
+  } else if (o.boats == 1) {
+    out.law = region_escapement(f, o.efficiency * efforts[0], tail);
+  } else if (fishing.size() == 1) {
+    out.law = single_boat_law(o, f, o.efficiency * efforts[fishing[0]], tail);
+  } else if (o.boats == 2) {
+    out.law = two_boat_law(f, o.efficiency * efforts[0], o.efficiency * efforts[1], tail);
+  } else {
+    const bool equal =
+        std::all_of(efforts.begin(), efforts.end(), [&](double a) { return a == efforts[0]; });
+    if (!equal)
+      throw std::invalid_argument(
+          "escapement_law: for n >= 3 only profiles with one boat fishing or all boats at "
+          "the same effort are supported");
+    const double lambda = o.efficiency * efforts[0];
+    const PmfWindow total = poisson_window(lambda * static_cast<double>(f), tail);
+    const std::int64_t hi = std::max<std::int64_t>(f - total.lo, 0);
+    const std::int64_t lo = std::max<std::int64_t>(f - total.hi(), 0);
+    out.law = PmfWindow{lo, std::vector<double>(static_cast<std::size_t>(hi - lo + 1), 0.0),
+                        total.neglected};
+    for (std::size_t i = 0; i < total.p.size(); ++i) {
+      const std::int64_t e = std::max<std::int64_t>(f - total.lo - static_cast<std::int64_t>(i), 0);
+      out.law.p[static_cast<std::size_t>(e - lo)] += total.p[i];
+    }
+    // P(some region capped) <= n sum_N P(N) P(Poisson(lambda N) > N), N ~ Bin(f, 1/n).
+    const PmfWindow counts = binomial_window(f, 1.0 / o.boats, tail);
+    double capped = counts.neglected;
+    for (std::size_t i = 0; i < counts.p.size(); ++i) {
+      const std::int64_t N = counts.lo + static_cast<std::int64_t>(i);
+      const UpperTail t = poisson_upper_tail(N, lambda * static_cast<double>(N), tail);
+      capped += counts.p[i] * (t.probability + t.error);
+    }
+    out.overflow_charge = std::min(1.0, o.boats * capped);
+  }
+  trim(out.law);
+  return out;
+}
+
+ExpectedCatch expected_catch(const FisheryOptions& o, std::int64_t f, double effort, double tail) {
+  if (!(effort >= 0 && effort <= 1))
+    throw std::invalid_argument("expected_catch: effort outside [0, 1]");
+  ExpectedCatch out;
+  if (effort == 0 || f == 0) return out;
+  // E[min(P, N)] = E[P] - E[(P - N)^+] and E[P] = lambda E[N] = lambda f / n exactly.
+  const double lambda = o.efficiency * effort;
+  const PmfWindow counts = binomial_window(f, 1.0 / o.boats, tail);
+  double excess = 0, error = counts.neglected * static_cast<double>(f);
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const std::int64_t N = counts.lo + static_cast<std::int64_t>(i);
+    const UpperTail t = poisson_upper_tail(N, lambda * static_cast<double>(N), tail);
+    excess += counts.p[i] * t.excess;
+    error += counts.p[i] * t.error;
+  }
+  out.mean = lambda * static_cast<double>(f) / o.boats - excess;
+  out.error = error + 0x1p-50 * static_cast<double>(f);
+  return out;
+}
+
+}  // namespace qdecomp

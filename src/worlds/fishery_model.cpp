@@ -1,0 +1,277 @@
+#include "worlds/fishery_model.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+#include <thread>
+
+#include "mdp/error.hpp"
+
+namespace qdecomp {
+namespace {
+
+std::vector<std::int64_t> stock_grid(const FisheryOptions& w, std::int64_t step) {
+  const std::int64_t F = fishery_stock_bound(w);
+  std::vector<std::int64_t> x;
+  if (step == 0) {
+    for (std::int64_t s = w.end_below; s <= F; ++s) x.push_back(s);
+    return x;
+  }
+  x.push_back(w.end_below);
+  std::int64_t first = w.initial_stock - ((w.initial_stock - w.end_below) / step) * step;
+  for (std::int64_t s = first; s <= F; s += step)
+    if (s > x.back()) x.push_back(s);
+  if (x.back() < F) x.push_back(F);
+  return x;
+}
+
+std::vector<std::vector<double>> effort_profiles(const FisheryOptions& w,
+                                                 const std::vector<double>& levels,
+                                                 FisheryActionSet set) {
+  std::vector<std::vector<double>> out;
+  const int L = static_cast<int>(levels.size()), n = w.boats;
+  if (set == FisheryActionSet::joint) {
+    long count = 1;
+    for (int j = 0; j < n; ++j) count *= L;
+    for (long index = 0; index < count; ++index) {
+      std::vector<double> a(static_cast<std::size_t>(n));
+      long rest = index;
+      for (int j = 0; j < n; ++j, rest /= L) a[j] = levels[rest % L];
+      out.push_back(std::move(a));
+    }
+    return out;
+  }
+  for (int k = 0; k < L; ++k) out.emplace_back(static_cast<std::size_t>(n), levels[k]);
+  for (int j = 0; j < n; ++j)
+    for (int k = 1; k < L; ++k) {
+      std::vector<double> a(static_cast<std::size_t>(n), 0.0);
+      a[j] = levels[k];
+      out.push_back(std::move(a));
+    }
+  return out;
+}
+
+std::string profile_name(const std::vector<double>& a) {
+  std::string s;
+  for (std::size_t j = 0; j < a.size(); ++j) {
+    if (j) s += '/';
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", a[j]);
+    s += buf;
+  }
+  return s;
+}
+
+/// One row: sorted (next state, probability) and the mean reward per boat.
+struct Row {
+  std::vector<std::pair<int, double>> next;
+  std::vector<double> reward;
+  double tv = 0, overflow = 0, reward_error = 0;
+};
+
+/// Key of a profile's law up to the symmetries of the season law (a permutation of the
+/// boats leaves P(e | f, a) unchanged): the sorted efforts.
+std::vector<double> law_key(std::vector<double> a) {
+  std::sort(a.begin(), a.end());
+  return a;
+}
+
+}  // namespace
+
+const char* to_string(FisheryActionSet a) {
+  switch (a) {
+    case FisheryActionSet::automatic:
+      return "automatic";
+    case FisheryActionSet::joint:
+      return "joint";
+    case FisheryActionSet::symmetric_and_single:
+      return "symmetric-and-single";
+  }
+  return "?";
+}
+
+void FisheryModelOptions::validate(const FisheryOptions& world) const {
+  world.validate();
+  if (effort_levels < 2 || effort_levels > 1001)
+    throw InputError("fishery model: effort levels = " + std::to_string(effort_levels) +
+                     " (must be in [2, 1001])");
+  if (stock_step < 0)
+    throw InputError("fishery model: stock step = " + std::to_string(stock_step) +
+                     " (must be >= 0; 0 = every integer stock)");
+  if (!(tail > 0 && tail <= 1e-6))
+    throw InputError("fishery model: tail = " + std::to_string(tail) + " (must be in (0, 1e-6])");
+  if (threads < 0) throw InputError("fishery model: threads must be >= 0");
+  const bool joint = actions == FisheryActionSet::joint ||
+                     (actions == FisheryActionSet::automatic && world.boats <= 2);
+  if (joint && world.boats >= 3)
+    throw InputError(
+        "fishery model: the joint effort grid needs n <= 2 boats (the season law "
+        "is exact only there; use symmetric-and-single)");
+  double actions_count =
+      joint ? std::pow(static_cast<double>(effort_levels), world.boats)
+            : static_cast<double>(effort_levels) + world.boats * (effort_levels - 1.0);
+  const std::int64_t F = fishery_stock_bound(world);
+  const double states =
+      stock_step == 0
+          ? static_cast<double>(F - world.end_below + 1)
+          : static_cast<double>(F - world.end_below) / static_cast<double>(stock_step) + 3;
+  if (actions_count * states > static_cast<double>(max_rows))
+    throw InputError("fishery model: " + std::to_string(static_cast<long long>(states)) +
+                     " stocks x " + std::to_string(static_cast<long long>(actions_count)) +
+                     " effort profiles exceed max rows " + std::to_string(max_rows) +
+                     " (coarser --stock-step or fewer --effort-levels)");
+}
+
+int FisheryModel::state_of(std::int64_t stock) const {
+  auto it = std::lower_bound(stocks.begin() + 1, stocks.end(), stock);
+  if (it == stocks.end() || *it != stock) return -1;
+  return static_cast<int>(it - stocks.begin());
+}
+
+int FisheryModel::action_of(const std::vector<double>& efforts) const {
+  for (std::size_t a = 0; a < profiles.size(); ++a)
+    if (profiles[a] == efforts) return static_cast<int>(a);
+  return -1;
+}
+
+double FisheryModel::interpolate(const std::vector<double>& v, double stock) const {
+  if (stock < static_cast<double>(world.end_below)) return 0;
+  auto it = std::lower_bound(stocks.begin() + 1, stocks.end(), stock,
+                             [](std::int64_t x, double s) { return static_cast<double>(x) < s; });
+  if (it == stocks.end()) return v.back();
+  const auto k = static_cast<std::size_t>(it - stocks.begin());
+  if (static_cast<double>(*it) == stock || k == 1) return v[k];
+  const double x0 = static_cast<double>(stocks[k - 1]), x1 = static_cast<double>(stocks[k]);
+  const double t = (stock - x0) / (x1 - x0);
+  return (1 - t) * v[k - 1] + t * v[k];
+}
+
+FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOptions& options) {
+  options.validate(world);
+  const auto start = std::chrono::steady_clock::now();
+  FisheryModel m;
+  m.world = world;
+  m.options = options;
+  if (m.options.actions == FisheryActionSet::automatic)
+    m.options.actions =
+        world.boats <= 2 ? FisheryActionSet::joint : FisheryActionSet::symmetric_and_single;
+  const int L = options.effort_levels;
+  for (int k = 0; k < L; ++k) m.levels.push_back(static_cast<double>(k) / (L - 1));
+  m.profiles = effort_profiles(world, m.levels, m.options.actions);
+  const std::vector<std::int64_t> grid = stock_grid(world, options.stock_step);
+  m.stocks.push_back(-1);
+  m.stocks.insert(m.stocks.end(), grid.begin(), grid.end());
+  const int S = static_cast<int>(m.stocks.size()), A = static_cast<int>(m.profiles.size());
+  const int n = world.boats;
+
+  // Grid position of a next stock: (state, weight of that state, other state).
+  auto place = [&](std::int64_t next, std::vector<double>& row, double p) {
+    if (next < world.end_below) {
+      row[0] += p;
+      return;
+    }
+    auto it = std::lower_bound(grid.begin(), grid.end(), next);
+    const int k = static_cast<int>(it - grid.begin()) + 1;  // state of *it
+    if (it == grid.end()) {  // cannot happen: F is closed under the season
+      row[S - 1] += p;
+      return;
+    }
+    if (*it == next) {
+      row[k] += p;
+      return;
+    }
+    const double x0 = static_cast<double>(*(it - 1)), x1 = static_cast<double>(*it);
+    const double t = (static_cast<double>(next) - x0) / (x1 - x0);
+    row[k - 1] += p * (1 - t);
+    row[k] += p * t;
+  };
+
+  auto build_state = [&](int s, std::vector<Row>& rows) {
+    const std::int64_t f = m.stocks[s];
+    std::map<std::vector<double>, EscapementLaw> laws;
+    std::vector<ExpectedCatch> catches(static_cast<std::size_t>(L));
+    for (int k = 0; k < L; ++k) catches[k] = expected_catch(world, f, m.levels[k], options.tail);
+    rows.assign(static_cast<std::size_t>(A), Row{});
+    std::vector<double> acc(static_cast<std::size_t>(S), 0.0);  // dense accumulator by next state
+    for (int a = 0; a < A; ++a) {
+      const std::vector<double>& profile = m.profiles[a];
+      const std::vector<double> key = law_key(profile);
+      auto it = laws.find(key);
+      if (it == laws.end())
+        it = laws.emplace(key, escapement_law(world, f, key, options.tail)).first;
+      const EscapementLaw& law = it->second;
+      for (std::size_t i = 0; i < law.law.p.size(); ++i) {
+        if (law.law.p[i] == 0) continue;
+        const std::int64_t e = law.law.lo + static_cast<std::int64_t>(i);
+        place(fishery_next_stock(world, f, e), acc, law.law.p[i]);
+      }
+      Row& row = rows[a];
+      double total = 0;
+      for (int next = 0; next < S; ++next) total += acc[next];
+      for (int next = 0; next < S; ++next)
+        if (acc[next] > 0) {
+          row.next.emplace_back(next, acc[next] / total);
+          acc[next] = 0;
+        }
+      row.tv = law.law.neglected + std::fabs(1 - total) + law.overflow_charge;
+      row.overflow = law.overflow_charge;
+      row.reward.resize(static_cast<std::size_t>(n));
+      for (int j = 0; j < n; ++j) {
+        const int k = static_cast<int>(std::lround(profile[j] * (L - 1)));
+        row.reward[j] = catches[k].mean - world.effort_cost * profile[j] * profile[j];
+        row.reward_error = std::max(row.reward_error, catches[k].error);
+      }
+    }
+  };
+
+  std::vector<std::vector<Row>> all(static_cast<std::size_t>(S));
+  int threads = options.threads > 0
+                    ? options.threads
+                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min(threads, S);
+  std::vector<std::thread> pool;
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
+  for (int t = 0; t < threads; ++t)
+    pool.emplace_back([&, t] {
+      try {
+        for (int s = 1 + t; s < S; s += threads) build_state(s, all[s]);
+      } catch (...) {
+        errors[t] = std::current_exception();
+      }
+    });
+  for (auto& th : pool) th.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+
+  std::vector<std::string> boats;
+  for (int j = 0; j < n; ++j) boats.push_back("boat" + std::to_string(j + 1));
+  DecomposedMdpBuilder<double> b(S, A, boats);
+  b.set_name("fishery").set_gamma(world.gamma);
+  std::vector<std::string> state_names{"ended"};
+  for (std::size_t i = 0; i < grid.size(); ++i) state_names.push_back(std::to_string(grid[i]));
+  std::vector<std::string> action_names;
+  for (const auto& p : m.profiles) action_names.push_back(profile_name(p));
+  b.set_state_names(std::move(state_names)).set_action_names(std::move(action_names));
+  b.set_terminal(0);
+  std::size_t entries = 0;
+  for (const auto& rows : all)
+    for (const auto& r : rows) entries += r.next.size();
+  b.reserve(entries);
+  for (int s = 1; s < S; ++s)
+    for (int a = 0; a < A; ++a) {
+      Row& r = all[s][a];
+      for (const auto& [next, p] : r.next)
+        b.add_transition(s, a, next, p, std::span<const double>(r.reward));
+      m.law_error = std::max(m.law_error, r.tv);
+      m.overflow_charge = std::max(m.overflow_charge, r.overflow);
+      m.reward_error = std::max(m.reward_error, r.reward_error);
+    }
+  all.clear();
+  m.mdp = b.build();
+  m.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return m;
+}
+
+}  // namespace qdecomp

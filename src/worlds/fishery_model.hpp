@@ -1,0 +1,75 @@
+#pragma once
+/// \file
+/// The fishery's reference model: a DecomposedMdp on a grid of stock levels and an effort
+/// grid, built from the season law of src/worlds/fishery.hpp (the same code the simulator
+/// draws from), so that the certified solvers give V*, Q*_j, Q~_j, pi~ unchanged.
+///
+/// States. 0 = "ended" (terminal: fewer than end_below fish), then the stock grid
+/// x_1 < ... < x_K: every integer in [end_below, F] when stock_step = 0 (no grid error), else
+/// the points f(0) + i h inside [end_below, F] plus both ends, F = fishery_stock_bound.
+/// Transitions. From x_i under profile a, each escapement e of P(e | x_i, a) leads to
+/// f' = fishery_next_stock(x_i, e): to "ended" if f' < end_below, else to the grid: with
+/// x_k <= f' <= x_{k+1}, to x_k with probability (x_{k+1} - f')/(x_{k+1} - x_k) and to x_{k+1}
+/// with the rest (linear interpolation of the value; exact when f' is a grid point, hence
+/// always exact on the integer grid). Rewards: E[r_j | x_i, a] = E[c_j | x_i, a_j] - zeta a_j^2
+/// on every transition of the row (Q-values depend on rewards only through their means).
+/// Each row is renormalised to sum 1; the law's truncated mass and its approximation charge
+/// (EscapementLaw) bound its total-variation distance from the true law (row_law_error).
+///
+/// Actions (effort profiles). Effort levels k / (L - 1), k = 0..L-1. `joint`: every profile
+/// (L^n actions, profile index = sum_j k_j L^j). `symmetric_and_single`: all boats at level k
+/// (L actions), then boat j alone at level k > 0 and the others idle (n (L - 1) actions).
+/// The second set is closed under permutations of the boats, which is what makes the
+/// selfish values of the boats equal (docs/worlds/fishery.md, "Symmetry").
+///
+/// Model error. If every row's law is within total variation delta of the true law and every
+/// mean reward within rho, the values of any policy on the model differ from those on the
+/// exact (same-grid) model by at most (rho + gamma delta span_j) / (1 - gamma) per component,
+/// span_j = max V_j - min V_j <= the component's reward range / (1 - gamma) (a simulation
+/// lemma; docs/worlds/fishery.md). law_error = max delta and reward_error = max rho are
+/// reported with the model.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mdp/decomposed_mdp.hpp"
+#include "worlds/fishery.hpp"
+
+namespace qdecomp {
+
+enum class FisheryActionSet { automatic, joint, symmetric_and_single };
+const char* to_string(FisheryActionSet a);
+
+struct FisheryModelOptions {
+  int effort_levels = 11;       ///< L >= 2: efforts 0, 1/(L-1), ..., 1
+  std::int64_t stock_step = 0;  ///< h; 0 = every integer stock (no grid error)
+  FisheryActionSet actions = FisheryActionSet::automatic;  ///< automatic: joint iff n <= 2
+  double tail = 1e-13;         ///< truncation target of every window (pmf.hpp)
+  int threads = 0;             ///< 0 = hardware concurrency; results do not depend on it
+  long max_rows = 50'000'000;  ///< refuse models with more (state, action) rows
+  void validate(const FisheryOptions& world) const;
+};
+
+struct FisheryModel {
+  FisheryOptions world;
+  FisheryModelOptions options;
+  DecomposedMdp<double> mdp;
+  std::vector<std::int64_t> stocks;           ///< per state; -1 for "ended"
+  std::vector<double> levels;                 ///< effort levels
+  std::vector<std::vector<double>> profiles;  ///< per action: the efforts a_1..a_n
+  double law_error = 0;                       ///< max over rows of the total-variation bound
+  double overflow_charge = 0;  ///< max over rows of the capped-region approximation's share
+  double reward_error = 0;     ///< max over rows and boats of the mean-reward error
+  double build_seconds = 0;
+
+  /// The state of a grid stock (exact match), or -1.
+  int state_of(std::int64_t stock) const;
+  /// The action whose profile equals `efforts` exactly, or -1.
+  int action_of(const std::vector<double>& efforts) const;
+  /// Value interpolated linearly in the stock between grid points (0 below end_below).
+  double interpolate(const std::vector<double>& v_by_state, double stock) const;
+};
+
+FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOptions& options = {});
+
+}  // namespace qdecomp
