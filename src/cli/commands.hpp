@@ -22,8 +22,9 @@ void add_map_command(CLI::App& app, Runner& run);        // dollars_euros_comman
 void add_reproduce_command(CLI::App& app, Runner& run);  // reproduce_command.cpp
 /// `reproduce racetrack` (racetrack_command.cpp), added by add_reproduce_command.
 void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run);
-void add_learn_command(CLI::App& app, Runner& run);  // learn_command.cpp
-void add_trace_command(CLI::App& app, Runner& run);  // trace_command.cpp
+void add_learn_command(CLI::App& app, Runner& run);    // learn_command.cpp
+void add_trace_command(CLI::App& app, Runner& run);    // trace_command.cpp
+void add_fishery_command(CLI::App& app, Runner& run);  // fishery_command.cpp
 
 /// Every command above, in the order of `qdecomp --help` (main.cpp, tests/fuzz/fuzz_options.cpp).
 inline void add_all_commands(CLI::App& app, Runner& run) {
@@ -35,6 +36,7 @@ inline void add_all_commands(CLI::App& app, Runner& run) {
   add_reproduce_command(app, run);
   add_learn_command(app, run);
   add_trace_command(app, run);
+  add_fishery_command(app, run);
 }
 
 }  // namespace qdecomp::cli

@@ -1,0 +1,129 @@
+#include "experiments/fishery_reference.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "mdp/policy.hpp"
+#include "solvers/policy_evaluation.hpp"
+
+namespace qdecomp::experiments {
+namespace {
+
+std::string fmt_double(double x, int digits = 6) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, x);
+  return buf;
+}
+
+std::string efforts(const FisheryModel& m, int action) {
+  return action < 0 ? "-" : m.mdp.action_label(action);
+}
+
+}  // namespace
+
+FisheryReference fishery_reference(const FisheryOptions& world,
+                                   const FisheryModelOptions& model_options,
+                                   const OptimalOptions& solver) {
+  FisheryReference r;
+  r.model = fishery_model(world, model_options);
+  const auto start = std::chrono::steady_clock::now();
+  const DecomposedMdp<double>& mdp = r.model.mdp;
+  r.optimal = optimal_components(mdp, solver);
+  r.selfish = selfish_components(mdp, solver, &r.optimal.total);
+  r.initial_state = r.model.state_of(world.initial_stock);
+  // Independent selfish: boat j executes its own coordinate of its selfish maximiser.
+  const int S = mdp.num_states(), n = world.boats;
+  std::vector<int> independent(static_cast<std::size_t>(S), -1);
+  bool representable = true;
+  for (int s = 1; s < S && representable; ++s) {
+    std::vector<double> a(static_cast<std::size_t>(n));
+    for (int j = 0; j < n; ++j) a[j] = r.model.profiles[r.selfish.selfish[j].policy[s]][j];
+    independent[s] = r.model.action_of(a);
+    representable = independent[s] >= 0;
+  }
+  if (representable) {
+    r.independent_policy = independent;
+    r.independent =
+        evaluate_policy(mdp, Policy<double>::deterministic(mdp, independent), solver.evaluation);
+  }
+  r.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+std::string FisheryReference::policy_csv() const {
+  std::ostringstream out;
+  const int n = model.world.boats;
+  out << "stock,pi_star,pi_selfish,independent,v_star,v_pi_selfish,v_independent";
+  for (int j = 0; j < n; ++j) out << ",v_star_" << j + 1 << ",v_selfish_" << j + 1;
+  out << "\n";
+  for (int s = 1; s < model.mdp.num_states(); ++s) {
+    out << model.stocks[s] << "," << efforts(model, optimal.total.policy[s]) << ","
+        << efforts(model, selfish.policy[s]) << ","
+        << efforts(model, independent_policy.empty() ? -1 : independent_policy[s]) << ","
+        << fmt_double(optimal.total.v[s], 12) << ","
+        << fmt_double(selfish.policy_values.total_v(s), 12) << ","
+        << (independent_policy.empty() ? std::string("") : fmt_double(independent.total_v(s), 12));
+    for (int j = 0; j < n; ++j)
+      out << "," << fmt_double(optimal.components.V(j, s), 12) << ","
+          << fmt_double(selfish.selfish[j].v[s], 12);
+    out << "\n";
+  }
+  return out.str();
+}
+
+std::string FisheryReference::summary_markdown() const {
+  std::ostringstream out;
+  const FisheryOptions& w = model.world;
+  const int s0 = initial_state;
+  const double gamma = w.gamma;
+  // Simulation lemma (fishery_model.hpp): per-component value error of the model against the
+  // exact same-grid model, with span_j <= max reward / (1 - gamma), max reward <= F.
+  const double reward_range = static_cast<double>(fishery_stock_bound(w));
+  const double model_error =
+      (model.reward_error + gamma * model.law_error * reward_range / (1 - gamma)) / (1 - gamma);
+  out << "| quantity | value at f(0) = " << w.initial_stock << " | certificate |\n|---|---|---|\n";
+  out << "| V* | " << fmt_double(optimal.total.v[s0], 10) << " | "
+      << to_string(optimal.total.certificate.status) << ", bound "
+      << format_bound(optimal.total.certificate.bound) << " |\n";
+  out << "| pi*(f(0)) | " << efforts(model, optimal.total.policy[s0]) << " | |\n";
+  for (int j = 0; j < w.boats; ++j)
+    out << "| V*_" << j + 1 << " (Q*_j under pi*, " << optimal.total.tie_rule << ") | "
+        << fmt_double(optimal.components.V(j, s0), 10) << " | bound "
+        << format_bound(optimal.components.component_bound[j]) << " (evaluation "
+        << format_bound(optimal.evaluation_bound[j]) << ") |\n";
+  for (int j = 0; j < w.boats; ++j)
+    out << "| V~_" << j + 1 << " (selfish, eq. 3) | " << fmt_double(selfish.selfish[j].v[s0], 10)
+        << " | " << to_string(selfish.selfish[j].certificate.status) << ", bound "
+        << format_bound(selfish.selfish[j].certificate.bound) << "; argmax "
+        << efforts(model, selfish.selfish[j].policy[s0]) << " |\n";
+  out << "| pi~(f(0)) = argmax sum_j Q~_j | " << efforts(model, selfish.policy[s0]) << " | |\n";
+  double eval_bound = 0;
+  for (double b : selfish.evaluation_bound) eval_bound += b;
+  out << "| V^pi~ (true value of pi~) | " << fmt_double(selfish.policy_values.total_v(s0), 10)
+      << " | evaluation bound " << format_bound(eval_bound) << " |\n";
+  if (!independent_policy.empty())
+    out << "| independent selfish " << efforts(model, independent_policy[s0]) << " | "
+        << fmt_double(independent.total_v(s0), 10) << " | bound "
+        << format_bound(independent.certificate.bound) << " |\n";
+  else
+    out << "| independent selfish | not an action of this model | |\n";
+  out << "\nModel: " << model.mdp.num_states() << " states (stock step " << model.options.stock_step
+      << (model.options.stock_step == 0 ? ": every integer" : "") << "), "
+      << model.mdp.num_actions() << " effort profiles (" << to_string(model.options.actions) << ", "
+      << model.options.effort_levels << " levels), " << model.mdp.num_entries()
+      << " transitions; built in " << fmt_double(model.build_seconds, 3) << " s, solved in "
+      << fmt_double(solve_seconds, 3) << " s. Law error (total variation, max over rows) "
+      << fmt_double(model.law_error, 3) << " of which capped-region approximation "
+      << fmt_double(model.overflow_charge, 3) << "; mean-reward error "
+      << fmt_double(model.reward_error, 3)
+      << "; resulting bound on every value against the exact same-grid model "
+      << format_bound(model_error) << ". Horizon: the world stops after " << w.max_seasons
+      << " seasons, which moves a value by at most gamma^" << w.max_seasons
+      << " max|V| = " << format_bound(std::pow(gamma, w.max_seasons) * reward_range / (1 - gamma))
+      << ".\n";
+  return out.str();
+}
+
+}  // namespace qdecomp::experiments

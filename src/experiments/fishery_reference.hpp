@@ -1,0 +1,38 @@
+#pragma once
+/// \file
+/// The fishery's exact references on one model (src/worlds/fishery_model.hpp): V*, pi*,
+/// Q*_j (= Q_j^{pi*}, the limit of local Sarsa), the selfish fixed point Q~_j of eq. 3 (each
+/// boat maximising its own reward over the joint effort: the limit of local Q), the arbitrated
+/// selfish policy pi~ = argmax_a sum_j Q~_j and its true value, and the diagnostic baseline in
+/// which every boat executes its own selfish effort, [argmax_a Q~_j(f, a)]_j, without any
+/// summation ("independent selfish").
+#include <string>
+#include <vector>
+
+#include "solvers/components.hpp"
+#include "worlds/fishery_model.hpp"
+
+namespace qdecomp::experiments {
+
+struct FisheryReference {
+  FisheryModel model;
+  OptimalComponents<double> optimal;
+  SelfishComponents<double> selfish;
+  /// The independent-selfish policy (per state; -1 at "ended") and its values; empty policy
+  /// if some state's profile of selfish efforts is not an action of the model.
+  std::vector<int> independent_policy;
+  ComponentValues<double> independent;
+  double solve_seconds = 0;
+  int initial_state = 0;
+
+  /// One line per grid stock: stock, pi*, pi~, independent efforts and the values.
+  std::string policy_csv() const;
+  /// The values at f(0) as a Markdown table, with certificates and the model's error terms.
+  std::string summary_markdown() const;
+};
+
+FisheryReference fishery_reference(const FisheryOptions& world,
+                                   const FisheryModelOptions& model_options = {},
+                                   const OptimalOptions& solver = {});
+
+}  // namespace qdecomp::experiments
