@@ -3,6 +3,7 @@
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "cli/commands.hpp"
@@ -16,9 +17,10 @@ namespace {
 
 struct FisheryArgs {
   std::string world = "small";
-  FisheryOptions overrides;  // only the fields given are applied (see apply)
-  bool has_boats = false, has_stock = false, has_r = false, has_fmax = false, has_eta = false,
-       has_zeta = false, has_gamma = false, has_end = false, has_seasons = false;
+  // Overrides of the world's parameters: only those given are applied.
+  std::optional<int> boats, max_seasons;
+  std::optional<std::int64_t> initial_stock, end_below;
+  std::optional<double> growth_rate, carrying_capacity, efficiency, effort_cost, gamma;
   std::string growth;
   FisheryModelOptions model;
   std::string actions = "automatic";
@@ -32,15 +34,15 @@ FisheryOptions world_options(const FisheryArgs& a) {
     o = small_fishery_options();
   else if (a.world != "paper")
     throw InputError("--world: '" + a.world + "' (must be small or paper)");
-  if (a.has_boats) o.boats = a.overrides.boats;
-  if (a.has_stock) o.initial_stock = a.overrides.initial_stock;
-  if (a.has_r) o.growth_rate = a.overrides.growth_rate;
-  if (a.has_fmax) o.carrying_capacity = a.overrides.carrying_capacity;
-  if (a.has_eta) o.efficiency = a.overrides.efficiency;
-  if (a.has_zeta) o.effort_cost = a.overrides.effort_cost;
-  if (a.has_gamma) o.gamma = a.overrides.gamma;
-  if (a.has_end) o.end_below = a.overrides.end_below;
-  if (a.has_seasons) o.max_seasons = a.overrides.max_seasons;
+  o.boats = a.boats.value_or(o.boats);
+  o.initial_stock = a.initial_stock.value_or(o.initial_stock);
+  o.growth_rate = a.growth_rate.value_or(o.growth_rate);
+  o.carrying_capacity = a.carrying_capacity.value_or(o.carrying_capacity);
+  o.efficiency = a.efficiency.value_or(o.efficiency);
+  o.effort_cost = a.effort_cost.value_or(o.effort_cost);
+  o.gamma = a.gamma.value_or(o.gamma);
+  o.end_below = a.end_below.value_or(o.end_below);
+  o.max_seasons = a.max_seasons.value_or(o.max_seasons);
   if (a.growth == "pre-harvest")
     o.growth = FisheryGrowth::pre_harvest;
   else if (!a.growth.empty() && a.growth != "escapement")
@@ -60,22 +62,18 @@ void add_fishery_command(CLI::App& app, Runner& run) {
   auto a = std::make_shared<FisheryArgs>();
   cmd->add_option("--world", a->world, "small (n = 2, f(0) = 1500, exact on every stock) or paper")
       ->capture_default_str();
-  auto flag = [&](const char* name, auto& field, bool& has, const char* help) {
-    cmd->add_option(name, field, help)->each([&has](const std::string&) { has = true; });
-  };
-  flag("--boats", a->overrides.boats, a->has_boats, "override: n");
-  cmd->get_option("--boats")->transform(decimal_integer(1, 1000));
-  flag("--initial-stock", a->overrides.initial_stock, a->has_stock, "override: f(0)");
-  cmd->get_option("--initial-stock")->transform(decimal_integer(0, kFisheryMaxStock));
-  flag("--growth-rate", a->overrides.growth_rate, a->has_r, "override: R");
-  flag("--carrying-capacity", a->overrides.carrying_capacity, a->has_fmax, "override: f_max");
-  flag("--efficiency", a->overrides.efficiency, a->has_eta, "override: eta");
-  flag("--effort-cost", a->overrides.effort_cost, a->has_zeta, "override: zeta");
-  flag("--gamma", a->overrides.gamma, a->has_gamma, "override: gamma");
-  flag("--end-below", a->overrides.end_below, a->has_end, "override: the episode ends below");
-  cmd->get_option("--end-below")->transform(decimal_integer(1, kFisheryMaxStock));
-  flag("--max-seasons", a->overrides.max_seasons, a->has_seasons, "override: seasons per episode");
-  cmd->get_option("--max-seasons")->transform(decimal_integer(1, 1'000'000));
+  cmd->add_option("--boats", a->boats, "override: n")->transform(decimal_integer(1, 1000));
+  cmd->add_option("--initial-stock", a->initial_stock, "override: f(0)")
+      ->transform(decimal_integer(0, kFisheryMaxStock));
+  cmd->add_option("--growth-rate", a->growth_rate, "override: R");
+  cmd->add_option("--carrying-capacity", a->carrying_capacity, "override: f_max");
+  cmd->add_option("--efficiency", a->efficiency, "override: eta");
+  cmd->add_option("--effort-cost", a->effort_cost, "override: zeta");
+  cmd->add_option("--gamma", a->gamma, "override: gamma");
+  cmd->add_option("--end-below", a->end_below, "override: the episode ends below this stock")
+      ->transform(decimal_integer(1, kFisheryMaxStock));
+  cmd->add_option("--max-seasons", a->max_seasons, "override: seasons per episode")
+      ->transform(decimal_integer(1, 1'000'000));
   cmd->add_option("--growth", a->growth, "escapement (default) or pre-harvest");
   cmd->add_option("--effort-levels", a->model.effort_levels, "effort levels per boat, 0..1")
       ->transform(decimal_integer(2, 1001))

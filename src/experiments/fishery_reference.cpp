@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "experiments/format.hpp"
 #include "mdp/policy.hpp"
 #include "solvers/policy_evaluation.hpp"
 
@@ -53,24 +54,31 @@ FisheryReference fishery_reference(const FisheryOptions& world,
 }
 
 std::string FisheryReference::policy_csv() const {
-  std::ostringstream out;
   const int n = model.world.boats;
-  out << "stock,pi_star,pi_selfish,independent,v_star,v_pi_selfish,v_independent";
-  for (int j = 0; j < n; ++j) out << ",v_star_" << j + 1 << ",v_selfish_" << j + 1;
-  out << "\n";
-  for (int s = 1; s < model.mdp.num_states(); ++s) {
-    out << model.stocks[s] << "," << efforts(model, optimal.total.policy[s]) << ","
-        << efforts(model, selfish.policy[s]) << ","
-        << efforts(model, independent_policy.empty() ? -1 : independent_policy[s]) << ","
-        << fmt_double(optimal.total.v[s], 12) << ","
-        << fmt_double(selfish.policy_values.total_v(s), 12) << ","
-        << (independent_policy.empty() ? std::string("") : fmt_double(independent.total_v(s), 12));
-    for (int j = 0; j < n; ++j)
-      out << "," << fmt_double(optimal.components.V(j, s), 12) << ","
-          << fmt_double(selfish.selfish[j].v[s], 12);
-    out << "\n";
+  std::vector<std::string> header{"stock",  "pi_star",      "pi_selfish",   "independent",
+                                  "v_star", "v_pi_selfish", "v_independent"};
+  for (int j = 0; j < n; ++j) {
+    header.push_back("v_star_" + std::to_string(j + 1));
+    header.push_back("v_selfish_" + std::to_string(j + 1));
   }
-  return out.str();
+  std::string out = csv_row(header);
+  const bool has_independent = !independent_policy.empty();
+  for (int s = 1; s < model.mdp.num_states(); ++s) {
+    std::vector<std::string> row{
+        std::to_string(model.stocks[s]),
+        efforts(model, optimal.total.policy[s]),
+        efforts(model, selfish.policy[s]),
+        efforts(model, has_independent ? independent_policy[s] : -1),
+        fmt_double(optimal.total.v[s], 12),
+        fmt_double(selfish.policy_values.total_v(s), 12),
+        has_independent ? fmt_double(independent.total_v(s), 12) : std::string()};
+    for (int j = 0; j < n; ++j) {
+      row.push_back(fmt_double(optimal.components.V(j, s), 12));
+      row.push_back(fmt_double(selfish.selfish[j].v[s], 12));
+    }
+    out += csv_row(row);
+  }
+  return out;
 }
 
 std::string FisheryReference::summary_markdown() const {
@@ -79,10 +87,15 @@ std::string FisheryReference::summary_markdown() const {
   const int s0 = initial_state;
   const double gamma = w.gamma;
   // Simulation lemma (fishery_model.hpp): per-component value error of the model against the
-  // exact same-grid model, with span_j <= max reward / (1 - gamma), max reward <= F.
-  const double reward_range = static_cast<double>(fishery_stock_bound(w));
+  // exact same-grid model, span_j <= (reward range)/(1 - gamma), r_j in [-zeta, F]. The
+  // horizon: a return cut after T seasons moves by at most gamma^T max|r|/(1 - gamma), with the
+  // fleet's |r| <= max(F, n zeta).
+  const double F = static_cast<double>(fishery_stock_bound(w));
   const double model_error =
-      (model.reward_error + gamma * model.law_error * reward_range / (1 - gamma)) / (1 - gamma);
+      (model.reward_error + gamma * model.law_error * (F + w.effort_cost) / (1 - gamma)) /
+      (1 - gamma);
+  const double horizon_error =
+      std::pow(gamma, w.max_seasons) * std::max(F, w.boats * w.effort_cost) / (1 - gamma);
   out << "| quantity | value at f(0) = " << w.initial_stock << " | certificate |\n|---|---|---|\n";
   out << "| V* | " << fmt_double(optimal.total.v[s0], 10) << " | "
       << to_string(optimal.total.certificate.status) << ", bound "
@@ -121,8 +134,7 @@ std::string FisheryReference::summary_markdown() const {
       << "; resulting bound on every value against the exact same-grid model "
       << format_bound(model_error) << ". Horizon: the world stops after " << w.max_seasons
       << " seasons, which moves a value by at most gamma^" << w.max_seasons
-      << " max|V| = " << format_bound(std::pow(gamma, w.max_seasons) * reward_range / (1 - gamma))
-      << ".\n";
+      << " max|V| = " << format_bound(horizon_error) << ".\n";
   return out.str();
 }
 

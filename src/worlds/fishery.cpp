@@ -49,6 +49,27 @@ UpperTail poisson_upper_tail(std::int64_t n, double mean, double tail) {
   return out;
 }
 
+/// One region's count N ~ Bin(f, 1/n) mixed over the upper tail of P ~ Poisson(lambda N)
+/// beyond N: P(P > N) and E[(P - N)^+], with `error` (the tails' left-out part, bounding both)
+/// and `neglected` (the binomial's left-out mass, on which either can be up to 1 resp. f).
+struct RegionOverflow {
+  double probability = 0, excess = 0, error = 0, neglected = 0;
+};
+RegionOverflow region_overflow(const FisheryOptions& o, std::int64_t f, double lambda,
+                               double tail) {
+  const PmfWindow counts = binomial_window(f, 1.0 / o.boats, tail);
+  RegionOverflow out;
+  out.neglected = counts.neglected;
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const std::int64_t N = counts.lo + static_cast<std::int64_t>(i);
+    const UpperTail t = poisson_upper_tail(N, lambda * static_cast<double>(N), tail);
+    out.probability += counts.p[i] * t.probability;
+    out.excess += counts.p[i] * t.excess;
+    out.error += counts.p[i] * t.error;
+  }
+  return out;
+}
+
 /// Adds weight * law shifted by `shift` into out (out.lo fixed, out.p large enough).
 void add_shifted(PmfWindow& out, const PmfWindow& law, std::int64_t shift, double weight) {
   const std::int64_t start = law.lo + shift - out.lo;
@@ -228,9 +249,7 @@ EscapementLaw escapement_law(const FisheryOptions& o, std::int64_t f,
   EscapementLaw out;
   if (fishing.empty() || f == 0) {
     out.law = PmfWindow{f, {1.0}, 0.0};
-  } else if (o.boats == 1) {
-    out.law = region_escapement(f, o.efficiency * efforts[0], tail);
-  } else if (fishing.size() == 1) {
+  } else if (fishing.size() == 1) {  // also n = 1: N = f
     out.law = single_boat_law(o, f, o.efficiency * efforts[fishing[0]], tail);
   } else if (o.boats == 2) {
     out.law = two_boat_law(f, o.efficiency * efforts[0], o.efficiency * efforts[1], tail);
@@ -241,25 +260,13 @@ EscapementLaw escapement_law(const FisheryOptions& o, std::int64_t f,
       throw std::invalid_argument(
           "escapement_law: for n >= 3 only profiles with one boat fishing or all boats at "
           "the same effort are supported");
+    // Without capped regions the total catch is Poisson(lambda f): e = max(f - P, 0), the law
+    // of one region holding all f fish. P(some region capped) <= n P(Poisson(lambda N) > N).
     const double lambda = o.efficiency * efforts[0];
-    const PmfWindow total = poisson_window(lambda * static_cast<double>(f), tail);
-    const std::int64_t hi = std::max<std::int64_t>(f - total.lo, 0);
-    const std::int64_t lo = std::max<std::int64_t>(f - total.hi(), 0);
-    out.law = PmfWindow{lo, std::vector<double>(static_cast<std::size_t>(hi - lo + 1), 0.0),
-                        total.neglected};
-    for (std::size_t i = 0; i < total.p.size(); ++i) {
-      const std::int64_t e = std::max<std::int64_t>(f - total.lo - static_cast<std::int64_t>(i), 0);
-      out.law.p[static_cast<std::size_t>(e - lo)] += total.p[i];
-    }
-    // P(some region capped) <= n sum_N P(N) P(Poisson(lambda N) > N), N ~ Bin(f, 1/n).
-    const PmfWindow counts = binomial_window(f, 1.0 / o.boats, tail);
-    double capped = counts.neglected;
-    for (std::size_t i = 0; i < counts.p.size(); ++i) {
-      const std::int64_t N = counts.lo + static_cast<std::int64_t>(i);
-      const UpperTail t = poisson_upper_tail(N, lambda * static_cast<double>(N), tail);
-      capped += counts.p[i] * (t.probability + t.error);
-    }
-    out.overflow_charge = std::min(1.0, o.boats * capped);
+    out.law = region_escapement(f, lambda, tail);
+    const RegionOverflow capped = region_overflow(o, f, lambda, tail);
+    out.overflow_charge =
+        std::min(1.0, o.boats * (capped.probability + capped.error + capped.neglected));
   }
   trim(out.law);
   return out;
@@ -272,16 +279,10 @@ ExpectedCatch expected_catch(const FisheryOptions& o, std::int64_t f, double eff
   if (effort == 0 || f == 0) return out;
   // E[min(P, N)] = E[P] - E[(P - N)^+] and E[P] = lambda E[N] = lambda f / n exactly.
   const double lambda = o.efficiency * effort;
-  const PmfWindow counts = binomial_window(f, 1.0 / o.boats, tail);
-  double excess = 0, error = counts.neglected * static_cast<double>(f);
-  for (std::size_t i = 0; i < counts.p.size(); ++i) {
-    const std::int64_t N = counts.lo + static_cast<std::int64_t>(i);
-    const UpperTail t = poisson_upper_tail(N, lambda * static_cast<double>(N), tail);
-    excess += counts.p[i] * t.excess;
-    error += counts.p[i] * t.error;
-  }
-  out.mean = lambda * static_cast<double>(f) / o.boats - excess;
-  out.error = error + 0x1p-50 * static_cast<double>(f);
+  const RegionOverflow capped = region_overflow(o, f, lambda, tail);
+  out.mean = lambda * static_cast<double>(f) / o.boats - capped.excess;
+  out.error =
+      capped.error + capped.neglected * static_cast<double>(f) + 0x1p-50 * static_cast<double>(f);
   return out;
 }
 

@@ -64,11 +64,43 @@ std::string profile_name(const std::vector<double>& a) {
   return s;
 }
 
+/// The action set `automatic` stands for: joint iff n <= 2.
+FisheryActionSet resolved(FisheryActionSet set, const FisheryOptions& world) {
+  if (set != FisheryActionSet::automatic) return set;
+  return world.boats <= 2 ? FisheryActionSet::joint : FisheryActionSet::symmetric_and_single;
+}
+
 /// One row: sorted (next state, probability) and the mean reward per boat.
 struct Row {
   std::vector<std::pair<int, double>> next;
   std::vector<double> reward;
   double tv = 0, overflow = 0, reward_error = 0;
+};
+
+/// A row's probabilities by next state, dense over the states and cleared as it is read, so
+/// that only the touched range [lo, hi] is visited.
+struct DenseRow {
+  std::vector<double> p;
+  int lo, hi;
+  explicit DenseRow(int states) : p(static_cast<std::size_t>(states), 0.0), lo(states), hi(-1) {}
+  void add(int state, double probability) {
+    p[state] += probability;
+    lo = std::min(lo, state);
+    hi = std::max(hi, state);
+  }
+  /// Appends the positive entries, renormalised to sum 1 (sorted by state), clears, and
+  /// returns the sum before renormalisation.
+  double take(std::vector<std::pair<int, double>>& out) {
+    double total = 0;
+    for (int s = lo; s <= hi; ++s) total += p[s];
+    for (int s = lo; s <= hi; ++s) {
+      if (p[s] > 0) out.emplace_back(s, p[s] / total);
+      p[s] = 0;
+    }
+    lo = static_cast<int>(p.size());
+    hi = -1;
+    return total;
+  }
 };
 
 /// Key of a profile's law up to the symmetries of the season law (a permutation of the
@@ -103,8 +135,7 @@ void FisheryModelOptions::validate(const FisheryOptions& world) const {
   if (!(tail > 0 && tail <= 1e-6))
     throw InputError("fishery model: tail = " + std::to_string(tail) + " (must be in (0, 1e-6])");
   if (threads < 0) throw InputError("fishery model: threads must be >= 0");
-  const bool joint = actions == FisheryActionSet::joint ||
-                     (actions == FisheryActionSet::automatic && world.boats <= 2);
+  const bool joint = resolved(actions, world) == FisheryActionSet::joint;
   if (joint && world.boats >= 3)
     throw InputError(
         "fishery model: the joint effort grid needs n <= 2 boats (the season law "
@@ -154,9 +185,7 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
   FisheryModel m;
   m.world = world;
   m.options = options;
-  if (m.options.actions == FisheryActionSet::automatic)
-    m.options.actions =
-        world.boats <= 2 ? FisheryActionSet::joint : FisheryActionSet::symmetric_and_single;
+  m.options.actions = resolved(options.actions, world);
   const int L = options.effort_levels;
   for (int k = 0; k < L; ++k) m.levels.push_back(static_cast<double>(k) / (L - 1));
   m.profiles = effort_profiles(world, m.levels, m.options.actions);
@@ -166,26 +195,26 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
   const int S = static_cast<int>(m.stocks.size()), A = static_cast<int>(m.profiles.size());
   const int n = world.boats;
 
-  // Grid position of a next stock: (state, weight of that state, other state).
-  auto place = [&](std::int64_t next, std::vector<double>& row, double p) {
+  // Adds probability p of reaching stock `next` to a row: to "ended" below end_below, else
+  // split linearly between the grid stocks around it (see the file comment of the header).
+  auto place = [&](std::int64_t next, DenseRow& row, double p) {
     if (next < world.end_below) {
-      row[0] += p;
+      row.add(0, p);
       return;
     }
     auto it = std::lower_bound(grid.begin(), grid.end(), next);
+    if (it == grid.end())
+      throw std::logic_error("fishery_model: next stock " + std::to_string(next) +
+                             " above the stock bound (fishery_stock_bound is not closed)");
     const int k = static_cast<int>(it - grid.begin()) + 1;  // state of *it
-    if (it == grid.end()) {  // cannot happen: F is closed under the season
-      row[S - 1] += p;
-      return;
-    }
     if (*it == next) {
-      row[k] += p;
+      row.add(k, p);
       return;
     }
     const double x0 = static_cast<double>(*(it - 1)), x1 = static_cast<double>(*it);
     const double t = (static_cast<double>(next) - x0) / (x1 - x0);
-    row[k - 1] += p * (1 - t);
-    row[k] += p * t;
+    row.add(k - 1, p * (1 - t));
+    row.add(k, p * t);
   };
 
   auto build_state = [&](int s, std::vector<Row>& rows) {
@@ -194,7 +223,7 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
     std::vector<ExpectedCatch> catches(static_cast<std::size_t>(L));
     for (int k = 0; k < L; ++k) catches[k] = expected_catch(world, f, m.levels[k], options.tail);
     rows.assign(static_cast<std::size_t>(A), Row{});
-    std::vector<double> acc(static_cast<std::size_t>(S), 0.0);  // dense accumulator by next state
+    DenseRow acc(S);
     for (int a = 0; a < A; ++a) {
       const std::vector<double>& profile = m.profiles[a];
       const std::vector<double> key = law_key(profile);
@@ -208,13 +237,7 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
         place(fishery_next_stock(world, f, e), acc, law.law.p[i]);
       }
       Row& row = rows[a];
-      double total = 0;
-      for (int next = 0; next < S; ++next) total += acc[next];
-      for (int next = 0; next < S; ++next)
-        if (acc[next] > 0) {
-          row.next.emplace_back(next, acc[next] / total);
-          acc[next] = 0;
-        }
+      const double total = acc.take(row.next);
       row.tv = law.law.neglected + std::fabs(1 - total) + law.overflow_charge;
       row.overflow = law.overflow_charge;
       row.reward.resize(static_cast<std::size_t>(n));

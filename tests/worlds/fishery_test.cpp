@@ -94,9 +94,10 @@ TEST_CASE("fishery: E[e] from the law equals f - sum_j E[c_j] from the catch for
       expected -= ec.mean;
       error += ec.error;
     }
-    const double allowed = error +
-                           (law.law.neglected + law.overflow_charge) * static_cast<double>(c.f) +
-                           1e-9 * static_cast<double>(c.f);
+    // Rounding of the mean: at most width * u * f over <= f + 1 terms each <= f, width <= 2000
+    // here, so 1e-12 f covers it.
+    const double allowed =
+        error + (law.law.neglected + law.overflow_charge + 1e-12) * static_cast<double>(c.f);
     INFO("n " << c.world.boats << " f " << c.f << " a0 " << c.efforts[0]);
     CHECK(std::fabs(law_mean(law.law) - expected) <= allowed);
   }
