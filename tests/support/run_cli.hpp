@@ -23,8 +23,14 @@ inline std::string slurp(const std::filesystem::path& p) {
   return os.str();
 }
 
-/// Runs a whole shell command (in a subshell, so that its own redirections apply), stdin
-/// /dev/null, capturing its stdout and stderr.
+/// Seconds after which run_shell stops a command (SIGTERM, then SIGKILL 10 s later) and
+/// reports exit code 124 (coreutils timeout): a case that should fail fast but runs on (e.g. a
+/// refused model that is accepted and built) fails its test instead of hanging the suite. Far
+/// above any case's run time: the whole of CI, sanitized build included, took 17 minutes.
+inline constexpr int kCliTimeoutSeconds = 900;
+
+/// Runs a whole shell command (in `sh -c`, so that its own redirections apply) under
+/// kCliTimeoutSeconds, stdin /dev/null, capturing its stdout and stderr.
 inline CliResult run_shell(const std::string& command) {
   namespace fs = std::filesystem;
   static int counter = 0;
@@ -33,8 +39,10 @@ inline CliResult run_shell(const std::string& command) {
   fs::create_directories(dir);
   const fs::path out = dir / ("out" + std::to_string(counter) + ".txt");
   const fs::path err = dir / ("err" + std::to_string(counter++) + ".txt");
-  const std::string cmd =
-      "( " + command + " ) </dev/null >'" + out.string() + "' 2>'" + err.string() + "'";
+  std::string quoted;  // command as one single-quoted shell word
+  for (char c : command) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  const std::string cmd = "timeout -k 10 " + std::to_string(kCliTimeoutSeconds) + " sh -c '" +
+                          quoted + "' </dev/null >'" + out.string() + "' 2>'" + err.string() + "'";
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
