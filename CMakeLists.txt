@@ -41,10 +41,11 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
+find_package(NLopt REQUIRED)       # the fishery arbitrator (src/learn/fishery_arbitrator.cpp)
 
 # ---- core library: model, randomness, worlds, solvers, learners, experiments ----
 file(GLOB QDECOMP_CORE_SOURCES CONFIGURE_DEPENDS
-  src/mdp/*.cpp src/random/*.cpp src/worlds/*.cpp src/learn/*.cpp src/experiments/*.cpp
+  src/mdp/*.cpp src/random/*.cpp src/approx/*.cpp src/worlds/*.cpp src/learn/*.cpp src/experiments/*.cpp
   solvers/*.cpp)
 add_library(qdecomp_core ${QDECOMP_CORE_SOURCES})
 add_library(qdecomp::core ALIAS qdecomp_core)
@@ -54,7 +55,7 @@ target_include_directories(qdecomp_core PUBLIC
   $<INSTALL_INTERFACE:include/qdecomp>)
 target_link_libraries(qdecomp_core
   PUBLIC Eigen3::Eigen GMP::gmpxx GMP::gmp
-  PRIVATE FLINT::flint SuiteSparse::umfpack fmt::fmt Threads::Threads)
+  PRIVATE FLINT::flint SuiteSparse::umfpack fmt::fmt Threads::Threads NLopt::nlopt)
 
 # ---- analytic closed forms: header-only, over a generic scalar ----
 add_library(qdecomp_analytic INTERFACE)

@@ -6,10 +6,13 @@
 #include <optional>
 #include <string>
 
+#include <fmt/format.h>
+
 #include "cli/commands.hpp"
 #include "cli/options.hpp"
 #include "cli/output.hpp"
 #include "experiments/fishery_reference.hpp"
+#include "learn/fishery_learner.hpp"
 #include "mdp/error.hpp"
 
 namespace qdecomp::cli {
@@ -51,15 +54,8 @@ FisheryOptions world_options(const FisheryArgs& a) {
   return o;
 }
 
-}  // namespace
-
-void add_fishery_command(CLI::App& app, Runner& run) {
-  auto* fishery = app.add_subcommand("fishery", "the fishery world of the paper (Section 5)");
-  fishery->require_subcommand(1);
-  auto* cmd = fishery->add_subcommand(
-      "reference",
-      "exact references on a stock grid: V*, pi*, Q*_j, the selfish Q~_j, pi~ and its value");
-  auto a = std::make_shared<FisheryArgs>();
+/// The world options shared by the fishery subcommands.
+void add_world_options(CLI::App* cmd, const std::shared_ptr<FisheryArgs>& a) {
   cmd->add_option("--world", a->world, "small (n = 2, f(0) = 1500, exact on every stock) or paper")
       ->capture_default_str();
   cmd->add_option("--boats", a->boats, "override: n")->transform(decimal_integer(1, 1000));
@@ -75,6 +71,18 @@ void add_fishery_command(CLI::App& app, Runner& run) {
   cmd->add_option("--max-seasons", a->max_seasons, "override: seasons per episode")
       ->transform(decimal_integer(1, 1'000'000));
   cmd->add_option("--growth", a->growth, "escapement (default) or pre-harvest");
+}
+
+}  // namespace
+
+void add_fishery_command(CLI::App& app, Runner& run) {
+  auto* fishery = app.add_subcommand("fishery", "the fishery world of the paper (Section 5)");
+  fishery->require_subcommand(1);
+  auto* cmd = fishery->add_subcommand(
+      "reference",
+      "exact references on a stock grid: V*, pi*, Q*_j, the selfish Q~_j, pi~ and its value");
+  auto a = std::make_shared<FisheryArgs>();
+  add_world_options(cmd, a);
   cmd->add_option("--effort-levels", a->model.effort_levels, "effort levels per boat, 0..1")
       ->transform(decimal_integer(2, 1001))
       ->capture_default_str();
@@ -116,6 +124,75 @@ void add_fishery_command(CLI::App& app, Runner& run) {
       const bool ok = r.optimal.total.certificate.status == SolveStatus::converged &&
                       r.selfish.policy_values.certificate.status != SolveStatus::improper_policy;
       return ok ? 0 : 1;
+    };
+  });
+  auto* learn_cmd = fishery->add_subcommand(
+      "learn", "one run of a fishery learner under the paper's protocol (Figure 3)");
+  auto la = std::make_shared<FisheryArgs>();
+  struct LearnArgs {
+    std::string method = "local-sarsa";
+    int seed = 0;
+    learn::FisheryProtocol protocol;
+    learn::FisheryLearnerOptions learner;
+  };
+  auto l = std::make_shared<LearnArgs>();
+  add_world_options(learn_cmd, la);
+  learn_cmd->add_option("--method", l->method, "local-q, local-sarsa, global-q or global-sarsa")
+      ->capture_default_str();
+  learn_cmd->add_option("--seed", l->seed, "run seed")
+      ->transform(decimal_integer(0, 1'000'000'000));
+  learn_cmd->add_option("--root-seed", l->protocol.root_seed, "root of every stream")
+      ->capture_default_str();
+  learn_cmd->add_option("--episodes", l->protocol.episodes, "training episodes")
+      ->transform(decimal_integer(1, 100'000'000))
+      ->capture_default_str();
+  learn_cmd->add_option("--test-every", l->protocol.test_every, "training episodes per test block")
+      ->transform(decimal_integer(1, 100'000'000))
+      ->capture_default_str();
+  learn_cmd->add_option("--test-episodes", l->protocol.test_episodes, "greedy episodes per block")
+      ->transform(decimal_integer(1, 1'000'000))
+      ->capture_default_str();
+  learn_cmd
+      ->add_option("--effort-levels", l->learner.effort_levels,
+                   "0 = continuous efforts (NLopt), L = the grid {0, 1/(L-1), .., 1}")
+      ->transform(decimal_integer(0, 1001))
+      ->capture_default_str();
+  learn_cmd
+      ->add_option("--check-every", l->learner.check_every,
+                   "compare every k-th greedy decision with the exact grid maximiser")
+      ->transform(decimal_integer(0, 1'000'000'000))
+      ->capture_default_str();
+  learn_cmd->add_flag("--shared", l->learner.shared, "one RBF for all boats (decomposed)");
+  learn_cmd->add_option("-o,--output", la->output, "the run as text; - = stdout")
+      ->capture_default_str();
+  learn_cmd->callback([&run, la, l] {
+    run = [la, l] {
+      const FisheryOptions world = world_options(*la);
+      const LearnMethod method = parse_method(l->method);
+      l->protocol.validate();
+      l->learner.validate(world);
+      const auto r = learn::run_fishery_learner(world, l->learner, l->protocol, method, l->seed);
+      std::string text =
+          fmt::format("# {} seed {}: {:.2f} s, {} training + {} test seasons\n",
+                      method_name(method), l->seed, r->seconds, r->train_seasons, r->test_seasons);
+      text += fmt::format("# greedy decisions {}, {:.1f} objective evaluations each\n",
+                          r->checks.decisions,
+                          static_cast<double>(r->checks.evaluations) /
+                              static_cast<double>(std::max<std::int64_t>(1, r->checks.decisions)));
+      if (r->checks.checks > 0)
+        text += fmt::format("# arbitration checks {} misses {} max shortfall {:.6g}\n",
+                            r->checks.checks, r->checks.misses, r->checks.max_shortfall);
+      text += "episode,train_seasons,value,value_sd,seasons,final_stock\n";
+      for (const auto& c : r->checkpoints)
+        text += fmt::format("{},{},{:.6g},{:.6g},{:.4g},{:.6g}\n", c.episode, c.train_seasons,
+                            c.value, c.value_sd, c.seasons, c.final_stock);
+      text += "# trajectory (stock, total effort):";
+      for (std::size_t t = 0; t < r->trajectory_stock.size(); ++t)
+        text += fmt::format(" {:.0f}/{:.3f}", r->trajectory_stock[t],
+                            t < r->trajectory_effort.size() ? r->trajectory_effort[t] : 0.0);
+      text += "\n";
+      emit(la->output, text);
+      return 0;
     };
   });
 }
