@@ -105,6 +105,17 @@ Eigen::VectorXd NormalizedRbf3::features(const std::array<double, 3>& x) const {
   return phi;
 }
 
+double NormalizedRbf3::feature_norm2(const std::array<double, 3>& x) const {
+  double u[kMaxCentres], n2 = 1;
+  for (int k = 0; k < 3; ++k) {
+    axis_features(k, x[k], u);
+    double s = 0;
+    for (int i = 0; i < axes_[k].centres; ++i) s += u[i] * u[i];
+    n2 *= s;
+  }
+  return n2;
+}
+
 void NormalizedRbf3::add_to_weights(const std::array<double, 3>& x, double step) {
   double u[3][kMaxCentres];
   for (int k = 0; k < 3; ++k) axis_features(k, x[k], u[k]);

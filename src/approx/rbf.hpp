@@ -51,6 +51,8 @@ class NormalizedRbf3 {
   double value_and_gradient(const std::array<double, 3>& x, std::array<double, 3>& grad) const;
   /// phi(x) (size() entries, summing to 1).
   Eigen::VectorXd features(const std::array<double, 3>& x) const;
+  /// ||phi(x)||^2 = prod_k ||u_k(x_k)||^2 (in (0, 1]).
+  double feature_norm2(const std::array<double, 3>& x) const;
   /// w += step * phi(x).
   void add_to_weights(const std::array<double, 3>& x, double step);
 

@@ -171,7 +171,16 @@ void add_fishery_command(CLI::App& app, Runner& run) {
       const LearnMethod method = parse_method(l->method);
       l->protocol.validate();
       l->learner.validate(world);
-      const auto r = learn::run_fishery_learner(world, l->learner, l->protocol, method, l->seed);
+      // learned values at f(0) for every boat at one effort level (the grid's levels, or
+      // 0, 0.25, .., 1 on the continuum)
+      std::vector<learn::FisheryProbe> probes;
+      const int L = l->learner.effort_levels > 0 ? l->learner.effort_levels : 5;
+      for (int k = 0; k < L; ++k)
+        probes.push_back({static_cast<double>(world.initial_stock),
+                          std::vector<double>(static_cast<std::size_t>(world.boats),
+                                              static_cast<double>(k) / (L - 1))});
+      const auto r =
+          learn::run_fishery_learner(world, l->learner, l->protocol, method, l->seed, {}, probes);
       std::string text =
           fmt::format("# {} seed {}: {:.2f} s, {} training + {} test seasons\n",
                       method_name(method), l->seed, r->seconds, r->train_seasons, r->test_seasons);
@@ -186,6 +195,12 @@ void add_fishery_command(CLI::App& app, Runner& run) {
       for (const auto& c : r->checkpoints)
         text += fmt::format("{},{},{:.6g},{:.6g},{:.4g},{:.6g}\n", c.episode, c.train_seasons,
                             c.value, c.value_sd, c.seasons, c.final_stock);
+      for (std::size_t p = 0; p < probes.size(); ++p) {
+        text += fmt::format("# learned Q at f(0) = {}, every boat at {:.4g}:", world.initial_stock,
+                            probes[p].efforts[0]);
+        for (double v : r->probe_values[p]) text += fmt::format(" {:.6g}", v);
+        text += "\n";
+      }
       text += "# trajectory (stock, total effort):";
       for (std::size_t t = 0; t < r->trajectory_stock.size(); ++t)
         text += fmt::format(" {:.0f}/{:.3f}", r->trajectory_stock[t],

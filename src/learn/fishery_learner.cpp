@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 #include <string>
 
 #include "mdp/error.hpp"
@@ -214,7 +215,8 @@ void FisheryAgent::update(double stock, const std::vector<double>& a,
     }
     for (int j = 0; j < m.n; ++j) {
       const auto uj = static_cast<std::size_t>(j);
-      m.rbf(j).add_to_weights({stock, a[uj], A - a[uj]}, alpha * delta[uj]);
+      const std::array<double, 3> x{stock, a[uj], A - a[uj]};
+      m.rbf(j).add_to_weights(x, alpha * delta[uj] / m.rbf(j).feature_norm2(x));
     }
     return;
   }
@@ -262,7 +264,8 @@ FisheryEpisode fishery_episode(const FisheryOptions& world,
 std::optional<FisheryRun> run_fishery_learner(const FisheryOptions& world,
                                               const FisheryLearnerOptions& options,
                                               const FisheryProtocol& protocol, LearnMethod method,
-                                              int seed, const std::function<bool()>& stop) {
+                                              int seed, const std::function<bool()>& stop,
+                                              const std::vector<FisheryProbe>& probes) {
   protocol.validate();
   const auto t0 = std::chrono::steady_clock::now();
   const std::uint64_t root = protocol.root_seed, run_id = static_cast<std::uint64_t>(seed);
@@ -322,6 +325,14 @@ std::optional<FisheryRun> run_fishery_learner(const FisheryOptions& world,
   run.trajectory_stock = ep.stock;
   run.trajectory_effort = ep.effort;
   run.checks = agent.check_stats();
+  for (const FisheryProbe& p : probes) {
+    if (static_cast<int>(p.efforts.size()) != world.boats)
+      throw std::invalid_argument("run_fishery_learner: a probe's efforts are not n values");
+    std::vector<double> v;
+    const int count = is_local(method) ? world.boats : 1;
+    for (int j = 0; j < count; ++j) v.push_back(agent.q_value(j, p.stock, p.efforts));
+    run.probe_values.push_back(std::move(v));
+  }
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
 }

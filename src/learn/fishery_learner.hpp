@@ -127,6 +127,12 @@ struct FisheryCheckpoint {
   double final_stock = 0;  ///< mean stock when the episode stopped
 };
 
+/// A point (stock, efforts) at which a run reports its learned values when it ends.
+struct FisheryProbe {
+  double stock = 0;
+  std::vector<double> efforts;
+};
+
 struct FisheryRun {
   LearnMethod method = LearnMethod::local_q;
   int seed = 0;
@@ -136,6 +142,8 @@ struct FisheryRun {
   std::vector<double> trajectory_stock, trajectory_effort;
   std::int64_t train_seasons = 0, test_seasons = 0;
   FisheryAgent::CheckStats checks;
+  /// Per probe: Q_1..Q_n (decomposed) or the single total Q (monolithic), after training.
+  std::vector<std::vector<double>> probe_values;
   double seconds = 0;
   bool resumed = false;
 };
@@ -156,6 +164,7 @@ FisheryEpisode fishery_episode(const FisheryOptions& world,
 std::optional<FisheryRun> run_fishery_learner(const FisheryOptions& world,
                                               const FisheryLearnerOptions& options,
                                               const FisheryProtocol& protocol, LearnMethod method,
-                                              int seed, const std::function<bool()>& stop = {});
+                                              int seed, const std::function<bool()>& stop = {},
+                                              const std::vector<FisheryProbe>& probes = {});
 
 }  // namespace qdecomp::learn

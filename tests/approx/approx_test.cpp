@@ -1,0 +1,166 @@
+// The function approximators of the fishery learners (src/approx): the normalised Gaussian
+// RBF network against its defining formula, gradients against central differences, and the
+// sigmoid network's gradients and normalised step.
+//
+// Finite-difference tolerances. A central difference with step h has truncation error
+// h^2/6 sup|f'''| and rounding error about 2 eps sup|f| / h. Below every input box is O(1)
+// wide with kernel widths >= 1/8 and |weights| <= 1, so sup|f'''| <= O(1/sigma^3) ~ 1e3 and
+// with h = 1e-6 both terms are below 1e-9; the tolerance 1e-6 (relative to max(1, |grad|))
+// leaves a margin of 1000 while catching any wrong term of the chain rule (which is O(1)).
+#include <catch2/catch.hpp>
+
+#include <array>
+#include <cmath>
+
+#include "approx/mlp.hpp"
+#include "approx/rbf.hpp"
+#include "random/rng.hpp"
+
+using namespace qdecomp;
+using namespace qdecomp::approx;
+
+namespace {
+
+NormalizedRbf3 random_rbf(std::uint64_t seed, double width = 1.0) {
+  NormalizedRbf3 net({RbfAxis{0, 2000, 9}, RbfAxis{0, 1, 9}, RbfAxis{0, 1, 25}}, width);
+  Rng g(seed);
+  for (int i = 0; i < net.size(); ++i) net.weights()[i] = 2 * uniform01(g) - 1;
+  return net;
+}
+
+/// The kernels straight from the definition: exp(-sum_k d_k^2 / (2 sigma_k^2)), normalised.
+double direct_value(const NormalizedRbf3& net, const std::array<double, 3>& x) {
+  const auto& ax = net.axes();
+  double num = 0, den = 0;
+  for (int i = 0; i < ax[0].centres; ++i)
+    for (int j = 0; j < ax[1].centres; ++j)
+      for (int l = 0; l < ax[2].centres; ++l) {
+        double e = 0;
+        const int idx[3] = {i, j, l};
+        for (int k = 0; k < 3; ++k) {
+          const double h = (ax[k].hi - ax[k].lo) / (ax[k].centres - 1);
+          const double xk = std::clamp(x[k], ax[k].lo, ax[k].hi);
+          const double d = (xk - (ax[k].lo + idx[k] * h)) / (net.width() * h);
+          e += d * d;
+        }
+        const double g = std::exp(-0.5 * e);
+        num += g * net.weights()[net.index(i, j, l)];
+        den += g;
+      }
+  return num / den;
+}
+
+}  // namespace
+
+TEST_CASE("RBF features are the normalised Gaussian kernels", "[approx]") {
+  const NormalizedRbf3 net = random_rbf(1);
+  Rng g(2);
+  for (int t = 0; t < 50; ++t) {
+    const std::array<double, 3> x{uniform01(g) * 2200 - 100, uniform01(g) * 1.2 - 0.1,
+                                  uniform01(g)};
+    const Eigen::VectorXd phi = net.features(x);
+    CHECK((phi.array() >= 0).all());
+    // the recurrence adds at most ~2G ulps per kernel (rbf.cpp): 1e-12 is generous
+    CHECK(phi.sum() == Approx(1).margin(1e-12));
+    CHECK(net.value(x) == Approx(direct_value(net, x)).margin(1e-12));
+    CHECK(net.value(x) == Approx(phi.dot(net.weights())).margin(1e-12));
+    CHECK(net.slice(x[0]).value(x[1], x[2]) == Approx(net.value(x)).margin(1e-12));
+    CHECK(phi.squaredNorm() == Approx(net.feature_norm2(x)).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("RBF gradients match central differences", "[approx]") {
+  for (double width : {0.5, 1.0, 2.0}) {
+    const NormalizedRbf3 net = random_rbf(3, width);
+    Rng g(4);
+    for (int t = 0; t < 30; ++t) {
+      // strictly inside the box (the clamp has a kink at the faces)
+      const std::array<double, 3> x{50 + uniform01(g) * 1900, 0.02 + uniform01(g) * 0.96,
+                                    0.02 + uniform01(g) * 0.96};
+      std::array<double, 3> grad;
+      net.value_and_gradient(x, grad);
+      const std::array<double, 3> scale{2000, 1, 1};
+      for (int k = 0; k < 3; ++k) {
+        const double h = 1e-6 * scale[k];
+        auto xp = x, xm = x;
+        xp[k] += h;
+        xm[k] -= h;
+        const double fd = (net.value(xp) - net.value(xm)) / (2 * h);
+        CHECK(grad[k] * scale[k] ==
+              Approx(fd * scale[k]).margin(1e-6 * std::max(1.0, std::abs(fd * scale[k]))));
+      }
+      double d1 = 0, d2 = 0;
+      net.slice(x[0]).value_and_gradient(x[1], x[2], d1, d2);
+      CHECK(d1 == Approx(grad[1]).margin(1e-12));
+      CHECK(d2 == Approx(grad[2]).margin(1e-12));
+    }
+  }
+}
+
+TEST_CASE("RBF step moves the value at x by step * ||phi(x)||^2 and nowhere by more than step",
+          "[approx]") {
+  NormalizedRbf3 net = random_rbf(5);
+  const NormalizedRbf3 before = net;
+  const std::array<double, 3> x{700, 0.3, 0.6};
+  const double step = 0.25;
+  net.add_to_weights(x, step);
+  CHECK(net.value(x) - before.value(x) == Approx(step * net.feature_norm2(x)).margin(1e-12));
+  Rng g(6);
+  for (int t = 0; t < 200; ++t) {
+    const std::array<double, 3> y{uniform01(g) * 2000, uniform01(g), uniform01(g)};
+    const double moved = net.value(y) - before.value(y);
+    CHECK(moved >= -1e-12);
+    CHECK(moved <= step + 1e-12);
+  }
+  const Eigen::MatrixXd centres = net.slice(700).centre_values();
+  CHECK(centres(2, 7) == Approx(net.value({700, 2.0 / 8, 7.0 / 24})).margin(1e-12));
+}
+
+TEST_CASE("Sigmoid network gradients match central differences", "[approx]") {
+  Eigen::VectorXd lo(4), hi(4);
+  lo << 0, 0, 0, 0;
+  hi << 2000, 1, 1, 1;
+  Rng init(7);
+  SigmoidNetwork net(lo, hi, 20, 1000, init);
+  Rng g(8);
+  for (int t = 0; t < 10; ++t) {
+    Eigen::VectorXd x(4);
+    x << uniform01(g) * 2000, uniform01(g), uniform01(g), uniform01(g);
+    Eigen::VectorXd gx;
+    const double y = net.value_and_input_gradient(x, gx);
+    CHECK(y == Approx(net.value(x)).margin(1e-12 * 1000));
+    for (int k = 0; k < 4; ++k) {
+      const double h = 1e-6 * (hi[k] - lo[k]);
+      Eigen::VectorXd xp = x, xm = x;
+      xp[k] += h;
+      xm[k] -= h;
+      const double fd = (net.value(xp) - net.value(xm)) / (2 * h) * (hi[k] - lo[k]);
+      CHECK(gx[k] * (hi[k] - lo[k]) == Approx(fd).margin(1e-6 * std::max(1000.0, std::abs(fd))));
+    }
+    const Eigen::VectorXd gp = net.parameter_gradient(x);
+    for (int p = 0; p < net.parameter_count(); p += 7) {
+      SigmoidNetwork plus = net, minus = net;
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(net.parameter_count());
+      e[p] = 1e-6;
+      plus.add_to_parameters(e);
+      minus.add_to_parameters(-e);
+      const double fd = (plus.value(x) - minus.value(x)) / 2e-6;
+      CHECK(gp[p] == Approx(fd).margin(1e-6 * std::max(1000.0, std::abs(fd))));
+    }
+  }
+}
+
+TEST_CASE("A normalised LMS step moves the network's value at x by alpha delta to first order",
+          "[approx]") {
+  Eigen::VectorXd lo = Eigen::VectorXd::Zero(3), hi = Eigen::VectorXd::Ones(3);
+  Rng init(9);
+  SigmoidNetwork net(lo, hi, 100, 1, init);
+  Eigen::VectorXd x(3);
+  x << 0.2, 0.7, 0.4;
+  const double target_move = 1e-4;  // alpha delta, small: the second-order term is O(1e-8)
+  const Eigen::VectorXd gp = net.parameter_gradient(x);
+  const double before = net.value(x);
+  net.add_to_parameters(target_move / gp.squaredNorm() * gp);
+  CHECK(net.value(x) - before == Approx(target_move).epsilon(1e-3));
+  CHECK(net.parameters().size() == 100 * 5 + 1);
+}
