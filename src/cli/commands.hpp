@@ -22,6 +22,7 @@ void add_map_command(CLI::App& app, Runner& run);        // dollars_euros_comman
 void add_reproduce_command(CLI::App& app, Runner& run);  // reproduce_command.cpp
 /// `reproduce racetrack` (racetrack_command.cpp), added by add_reproduce_command.
 void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run);
+void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run);
 void add_learn_command(CLI::App& app, Runner& run);    // learn_command.cpp
 void add_trace_command(CLI::App& app, Runner& run);    // trace_command.cpp
 void add_fishery_command(CLI::App& app, Runner& run);  // fishery_command.cpp

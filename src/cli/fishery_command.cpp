@@ -5,14 +5,20 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/interrupt.hpp"
 #include "cli/options.hpp"
 #include "cli/output.hpp"
+#include "experiments/fishery_experiment.hpp"
 #include "experiments/fishery_reference.hpp"
+#include "experiments/gnuplot.hpp"
+#include "experiments/report.hpp"
 #include "learn/fishery_learner.hpp"
+#include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
 
 namespace qdecomp::cli {
@@ -52,6 +58,25 @@ FisheryOptions world_options(const FisheryArgs& a) {
     throw InputError("--growth: '" + a.growth + "' (must be escapement or pre-harvest)");
   o.validate();
   return o;
+}
+
+/// The world overrides given, as command-line flags (for the "Regenerate:" line).
+std::string world_flags(const FisheryArgs& a) {
+  std::string out = " --world " + a.world;
+  auto put = [&](const char* flag, const auto& v) {
+    if (v) out += fmt::format(" --{} {}", flag, *v);
+  };
+  put("boats", a.boats);
+  put("initial-stock", a.initial_stock);
+  put("growth-rate", a.growth_rate);
+  put("carrying-capacity", a.carrying_capacity);
+  put("efficiency", a.efficiency);
+  put("effort-cost", a.effort_cost);
+  put("gamma", a.gamma);
+  put("end-below", a.end_below);
+  put("max-seasons", a.max_seasons);
+  if (!a.growth.empty()) out += " --growth " + a.growth;
+  return out;
 }
 
 /// The world options shared by the fishery subcommands.
@@ -208,6 +233,119 @@ void add_fishery_command(CLI::App& app, Runner& run) {
       text += "\n";
       emit(la->output, text);
       return 0;
+    };
+  });
+}
+
+void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
+  auto* cmd = reproduce->add_subcommand(
+      "fishery",
+      "The fishery (paper Section 5): exact references, Monte-Carlo checks, Figures 3 and 4 "
+      "(four learners, the paper's protocol) and the verdicts into a folder; resumable");
+  auto a = std::make_shared<FisheryArgs>();
+  struct Args {
+    std::string output = "fishery-report";
+    experiments::FisheryReportOptions report;
+    std::vector<std::string> methods;
+    bool quick = false;
+  };
+  auto r = std::make_shared<Args>();
+  r->report.reference.effort_levels = 3;
+  add_world_options(cmd, a);
+  auto& e = r->report.experiment;
+  cmd->add_option("--output", r->output, "output directory (created; files replaced atomically)")
+      ->capture_default_str();
+  cmd->add_option("--seeds", e.seeds, "seeds per learner (runs 0..K-1 of the root seed)")
+      ->transform(decimal_integer(1, 100000))
+      ->capture_default_str();
+  cmd->add_option("--episodes", e.protocol.episodes, "training episodes per run")
+      ->transform(decimal_integer(1, 100'000'000))
+      ->capture_default_str();
+  cmd->add_option("--test-every", e.protocol.test_every, "training episodes between test blocks")
+      ->transform(decimal_integer(1, 100'000'000))
+      ->capture_default_str();
+  cmd->add_option("--test-episodes", e.protocol.test_episodes, "greedy test episodes per block")
+      ->transform(decimal_integer(1, 1'000'000))
+      ->capture_default_str();
+  cmd->add_option("--threads", e.threads, "runs in parallel; the output does not depend on it")
+      ->transform(decimal_integer(1, kMaxThreads))
+      ->capture_default_str();
+  cmd->add_option("--root-seed", e.protocol.root_seed, "root seed, 0 .. 2^64-1")
+      ->capture_default_str();
+  cmd->add_option("--methods", r->methods,
+                  "learners (comma-separated; default local-q,local-sarsa,global-q,global-sarsa)")
+      ->delimiter(',');
+  cmd->add_option("--effort-levels", e.learner.effort_levels,
+                  "learners' efforts: 0 = continuous (NLopt, the paper), L = the L-level grid")
+      ->transform(decimal_integer(0, 1001))
+      ->capture_default_str();
+  cmd->add_option("--check-every", e.learner.check_every,
+                  "compare every k-th greedy decision of the decomposed learners with the exact "
+                  "grid maximiser (0 = never)")
+      ->transform(decimal_integer(0, 1'000'000'000))
+      ->capture_default_str();
+  cmd->add_flag("--shared", e.learner.shared, "one RBF for all boats");
+  cmd->add_option("--reference-levels", r->report.reference.effort_levels,
+                  "effort levels of the reference model")
+      ->transform(decimal_integer(2, 1001))
+      ->capture_default_str();
+  r->report.reference.stock_step = -1;
+  cmd->add_option("--stock-step", r->report.reference.stock_step,
+                  "reference stock grid spacing; 0 = every integer (default for small), 2000 for "
+                  "paper")
+      ->transform(decimal_integer(0, kFisheryMaxStock));
+  cmd->add_option("--monte-carlo", r->report.monte_carlo_episodes,
+                  "episodes per reference policy in the Monte-Carlo check")
+      ->transform(decimal_integer(2, 100'000'000))
+      ->capture_default_str();
+  cmd->add_flag("--force", e.force,
+                "recompute runs whose files were written with other settings or altered");
+  cmd->callback([&run, a, r] {
+    run = [a, r] {
+      experiments::FisheryReportOptions o = r->report;
+      o.experiment.world = world_options(*a);
+      if (!r->methods.empty()) {
+        o.experiment.methods.clear();
+        for (const auto& m : r->methods) o.experiment.methods.push_back(parse_method(m));
+      }
+      if (o.reference.stock_step < 0) o.reference.stock_step = a->world == "paper" ? 2000 : 0;
+      o.experiment.validate();
+      o.reference.validate(o.experiment.world);  // exit 2 before any work
+      try {
+        experiments::find_gnuplot();
+      } catch (const experiments::ToolError& err) {
+        std::cerr << "qdecomp: error: " << err.what() << "\n";
+        return 3;
+      }
+      o.command = "build/qdecomp reproduce fishery" + world_flags(*a) + " --output " + r->output +
+                  " --seeds " + std::to_string(o.experiment.seeds) + " --episodes " +
+                  std::to_string(o.experiment.protocol.episodes);
+      o.prefix = "";
+      o.experiment.progress = [](const std::string& m) {
+        std::cerr << "qdecomp: " << m << std::endl;
+      };
+      catch_interrupts();
+      o.experiment.interrupted = [] { return interrupt_requested(); };
+      create_output_directory("--output", r->output);
+      experiments::ReportContext ctx(r->output, false, experiments::default_source_dir());
+      ctx.output_arg = r->output;
+      bool interrupted = false;
+      const experiments::ReportSection s = experiments::fishery_section(ctx, o, &interrupted);
+      release_interrupts();
+      if (interrupted) {
+        std::cerr << "qdecomp: interrupted; finished runs are kept in " << r->output
+                  << "/runs/: rerun the same command to resume\n";
+        return 130;
+      }
+      ctx.write("fishery.md", "# " + s.title + "\n\n" + s.markdown);
+      std::cout << "qdecomp reproduce fishery: wrote " << ctx.files().size() << " files to "
+                << r->output << "/; see " << r->output << "/fishery.md\n";
+      if (!s.internal_errors.empty()) {
+        for (const auto& err : s.internal_errors)
+          std::cerr << "qdecomp: internal error: " << err << "\n";
+        return 3;
+      }
+      return s.converged ? 0 : 1;
     };
   });
 }

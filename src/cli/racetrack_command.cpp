@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "cli/commands.hpp"
+#include "cli/interrupt.hpp"
 #include "cli/learn_common.hpp"
 #include "cli/options.hpp"
 #include "experiments/gnuplot.hpp"
@@ -18,15 +19,6 @@
 namespace qdecomp::cli {
 
 namespace {
-
-std::atomic<bool> g_interrupted{false};
-
-extern "C" void on_interrupt(int) {
-  g_interrupted.store(true);
-  // a second Ctrl-C kills at once (removing the temporary files of unfinished writes)
-  std::signal(SIGINT, remove_temporaries_and_die);
-  std::signal(SIGTERM, remove_temporaries_and_die);
-}
 
 struct RacetrackArgs {
   std::string output = "racetrack-report";
@@ -211,17 +203,14 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
       o.command = command;
       o.prefix = "";
       o.progress = [](const std::string& m) { std::cerr << "qdecomp: " << m << std::endl; };
-      g_interrupted.store(false);
-      std::signal(SIGINT, on_interrupt);
-      std::signal(SIGTERM, on_interrupt);
-      o.interrupted = [] { return g_interrupted.load(); };
+      catch_interrupts();
+      o.interrupted = [] { return interrupt_requested(); };
       create_output_directory("--output", a->output);
       experiments::ReportContext ctx(a->output, false, experiments::default_source_dir());
       ctx.output_arg = a->output;
       bool interrupted = false;
       const experiments::ReportSection s = experiments::racetrack_section(ctx, o, &interrupted);
-      std::signal(SIGINT, SIG_DFL);
-      std::signal(SIGTERM, SIG_DFL);
+      release_interrupts();
       if (interrupted) {
         std::cerr << "qdecomp: interrupted; finished runs are kept in " << a->output
                   << "/runs/: rerun the same command to resume\n";

@@ -25,8 +25,10 @@ void add_reproduce_command(CLI::App& app, Runner& run) {
                   "source tree with docs/errata.md and docs/claims.md (default: the tree this "
                   "binary was built from, if present)");
   add_reproduce_racetrack_command(cmd, run);
+  add_reproduce_fishery_command(cmd, run);
   cmd->callback([&run, o, cmd] {
-    if (cmd->got_subcommand("racetrack")) return;  // `reproduce racetrack` set run itself
+    // `reproduce racetrack` and `reproduce fishery` set run themselves
+    if (cmd->got_subcommand("racetrack") || cmd->got_subcommand("fishery")) return;
     run = [o] {
       try {
         experiments::find_gnuplot();  // fail before writing anything if it is missing

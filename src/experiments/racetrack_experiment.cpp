@@ -17,6 +17,7 @@
 #include "experiments/format.hpp"
 #include "experiments/gnuplot.hpp"
 #include "experiments/learned_columns.hpp"
+#include "experiments/run_file.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
 #include "mdp/graph.hpp"
@@ -422,92 +423,7 @@ const char* kRunHeader =
     "episode,train_steps,unshaped,shaped,collisions,steps,laps,exact_unshaped,exact_bound,"
     "exact_lap_probability,exact_collisions";
 
-std::string g17(double x) {
-  if (std::isnan(x)) return "nan";
-  return fmt::format("{:.17g}", x);
-}
-
-bool parse_double(const std::string& t, double& x) {
-  if (t == "nan") {
-    x = kNaN;
-    return true;
-  }
-  const char* b = t.data();
-  const auto r = std::from_chars(b, b + t.size(), x);
-  return r.ec == std::errc() && r.ptr == b + t.size();
-}
-
-template <class I>
-bool parse_int(const std::string& t, I& x) {
-  const char* b = t.data();
-  const auto r = std::from_chars(b, b + t.size(), x);
-  return r.ec == std::errc() && r.ptr == b + t.size();
-}
-
-/// FNV-1a, 64 bits: a checksum against edits and truncation (not against an adversary).
-std::uint64_t fnv1a64(std::string_view data) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : data) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
-
-constexpr std::string_view kChecksumPrefix = "# checksum fnv1a64=";
-
-/// The text before the checksum line if the checksum matches, else nullopt.
-std::optional<std::string_view> checked_body(std::string_view text) {
-  if (text.empty() || text.back() != '\n') return std::nullopt;
-  const std::size_t last = text.rfind('\n', text.size() - 2);
-  const std::size_t start = last == std::string_view::npos ? 0 : last + 1;
-  const std::string_view line = text.substr(start, text.size() - 1 - start);
-  if (line.substr(0, kChecksumPrefix.size()) != kChecksumPrefix) return std::nullopt;
-  const std::string_view body = text.substr(0, start);
-  if (fmt::format("{:016x}", fnv1a64(body)) != line.substr(kChecksumPrefix.size()))
-    return std::nullopt;
-  return body;
-}
-
-/// "key=value" fields of a fingerprint, in order.
-std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::string& fp) {
-  std::vector<std::pair<std::string, std::string>> out;
-  std::istringstream in(fp);
-  std::string tok;
-  while (in >> tok) {
-    while (!tok.empty() && tok.back() == ';') tok.pop_back();
-    const auto eq = tok.find('=');
-    if (eq != std::string::npos && eq > 0) out.emplace_back(tok.substr(0, eq), tok.substr(eq + 1));
-  }
-  return out;
-}
-
 }  // namespace
-
-RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint) {
-  const std::size_t nl = text.find('\n');
-  const std::string first = text.substr(0, nl);
-  if (first != "# " + fingerprint) {
-    if (first.rfind("# qdecomp racetrack run", 0) != 0)
-      return {RunFileCheck::unverifiable, "not a run file"};
-    const auto now = fingerprint_fields(fingerprint);
-    const auto then = fingerprint_fields(first.substr(2));
-    std::string diff;
-    for (const auto& [k, v] : now) {
-      std::string old = "(absent)";
-      for (const auto& [k2, v2] : then)
-        if (k2 == k) old = v2;
-      if (old != v) diff += (diff.empty() ? "" : ", ") + k + "=" + old + " (now " + v + ")";
-    }
-    return {RunFileCheck::other_settings,
-            "written with other settings: " + (diff.empty() ? std::string("format") : diff)};
-  }
-  if (checked_body(text)) return {RunFileCheck::ok, {}};
-  if (text.find(std::string(kChecksumPrefix)) == std::string::npos)
-    return {RunFileCheck::unverifiable,
-            "no checksum (written by an earlier version, or cut short)"};
-  return {RunFileCheck::altered, "altered: its checksum does not match (edited by hand?)"};
-}
 
 std::string racetrack_run_csv(const RacetrackRun& run, const std::string& fingerprint) {
   std::string out = "# " + fingerprint + "\n" + kRunHeader + "\n";
@@ -517,8 +433,7 @@ std::string racetrack_run_csv(const RacetrackRun& run, const std::string& finger
                     g17(c.shaped), g17(c.collisions), g17(c.steps), c.laps, g17(c.exact_unshaped),
                     g17(c.exact_bound), g17(c.exact_lap_probability), g17(c.exact_collisions));
   out += fmt::format("# end train_steps={} test_steps={}\n", run.train_steps, run.test_steps);
-  out += fmt::format("{}{:016x}\n", kChecksumPrefix, fnv1a64(out));
-  return out;
+  return with_checksum(std::move(out));
 }
 
 std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
@@ -546,14 +461,7 @@ std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
       ended = true;
       break;
     }
-    std::vector<std::string> f;
-    std::size_t pos = 0;
-    for (;;) {
-      const std::size_t k = line.find(',', pos);
-      f.push_back(line.substr(pos, k == std::string::npos ? std::string::npos : k - pos));
-      if (k == std::string::npos) break;
-      pos = k + 1;
-    }
+    const std::vector<std::string> f = split_commas(line);
     if (f.size() != 11) return std::nullopt;
     RacetrackCheckpoint c;
     if (!parse_int(f[0], c.episode) || !parse_int(f[1], c.train_steps) ||

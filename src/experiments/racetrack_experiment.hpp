@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "experiments/run_file.hpp"
 #include "learn/learner.hpp"
 #include "learn/simulator.hpp"
 #include "mdp/decomposed_mdp.hpp"
@@ -169,16 +170,7 @@ std::string racetrack_run_csv(const RacetrackRun& run, const std::string& finger
 std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
                                                     const std::string& fingerprint,
                                                     LearnMethod method, int seed);
-/// Whether an existing run file can be resumed. other_settings: "written with other settings:
-/// episodes=300 (now 4000), ..." (the differing fields of the fingerprints); altered: its
-/// checksum does not match (a number edited by hand); both are refused unless --force.
-/// unverifiable: not a run file, or no checksum (an earlier version, or cut short): nothing in
-/// it can be trusted or lost, so it is recomputed.
-struct RunFileCheck {
-  enum Kind { ok, other_settings, altered, unverifiable } kind = ok;
-  std::string why;
-};
-RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint);
+/// Whether an existing run file can be resumed: check_run_file (experiments/run_file.hpp).
 
 struct Figure2Options {
   RacetrackProtocol protocol;

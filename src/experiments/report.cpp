@@ -1,4 +1,6 @@
 #include "experiments/report.hpp"
+
+#include "experiments/fishery_experiment.hpp"
 #include "experiments/racetrack_experiment.hpp"
 
 #include <filesystem>
@@ -27,6 +29,7 @@ const std::vector<ReportPart>& report_parts() {
       {"dollars-euros", dollars_euros_report_part},
       {"convergence", convergence_report_part},
       {"racetrack", racetrack_report_part},
+      {"fishery", fishery_report_part},
       // later issues: fishery goes here, before the errata and claims
       {"errata", errata_report_part},
       {"claims", claims_report_part},

@@ -1,0 +1,392 @@
+#include "experiments/fishery_experiment.hpp"
+
+#include <fmt/format.h>
+
+#include <boost/math/distributions/students_t.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <numeric>
+#include <set>
+#include <sstream>
+
+#include "experiments/learned_columns.hpp"
+#include "mdp/atomic_file.hpp"
+#include "mdp/error.hpp"
+#include "random/rng.hpp"
+
+namespace qdecomp::experiments {
+
+using learn::FisheryCheckpoint;
+using learn::FisheryProbe;
+using learn::FisheryRun;
+
+// ---------------------------------------------------------------------------------------
+// Options and run files
+// ---------------------------------------------------------------------------------------
+
+void FisheryExperimentOptions::validate() const {
+  world.validate();
+  protocol.validate();
+  learner.validate(world);
+  auto fail = [](const std::string& m) { throw InputError("fishery experiment: " + m); };
+  if (methods.empty()) fail("no methods");
+  for (std::size_t i = 0; i < methods.size(); ++i)
+    for (std::size_t k = 0; k < i; ++k)
+      if (methods[i] == methods[k])
+        fail(std::string("method ") + method_name(methods[i]) + " twice");
+  if (seeds < 1 || seeds > 100000)
+    fail("seeds = " + std::to_string(seeds) + " (must be in [1, 100000])");
+  if (threads < 1) fail("threads = " + std::to_string(threads) + " (must be >= 1)");
+}
+
+namespace {
+
+std::string describe_world(const FisheryOptions& o) {
+  return fmt::format(
+      "boats={} f0={} R={:.17g} f_max={:.17g} eta={:.17g} zeta={:.17g} gamma={:.17g} "
+      "max_seasons={} end_below={} growth={}",
+      o.boats, o.initial_stock, o.growth_rate, o.carrying_capacity, o.efficiency, o.effort_cost,
+      o.gamma, o.max_seasons, o.end_below, to_string(o.growth));
+}
+
+std::string join(const std::vector<double>& v, const char* sep = " ") {
+  std::string out;
+  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + g17(v[i]);
+  return out;
+}
+
+bool parse_list(const std::string& text, std::vector<double>& out) {
+  out.clear();
+  std::istringstream in(text);
+  std::string tok;
+  while (in >> tok) {
+    double x = 0;
+    if (!parse_double(tok, x)) return false;
+    out.push_back(x);
+  }
+  return true;
+}
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+const char* kFisheryRunHeader = "episode,train_seasons,value,value_sd,seasons,final_stock";
+
+}  // namespace
+
+std::string FisheryExperimentOptions::fingerprint(LearnMethod method, int seed) const {
+  const auto& p = protocol;
+  const auto& l = learner;
+  std::string starts;
+  for (double s : l.arbitration.symmetric_starts) starts += (starts.empty() ? "" : ",") + g17(s);
+  return fmt::format(
+      "qdecomp fishery run v1; method={} seed={} root_seed={} episodes={} test_every={} "
+      "test_episodes={} alpha={}/{}/{} explore={}->{}/{} rbf={}x{}x{}/{} shared={} hidden={} "
+      "effort_levels={} starts={} xtol={} max_evaluations={} check_every={} check_levels={}; "
+      "world: {}",
+      method_name(method), seed, p.root_seed, p.episodes, p.test_every, p.test_episodes,
+      g17(p.alpha_initial), p.alpha_switch, g17(p.alpha_after), g17(p.explore_from),
+      g17(p.explore_to), p.explore_over, l.stock_centres, l.own_centres, l.others_centres,
+      g17(l.rbf_width), l.shared ? 1 : 0, l.hidden, l.effort_levels, starts,
+      g17(l.arbitration.xtol), l.arbitration.max_evaluations, l.check_every, l.check_levels,
+      describe_world(world));
+}
+
+std::string fishery_run_csv(const FisheryRun& run, const std::string& fingerprint) {
+  std::string out = "# " + fingerprint + "\n" + kFisheryRunHeader + "\n";
+  for (const auto& c : run.checkpoints)
+    out += fmt::format("{},{},{},{},{},{}\n", c.episode, c.train_seasons, g17(c.value),
+                       g17(c.value_sd), g17(c.seasons), g17(c.final_stock));
+  out += "# trajectory_stock " + join(run.trajectory_stock) + "\n";
+  out += "# trajectory_effort " + join(run.trajectory_effort) + "\n";
+  for (std::size_t p = 0; p < run.probe_values.size(); ++p)
+    out += fmt::format("# probe {} {}\n", p, join(run.probe_values[p]));
+  out += fmt::format(
+      "# end train_seasons={} test_seasons={} checks={} misses={} max_shortfall={} decisions={} "
+      "evaluations={}\n",
+      run.train_seasons, run.test_seasons, run.checks.checks, run.checks.misses,
+      g17(run.checks.max_shortfall), run.checks.decisions, run.checks.evaluations);
+  return with_checksum(std::move(out));
+}
+
+std::optional<FisheryRun> parse_fishery_run_csv(const std::string& text,
+                                                const std::string& fingerprint, LearnMethod method,
+                                                int seed) {
+  const auto body = checked_body(text);
+  if (!body) return std::nullopt;
+  std::istringstream in{std::string(*body)};
+  std::string line;
+  if (!std::getline(in, line) || line != "# " + fingerprint) return std::nullopt;
+  if (!std::getline(in, line) || line != kFisheryRunHeader) return std::nullopt;
+  FisheryRun run;
+  run.method = method;
+  run.seed = seed;
+  run.resumed = true;
+  bool ended = false;
+  auto field = [](const std::string& tok, const char* key, auto& x) {
+    const std::string k = std::string(key) + "=";
+    if (tok.rfind(k, 0) != 0) return false;
+    if constexpr (std::is_same_v<std::decay_t<decltype(x)>, double>)
+      return parse_double(tok.substr(k.size()), x);
+    else
+      return parse_int(tok.substr(k.size()), x);
+  };
+  while (std::getline(in, line)) {
+    if (line.rfind("# trajectory_stock", 0) == 0) {
+      if (!parse_list(line.substr(18), run.trajectory_stock)) return std::nullopt;
+      continue;
+    }
+    if (line.rfind("# trajectory_effort", 0) == 0) {
+      if (!parse_list(line.substr(19), run.trajectory_effort)) return std::nullopt;
+      continue;
+    }
+    if (line.rfind("# probe ", 0) == 0) {
+      std::istringstream p(line.substr(8));
+      std::size_t index = 0;
+      if (!(p >> index) || index != run.probe_values.size()) return std::nullopt;
+      std::string rest;
+      std::getline(p, rest);
+      std::vector<double> v;
+      if (!parse_list(rest, v)) return std::nullopt;
+      run.probe_values.push_back(std::move(v));
+      continue;
+    }
+    if (line.rfind("# end ", 0) == 0) {
+      std::istringstream e(line.substr(6));
+      std::string t[7];
+      for (auto& x : t) e >> x;
+      if (!field(t[0], "train_seasons", run.train_seasons) ||
+          !field(t[1], "test_seasons", run.test_seasons) ||
+          !field(t[2], "checks", run.checks.checks) || !field(t[3], "misses", run.checks.misses) ||
+          !field(t[4], "max_shortfall", run.checks.max_shortfall) ||
+          !field(t[5], "decisions", run.checks.decisions) ||
+          !field(t[6], "evaluations", run.checks.evaluations))
+        return std::nullopt;
+      ended = true;
+      break;
+    }
+    const std::vector<std::string> f = split_commas(line);
+    if (f.size() != 6) return std::nullopt;
+    FisheryCheckpoint c;
+    if (!parse_int(f[0], c.episode) || !parse_int(f[1], c.train_seasons) ||
+        !parse_double(f[2], c.value) || !parse_double(f[3], c.value_sd) ||
+        !parse_double(f[4], c.seasons) || !parse_double(f[5], c.final_stock))
+      return std::nullopt;
+    run.checkpoints.push_back(c);
+  }
+  if (!ended || run.checkpoints.empty()) return std::nullopt;
+  return run;
+}
+
+std::vector<FisheryProbe> fishery_probes(const FisheryOptions& world,
+                                         const FisheryReference* reference) {
+  std::vector<FisheryProbe> out;
+  const double f0 = static_cast<double>(world.initial_stock);
+  if (reference) {
+    for (const auto& profile : reference->model.profiles) out.push_back({f0, profile});
+    return out;
+  }
+  for (int k = 0; k <= 4; ++k)
+    out.push_back({f0, std::vector<double>(static_cast<std::size_t>(world.boats), k / 4.0)});
+  return out;
+}
+
+FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
+                                   const std::vector<FisheryProbe>& probes) {
+  o.validate();
+  std::filesystem::create_directories(o.run_dir);
+  auto say = [&](const std::string& m) {
+    if (o.progress) o.progress(m);
+  };
+  struct Job {
+    LearnMethod method;
+    int seed;
+  };
+  std::vector<Job> jobs;
+  std::set<std::string> planned;
+  for (LearnMethod m : o.methods)
+    for (int s = 0; s < o.seeds; ++s) {
+      jobs.push_back({m, s});
+      planned.insert(fmt::format("{}-seed{:03d}.csv", method_name(m), s));
+    }
+  auto path_of = [&](const Job& j) {
+    return o.run_dir / fmt::format("{}-seed{:03d}.csv", method_name(j.method), j.seed);
+  };
+  // the probes are part of what a run file holds: a file written for other probes is rerun
+  const std::string probe_tag = fmt::format("{:016x}", [&] {
+    std::string all;
+    for (const auto& p : probes) all += g17(p.stock) + ":" + join(p.efforts, ",") + ";";
+    return fnv1a64(all);
+  }());
+  auto fp_of = [&](const Job& j) {
+    return o.fingerprint(j.method, j.seed) + " probes=" + probe_tag;
+  };
+  for (const auto& e : std::filesystem::directory_iterator(o.run_dir)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_regular_file() || name.size() < 12 || name.substr(name.size() - 4) != ".csv" ||
+        name.find("-seed") == std::string::npos || planned.count(name))
+      continue;
+    std::filesystem::remove(e.path());
+    say("removed " + e.path().string() + " (not a run of these settings)");
+  }
+  if (!o.force)
+    for (const Job& j : jobs) {
+      const auto path = path_of(j);
+      if (!std::filesystem::exists(path)) continue;
+      const RunFileCheck c = check_run_file(read_file(path), fp_of(j));
+      if (c.kind == RunFileCheck::unverifiable)
+        say(path.string() + ": " + c.why + ": it will be recomputed");
+      else if (c.kind != RunFileCheck::ok)
+        throw InputError(path.string() + ": cannot be resumed: " + c.why +
+                         "; delete it, use another --output, or --force to recompute");
+    }
+  std::vector<std::optional<FisheryRun>> done(jobs.size());
+  std::mutex mutex;
+  int computed = 0, resumed = 0, finished = 0;
+  bool stopped = false;
+  auto stop = [&] {
+    if (o.interrupted && o.interrupted()) {
+      std::lock_guard<std::mutex> lock(mutex);
+      stopped = true;
+      return true;
+    }
+    return false;
+  };
+  run_jobs(
+      jobs.size(), o.threads,
+      [&](std::size_t i) {
+        const Job& job = jobs[i];
+        const auto path = path_of(job);
+        const std::string fp = fp_of(job);
+        std::optional<FisheryRun> run;
+        if (std::filesystem::exists(path))
+          run = parse_fishery_run_csv(read_file(path), fp, job.method, job.seed);
+        if (run) {
+          std::lock_guard<std::mutex> lock(mutex);
+          ++resumed;
+          say(fmt::format("[{}/{}] {} seed {}: kept from {}", ++finished, jobs.size(),
+                          method_name(job.method), job.seed, path.string()));
+          done[i] = std::move(run);
+          return;
+        }
+        run = learn::run_fishery_learner(o.world, o.learner, o.protocol, job.method, job.seed, stop,
+                                         probes);
+        if (!run) return;
+        write_file_atomically(path.string(), fishery_run_csv(*run, fp));
+        std::lock_guard<std::mutex> lock(mutex);
+        ++computed;
+        say(
+            fmt::format("[{}/{}] {} seed {}: {:.1f} s, {} training + {} test seasons, final test "
+                        "value {:.6g}",
+                        ++finished, jobs.size(), method_name(job.method), job.seed, run->seconds,
+                        run->train_seasons, run->test_seasons, run->checkpoints.back().value));
+        done[i] = std::move(run);
+      },
+      stop);
+  FisheryRuns r;
+  r.computed = computed;
+  r.resumed = resumed;
+  r.interrupted = stopped;
+  for (auto& d : done)
+    if (d) r.runs.push_back(std::move(*d));
+  if (!r.interrupted && r.runs.size() != jobs.size())
+    throw std::logic_error("reproduce_fishery_runs: a run is missing without an interruption");
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------
+// Reference policies in the simulator
+// ---------------------------------------------------------------------------------------
+
+std::function<std::vector<double>(std::int64_t)> reference_policy(const FisheryModel& model,
+                                                                  const std::vector<int>& policy) {
+  // grid stocks (states 1..K, increasing)
+  return [&model, &policy](std::int64_t f) {
+    const auto& st = model.stocks;
+    auto it = std::lower_bound(st.begin() + 1, st.end(), f);
+    std::size_t s;
+    if (it == st.end())
+      s = st.size() - 1;
+    else if (it == st.begin() + 1 || *it == f)
+      s = static_cast<std::size_t>(it - st.begin());
+    else {
+      const std::size_t hi = static_cast<std::size_t>(it - st.begin());
+      s = (f - st[hi - 1] <= st[hi] - f) ? hi - 1 : hi;
+    }
+    const int a = policy[s];
+    if (a < 0) throw std::logic_error("reference_policy: no action at a live stock");
+    return model.profiles[static_cast<std::size_t>(a)];
+  };
+}
+
+bool FisheryMonteCarlo::contains() const {
+  return std::abs(mean - reference) <= half_width + reference_bound;
+}
+
+namespace {
+
+/// The model's error on a total value at f(0) (fishery_model.hpp, simulation lemma): per
+/// component (rho + gamma delta span_j) / (1 - gamma), summed over the n boats, plus the
+/// 100-season horizon gamma^T max|r| / (1 - gamma).
+double total_model_error(const FisheryReference& r) {
+  const FisheryOptions& w = r.model.world;
+  const double F = static_cast<double>(fishery_stock_bound(w));
+  const double per_boat =
+      (r.model.reward_error + w.gamma * r.model.law_error * (F + w.effort_cost) / (1 - w.gamma)) /
+      (1 - w.gamma);
+  const double horizon =
+      std::pow(w.gamma, w.max_seasons) * std::max(F, w.boats * w.effort_cost) / (1 - w.gamma);
+  return w.boats * per_boat + horizon;
+}
+
+}  // namespace
+
+std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& r, int episodes,
+                                                       std::uint64_t root_seed) {
+  std::vector<FisheryMonteCarlo> out;
+  const int s0 = r.initial_state;
+  const double err = total_model_error(r);
+  auto check = [&](const std::string& name, const std::vector<int>& policy, double value,
+                   double bound, std::uint64_t run) {
+    FisheryMonteCarlo mc;
+    mc.name = name;
+    mc.reference = value;
+    mc.reference_bound = bound + err;
+    mc.episodes = episodes;
+    Rng env = derive_stream(root_seed, run, "fishery-reference-monte-carlo");
+    const auto act = reference_policy(r.model, policy);
+    std::vector<double> v;
+    v.reserve(static_cast<std::size_t>(episodes));
+    for (int e = 0; e < episodes; ++e)
+      v.push_back(learn::fishery_episode(r.model.world, act, env).discounted_return);
+    const SeedSummary s = summarize(v);
+    mc.mean = s.mean;
+    // two-sided 99.9%: t_{R-1}(0.9995) sd / sqrt(R)
+    mc.half_width = episodes >= 2
+                        ? boost::math::quantile(boost::math::complement(
+                              boost::math::students_t(static_cast<double>(episodes - 1)), 0.0005)) *
+                              s.sd / std::sqrt(static_cast<double>(episodes))
+                        : std::numeric_limits<double>::infinity();
+    out.push_back(mc);
+  };
+  double sel_bound = 0;
+  for (double b : r.selfish.evaluation_bound) sel_bound += b;
+  check("pi* (optimal)", r.optimal.total.policy, r.optimal.total.v[static_cast<std::size_t>(s0)],
+        r.optimal.total.certificate.bound, 0);
+  check("pi~ (arbitrated selfish)", r.selfish.policy, r.selfish.policy_values.total_v(s0),
+        sel_bound, 1);
+  if (!r.independent_policy.empty())
+    check("independent selfish", r.independent_policy, r.independent.total_v(s0),
+          r.independent.certificate.bound, 2);
+  return out;
+}
+
+}  // namespace qdecomp::experiments

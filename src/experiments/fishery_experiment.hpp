@@ -1,0 +1,105 @@
+#pragma once
+/// \file
+/// The fishery's Figures 3 and 4 (paper Section 5.3): the four learners of
+/// src/learn/fishery_learner.hpp over seeds, checked against the exact references of
+/// src/experiments/fishery_reference.hpp. docs/worlds/fishery.md, "Figures 3 and 4".
+///
+/// Runs are resumable like the racetrack's (experiments/run_file.hpp): one file per (method,
+/// seed) with a fingerprint of every setting and a checksum; runs are independent jobs, so the
+/// results do not depend on the thread count (bitwise).
+///
+/// Checks against the references (on the reference's effort grid; the learners' efforts are
+/// continuous unless FisheryLearnerOptions::effort_levels says otherwise):
+///  - Monte Carlo: returns of pi*, pi~ and the independent-selfish policy in the simulator
+///    from f(0), with 99.9% t-intervals widened by the model's error bound, must contain the
+///    reference values (fishery_reference_check);
+///  - the learned Q_j of the local learners at probe points (f(0), every effort profile of the
+///    reference model) against Q*_j and Q~_j: which reference each is closer to;
+///  - the paper's four findings, judged on the final test values and the stock trajectories.
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "experiments/fishery_reference.hpp"
+#include "experiments/run_file.hpp"
+#include "learn/fishery_learner.hpp"
+
+namespace qdecomp::experiments {
+
+struct FisheryExperimentOptions {
+  FisheryOptions world = small_fishery_options();
+  learn::FisheryLearnerOptions learner;
+  learn::FisheryProtocol protocol;
+  std::vector<LearnMethod> methods{LearnMethod::local_q, LearnMethod::local_sarsa,
+                                   LearnMethod::global_q, LearnMethod::global_sarsa};
+  int seeds = 10;                 ///< seeds 0 .. seeds-1
+  int threads = 2;                ///< runs in parallel (results independent of it)
+  std::filesystem::path run_dir;  ///< per-run CSV files (created)
+  bool force = false;             ///< recompute run files that cannot be resumed
+  std::function<void(const std::string&)> progress;
+  std::function<bool()> interrupted;
+  void validate() const;  ///< InputError naming the field
+  /// Every setting of a run, written as its file's first line.
+  std::string fingerprint(LearnMethod method, int seed) const;
+};
+
+struct FisheryRuns {
+  std::vector<learn::FisheryRun> runs;  ///< (method, seed) order; only complete runs
+  int computed = 0, resumed = 0;
+  bool interrupted = false;
+};
+
+/// The probes at which the runs report their learned values: (f(0), every profile of the
+/// reference model's action set) when a reference is given, else (f(0), every boat at 0,
+/// 0.25, .., 1).
+std::vector<learn::FisheryProbe> fishery_probes(const FisheryOptions& world,
+                                                const FisheryReference* reference);
+
+FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& options,
+                                   const std::vector<learn::FisheryProbe>& probes);
+
+/// A run as CSV and back (nullopt unless the fingerprint matches and the checksum holds).
+std::string fishery_run_csv(const learn::FisheryRun& run, const std::string& fingerprint);
+std::optional<learn::FisheryRun> parse_fishery_run_csv(const std::string& text,
+                                                       const std::string& fingerprint,
+                                                       LearnMethod method, int seed);
+
+/// A policy of the reference model as a function of the stock (the grid stock nearest to f,
+/// the lower one on a tie), for the simulator.
+std::function<std::vector<double>(std::int64_t)> reference_policy(const FisheryModel& model,
+                                                                  const std::vector<int>& policy);
+
+/// Monte-Carlo check of a reference policy's value at f(0).
+struct FisheryMonteCarlo {
+  std::string name;
+  double reference = 0;             ///< the model's value at f(0)
+  double reference_bound = 0;       ///< certificate + model error + horizon
+  double mean = 0, half_width = 0;  ///< 99.9% t-interval of the simulated returns
+  int episodes = 0;
+  bool contains() const;  ///< |mean - reference| <= half_width + reference_bound
+};
+std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& reference,
+                                                       int episodes, std::uint64_t root_seed);
+
+/// The report section: references, Monte-Carlo checks, Figure 3 and 4 (PNG/SVG and CSV), final
+/// values with 95% t-intervals, learned values against Q*_j and Q~_j, and the verdicts.
+struct FisheryReportOptions {
+  FisheryExperimentOptions experiment;
+  FisheryModelOptions reference;  ///< the reference model's grid
+  int monte_carlo_episodes = 2000;
+  std::string prefix = "fishery/";
+  std::string runs_dir = "runs";
+  std::string command;  ///< the command that regenerates the section, quoted in it
+};
+
+class ReportContext;
+struct ReportSection;
+ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& options,
+                              bool* interrupted = nullptr);
+/// The report part: the small world, 2 seeds, the paper's protocol (quick: the tiny world
+/// f(0) = 400, f_max = 500, 2 seeds, 100 episodes).
+ReportSection fishery_report_part(ReportContext& ctx);
+
+}  // namespace qdecomp::experiments

@@ -1,0 +1,542 @@
+// The fishery section of the report: references, Monte-Carlo checks, Figures 3 and 4, final
+// values, learned values against Q*_j and Q~_j, and the paper's findings (docs/report.md).
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "experiments/fishery_experiment.hpp"
+#include "experiments/format.hpp"
+#include "experiments/gnuplot.hpp"
+#include "experiments/learned_columns.hpp"
+#include "experiments/report.hpp"
+
+namespace qdecomp::experiments {
+namespace {
+
+using learn::FisheryRun;
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::vector<const FisheryRun*> runs_of(const FisheryRuns& r, LearnMethod m) {
+  std::vector<const FisheryRun*> out;
+  for (const auto& run : r.runs)
+    if (run.method == m) out.push_back(&run);
+  return out;
+}
+
+std::vector<LearnMethod> methods_in(const FisheryRuns& r) {
+  std::vector<LearnMethod> out;
+  for (const auto& run : r.runs)
+    if (std::find(out.begin(), out.end(), run.method) == out.end()) out.push_back(run.method);
+  return out;
+}
+
+template <class Get>
+SeedSummary per_seed(const std::vector<const FisheryRun*>& runs, Get get) {
+  std::vector<double> v;
+  for (const auto* r : runs) v.push_back(get(*r));
+  return summarize(v);
+}
+
+/// Mean of the last min(10, blocks) test blocks of a run (100 greedy episodes at the paper's
+/// protocol) of a checkpoint field.
+template <class Field>
+double late(const FisheryRun& r, Field field) {
+  const std::size_t n = std::min<std::size_t>(10, r.checkpoints.size());
+  double s = 0;
+  for (std::size_t i = r.checkpoints.size() - n; i < r.checkpoints.size(); ++i)
+    s += field(r.checkpoints[i]);
+  return s / static_cast<double>(n);
+}
+/// Mean test value over the first `fraction` of training (the area under the early curve).
+double early(const FisheryRun& r, double fraction, std::int64_t episodes) {
+  double s = 0;
+  int n = 0;
+  for (const auto& c : r.checkpoints)
+    if (static_cast<double>(c.episode) <= fraction * static_cast<double>(episodes)) {
+      s += c.value;
+      ++n;
+    }
+  return n ? s / n : r.checkpoints.front().value;
+}
+
+/// Paired per-seed differences a - b of a per-run quantity.
+template <class Get>
+SeedSummary paired(const std::vector<const FisheryRun*>& a, const std::vector<const FisheryRun*>& b,
+                   Get get) {
+  std::vector<double> d;
+  for (const auto* x : a)
+    for (const auto* y : b)
+      if (x->seed == y->seed) d.push_back(get(*x) - get(*y));
+  return summarize(d);
+}
+
+std::string ci(const SeedSummary& s, int digits = 1) {
+  if (s.runs == 0) return "n/a";
+  if (s.runs == 1) return fmt::format("{:.{}f} (1 seed)", s.mean, digits);
+  return fmt::format("{:.{}f} ± {:.{}f}", s.mean, digits, s.half_width, digits);
+}
+
+std::string g(double x) {
+  return fmt::format("{:.6g}", x);
+}
+
+/// "Holds here" if the whole 95% interval satisfies the claim, "Does not hold here" if none of
+/// it does, else "Not established here" (also with fewer than 2 seeds). `claim` must be
+/// monotone (a threshold), so checking the interval's ends decides it.
+template <class Claim>
+std::string verdict(const SeedSummary& s, Claim claim) {
+  if (s.runs < 2) return "**Not established here** (fewer than 2 seeds)";
+  const bool lo = claim(s.lo()), hi = claim(s.hi());
+  if (lo && hi) return "**Holds here**";
+  if (!lo && !hi) return "**Does not hold here**";
+  return "**Not established here** (the 95% interval straddles the threshold)";
+}
+
+const char* colour(LearnMethod m) {
+  switch (m) {
+    case LearnMethod::local_q:
+      return "#d95f02";
+    case LearnMethod::local_sarsa:
+      return "#1b9e77";
+    case LearnMethod::global_q:
+      return "#7570b3";
+    case LearnMethod::global_sarsa:
+      return "#e7298a";
+  }
+  return "#000000";
+}
+const char* dash(LearnMethod m) {
+  switch (m) {
+    case LearnMethod::local_q:
+      return "dt 2";
+    case LearnMethod::local_sarsa:
+      return "dt 1";
+    case LearnMethod::global_q:
+      return "dt 4";
+    case LearnMethod::global_sarsa:
+      return "dt 3";
+  }
+  return "dt 1";
+}
+
+std::string efforts_text(const std::vector<double>& a) {
+  std::string out = "(";
+  for (std::size_t i = 0; i < a.size(); ++i) out += (i ? ", " : "") + fmt::format("{:.3g}", a[i]);
+  return out + ")";
+}
+
+/// A title for gnuplot's enhanced text: '~' (overprint) and '_' / '^' (sub/superscripts)
+/// escaped.
+std::string gp_title(const std::string& name) {
+  std::string out;
+  for (char c : name) {
+    if (c == '~' || c == '_' || c == '^') out += "\\\\";
+    out += c;
+  }
+  return out;
+}
+
+struct ReferenceTrajectory {
+  std::string name;
+  learn::FisheryEpisode episode;
+};
+
+}  // namespace
+
+ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& options,
+                              bool* interrupted) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ReportSection sec;
+  sec.title = "The fishery (paper Section 5, Figures 3 and 4)";
+  FisheryExperimentOptions exp = options.experiment;
+  exp.validate();
+  options.reference.validate(exp.world);
+  const FisheryOptions& world = exp.world;
+  const std::string& pre = options.prefix;
+  exp.run_dir = ctx.dir() / (pre + options.runs_dir);
+  exp.force = exp.force || ctx.force;
+  auto say = [&](const std::string& m) {
+    if (exp.progress) exp.progress(m);
+  };
+
+  // ---- references ----
+  OptimalOptions solver;
+  solver.tolerance = 1e-12 * static_cast<double>(fishery_stock_bound(world)) / (1 - world.gamma);
+  say("fishery: building and solving the reference model");
+  const FisheryReference ref = fishery_reference(world, options.reference, solver);
+  if (ref.optimal.total.certificate.status != SolveStatus::converged) sec.converged = false;
+  const auto mc =
+      fishery_reference_check(ref, options.monte_carlo_episodes, exp.protocol.root_seed);
+  for (const auto& m : mc)
+    if (!m.contains())
+      sec.internal_errors.push_back("fishery: the Monte-Carlo interval of " + m.name +
+                                    " does not contain the reference value");
+  ctx.write(pre + "references.csv", ref.policy_csv());
+  const int s0 = ref.initial_state;
+  const double v_star = ref.optimal.total.v[static_cast<std::size_t>(s0)];
+  const double v_selfish = ref.selfish.policy_values.total_v(s0);
+  const bool has_independent = !ref.independent_policy.empty();
+  const double v_independent = has_independent ? ref.independent.total_v(s0) : 0;
+
+  // ---- runs ----
+  const auto probes = fishery_probes(world, &ref);
+  say("fishery: learners");
+  const FisheryRuns runs = reproduce_fishery_runs(exp, probes);
+  if (interrupted) *interrupted = runs.interrupted;
+  std::ostringstream md;
+  md << "World: " << world.boats << " boats, f(0) = " << world.initial_stock
+     << ", f_max = " << g(world.carrying_capacity) << ", R = " << g(world.growth_rate)
+     << ", eta = " << g(world.efficiency) << ", zeta = " << g(world.effort_cost)
+     << ", gamma = " << g(world.gamma) << ", at most " << world.max_seasons
+     << " seasons, the episode ends below " << world.end_below << " fish.\n\n";
+  md << "### Exact references\n\n" << ref.summary_markdown() << "\n";
+  md << "Monte Carlo in the simulator (the same season law), " << options.monte_carlo_episodes
+     << " episodes per policy from f(0), 99.9% t-interval; the reference holds if the interval "
+        "widened by the reference's bound (certificate, model error, 100-season horizon) "
+        "contains it:\n\n| policy | reference value | bound | simulated mean ± 99.9% | "
+        "contains |\n|---|---|---|---|---|\n";
+  for (const auto& m : mc)
+    md << "| " << m.name << " | " << g(m.reference) << " | " << format_bound(m.reference_bound)
+       << " | " << g(m.mean) << " ± " << g(m.half_width) << " | "
+       << (m.contains() ? "yes" : "**no**") << " |\n";
+  md << "\nData: `" << pre << "references.csv` (policy and values per grid stock).\n\n";
+  if (runs.interrupted) {
+    md << "Interrupted: " << runs.runs.size() << " finished runs are kept in `" << pre
+       << options.runs_dir << "/`; run the same command again to resume.\n";
+    sec.markdown = md.str();
+    return sec;
+  }
+  const auto methods = methods_in(runs);
+  const auto& p = exp.protocol;
+
+  // ---- Figure 3: curves ----
+  std::string curves = "episode,method,seeds,value_mean,value_sd,seasons_mean,final_stock_mean\n";
+  std::ostringstream dat;
+  for (LearnMethod m : methods) {
+    const auto rs = runs_of(runs, m);
+    for (std::size_t c = 0; c < rs.front()->checkpoints.size(); ++c) {
+      const auto v = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].value; });
+      const auto s = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].seasons; });
+      const auto f =
+          per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].final_stock; });
+      const auto e = rs.front()->checkpoints[c].episode;
+      curves += fmt::format("{},{},{},{},{},{},{}\n", e, method_name(m), v.runs, g(v.mean), g(v.sd),
+                            g(s.mean), g(f.mean));
+      dat << e << ' ' << fmt::format("{:.9g} {:.9g}", v.mean, v.sd) << '\n';
+    }
+    dat << "\n\n";
+  }
+  ctx.write(pre + "figure3_curves.csv", curves);
+  {
+    std::string plot = "plot ";
+    bool first = true;
+    auto add = [&](const std::string& x) {
+      plot += (first ? "" : ", \\\n     ") + x;
+      first = false;
+    };
+    for (std::size_t i = 0; i < methods.size(); ++i)
+      if (is_local(methods[i]))
+        add(
+            fmt::format("\"curves.dat\" index {} using 1:($2-$3):($2+$3) with filledcurves fs "
+                        "transparent solid 0.15 lc rgb \"{}\" title \"{} ± 1 sd\"",
+                        i, colour(methods[i]), method_name(methods[i])));
+    for (std::size_t i = 0; i < methods.size(); ++i)
+      add(
+          fmt::format("\"curves.dat\" index {} using 1:2 with lines lw 2 {} lc rgb \"{}\" title "
+                      "\"{}\"",
+                      i, dash(methods[i]), colour(methods[i]), method_name(methods[i])));
+    add(
+        fmt::format("{:.9g} with lines lw 1.5 lc rgb \"#000000\" title \"V* (reference, {} "
+                    "levels): {:.6g}\"",
+                    v_star, options.reference.effort_levels, v_star));
+    add(
+        fmt::format("{:.9g} with lines lw 1.5 dt 2 lc rgb \"#555555\" title \"V^{{pi\\\\~}} "
+                    "(arbitrated selfish): {:.6g}\"",
+                    v_selfish, v_selfish));
+    if (has_independent)
+      add(
+          fmt::format("{:.9g} with lines lw 1 dt 3 lc rgb \"#999999\" title \"independent "
+                      "selfish: {:.6g}\"",
+                      v_independent, v_independent));
+    const std::string body = fmt::format(
+        R"GP(set xlabel "training episodes"
+set ylabel "discounted return of greedy test episodes"
+set title "Fishery (paper Figure 3): {} boats, mean over {} seeds"
+set key outside right top vertical box opaque font ",10"
+set grid lc rgb "#c0c0c0" lw 0.5
+set xrange [0:{}]
+)GP",
+        world.boats, exp.seeds, p.episodes);
+    const std::string script =
+        "set terminal pngcairo size 1300,800 enhanced font \"DejaVu Sans,12\"\n"
+        "set output \"figure3.png\"\n" +
+        body + plot +
+        "\nset terminal svg size 1300,800 enhanced font \"DejaVu Sans,12\" background rgb "
+        "\"white\"\nset output \"figure3.svg\"\nreplot\nunset output\n";
+    auto out = run_gnuplot(script, {{"curves.dat", dat.str()}}, {"figure3.png", "figure3.svg"});
+    ctx.write(pre + "figure3.png", out["figure3.png"]);
+    ctx.write(pre + "figure3.svg", out["figure3.svg"]);
+  }
+
+  // ---- Figure 4: one greedy episode's stock ----
+  std::vector<ReferenceTrajectory> refs;
+  {
+    auto episode = [&](const std::vector<int>& policy) {
+      Rng stream = derive_stream(p.root_seed, 0, "fishery-trajectory");
+      return learn::fishery_episode(world, reference_policy(ref.model, policy), stream, true);
+    };
+    refs.push_back({"pi* (reference)", episode(ref.optimal.total.policy)});
+    refs.push_back({"pi~ (arbitrated selfish)", episode(ref.selfish.policy)});
+    if (has_independent) refs.push_back({"independent selfish", episode(ref.independent_policy)});
+  }
+  {
+    std::string csv = "series,season,stock,total_effort\n";
+    std::ostringstream d;
+    std::string plot = "plot ";
+    int index = 0;
+    bool first = true;
+    auto series = [&](const std::string& name, const std::vector<double>& stock,
+                      const std::vector<double>& effort, const std::string& style) {
+      for (std::size_t t = 0; t < stock.size(); ++t) {
+        csv += csv_row({name, std::to_string(t), g(stock[t]),
+                        t < effort.size() ? g(effort[t]) : std::string()});
+        d << t << ' ' << fmt::format("{:.9g}", stock[t]) << '\n';
+      }
+      d << "\n\n";
+      plot += (first ? "" : ", \\\n     ") +
+              fmt::format("\"stock.dat\" index {} using 1:2 with lines {} title \"{}\"", index++,
+                          style, gp_title(name));
+      first = false;
+    };
+    for (LearnMethod m : methods) {
+      const auto rs = runs_of(runs, m);
+      series(std::string(method_name(m)) + " (seed 0)", rs.front()->trajectory_stock,
+             rs.front()->trajectory_effort,
+             fmt::format("lw 2 {} lc rgb \"{}\"", dash(m), colour(m)));
+    }
+    const char* ref_styles[] = {"lw 1.5 lc rgb \"#000000\"", "lw 1.5 dt 2 lc rgb \"#555555\"",
+                                "lw 1 dt 3 lc rgb \"#999999\""};
+    for (std::size_t i = 0; i < refs.size(); ++i)
+      series(refs[i].name, refs[i].episode.stock, refs[i].episode.effort, ref_styles[i]);
+    ctx.write(pre + "figure4.csv", csv);
+    const std::string body = fmt::format(
+        R"GP(set xlabel "season"
+set ylabel "fish stock at the start of the season"
+set title "Fishery (paper Figure 4): one greedy episode after training (seed 0; references on the same random numbers)"
+set key outside right top vertical box opaque font ",10"
+set grid lc rgb "#c0c0c0" lw 0.5
+set yrange [0:*]
+)GP");
+    const std::string script =
+        "set terminal pngcairo size 1300,800 enhanced font \"DejaVu Sans,12\"\n"
+        "set output \"figure4.png\"\n" +
+        body + plot +
+        "\nset terminal svg size 1300,800 enhanced font \"DejaVu Sans,12\" background rgb "
+        "\"white\"\nset output \"figure4.svg\"\nreplot\nunset output\n";
+    auto out = run_gnuplot(script, {{"stock.dat", d.str()}}, {"figure4.png", "figure4.svg"});
+    ctx.write(pre + "figure4.png", out["figure4.png"]);
+    ctx.write(pre + "figure4.svg", out["figure4.svg"]);
+  }
+
+  // ---- final values ----
+  auto late_value = [](const FisheryRun& r) {
+    return late(r, [](const learn::FisheryCheckpoint& c) { return c.value; });
+  };
+  auto late_seasons = [](const FisheryRun& r) {
+    return late(r, [](const learn::FisheryCheckpoint& c) { return c.seasons; });
+  };
+  auto late_stock = [](const FisheryRun& r) {
+    return late(r, [](const learn::FisheryCheckpoint& c) { return c.final_stock; });
+  };
+  auto early_value = [&](const FisheryRun& r) { return early(r, 0.3, p.episodes); };
+  std::string final_csv =
+      "method,seeds,late_value_mean,late_value_ci95,seasons_mean,final_stock_mean,"
+      "early_value_mean,arbitration_checks,arbitration_misses,max_shortfall,seconds_mean\n";
+  std::ostringstream table;
+  table << "| learner | value, last 10 test blocks (95% CI over seeds) | seasons survived | "
+           "stock when the episode stops | value over the first 30% of training | "
+           "arbitration vs grid (misses / checks, worst shortfall) | seconds per run |\n"
+           "|---|---|---|---|---|---|---|\n";
+  for (LearnMethod m : methods) {
+    const auto rs = runs_of(runs, m);
+    const auto v = per_seed(rs, late_value), s = per_seed(rs, late_seasons),
+               f = per_seed(rs, late_stock), e = per_seed(rs, early_value),
+               t = per_seed(rs, [](const FisheryRun&r) { return r.seconds; });
+    std::int64_t checks = 0, misses = 0;
+    double shortfall = 0;
+    for (const auto* r : rs) {
+      checks += r->checks.checks;
+      misses += r->checks.misses;
+      shortfall = std::max(shortfall, r->checks.max_shortfall);
+    }
+    final_csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", method_name(m), v.runs,
+                             g(v.mean), g(v.half_width), g(s.mean), g(f.mean), g(e.mean), checks,
+                             misses, g(shortfall), g(t.mean));
+    table << "| " << method_name(m) << " | " << ci(v) << " | " << ci(s) << " | " << ci(f, 0)
+          << " | " << ci(e) << " | "
+          << (checks ? fmt::format("{} / {}, {:.3g}", misses, checks, shortfall)
+                     : std::string("not checked"))
+          << " | " << fmt::format("{:.1f}", t.mean) << " |\n";
+  }
+  ctx.write(pre + "figure3_final.csv", final_csv);
+
+  // ---- learned values against the references ----
+  std::ostringstream probes_md;
+  {
+    probes_md << "| learner | RMS distance to Q*_j | RMS distance to Q~_j | closer to |\n"
+                 "|---|---|---|---|\n";
+    for (LearnMethod m : methods) {
+      if (!is_local(m)) continue;
+      const auto rs = runs_of(runs, m);
+      double to_star = 0, to_selfish = 0;
+      int count = 0;
+      for (std::size_t a = 0; a < probes.size(); ++a)
+        for (int j = 0; j < world.boats; ++j) {
+          double learned = 0;
+          for (const auto* r : rs) learned += r->probe_values[a][static_cast<std::size_t>(j)];
+          learned /= static_cast<double>(rs.size());
+          const double qs = ref.optimal.components.Q(j, s0, static_cast<int>(a));
+          const double qt =
+              ref.selfish.selfish[static_cast<std::size_t>(j)].Q(s0, static_cast<int>(a));
+          to_star += (learned - qs) * (learned - qs);
+          to_selfish += (learned - qt) * (learned - qt);
+          ++count;
+        }
+      to_star = std::sqrt(to_star / count);
+      to_selfish = std::sqrt(to_selfish / count);
+      probes_md << "| " << method_name(m) << " | " << g(to_star) << " | " << g(to_selfish) << " | "
+                << (to_star < to_selfish ? "Q*_j (the Sarsa limit)" : "Q~_j (the local Q limit)")
+                << " |\n";
+    }
+  }
+
+  // ---- the paper's findings ----
+  std::ostringstream findings;
+  {
+    const auto lq = runs_of(runs, LearnMethod::local_q),
+               ls = runs_of(runs, LearnMethod::local_sarsa),
+               gq = runs_of(runs, LearnMethod::global_q),
+               gs = runs_of(runs, LearnMethod::global_sarsa);
+    const double T = world.max_seasons;
+    if (!lq.empty()) {
+      const auto s = per_seed(lq, late_seasons);
+      // "within a couple of years": at most 5 seasons; judged on the 95% interval over seeds
+      findings << "1. *Local Q falls into a tragedy of the commons: the stock crashes within a "
+                  "couple of years.* "
+               << verdict(s, [](double x) { return x <= 5; })
+               << fmt::format(
+                      ": local Q's greedy test episodes last {} seasons on average (last 10 "
+                      "blocks, mean over seeds; the cap is {}), ending with {} fish. ",
+                      ci(s), world.max_seasons, ci(per_seed(lq, late_stock), 0))
+               << fmt::format(
+                      "The exact selfish fixed point's arbitrated policy pi~ has value {} at "
+                      "f(0) (efforts {} there) against V* = {}.\n",
+                      g(v_selfish),
+                      efforts_text(ref.model.profiles[static_cast<std::size_t>(
+                          ref.selfish.policy[static_cast<std::size_t>(s0)])]),
+                      g(v_star));
+    }
+    if (!ls.empty()) {
+      const auto s = per_seed(ls, late_seasons);
+      // sustainable: its greedy episodes reach 90% of the season cap
+      findings << "2. *Local Sarsa harvests sustainably.* "
+               << verdict(s, [&](double x) { return x >= 0.9 * T; })
+               << fmt::format(
+                      ": its greedy episodes last {} seasons (cap {}), ending with {} "
+                      "fish; its value {} against V* = {}.\n",
+                      ci(s), world.max_seasons, ci(per_seed(ls, late_stock), 0),
+                      ci(per_seed(ls, late_value)), g(v_star));
+    }
+    if (!ls.empty() && (!gq.empty() || !gs.empty())) {
+      findings << "3. *The monolithic learners improve more slowly than local Sarsa.* Mean test "
+                  "value over the first 30% of training, local Sarsa minus each (paired over "
+                  "seeds, 95% CI): ";
+      bool all = true;
+      std::string parts;
+      for (const auto* other : {&gq, &gs}) {
+        if (other->empty()) continue;
+        const auto d = paired(ls, *other, early_value);
+        all = all && d.runs >= 2 && d.lo() > 0;
+        parts += fmt::format("{} {}; ", method_name(other->front()->method), ci(d));
+      }
+      findings << parts
+               << (all ? "**holds here** (every interval above 0).\n"
+                       : "**not established here** (some interval reaches 0 or below, or too "
+                         "few seeds).\n");
+    }
+    if (!gq.empty() && !lq.empty()) {
+      const auto d = paired(gq, lq, late_value);
+      const auto sg = per_seed(gq, late_seasons), sl = per_seed(lq, late_seasons);
+      const bool better = d.runs >= 2 && d.lo() > 0;
+      findings << "4. *Global Q does not suffer like local Q.* "
+               << (better ? "**Holds here**" : "**Not established here**")
+               << fmt::format(
+                      ": global Q minus local Q, final value (paired, 95% CI) {}; "
+                      "seasons survived {} against {}.\n",
+                      ci(d), ci(sg), ci(sl));
+    }
+  }
+
+  long train = 0, test = 0;
+  for (const auto& r : runs.runs) {
+    train += r.train_seasons;
+    test += r.test_seasons;
+  }
+  md << "### Figure 3\n\nThe four learners of the paper (docs/worlds/fishery.md, \"Learners\"): "
+     << (exp.learner.effort_levels == 0
+             ? std::string("continuous efforts (NLopt arbitration)")
+             : fmt::format("efforts on {} levels (exact grid arbitration)",
+                           exp.learner.effort_levels))
+     << "; " << p.episodes << " training episodes, after every " << p.test_every << " of them "
+     << p.test_episodes << " greedy test episodes without learning; alpha " << g(p.alpha_initial)
+     << " for " << p.alpha_switch << " episodes then " << g(p.alpha_after) << "; exploration "
+     << g(p.explore_from) << " -> " << g(p.explore_to) << " over " << p.explore_over
+     << " episodes; seeds 0.." << exp.seeds - 1 << " of root seed " << p.root_seed << ". "
+     << runs.runs.size() << " runs (" << runs.computed << " computed, " << runs.resumed
+     << " kept), " << train << " training and " << test << " test seasons.\n\n"
+     << "![Figure 3](" << pre << "figure3.png)\n\nFigure: `" << pre
+     << "figure3.png` (also `.svg`); data `" << pre << "figure3_curves.csv`, per-run CSVs in `"
+     << pre << options.runs_dir << "/`. The reference lines are values of the reference model's "
+     << options.reference.effort_levels
+     << "-level effort grid; learners with continuous efforts can exceed V* of the grid.\n\n"
+     << table.str() << "\nData: `" << pre << "figure3_final.csv`.\n\n"
+     << "### Figure 4\n\n![Figure 4](" << pre << "figure4.png)\n\nFigure: `" << pre
+     << "figure4.png` (also `.svg`); data `" << pre << "figure4.csv`.\n\n"
+     << "### Learned values against the exact limits\n\nAt f(0), every effort profile of the "
+        "reference model, each boat: the learned Q_j (mean over seeds) against Q*_j (the limit "
+        "of local Sarsa) and Q~_j (the limit of local Q):\n\n"
+     << probes_md.str() << "\n### The paper's findings (Section 5.3)\n\n"
+     << findings.str() << "\n";
+  if (!options.command.empty())
+    md << "Regenerate: `" << options.command << "` (" << fmt::format("{:.0f}", since(t0))
+       << " s here).\n";
+  sec.markdown = md.str();
+  return sec;
+}
+
+ReportSection fishery_report_part(ReportContext& ctx) {
+  FisheryReportOptions o;
+  o.experiment.seeds = 2;
+  o.reference.effort_levels = 3;
+  if (ctx.quick()) {
+    o.experiment.world.initial_stock = 400;
+    o.experiment.world.carrying_capacity = 500;
+    o.experiment.protocol.episodes = 100;
+    o.experiment.protocol.alpha_switch = 10;
+    o.experiment.protocol.explore_over = 40;
+    o.monte_carlo_episodes = 500;
+  }
+  o.runs_dir = ctx.quick() ? "runs-quick" : "runs";
+  o.command =
+      "build/qdecomp reproduce --output " + ctx.output_arg + (ctx.quick() ? " --quick" : "");
+  return fishery_section(ctx, o);
+}
+
+}  // namespace qdecomp::experiments

@@ -1,0 +1,156 @@
+#include "experiments/run_file.hpp"
+
+#include <fmt/format.h>
+
+#include <atomic>
+#include <charconv>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+namespace qdecomp::experiments {
+namespace {
+constexpr std::string_view kChecksumPrefix = "# checksum fnv1a64=";
+
+template <class I>
+bool parse_integer(const std::string& t, I& x) {
+  const char* b = t.data();
+  const auto r = std::from_chars(b, b + t.size(), x);
+  return r.ec == std::errc() && r.ptr == b + t.size();
+}
+}  // namespace
+
+std::uint64_t fnv1a64(std::string_view data) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : data) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+std::string with_checksum(std::string body) {
+  body += fmt::format("{}{:016x}\n", kChecksumPrefix, fnv1a64(body));
+  return body;
+}
+
+std::optional<std::string_view> checked_body(std::string_view text) {
+  if (text.empty() || text.back() != '\n') return std::nullopt;
+  const std::size_t last = text.rfind('\n', text.size() - 2);
+  const std::size_t start = last == std::string_view::npos ? 0 : last + 1;
+  const std::string_view line = text.substr(start, text.size() - 1 - start);
+  if (line.substr(0, kChecksumPrefix.size()) != kChecksumPrefix) return std::nullopt;
+  const std::string_view body = text.substr(0, start);
+  if (fmt::format("{:016x}", fnv1a64(body)) != line.substr(kChecksumPrefix.size()))
+    return std::nullopt;
+  return body;
+}
+
+std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::string& fp) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::istringstream in(fp);
+  std::string tok;
+  while (in >> tok) {
+    while (!tok.empty() && tok.back() == ';') tok.pop_back();
+    const auto eq = tok.find('=');
+    if (eq != std::string::npos && eq > 0) out.emplace_back(tok.substr(0, eq), tok.substr(eq + 1));
+  }
+  return out;
+}
+
+RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint) {
+  const std::size_t nl = text.find('\n');
+  const std::string first = text.substr(0, nl);
+  if (first != "# " + fingerprint) {
+    const std::string kind = "# " + fingerprint.substr(0, fingerprint.find(';'));
+    if (first.rfind(kind, 0) != 0) return {RunFileCheck::unverifiable, "not a run file"};
+    const auto now = fingerprint_fields(fingerprint);
+    const auto then = fingerprint_fields(first.substr(2));
+    std::string diff;
+    for (const auto& [k, v] : now) {
+      std::string old = "(absent)";
+      for (const auto& [k2, v2] : then)
+        if (k2 == k) old = v2;
+      if (old != v) diff += (diff.empty() ? "" : ", ") + k + "=" + old + " (now " + v + ")";
+    }
+    return {RunFileCheck::other_settings,
+            "written with other settings: " + (diff.empty() ? std::string("format") : diff)};
+  }
+  if (checked_body(text)) return {RunFileCheck::ok, {}};
+  if (text.find(std::string(kChecksumPrefix)) == std::string::npos)
+    return {RunFileCheck::unverifiable,
+            "no checksum (written by an earlier version, or cut short)"};
+  return {RunFileCheck::altered, "altered: its checksum does not match (edited by hand?)"};
+}
+
+std::string g17(double x) {
+  if (std::isnan(x)) return "nan";
+  return fmt::format("{:.17g}", x);
+}
+
+bool parse_double(const std::string& t, double& x) {
+  if (t == "nan") {
+    x = std::numeric_limits<double>::quiet_NaN();
+    return true;
+  }
+  const char* b = t.data();
+  const auto r = std::from_chars(b, b + t.size(), x);
+  return r.ec == std::errc() && r.ptr == b + t.size();
+}
+
+bool parse_int(const std::string& t, std::int64_t& x) {
+  return parse_integer(t, x);
+}
+bool parse_int(const std::string& t, int& x) {
+  return parse_integer(t, x);
+}
+
+std::vector<std::string> split_commas(const std::string& line) {
+  std::vector<std::string> f;
+  std::size_t pos = 0;
+  for (;;) {
+    const std::size_t k = line.find(',', pos);
+    f.push_back(line.substr(pos, k == std::string::npos ? std::string::npos : k - pos));
+    if (k == std::string::npos) break;
+    pos = k + 1;
+  }
+  return f;
+}
+
+void run_jobs(std::size_t count, int threads, const std::function<void(std::size_t)>& job,
+              const std::function<bool()>& stop) {
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex mutex;
+  auto worker = [&] {
+    for (;;) {
+      if (failed.load() || (stop && stop())) return;
+      const std::size_t i = next.fetch_add(1);
+      if (i >= count) return;
+      try {
+        job(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!error) error = std::current_exception();
+        failed.store(true);
+        return;
+      }
+    }
+  };
+  const int T = static_cast<int>(
+      std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)), count));
+  if (T <= 1) {
+    worker();
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < T; ++t) pool.emplace_back(worker);
+    for (auto& th : pool) th.join();
+  }
+  if (error) std::rethrow_exception(error);
+}
+
+}  // namespace qdecomp::experiments

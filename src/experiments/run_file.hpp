@@ -1,0 +1,55 @@
+#pragma once
+/// \file
+/// Resumable run files shared by the multi-seed experiments (racetrack Figure 2, fishery
+/// Figures 3/4): a first line "# <fingerprint>" naming every setting, the run's content, and a
+/// last line "# checksum fnv1a64=<16 hex digits>" over every byte before it. A file is resumed
+/// only if its fingerprint matches and its checksum holds; check_run_file says why not.
+/// Plus the parallel pool that runs independent jobs (results by index, so nothing depends on
+/// the thread count or the scheduling).
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace qdecomp::experiments {
+
+/// FNV-1a, 64 bits: a checksum against edits and truncation (not against an adversary).
+std::uint64_t fnv1a64(std::string_view data);
+/// body + "# checksum fnv1a64=...\n" (body must end in a newline).
+std::string with_checksum(std::string body);
+/// The text before the checksum line if the checksum matches, else nullopt.
+std::optional<std::string_view> checked_body(std::string_view text);
+/// "key=value" fields of a fingerprint, in order.
+std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::string& fp);
+
+/// Whether an existing run file can be resumed. other_settings: "written with other settings:
+/// episodes=300 (now 4000), ..." (the differing fields of the fingerprints); altered: its
+/// checksum does not match (a number edited by hand); both are refused unless --force.
+/// unverifiable: not a run file of this kind (the fingerprint's text before the first ';'),
+/// or no checksum (an earlier version, or cut short): nothing in it can be trusted or lost,
+/// so it is recomputed.
+struct RunFileCheck {
+  enum Kind { ok, other_settings, altered, unverifiable } kind = ok;
+  std::string why;
+};
+RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint);
+
+/// Shortest text that reads back to the same double ("nan" for NaN), and the inverses
+/// (whole string, nothing else).
+std::string g17(double x);
+bool parse_double(const std::string& t, double& x);
+bool parse_int(const std::string& t, std::int64_t& x);
+bool parse_int(const std::string& t, int& x);
+/// Splits one CSV line at commas (no quoting: run files hold numbers and names only).
+std::vector<std::string> split_commas(const std::string& line);
+
+/// Calls job(i) for i = 0..count-1 on min(threads, count) threads, handing out indices in
+/// order. Stops handing out jobs once stop() returns true or a job throws; the first exception
+/// is rethrown after every thread has finished.
+void run_jobs(std::size_t count, int threads, const std::function<void(std::size_t)>& job,
+              const std::function<bool()>& stop = {});
+
+}  // namespace qdecomp::experiments
