@@ -350,7 +350,9 @@ double total_model_error(const FisheryReference& r) {
 }  // namespace
 
 std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& r, int episodes,
-                                                       std::uint64_t root_seed) {
+                                                       std::uint64_t root_seed, double level) {
+  if (!(level > 0 && level < 1))
+    throw std::invalid_argument("fishery_reference_check: level must be in (0, 1)");
   std::vector<FisheryMonteCarlo> out;
   const int s0 = r.initial_state;
   const double err = total_model_error(r);
@@ -369,12 +371,14 @@ std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& r
       v.push_back(learn::fishery_episode(r.model.world, act, env).discounted_return);
     const SeedSummary s = summarize(v);
     mc.mean = s.mean;
-    // two-sided 99.9%: t_{R-1}(0.9995) sd / sqrt(R)
-    mc.half_width = episodes >= 2
-                        ? boost::math::quantile(boost::math::complement(
-                              boost::math::students_t(static_cast<double>(episodes - 1)), 0.0005)) *
-                              s.sd / std::sqrt(static_cast<double>(episodes))
-                        : std::numeric_limits<double>::infinity();
+    // two-sided: t_{R-1}(1 - (1 - level) / 2) sd / sqrt(R)
+    mc.level = level;
+    const double t =
+        episodes >= 2
+            ? boost::math::quantile(boost::math::complement(
+                  boost::math::students_t(static_cast<double>(episodes - 1)), (1 - level) / 2))
+            : std::numeric_limits<double>::infinity();
+    mc.half_width = t * s.sd / std::sqrt(static_cast<double>(episodes));
     out.push_back(mc);
   };
   double sel_bound = 0;

@@ -76,12 +76,16 @@ struct FisheryMonteCarlo {
   std::string name;
   double reference = 0;             ///< the model's value at f(0)
   double reference_bound = 0;       ///< certificate + model error + horizon
-  double mean = 0, half_width = 0;  ///< 99.9% t-interval of the simulated returns
+  double mean = 0, half_width = 0;  ///< t-interval of the simulated returns at `level`
+  double level = 0.999;
   int episodes = 0;
   bool contains() const;  ///< |mean - reference| <= half_width + reference_bound
 };
+/// `level`: two-sided confidence of each interval (a correct reference falls outside one of
+/// the k intervals with probability at most k (1 - level)).
 std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& reference,
-                                                       int episodes, std::uint64_t root_seed);
+                                                       int episodes, std::uint64_t root_seed,
+                                                       double level = 0.999);
 
 /// The report section: references, Monte-Carlo checks, Figure 3 and 4 (PNG/SVG and CSV), final
 /// values with 95% t-intervals, learned values against Q*_j and Q~_j, and the verdicts.
@@ -89,6 +93,9 @@ struct FisheryReportOptions {
   FisheryExperimentOptions experiment;
   FisheryModelOptions reference;  ///< the reference model's grid
   int monte_carlo_episodes = 2000;
+  /// Level of each Monte-Carlo interval: a miss is reported as an internal error (exit 3), so
+  /// a correct reference must miss with negligible probability (3 policies x 1e-7).
+  double monte_carlo_level = 1 - 1e-7;
   std::string prefix = "fishery/";
   std::string runs_dir = "runs";
   std::string command;  ///< the command that regenerates the section, quoted in it

@@ -198,14 +198,19 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
      << " seasons, the episode ends below " << world.end_below << " fish.\n\n";
   md << "### Exact references\n\n" << ref.summary_markdown() << "\n";
   md << "Monte Carlo in the simulator (the same season law), " << options.monte_carlo_episodes
-     << " episodes per policy from f(0), 99.9% t-interval; the reference holds if the interval "
+     << " episodes per policy from f(0), t-interval at level 1 - "
+     << fmt::format("{:.3g}", 1 - options.monte_carlo_level)
+     << "; the reference holds if the interval "
         "widened by the reference's bound (certificate, model error, 100-season horizon) "
-        "contains it:\n\n| policy | reference value | bound | simulated mean ± 99.9% | "
+        "contains it:\n\n| policy | reference value | bound | simulated mean ± half-width | "
         "contains |\n|---|---|---|---|---|\n";
   for (const auto& m : mc)
     md << "| " << m.name << " | " << g(m.reference) << " | " << format_bound(m.reference_bound)
        << " | " << g(m.mean) << " ± " << g(m.half_width) << " | "
-       << (m.contains() ? "yes" : "**no**") << " |\n";
+       << (!m.contains()                                ? "**no**"
+           : m.reference_bound >= std::abs(m.reference) ? "vacuously (the bound is void)"
+                                                        : "yes")
+       << " |\n";
   md << "\nData: `" << pre << "references.csv` (policy and values per grid stock).\n\n";
   if (runs.interrupted) {
     md << "Interrupted: " << runs.runs.size() << " finished runs are kept in `" << pre
@@ -388,31 +393,33 @@ set yrange [0:*]
   ctx.write(pre + "figure3_final.csv", final_csv);
 
   // ---- learned values against the references ----
+  // Compared as fleet totals: sum_j Q_j against Q* = sum_j Q*_j (the limit of local Sarsa) and
+  // sum_j Q~_j (the limit of local Q). The totals are unique, while Q*_j of one boat depends
+  // on how pi* breaks its exact ties between permuted profiles (docs/worlds/fishery.md).
   std::ostringstream probes_md;
   {
-    probes_md << "| learner | RMS distance to Q*_j | RMS distance to Q~_j | closer to |\n"
+    probes_md << "| learner | RMS distance to Q* | RMS distance to sum_j Q~_j | closer to |\n"
                  "|---|---|---|---|\n";
     for (LearnMethod m : methods) {
       if (!is_local(m)) continue;
       const auto rs = runs_of(runs, m);
       double to_star = 0, to_selfish = 0;
-      int count = 0;
-      for (std::size_t a = 0; a < probes.size(); ++a)
-        for (int j = 0; j < world.boats; ++j) {
-          double learned = 0;
-          for (const auto* r : rs) learned += r->probe_values[a][static_cast<std::size_t>(j)];
-          learned /= static_cast<double>(rs.size());
-          const double qs = ref.optimal.components.Q(j, s0, static_cast<int>(a));
-          const double qt =
-              ref.selfish.selfish[static_cast<std::size_t>(j)].Q(s0, static_cast<int>(a));
-          to_star += (learned - qs) * (learned - qs);
-          to_selfish += (learned - qt) * (learned - qt);
-          ++count;
-        }
-      to_star = std::sqrt(to_star / count);
-      to_selfish = std::sqrt(to_selfish / count);
+      for (std::size_t a = 0; a < probes.size(); ++a) {
+        double learned = 0;
+        for (const auto* r : rs)
+          for (double v : r->probe_values[a]) learned += v;
+        learned /= static_cast<double>(rs.size());
+        const int action = static_cast<int>(a);
+        const double qs = ref.optimal.total.Q(s0, action);
+        const double qt = ref.selfish.selfish_sum(s0, action);
+        to_star += (learned - qs) * (learned - qs);
+        to_selfish += (learned - qt) * (learned - qt);
+      }
+      to_star = std::sqrt(to_star / static_cast<double>(probes.size()));
+      to_selfish = std::sqrt(to_selfish / static_cast<double>(probes.size()));
       probes_md << "| " << method_name(m) << " | " << g(to_star) << " | " << g(to_selfish) << " | "
-                << (to_star < to_selfish ? "Q*_j (the Sarsa limit)" : "Q~_j (the local Q limit)")
+                << (to_star < to_selfish ? "Q* (the Sarsa limit)"
+                                         : "sum_j Q~_j (the local Q limit)")
                 << " |\n";
     }
   }
@@ -510,8 +517,8 @@ set yrange [0:*]
      << "### Figure 4\n\n![Figure 4](" << pre << "figure4.png)\n\nFigure: `" << pre
      << "figure4.png` (also `.svg`); data `" << pre << "figure4.csv`.\n\n"
      << "### Learned values against the exact limits\n\nAt f(0), every effort profile of the "
-        "reference model, each boat: the learned Q_j (mean over seeds) against Q*_j (the limit "
-        "of local Sarsa) and Q~_j (the limit of local Q):\n\n"
+        "reference model: the learned fleet total sum_j Q_j (mean over seeds) against Q* (the "
+        "limit of local Sarsa) and sum_j Q~_j (the limit of local Q, optimistic by eq. 7):\n\n"
      << probes_md.str() << "\n### The paper's findings (Section 5.3)\n\n"
      << findings.str() << "\n";
   if (!options.command.empty())

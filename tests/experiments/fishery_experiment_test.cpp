@@ -1,0 +1,193 @@
+// The fishery experiments (src/experiments/fishery_experiment.hpp): run files (round trip,
+// refusal of other settings, truncation), thread-count independence, interruption and
+// resume, the Monte-Carlo check of the references, and the optimism of local Q over local
+// Sarsa that distinguishes their targets.
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <numeric>
+
+#include "experiments/fishery_experiment.hpp"
+#include "mdp/error.hpp"
+
+using namespace qdecomp;
+using namespace qdecomp::experiments;
+using learn::FisheryRun;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d =
+      fs::temp_directory_path() / ("qdecomp_fishery_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+/// The tiny world of tests/worlds/fishery_test.cpp: f(0) = 400, f_max = 500 (301 states).
+FisheryOptions tiny_world() {
+  FisheryOptions w = small_fishery_options();
+  w.initial_stock = 400;
+  w.carrying_capacity = 500;
+  return w;
+}
+
+FisheryExperimentOptions small_experiment(const std::string& dir) {
+  FisheryExperimentOptions o;
+  o.world = tiny_world();
+  o.protocol.episodes = 30;
+  o.protocol.test_every = 10;
+  o.protocol.test_episodes = 3;
+  o.learner.hidden = 10;
+  o.seeds = 2;
+  o.threads = 1;
+  o.run_dir = temp_dir(dir);
+  return o;
+}
+
+void require_same(const FisheryRun& a, const FisheryRun& b) {
+  REQUIRE(a.method == b.method);
+  REQUIRE(a.seed == b.seed);
+  CHECK(a.train_seasons == b.train_seasons);
+  CHECK(a.test_seasons == b.test_seasons);
+  REQUIRE(a.checkpoints.size() == b.checkpoints.size());
+  for (std::size_t i = 0; i < a.checkpoints.size(); ++i) {
+    CHECK(a.checkpoints[i].episode == b.checkpoints[i].episode);
+    CHECK(a.checkpoints[i].value == b.checkpoints[i].value);
+    CHECK(a.checkpoints[i].value_sd == b.checkpoints[i].value_sd);
+    CHECK(a.checkpoints[i].seasons == b.checkpoints[i].seasons);
+    CHECK(a.checkpoints[i].final_stock == b.checkpoints[i].final_stock);
+  }
+  CHECK(a.trajectory_stock == b.trajectory_stock);
+  CHECK(a.trajectory_effort == b.trajectory_effort);
+  CHECK(a.probe_values == b.probe_values);
+  CHECK(a.checks.decisions == b.checks.decisions);
+  CHECK(a.checks.evaluations == b.checks.evaluations);
+}
+
+}  // namespace
+
+TEST_CASE("fishery experiment: run files round trip and refuse other settings",
+          "[fishery][experiment]") {
+  FisheryExperimentOptions o = small_experiment("roundtrip");
+  const auto probes = fishery_probes(o.world, nullptr);
+  REQUIRE(probes.size() == 5);
+  const auto run = learn::run_fishery_learner(o.world, o.learner, o.protocol, LearnMethod::local_q,
+                                              1, {}, probes);
+  REQUIRE(run);
+  REQUIRE(run->checkpoints.size() == 3);
+  REQUIRE(run->probe_values.size() == 5);
+  const std::string fp = o.fingerprint(LearnMethod::local_q, 1);
+  const std::string csv = fishery_run_csv(*run, fp);
+  const auto back = parse_fishery_run_csv(csv, fp, LearnMethod::local_q, 1);
+  REQUIRE(back);
+  require_same(*run, *back);
+  FisheryExperimentOptions other = o;
+  other.protocol.alpha_after = 0.2;
+  CHECK_FALSE(parse_fishery_run_csv(csv, other.fingerprint(LearnMethod::local_q, 1),
+                                    LearnMethod::local_q, 1));
+  other = o;
+  other.world.effort_cost = 11;
+  CHECK(check_run_file(csv, other.fingerprint(LearnMethod::local_q, 1)).kind ==
+        RunFileCheck::other_settings);
+  CHECK_FALSE(parse_fishery_run_csv(csv.substr(0, csv.size() / 2), fp, LearnMethod::local_q, 1));
+  std::string edited = csv;
+  edited[edited.find("\n1") + 1] = '2';  // a digit of the first checkpoint row
+  CHECK(check_run_file(edited, fp).kind == RunFileCheck::altered);
+  fs::remove_all(o.run_dir);
+}
+
+TEST_CASE("fishery experiment: threads, interruption and resume do not change results",
+          "[fishery][experiment]") {
+  FisheryExperimentOptions o = small_experiment("t1");
+  const auto probes = fishery_probes(o.world, nullptr);
+  const FisheryRuns one = reproduce_fishery_runs(o, probes);
+  REQUIRE(one.runs.size() == 8);
+  CHECK(one.computed == 8);
+
+  FisheryExperimentOptions o2 = o;
+  o2.threads = 2;
+  o2.run_dir = temp_dir("t2");
+  const FisheryRuns two = reproduce_fishery_runs(o2, probes);
+  REQUIRE(two.runs.size() == 8);
+  for (std::size_t i = 0; i < 8; ++i) require_same(one.runs[i], two.runs[i]);
+
+  FisheryExperimentOptions o3 = o;
+  o3.run_dir = temp_dir("t3");
+  std::atomic<int> polls{0};
+  o3.interrupted = [&] { return ++polls > 9; };
+  const FisheryRuns cut = reproduce_fishery_runs(o3, probes);
+  CHECK(cut.interrupted);
+  CHECK(cut.runs.size() < 8);
+  o3.interrupted = {};
+  const FisheryRuns resumed = reproduce_fishery_runs(o3, probes);
+  CHECK(resumed.resumed == static_cast<int>(cut.runs.size()));
+  REQUIRE(resumed.runs.size() == 8);
+  for (std::size_t i = 0; i < 8; ++i) require_same(one.runs[i], resumed.runs[i]);
+
+  // Other settings in an existing run file: refused before any work unless forced.
+  FisheryExperimentOptions o4 = o;
+  o4.protocol.test_episodes = 4;
+  CHECK_THROWS_AS(reproduce_fishery_runs(o4, probes), InputError);
+  o4.force = true;
+  CHECK(reproduce_fishery_runs(o4, probes).computed == 8);
+  for (const auto& d : {o.run_dir, o2.run_dir, o3.run_dir}) fs::remove_all(d);
+}
+
+TEST_CASE("fishery experiment: the references agree with Monte Carlo in the simulator",
+          "[fishery][experiment]") {
+  // t-intervals at level 1 - 1e-7 per policy, widened by the reference's certified bound
+  // (returns are bounded, 2000 episodes: the t-interval's coverage is accurate to well under
+  // its nominal miss rate): a correct reference fails one of the three with probability at most
+  // 3e-7; the seed is fixed, so the test is deterministic. A reference off by more than the
+  // half-width (below 2 here, values ~100-800) fails it.
+  FisheryModelOptions m;
+  m.effort_levels = 3;
+  const FisheryReference ref = fishery_reference(tiny_world(), m);
+  const auto mc = fishery_reference_check(ref, 2000, 2003, 1 - 1e-7);
+  REQUIRE(mc.size() == 3);
+  for (const auto& c : mc) {
+    INFO(c.name << ": reference " << c.reference << " simulated " << c.mean << " ± "
+                << c.half_width);
+    CHECK(c.contains());
+    CHECK(c.half_width < 2);
+  }
+  // the optimism of the selfish fixed point (eq. 7) and the loss of its policy, at f(0)
+  const int s0 = ref.initial_state;
+  CHECK(ref.selfish.selfish_sum(s0, ref.selfish.policy[static_cast<std::size_t>(s0)]) >
+        ref.optimal.total.v[static_cast<std::size_t>(s0)]);
+  CHECK(mc[1].reference < mc[0].reference);
+}
+
+TEST_CASE("fishery learners: local Q's values are optimistic against local Sarsa's",
+          "[fishery][learn]") {
+  // Q~_j >= Q*_j entrywise (eq. 7): a local Q learner bootstraps on its own maximum, a local
+  // Sarsa learner on the action taken, so on the same random numbers local Q's fleet total
+  // sum_j Q_j is the larger one wherever both have learned. This does not wait for
+  // convergence (neither learner is near its limit after 400 episodes; docs/worlds/fishery.md)
+  // and fails if the two learners' targets are exchanged. Deterministic: fixed seeds; the
+  // margin at these seeds is large (local Q's total exceeds local Sarsa's by 200 to 2400 at
+  // the three seeds, values 400-5000), so the threshold 100 is not tuned to pass.
+  const FisheryOptions world = small_fishery_options();
+  learn::FisheryProtocol p;
+  p.episodes = 400;
+  p.test_every = 100;
+  p.test_episodes = 2;
+  learn::FisheryLearnerOptions o;
+  o.effort_levels = 3;
+  // (f(0), every boat at 0.5): pi*(f(0)) of the 3-level reference
+  const std::vector<learn::FisheryProbe> probes{{1500, {0.5, 0.5}}};
+  for (int seed = 0; seed < 3; ++seed) {
+    const auto q = learn::run_fishery_learner(world, o, p, LearnMethod::local_q, seed, {}, probes);
+    const auto s =
+        learn::run_fishery_learner(world, o, p, LearnMethod::local_sarsa, seed, {}, probes);
+    const double tq = std::accumulate(q->probe_values[0].begin(), q->probe_values[0].end(), 0.0);
+    const double ts = std::accumulate(s->probe_values[0].begin(), s->probe_values[0].end(), 0.0);
+    INFO("seed " << seed << ": local Q " << tq << ", local Sarsa " << ts);
+    CHECK(tq > ts + 100);
+  }
+}
