@@ -1,5 +1,6 @@
 #include "experiments/fishery_reference.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -48,6 +49,32 @@ FisheryReference fishery_reference(const FisheryOptions& world,
     r.independent_policy = independent;
     r.independent =
         evaluate_policy(mdp, Policy<double>::deterministic(mdp, independent), solver.evaluation);
+  }
+  // pi*_sym: uniform over the tied permutations of pi*(s)'s profile
+  {
+    Policy<double>& p = r.symmetric_policy;
+    p.offset.assign(static_cast<std::size_t>(S) + 1, 0);
+    for (int s = 0; s < S; ++s) {
+      const int chosen = r.optimal.total.policy[static_cast<std::size_t>(s)];
+      if (!mdp.is_terminal(s) && chosen >= 0) {
+        std::vector<double> key = r.model.profiles[static_cast<std::size_t>(chosen)];
+        std::sort(key.begin(), key.end());
+        std::vector<int> orbit;
+        for (int a : r.optimal.total.tied[static_cast<std::size_t>(s)]) {
+          std::vector<double> other = r.model.profiles[static_cast<std::size_t>(a)];
+          std::sort(other.begin(), other.end());
+          if (other == key) orbit.push_back(a);
+        }
+        if (std::find(orbit.begin(), orbit.end(), chosen) == orbit.end()) orbit.push_back(chosen);
+        std::sort(orbit.begin(), orbit.end());
+        for (int a : orbit) {
+          p.action.push_back(a);
+          p.probability.push_back(1.0 / static_cast<double>(orbit.size()));
+        }
+      }
+      p.offset[static_cast<std::size_t>(s) + 1] = static_cast<std::int64_t>(p.action.size());
+    }
+    r.symmetric = evaluate_policy(mdp, p, solver.evaluation);
   }
   r.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
@@ -106,6 +133,12 @@ std::string FisheryReference::summary_markdown() const {
         << fmt_double(optimal.components.V(j, s0), 10) << " | bound "
         << format_bound(optimal.components.component_bound[j]) << " (evaluation "
         << format_bound(optimal.evaluation_bound[j]) << ") |\n";
+  for (int j = 0; j < w.boats; ++j)
+    out << "| V*_" << j + 1 << " under pi*_sym (ties split over permutations) | "
+        << fmt_double(symmetric.V(j, s0), 10) << " | evaluation bound "
+        << format_bound(symmetric.component_bound.empty() ? symmetric.certificate.bound
+                                                          : symmetric.component_bound[j])
+        << " |\n";
   for (int j = 0; j < w.boats; ++j)
     out << "| V~_" << j + 1 << " (selfish, eq. 3) | " << fmt_double(selfish.selfish[j].v[s0], 10)
         << " | " << to_string(selfish.selfish[j].certificate.status) << ", bound "

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "mdp/policy.hpp"
 #include "solvers/components.hpp"
 #include "worlds/fishery_model.hpp"
 
@@ -22,6 +23,14 @@ struct FisheryReference {
   /// if some state's profile of selfish efforts is not an action of the model.
   std::vector<int> independent_policy;
   ComponentValues<double> independent;
+  /// The symmetric tie rule for Q*_j. Permuted profiles of one optimal profile tie exactly
+  /// (the boats are exchangeable: the same law, the rewards permuted), so the lowest-index
+  /// rule favours the first boats and Q*_j of one boat is not determined by V* alone (the tie
+  /// gap). pi*_sym(s) is uniform over the permutations of pi*(s)'s profile that are tied with
+  /// it; it is optimal (a mixture of tied optimal actions) and permutation-invariant, so its
+  /// V_j are equal for all boats. symmetric holds its certified component values.
+  Policy<double> symmetric_policy;
+  ComponentValues<double> symmetric;
   double solve_seconds = 0;
   int initial_state = 0;
 

@@ -158,6 +158,18 @@ TEST_CASE("fishery experiment: the references agree with Monte Carlo in the simu
   }
   // the optimism of the selfish fixed point (eq. 7) and the loss of its policy, at f(0)
   const int s0 = ref.initial_state;
+  // pi*_sym: the boats' values are equal (the policy is permutation-invariant and the model's
+  // rows for permuted profiles are the same law with permuted rewards) and sum to V*, at
+  // every stock, within the evaluation's bounds (plus V*'s own, and 1e-9 for rounding sums of
+  // values below 1e3)
+  const auto& sym = ref.symmetric;
+  REQUIRE(sym.component_bound.size() == 2);
+  for (int s = 1; s < ref.model.mdp.num_states(); ++s) {
+    const double b0 = sym.component_bound[0], b1 = sym.component_bound[1];
+    CHECK(std::abs(sym.V(0, s) - sym.V(1, s)) <= b0 + b1 + 1e-9);
+    CHECK(std::abs(sym.total_v(s) - ref.optimal.total.v[static_cast<std::size_t>(s)]) <=
+          b0 + b1 + ref.optimal.total.certificate.bound + 1e-9);
+  }
   CHECK(ref.selfish.selfish_sum(s0, ref.selfish.policy[static_cast<std::size_t>(s0)]) >
         ref.optimal.total.v[static_cast<std::size_t>(s0)]);
   CHECK(mc[1].reference < mc[0].reference);
