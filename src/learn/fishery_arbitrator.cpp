@@ -77,6 +77,11 @@ Arbitration maximise_nlopt(const std::vector<BoatSlice>& boats, const Arbitratio
   const std::vector<double> lo(n, 0.0), hi(n, 1.0);
   for (double c : options.symmetric_starts)
     run_lbfgs(s, std::vector<double>(n, c), lo, hi, options);
+  if (options.grid_start_levels >= 2) {
+    const Arbitration g = maximise_grid(boats, options.grid_start_levels);
+    s.evaluations += g.evaluations;
+    run_lbfgs(s, g.efforts, lo, hi, options);
+  }
   if (warm_start.size() == n) run_lbfgs(s, warm_start, lo, hi, options);
   return {s.best_x, s.best, s.evaluations};
 }

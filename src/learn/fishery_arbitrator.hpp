@@ -8,8 +8,10 @@
 /// whose gradient is dS/da_k = d1 Q_k(f, a_k, A - a_k) + sum_{j != k} d2 Q_j(f, a_j, A - a_j)
 /// (d1, d2: derivatives in the second and third argument).
 ///   maximise_nlopt  NLopt's LD_LBFGS (bound-constrained low-storage BFGS) from every start
-///                   of ArbitrationOptions::starts; the best point seen by any evaluation is
-///                   kept (so a start that NLopt abandons on roundoff still counts).
+///                   of ArbitrationOptions (symmetric starts, the grid optimum on
+///                   grid_start_levels levels, the warm start); the best point seen by any
+///                   evaluation is kept (so a start that NLopt abandons on roundoff still
+///                   counts, and the result is never below any start).
 ///   maximise_grid   the exact maximiser on the effort grid {0, 1/(L-1), ..., 1}^n: for a
 ///                   fixed grid total T (in units of 1/(L-1)) S is separable,
 ///                   S = sum_j q_j(m_j, T - m_j) with sum_j m_j = T, so a dynamic programme
@@ -38,6 +40,9 @@ struct ArbitrationOptions {
   /// Start points of the continuous search: every boat at each of these efforts, plus the
   /// given warm start (e.g. the previous decision's optimum) when non-empty.
   std::vector<double> symmetric_starts{0.0, 0.5, 1.0};
+  /// Decomposed only: also start from the exact optimum on this many effort levels
+  /// (maximise_grid; 0 = not), so that the result is never below that grid's optimum.
+  int grid_start_levels = 3;
   double xtol = 1e-5;         ///< NLopt's relative x tolerance
   int max_evaluations = 200;  ///< per start
 };

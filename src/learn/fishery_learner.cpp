@@ -55,6 +55,9 @@ void FisheryLearnerOptions::validate(const FisheryOptions& world) const {
   for (double s : arbitration.symmetric_starts)
     require(s >= 0 && s <= 1, "arbitration starts must be in [0, 1]");
   require(arbitration.max_evaluations >= 1, "arbitration evaluations must be >= 1");
+  require(arbitration.grid_start_levels == 0 ||
+              (arbitration.grid_start_levels >= 2 && arbitration.grid_start_levels <= 11),
+          "grid start levels must be 0 or in [2, 11]");
   (void)world;
 }
 
@@ -160,6 +163,12 @@ std::vector<double> FisheryAgent::greedy(double stock) {
 
 double FisheryAgent::greedy_value(double stock) {
   return impl_->arbitrate(stock, false).value;
+}
+
+Arbitration FisheryAgent::grid_arbitration(double stock, int levels) const {
+  if (!is_local(impl_->method))
+    throw std::invalid_argument("grid_arbitration: only for the decomposed learners");
+  return maximise_grid(impl_->slices(stock), levels);
 }
 
 std::vector<double> FisheryAgent::decide(double stock, double epsilon, Rng& explore) {

@@ -104,6 +104,9 @@ class FisheryAgent {
   double q_value(int boat, double stock, const std::vector<double>& efforts) const;
   /// The arbitrated total at f: sum_j Q_j or Q at the greedy efforts.
   double greedy_value(double stock);
+  /// The exact grid maximiser on `levels` levels over the current value functions (decomposed
+  /// learners; a check of the continuous arbitrator).
+  Arbitration grid_arbitration(double stock, int levels) const;
 
   struct CheckStats {
     std::int64_t checks = 0, misses = 0;  ///< misses: grid optimum better by > 1e-9 |value|
