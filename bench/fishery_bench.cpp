@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   FisheryOptions world = small_fishery_options();
   std::int64_t episodes = 100;
   int decisions = 2000;
-  int grid_start = 0;
+  int grid_start = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&] { return qdecomp::bench::next_value(argc, argv, i); };

@@ -97,8 +97,8 @@ std::string FisheryExperimentOptions::fingerprint(LearnMethod method, int seed) 
       g17(p.alpha_initial), p.alpha_switch, g17(p.alpha_after), g17(p.explore_from),
       g17(p.explore_to), p.explore_over, l.stock_centres, l.own_centres, l.others_centres,
       g17(l.rbf_width), l.shared ? 1 : 0, l.hidden, l.effort_levels, starts,
-      l.arbitration.grid_start_levels, g17(l.arbitration.xtol), l.arbitration.max_evaluations,
-      l.check_every, l.check_levels, describe_world(world));
+      l.arbitration.grid_start_for(world.boats), g17(l.arbitration.xtol),
+      l.arbitration.max_evaluations, l.check_every, l.check_levels, describe_world(world));
 }
 
 std::string fishery_run_csv(const FisheryRun& run, const std::string& fingerprint) {
@@ -363,6 +363,10 @@ std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& r
     mc.name = name;
     mc.reference = value;
     mc.reference_bound = bound + err;
+    const FisheryOptions& w = r.model.world;
+    mc.vacuous = mc.reference_bound >
+                 0.1 * (static_cast<double>(fishery_stock_bound(w)) + w.boats * w.effort_cost) /
+                     (1 - w.gamma);
     mc.episodes = episodes;
     Rng env = derive_stream(root_seed, run, "fishery-reference-monte-carlo");
     const auto act = reference_policy(r.model, policy);

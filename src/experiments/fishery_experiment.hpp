@@ -80,6 +80,9 @@ struct FisheryMonteCarlo {
   double level = 0.999;
   int episodes = 0;
   bool contains() const;  ///< |mean - reference| <= half_width + reference_bound
+  /// The bound is void: above a tenth of the value scale (F + n zeta) / (1 - gamma), so that
+  /// contains() says nothing (the paper world's full-effort laws).
+  bool vacuous = false;
 };
 /// `level`: two-sided confidence of each interval (a correct reference falls outside one of
 /// the k intervals with probability at most k (1 - level)).

@@ -172,8 +172,8 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
   say("fishery: building and solving the reference model");
   const FisheryReference ref = fishery_reference(world, options.reference, solver);
   if (ref.optimal.total.certificate.status != SolveStatus::converged) sec.converged = false;
-  const auto mc =
-      fishery_reference_check(ref, options.monte_carlo_episodes, exp.protocol.root_seed);
+  const auto mc = fishery_reference_check(ref, options.monte_carlo_episodes, exp.protocol.root_seed,
+                                          options.monte_carlo_level);
   for (const auto& m : mc)
     if (!m.contains())
       sec.internal_errors.push_back("fishery: the Monte-Carlo interval of " + m.name +
@@ -207,9 +207,9 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
   for (const auto& m : mc)
     md << "| " << m.name << " | " << g(m.reference) << " | " << format_bound(m.reference_bound)
        << " | " << g(m.mean) << " ± " << g(m.half_width) << " | "
-       << (!m.contains()                                ? "**no**"
-           : m.reference_bound >= std::abs(m.reference) ? "vacuously (the bound is void)"
-                                                        : "yes")
+       << (!m.contains() ? "**no**"
+           : m.vacuous   ? "vacuously (the bound is void)"
+                         : "yes")
        << " |\n";
   md << "\nData: `" << pre << "references.csv` (policy and values per grid stock).\n\n";
   if (runs.interrupted) {
@@ -465,25 +465,29 @@ set yrange [0:*]
       findings << "3. *The monolithic learners improve more slowly than local Sarsa.* Mean test "
                   "value over the first 30% of training, local Sarsa minus each (paired over "
                   "seeds, 95% CI): ";
-      bool all = true;
+      bool all_above = true, all_below = true;
       std::string parts;
       for (const auto* other : {&gq, &gs}) {
         if (other->empty()) continue;
         const auto d = paired(ls, *other, early_value);
-        all = all && d.runs >= 2 && d.lo() > 0;
+        all_above = all_above && d.runs >= 2 && d.lo() > 0;
+        all_below = all_below && d.runs >= 2 && d.hi() < 0;
         parts += fmt::format("{} {}; ", method_name(other->front()->method), ci(d));
       }
       findings << parts
-               << (all ? "**holds here** (every interval above 0).\n"
-                       : "**not established here** (some interval reaches 0 or below, or too "
-                         "few seeds).\n");
+               << (all_above   ? "**holds here** (every interval above 0).\n"
+                   : all_below ? "**does not hold here** (every interval below 0: the "
+                                 "monolithic learners improve faster).\n"
+                               : "**not established here** (some interval contains 0, or too "
+                                 "few seeds).\n");
     }
     if (!gq.empty() && !lq.empty()) {
       const auto d = paired(gq, lq, late_value);
       const auto sg = per_seed(gq, late_seasons), sl = per_seed(lq, late_seasons);
-      const bool better = d.runs >= 2 && d.lo() > 0;
       findings << "4. *Global Q does not suffer like local Q.* "
-               << (better ? "**Holds here**" : "**Not established here**")
+               << (d.runs >= 2 && d.lo() > 0   ? "**Holds here**"
+                   : d.runs >= 2 && d.hi() < 0 ? "**Does not hold here** (global Q does worse)"
+                                               : "**Not established here**")
                << fmt::format(
                       ": global Q minus local Q, final value (paired, 95% CI) {}; "
                       "seasons survived {} against {}.\n",

@@ -52,6 +52,14 @@ void run_lbfgs(Search& s, std::vector<double> x, const std::vector<double>& lo,
 
 }  // namespace
 
+int ArbitrationOptions::grid_start_for(int boats) const {
+  if (grid_start_levels >= 0) return grid_start_levels;
+  int best = 0;
+  for (int L = 3; L <= 11; ++L)
+    if (static_cast<long>(boats) * L * ((boats - 1L) * (L - 1) + 1) <= 600) best = L;
+  return best;
+}
+
 double decomposed_objective(const std::vector<BoatSlice>& boats, const double* a, double* grad) {
   const std::size_t n = boats.size();
   double total = 0;
@@ -77,8 +85,8 @@ Arbitration maximise_nlopt(const std::vector<BoatSlice>& boats, const Arbitratio
   const std::vector<double> lo(n, 0.0), hi(n, 1.0);
   for (double c : options.symmetric_starts)
     run_lbfgs(s, std::vector<double>(n, c), lo, hi, options);
-  if (options.grid_start_levels >= 2) {
-    const Arbitration g = maximise_grid(boats, options.grid_start_levels);
+  if (const int L = options.grid_start_for(static_cast<int>(n)); L >= 2) {
+    const Arbitration g = maximise_grid(boats, L);
     s.evaluations += g.evaluations;
     run_lbfgs(s, g.efforts, lo, hi, options);
   }

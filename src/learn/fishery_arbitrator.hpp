@@ -41,8 +41,13 @@ struct ArbitrationOptions {
   /// given warm start (e.g. the previous decision's optimum) when non-empty.
   std::vector<double> symmetric_starts{0.0, 0.5, 1.0};
   /// Decomposed only: also start from the exact optimum on this many effort levels
-  /// (maximise_grid; 0 = not), so that the result is never below that grid's optimum.
-  int grid_start_levels = 3;
+  /// (maximise_grid), so that the result is never below that grid's optimum. -1 (default) =
+  /// automatic: the largest L in [3, 11] whose grid costs at most 600 evaluations of the Q_j,
+  /// n L ((n - 1)(L - 1) + 1) <= 600 (L = 11 for n = 2, 3 for n = 10: about a third of the
+  /// continuous search's cost); 0 = no grid start.
+  int grid_start_levels = -1;
+  /// grid_start_levels resolved for n boats.
+  int grid_start_for(int boats) const;
   double xtol = 1e-5;         ///< NLopt's relative x tolerance
   int max_evaluations = 200;  ///< per start
 };

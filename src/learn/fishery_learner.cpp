@@ -55,9 +55,9 @@ void FisheryLearnerOptions::validate(const FisheryOptions& world) const {
   for (double s : arbitration.symmetric_starts)
     require(s >= 0 && s <= 1, "arbitration starts must be in [0, 1]");
   require(arbitration.max_evaluations >= 1, "arbitration evaluations must be >= 1");
-  require(arbitration.grid_start_levels == 0 ||
-              (arbitration.grid_start_levels >= 2 && arbitration.grid_start_levels <= 11),
-          "grid start levels must be 0 or in [2, 11]");
+  require(arbitration.grid_start_levels >= -1 && arbitration.grid_start_levels != 1 &&
+              arbitration.grid_start_levels <= 11,
+          "grid start levels must be -1 (automatic), 0 or in [2, 11]");
   (void)world;
 }
 

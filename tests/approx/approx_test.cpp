@@ -164,3 +164,17 @@ TEST_CASE("A normalised LMS step moves the network's value at x by alpha delta t
   CHECK(net.value(x) - before == Approx(target_move).epsilon(1e-3));
   CHECK(net.parameters().size() == 100 * 5 + 1);
 }
+
+TEST_CASE("Footnote 4: a 9 x 9 x 25 grid has 2025 basis functions, and 9^11 is 3.1e10",
+          "[approx][errata]") {
+  // docs/errata.md E15: the paper prints "725 basis components on a 9 x 9 x 25 grid" and
+  // "31 x 10^9 kernels" for a global learner with the same resolution.
+  const NormalizedRbf3 net({RbfAxis{0, 2000, 9}, RbfAxis{0, 1, 9}, RbfAxis{0, 1, 25}});
+  CHECK(net.size() == 2025);
+  CHECK(net.size() != 725);
+  std::int64_t nine_to_eleven = 1;
+  for (int k = 0; k < 11; ++k) nine_to_eleven *= 9;  // f and 10 efforts, 9 centres each
+  CHECK(nine_to_eleven == 31381059609);
+  // with 25 centres on each effort axis instead the count would be 9 * 25^10, about 8.6e14
+  CHECK(9.0 * std::pow(25.0, 10) > 8e14);
+}
