@@ -13,6 +13,10 @@
 #include <set>
 #include <sstream>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "approx/rbf.hpp"
 #include "experiments/learned_columns.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
@@ -263,7 +267,7 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
   };
   run_jobs(
       jobs.size(), o.threads,
-      [&](std::size_t i) {
+      [&](std::size_t i, const std::function<bool()>& should_stop) {
         const Job& job = jobs[i];
         const auto path = path_of(job);
         const std::string fp = fp_of(job);
@@ -395,6 +399,65 @@ std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& r
   if (!r.independent_policy.empty())
     check("independent selfish", r.independent_policy, r.independent.total_v(s0),
           r.independent.certificate.bound, 2);
+  return out;
+}
+
+FisheryProjection fishery_rbf_floor(const FisheryReference& r,
+                                    const learn::FisheryLearnerOptions& learner, int episodes,
+                                    std::uint64_t root_seed) {
+  const FisheryModel& m = r.model;
+  const FisheryOptions& w = m.world;
+  // the grid stocks visited by pi* and pi~ (nearest grid stock of every simulated stock)
+  std::set<std::int64_t> visited;
+  for (const std::vector<int>* policy : {&r.optimal.total.policy, &r.selfish.policy}) {
+    const auto act = reference_policy(m, *policy);
+    Rng env = derive_stream(root_seed, 0, "fishery-rbf-floor");
+    for (int e = 0; e < episodes; ++e) {
+      const auto ep = learn::fishery_episode(w, act, env, true);
+      for (double f : ep.stock)
+        if (f >= static_cast<double>(w.end_below)) {
+          const auto it =
+              std::lower_bound(m.stocks.begin() + 1, m.stocks.end(), static_cast<std::int64_t>(f));
+          visited.insert(it == m.stocks.end() ? m.stocks.back() : *it);
+        }
+    }
+  }
+  const double F = static_cast<double>(fishery_stock_bound(w));
+  const approx::NormalizedRbf3 basis(
+      {approx::RbfAxis{0, F, learner.stock_centres}, approx::RbfAxis{0, 1, learner.own_centres},
+       approx::RbfAxis{0, std::max(1.0, static_cast<double>(w.boats - 1)), learner.others_centres}},
+      learner.rbf_width);
+  const int P = static_cast<int>(m.profiles.size());
+  const int rows = static_cast<int>(visited.size()) * P;
+  Eigen::MatrixXd phi(rows, basis.size());
+  Eigen::VectorXd selfish(rows), optimal(rows);
+  int row = 0;
+  for (std::int64_t f : visited) {
+    const int s = m.state_of(f);
+    for (int a = 0; a < P; ++a, ++row) {
+      const auto& prof = m.profiles[static_cast<std::size_t>(a)];
+      const double A = std::accumulate(prof.begin(), prof.end(), 0.0);
+      phi.row(row) = basis.features({static_cast<double>(f), prof[0], A - prof[0]}).transpose();
+      selfish[row] = r.selfish.selfish[0].Q(s, a);
+      optimal[row] = r.symmetric.Q(0, s, a);
+    }
+  }
+  Eigen::MatrixXd normal = phi.transpose() * phi;
+  const double ridge = 1e-12 * normal.trace();
+  normal.diagonal().array() += ridge;
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
+  FisheryProjection out;
+  out.rows = rows;
+  out.stocks = static_cast<int>(visited.size());
+  auto fit = [&](const Eigen::VectorXd& y, double& rms, double& mx, double& scale) {
+    const Eigen::VectorXd w2 = ldlt.solve(phi.transpose() * y);
+    const Eigen::VectorXd res = phi * w2 - y;
+    rms = std::sqrt(res.squaredNorm() / static_cast<double>(rows));
+    mx = res.cwiseAbs().maxCoeff();
+    scale = std::sqrt(y.squaredNorm() / static_cast<double>(rows));
+  };
+  fit(selfish, out.selfish_rms, out.selfish_max, out.selfish_scale);
+  fit(optimal, out.optimal_rms, out.optimal_max, out.optimal_scale);
   return out;
 }
 

@@ -90,6 +90,22 @@ std::vector<FisheryMonteCarlo> fishery_reference_check(const FisheryReference& r
                                                        int episodes, std::uint64_t root_seed,
                                                        double level = 0.999);
 
+/// The representation floor of the decomposed learners' basis: boat 1's reference values
+/// Q~_1(f, a) and Q*_1(f, a) under pi*_sym, at every profile of the reference model and every
+/// grid stock that pi* or pi~ visits in `episodes` simulated episodes from f(0), projected by
+/// least squares onto the RBF basis of `learner` (features phi(f, a_1, A - a_1); normal
+/// equations with a ridge of 1e-12 of their trace, Eigen's LDLT). The residuals are what no
+/// learner with this basis can remove (boat 2..n are boat 1 permuted, by symmetry).
+struct FisheryProjection {
+  int rows = 0, stocks = 0;
+  double selfish_rms = 0, selfish_max = 0;      ///< residual of Q~_1
+  double optimal_rms = 0, optimal_max = 0;      ///< residual of Q*_1 under pi*_sym
+  double selfish_scale = 0, optimal_scale = 0;  ///< RMS of the targets themselves
+};
+FisheryProjection fishery_rbf_floor(const FisheryReference& reference,
+                                    const learn::FisheryLearnerOptions& learner, int episodes,
+                                    std::uint64_t root_seed);
+
 /// The report section: references, Monte-Carlo checks, Figure 3 and 4 (PNG/SVG and CSV), final
 /// values with 95% t-intervals, learned values against Q*_j and Q~_j, and the verdicts.
 struct FisheryReportOptions {

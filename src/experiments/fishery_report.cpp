@@ -424,6 +424,23 @@ set yrange [0:*]
     }
   }
 
+  // ---- the representation floor ----
+  const FisheryProjection floor = fishery_rbf_floor(ref, exp.learner, 20, p.root_seed);
+  probes_md << fmt::format(
+      "\nThe floor of the decomposed learners' basis ({}x{}x{} RBF): boat 1's Q~_1 and Q*_1 "
+      "(pi*_sym) at every profile and the {} grid stocks that pi* and pi~ visit in 20 "
+      "simulated episodes ({} points), projected by least squares onto the basis, leave an "
+      "RMS residual of {} for Q~_1 (max {}; the targets' RMS {}) and {} for Q*_1 (max {}; "
+      "RMS {}). No learner with this basis can come closer on these points. The points lie "
+      "on the reference's effort grid only, so this floor is a lower bound of the floor over "
+      "all efforts{}.\n",
+      exp.learner.stock_centres, exp.learner.own_centres, exp.learner.others_centres, floor.stocks,
+      floor.rows, g(floor.selfish_rms), g(floor.selfish_max), g(floor.selfish_scale),
+      g(floor.optimal_rms), g(floor.optimal_max), g(floor.optimal_scale),
+      floor.rows < exp.learner.stock_centres * exp.learner.own_centres * exp.learner.others_centres
+          ? " (here fewer points than basis functions: the fit nearly interpolates)"
+          : "");
+
   // ---- the paper's findings ----
   std::ostringstream findings;
   {

@@ -531,32 +531,25 @@ Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<dou
   for (LearnMethod m : p.methods)
     for (int s = 0; s < p.seeds; ++s) jobs.push_back({m, s});
   std::vector<std::optional<RacetrackRun>> done(jobs.size());
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> failed{false}, stopped{false};
-  std::atomic<int> finished{0};
-  std::exception_ptr error;
+  std::atomic<bool> stopped{false};
   std::mutex mutex;
-  int computed = 0, resumed = 0;
+  int computed = 0, resumed = 0, finished = 0;
   auto path_of = [&](const Job& j) { return options.run_dir / run_file_name(j.method, j.seed); };
   auto say = [&](const std::string& m) {
     if (options.progress) options.progress(m);
   };
   prepare_run_files(world, options);
-  auto stop = [&] {
-    if (failed.load()) return true;
+  auto interrupted = [&] {
     if (options.interrupted && options.interrupted()) {
       stopped.store(true);
       return true;
     }
     return false;
   };
-  auto worker = [&] {
-    for (;;) {
-      if (stop()) return;
-      const std::size_t i = next.fetch_add(1);
-      if (i >= jobs.size()) return;
-      const Job& job = jobs[i];
-      try {
+  run_jobs(
+      jobs.size(), p.threads,
+      [&](std::size_t i, const std::function<bool()>& should_stop) {
+        const Job& job = jobs[i];
         const std::string fp = p.fingerprint(world, job.method, job.seed);
         const auto path = path_of(job);
         std::optional<RacetrackRun> run;
@@ -572,9 +565,9 @@ Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<dou
           done[i] = std::move(run);
           say(fmt::format("[{}/{}] {} seed {}: kept from {}", ++finished, jobs.size(),
                           method_name(job.method), job.seed, path.string()));
-          continue;
+          return;
         }
-        run = run_racetrack_learner(world, learning, model, p, job.method, job.seed, stop);
+        run = run_racetrack_learner(world, learning, model, p, job.method, job.seed, should_stop);
         if (!run) return;  // interrupted: nothing written for this run
         write_file_atomically(path.string(), racetrack_run_csv(*run, fp));
         std::lock_guard<std::mutex> lock(mutex);
@@ -585,23 +578,8 @@ Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<dou
                         ++finished, jobs.size(), method_name(job.method), job.seed, run->seconds,
                         run->train_steps, run->test_steps, run->checkpoints.back().unshaped));
         done[i] = std::move(run);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        failed.store(true);
-        return;
-      }
-    }
-  };
-  const int T = std::min<int>(p.threads, static_cast<int>(jobs.size()));
-  if (T <= 1) {
-    worker();
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 0; t < T; ++t) pool.emplace_back(worker);
-    for (auto& th : pool) th.join();
-  }
-  if (error) std::rethrow_exception(error);
+      },
+      interrupted);
   Figure2Result r;
   r.computed = computed;
   r.resumed = resumed;

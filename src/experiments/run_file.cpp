@@ -120,19 +120,21 @@ std::vector<std::string> split_commas(const std::string& line) {
   return f;
 }
 
-void run_jobs(std::size_t count, int threads, const std::function<void(std::size_t)>& job,
+void run_jobs(std::size_t count, int threads,
+              const std::function<void(std::size_t, const std::function<bool()>&)>& job,
               const std::function<bool()>& stop) {
   std::atomic<std::size_t> next{0};
   std::atomic<bool> failed{false};
   std::exception_ptr error;
   std::mutex mutex;
+  const std::function<bool()> should_stop = [&] { return failed.load() || (stop && stop()); };
   auto worker = [&] {
     for (;;) {
-      if (failed.load() || (stop && stop())) return;
+      if (should_stop()) return;
       const std::size_t i = next.fetch_add(1);
       if (i >= count) return;
       try {
-        job(i);
+        job(i, should_stop);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mutex);
         if (!error) error = std::current_exception();
