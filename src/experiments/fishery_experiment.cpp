@@ -216,12 +216,8 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
     int seed;
   };
   std::vector<Job> jobs;
-  std::set<std::string> planned;
   for (LearnMethod m : o.methods)
-    for (int s = 0; s < o.seeds; ++s) {
-      jobs.push_back({m, s});
-      planned.insert(fmt::format("{}-seed{:03d}.csv", method_name(m), s));
-    }
+    for (int s = 0; s < o.seeds; ++s) jobs.push_back({m, s});
   auto path_of = [&](const Job& j) {
     return o.run_dir / fmt::format("{}-seed{:03d}.csv", method_name(j.method), j.seed);
   };
@@ -234,25 +230,11 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
   auto fp_of = [&](const Job& j) {
     return o.fingerprint(j.method, j.seed) + " probes=" + probe_tag;
   };
-  for (const auto& e : std::filesystem::directory_iterator(o.run_dir)) {
-    const std::string name = e.path().filename().string();
-    if (!e.is_regular_file() || name.size() < 12 || name.substr(name.size() - 4) != ".csv" ||
-        name.find("-seed") == std::string::npos || planned.count(name))
-      continue;
-    std::filesystem::remove(e.path());
-    say("removed " + e.path().string() + " (not a run of these settings)");
+  {
+    std::vector<std::pair<std::string, std::string>> planned_files;
+    for (const Job& j : jobs) planned_files.emplace_back(path_of(j).filename().string(), fp_of(j));
+    prepare_run_files(o.run_dir, planned_files, o.force, say);
   }
-  if (!o.force)
-    for (const Job& j : jobs) {
-      const auto path = path_of(j);
-      if (!std::filesystem::exists(path)) continue;
-      const RunFileCheck c = check_run_file(read_file(path), fp_of(j));
-      if (c.kind == RunFileCheck::unverifiable)
-        say(path.string() + ": " + c.why + ": it will be recomputed");
-      else if (c.kind != RunFileCheck::ok)
-        throw InputError(path.string() + ": cannot be resumed: " + c.why +
-                         "; delete it, use another --output, or --force to recompute");
-    }
   std::vector<std::optional<FisheryRun>> done(jobs.size());
   std::mutex mutex;
   int computed = 0, resumed = 0, finished = 0;
@@ -282,8 +264,8 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
           done[i] = std::move(run);
           return;
         }
-        run = learn::run_fishery_learner(o.world, o.learner, o.protocol, job.method, job.seed, stop,
-                                         probes);
+        run = learn::run_fishery_learner(o.world, o.learner, o.protocol, job.method, job.seed,
+                                         should_stop, probes);
         if (!run) return;
         write_file_atomically(path.string(), fishery_run_csv(*run, fp));
         std::lock_guard<std::mutex> lock(mutex);

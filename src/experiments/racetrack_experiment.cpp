@@ -479,39 +479,11 @@ std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
 
 void prepare_run_files(const RacetrackWorld& world, const Figure2Options& options) {
   const RacetrackProtocol& p = options.protocol;
-  std::filesystem::create_directories(options.run_dir);
-  auto say = [&](const std::string& m) {
-    if (options.progress) options.progress(m);
-  };
-  std::set<std::string> planned;
-  std::vector<std::pair<LearnMethod, int>> jobs;
+  std::vector<std::pair<std::string, std::string>> planned;
   for (LearnMethod m : p.methods)
-    for (int seed = 0; seed < p.seeds; ++seed) {
-      jobs.emplace_back(m, seed);
-      planned.insert(run_file_name(m, seed));
-    }
-  for (const auto& e : std::filesystem::directory_iterator(options.run_dir)) {
-    const std::string name = e.path().filename().string();
-    if (!e.is_regular_file() || name.size() < 12 || name.substr(name.size() - 4) != ".csv" ||
-        name.find("-seed") == std::string::npos || planned.count(name))
-      continue;
-    std::filesystem::remove(e.path());
-    say("removed " + e.path().string() + " (not a run of these settings)");
-  }
-  if (options.force) return;
-  for (const auto& [m, seed] : jobs) {
-    const auto path = options.run_dir / run_file_name(m, seed);
-    if (!std::filesystem::exists(path)) continue;
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    const RunFileCheck c = check_run_file(ss.str(), p.fingerprint(world, m, seed));
-    if (c.kind == RunFileCheck::unverifiable)
-      say(path.string() + ": " + c.why + ": it will be recomputed");
-    else if (c.kind != RunFileCheck::ok)
-      throw InputError(path.string() + ": cannot be resumed: " + c.why +
-                       "; delete it, use another --output, or --force to recompute");
-  }
+    for (int seed = 0; seed < p.seeds; ++seed)
+      planned.emplace_back(run_file_name(m, seed), p.fingerprint(world, m, seed));
+  prepare_run_files(options.run_dir, planned, options.force, options.progress);
 }
 
 std::string run_file_name(LearnMethod method, int seed) {

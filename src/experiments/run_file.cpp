@@ -6,10 +6,14 @@
 #include <charconv>
 #include <cmath>
 #include <exception>
+#include <fstream>
 #include <limits>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
+
+#include "mdp/error.hpp"
 
 namespace qdecomp::experiments {
 namespace {
@@ -84,6 +88,39 @@ RunFileCheck check_run_file(const std::string& text, const std::string& fingerpr
     return {RunFileCheck::unverifiable,
             "no checksum (written by an earlier version, or cut short)"};
   return {RunFileCheck::altered, "altered: its checksum does not match (edited by hand?)"};
+}
+
+void prepare_run_files(const std::filesystem::path& dir,
+                       const std::vector<std::pair<std::string, std::string>>& planned, bool force,
+                       const std::function<void(const std::string&)>& say) {
+  std::filesystem::create_directories(dir);
+  auto tell = [&](const std::string& m) {
+    if (say) say(m);
+  };
+  std::set<std::string> names;
+  for (const auto& [name, fp] : planned) names.insert(name);
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_regular_file() || name.size() < 12 || name.substr(name.size() - 4) != ".csv" ||
+        name.find("-seed") == std::string::npos || names.count(name))
+      continue;
+    std::filesystem::remove(e.path());
+    tell("removed " + e.path().string() + " (not a run of these settings)");
+  }
+  if (force) return;
+  for (const auto& [name, fp] : planned) {
+    const auto path = dir / name;
+    if (!std::filesystem::exists(path)) continue;
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const RunFileCheck c = check_run_file(ss.str(), fp);
+    if (c.kind == RunFileCheck::unverifiable)
+      tell(path.string() + ": " + c.why + ": it will be recomputed");
+    else if (c.kind != RunFileCheck::ok)
+      throw InputError(path.string() + ": cannot be resumed: " + c.why +
+                       "; delete it, use another --output, or --force to recompute");
+  }
 }
 
 std::string g17(double x) {

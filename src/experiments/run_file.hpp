@@ -7,6 +7,7 @@
 /// Plus the parallel pool that runs independent jobs (results by index, so nothing depends on
 /// the thread count or the scheduling).
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
@@ -36,6 +37,15 @@ struct RunFileCheck {
   std::string why;
 };
 RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint);
+
+/// Before any work on the run files of one experiment in `dir` (created): removes the files
+/// named like run files ("*-seed*.csv") that are not among `planned` (file name, fingerprint),
+/// saying so; then, unless `force`, throws an InputError naming the first planned file that
+/// exists but cannot be resumed (other settings, or altered), and announces the unverifiable
+/// ones (they are recomputed).
+void prepare_run_files(const std::filesystem::path& dir,
+                       const std::vector<std::pair<std::string, std::string>>& planned, bool force,
+                       const std::function<void(const std::string&)>& say);
 
 /// Shortest text that reads back to the same double ("nan" for NaN), and the inverses
 /// (whole string, nothing else).
