@@ -317,9 +317,32 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
         std::cerr << "qdecomp: error: " << err.what() << "\n";
         return 3;
       }
-      o.command = "build/qdecomp reproduce fishery" + world_flags(*a) + " --output " + r->output +
-                  " --seeds " + std::to_string(o.experiment.seeds) + " --episodes " +
-                  std::to_string(o.experiment.protocol.episodes);
+      // every setting that enters the run files' fingerprints, when it is not the default
+      {
+        const experiments::FisheryReportOptions d;
+        const auto& e = o.experiment;
+        std::string c = "build/qdecomp reproduce fishery" + world_flags(*a) + " --output " +
+                        r->output + " --seeds " + std::to_string(e.seeds) + " --episodes " +
+                        std::to_string(e.protocol.episodes);
+        auto put = [&](const char* flag, auto v, auto dv) {
+          if (v != dv) c += fmt::format(" --{} {}", flag, v);
+        };
+        put("test-every", e.protocol.test_every, d.experiment.protocol.test_every);
+        put("test-episodes", e.protocol.test_episodes, d.experiment.protocol.test_episodes);
+        put("root-seed", e.protocol.root_seed, d.experiment.protocol.root_seed);
+        put("effort-levels", e.learner.effort_levels, d.experiment.learner.effort_levels);
+        put("check-every", e.learner.check_every, d.experiment.learner.check_every);
+        put("reference-levels", o.reference.effort_levels, 3);
+        put("monte-carlo", o.monte_carlo_episodes, d.monte_carlo_episodes);
+        if (!r->methods.empty()) {
+          c += " --methods ";
+          for (std::size_t i = 0; i < r->methods.size(); ++i) c += (i ? "," : "") + r->methods[i];
+        }
+        if (e.learner.shared) c += " --shared";
+        if (r->report.reference.stock_step >= 0)
+          c += " --stock-step " + std::to_string(o.reference.stock_step);
+        o.command = c;
+      }
       o.prefix = "";
       o.experiment.progress = [](const std::string& m) {
         std::cerr << "qdecomp: " << m << std::endl;
