@@ -192,15 +192,32 @@ std::optional<FisheryRun> parse_fishery_run_csv(const std::string& text,
 }
 
 std::vector<FisheryProbe> fishery_probes(const FisheryOptions& world,
-                                         const FisheryReference* reference) {
+                                         const FisheryReference* reference, std::uint64_t root_seed,
+                                         int trajectory_stocks) {
   std::vector<FisheryProbe> out;
   const double f0 = static_cast<double>(world.initial_stock);
-  if (reference) {
-    for (const auto& profile : reference->model.profiles) out.push_back({f0, profile});
+  if (!reference) {
+    for (int k = 0; k <= 4; ++k)
+      out.push_back({f0, std::vector<double>(static_cast<std::size_t>(world.boats), k / 4.0)});
     return out;
   }
-  for (int k = 0; k <= 4; ++k)
-    out.push_back({f0, std::vector<double>(static_cast<std::size_t>(world.boats), k / 4.0)});
+  const FisheryModel& m = reference->model;
+  std::vector<std::int64_t> stocks{world.initial_stock};
+  Rng stream = derive_stream(root_seed, 0, "fishery-trajectory");
+  const auto ep = learn::fishery_episode(
+      world, reference_policy(m, reference->optimal.total.policy), stream, true);
+  for (double f : ep.stock) {
+    if (static_cast<int>(stocks.size()) > trajectory_stocks) break;
+    if (f < static_cast<double>(world.end_below)) break;
+    auto it = std::lower_bound(m.stocks.begin() + 1, m.stocks.end(), static_cast<std::int64_t>(f));
+    if (it == m.stocks.end()) --it;
+    if (it != m.stocks.begin() + 1 &&
+        f - static_cast<double>(*(it - 1)) <= static_cast<double>(*it) - f)
+      --it;
+    if (std::find(stocks.begin(), stocks.end(), *it) == stocks.end()) stocks.push_back(*it);
+  }
+  for (std::int64_t f : stocks)
+    for (const auto& profile : m.profiles) out.push_back({static_cast<double>(f), profile});
   return out;
 }
 

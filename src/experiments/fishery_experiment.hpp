@@ -51,11 +51,15 @@ struct FisheryRuns {
   bool interrupted = false;
 };
 
-/// The probes at which the runs report their learned values: (f(0), every profile of the
-/// reference model's action set) when a reference is given, else (f(0), every boat at 0,
-/// 0.25, .., 1).
+/// The probes at which the runs report their learned values. With a reference: every profile
+/// of the reference model's action set at f(0) and at the next `trajectory_stocks` distinct
+/// grid stocks of pi*'s recorded episode (stream "fishery-trajectory" of run 0 of root_seed,
+/// the nearest grid stock of each season's stock), stock-major: probe p is (stock p / P,
+/// action p % P) for P profiles. Without: f(0) with every boat at 0, 0.25, .., 1.
 std::vector<learn::FisheryProbe> fishery_probes(const FisheryOptions& world,
-                                                const FisheryReference* reference);
+                                                const FisheryReference* reference,
+                                                std::uint64_t root_seed = 2003,
+                                                int trajectory_stocks = 4);
 
 FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& options,
                                    const std::vector<learn::FisheryProbe>& probes);

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <sstream>
 
 #include "experiments/fishery_experiment.hpp"
@@ -186,7 +187,7 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
   const double v_independent = has_independent ? ref.independent.total_v(s0) : 0;
 
   // ---- runs ----
-  const auto probes = fishery_probes(world, &ref);
+  const auto probes = fishery_probes(world, &ref, exp.protocol.root_seed);
   say("fishery: learners");
   const FisheryRuns runs = reproduce_fishery_runs(exp, probes);
   if (interrupted) *interrupted = runs.interrupted;
@@ -392,54 +393,67 @@ set yrange [0:*]
   }
   ctx.write(pre + "figure3_final.csv", final_csv);
 
-  // ---- learned values against the references ----
-  // Compared as fleet totals: sum_j Q_j against Q* = sum_j Q*_j (the limit of local Sarsa) and
-  // sum_j Q~_j (the limit of local Q). The totals are unique, while Q*_j of one boat depends
-  // on how pi* breaks its exact ties between permuted profiles (docs/worlds/fishery.md).
-  std::ostringstream probes_md;
-  {
-    probes_md << "| learner | RMS distance to Q* | RMS distance to sum_j Q~_j | closer to |\n"
-                 "|---|---|---|---|\n";
-    for (LearnMethod m : methods) {
-      if (!is_local(m)) continue;
-      const auto rs = runs_of(runs, m);
-      double to_star = 0, to_selfish = 0;
-      for (std::size_t a = 0; a < probes.size(); ++a) {
-        double learned = 0;
-        for (const auto* r : rs)
-          for (double v : r->probe_values[a]) learned += v;
-        learned /= static_cast<double>(rs.size());
-        const int action = static_cast<int>(a);
-        const double qs = ref.optimal.total.Q(s0, action);
-        const double qt = ref.selfish.selfish_sum(s0, action);
-        to_star += (learned - qs) * (learned - qs);
-        to_selfish += (learned - qt) * (learned - qt);
-      }
-      to_star = std::sqrt(to_star / static_cast<double>(probes.size()));
-      to_selfish = std::sqrt(to_selfish / static_cast<double>(probes.size()));
-      probes_md << "| " << method_name(m) << " | " << g(to_star) << " | " << g(to_selfish) << " | "
-                << (to_star < to_selfish ? "Q* (the Sarsa limit)"
-                                         : "sum_j Q~_j (the local Q limit)")
-                << " |\n";
-    }
-  }
-
   // ---- the representation floor ----
+  std::ostringstream probes_md;
   const FisheryProjection floor = fishery_rbf_floor(ref, exp.learner, 20, p.root_seed);
   probes_md << fmt::format(
-      "\nThe floor of the decomposed learners' basis ({}x{}x{} RBF): boat 1's Q~_1 and Q*_1 "
+      "The floor of the decomposed learners' basis ({}x{}x{} RBF): boat 1's Q~_1 and Q*_1 "
       "(pi*_sym) at every profile and the {} grid stocks that pi* and pi~ visit in 20 "
       "simulated episodes ({} points), projected by least squares onto the basis, leave an "
       "RMS residual of {} for Q~_1 (max {}; the targets' RMS {}) and {} for Q*_1 (max {}; "
       "RMS {}). No learner with this basis can come closer on these points. The points lie "
       "on the reference's effort grid only, so this floor is a lower bound of the floor over "
-      "all efforts{}.\n",
+      "all efforts{}.\n\n",
       exp.learner.stock_centres, exp.learner.own_centres, exp.learner.others_centres, floor.stocks,
       floor.rows, g(floor.selfish_rms), g(floor.selfish_max), g(floor.selfish_scale),
       g(floor.optimal_rms), g(floor.optimal_max), g(floor.optimal_scale),
       floor.rows < exp.learner.stock_centres * exp.learner.own_centres * exp.learner.others_centres
           ? " (here fewer points than basis functions: the fit nearly interpolates)"
           : "");
+
+  // ---- learned values against the references ----
+  // Compared as fleet totals: sum_j Q_j against Q* = sum_j Q*_j (the limit of local Sarsa) and
+  // sum_j Q~_j (the limit of local Q). The totals are unique, while Q*_j of one boat depends
+  // on how pi* breaks its exact ties between permuted profiles (docs/worlds/fishery.md).
+  // Band at a probe: the 95% t-interval over seeds of the learned total, widened by n times
+  // the basis floor's largest residual (no learner with this basis represents the limit
+  // better), for each limit.
+  {
+    const int P = static_cast<int>(ref.model.profiles.size());
+    probes_md << fmt::format(
+        "At {} probes (every profile of the reference model at f(0) and at the next grid stocks "
+        "of pi*'s recorded episode, {} stocks): the learned fleet total sum_j Q_j against Q* "
+        "(the limit of local Sarsa) and sum_j Q~_j (the limit of local Q, optimistic by eq. 7). "
+        "Band: the 95% t-interval over seeds widened by n times the basis floor's largest "
+        "residual (above).\n\n"
+        "| learner | probes whose band holds Q* | holds sum_j Q~_j | mean learned - Q* | mean "
+        "learned - sum_j Q~_j |\n|---|---|---|---|---|\n",
+        probes.size(), probes.size() / static_cast<std::size_t>(P));
+    for (LearnMethod m : methods) {
+      if (!is_local(m)) continue;
+      const auto rs = runs_of(runs, m);
+      int hold_star = 0, hold_selfish = 0;
+      double d_star = 0, d_selfish = 0;
+      for (std::size_t q = 0; q < probes.size(); ++q) {
+        const SeedSummary learned = per_seed(rs, [&](const FisheryRun& r) {
+          return std::accumulate(r.probe_values[q].begin(), r.probe_values[q].end(), 0.0);
+        });
+        const int s = ref.model.state_of(static_cast<std::int64_t>(probes[q].stock));
+        const int action = static_cast<int>(q) % P;
+        const double qs = ref.optimal.total.Q(s, action);
+        const double qt = ref.selfish.selfish_sum(s, action);
+        const double hw = learned.runs >= 2 ? learned.half_width : 0;
+        if (std::abs(learned.mean - qs) <= hw + world.boats * floor.optimal_max) ++hold_star;
+        if (std::abs(learned.mean - qt) <= hw + world.boats * floor.selfish_max) ++hold_selfish;
+        d_star += learned.mean - qs;
+        d_selfish += learned.mean - qt;
+      }
+      const double Q = static_cast<double>(probes.size());
+      probes_md << "| " << method_name(m) << " | " << hold_star << " of " << probes.size() << " | "
+                << hold_selfish << " of " << probes.size() << " | " << g(d_star / Q) << " | "
+                << g(d_selfish / Q) << " |\n";
+    }
+  }
 
   // ---- the paper's findings ----
   std::ostringstream findings;
@@ -537,9 +551,7 @@ set yrange [0:*]
      << table.str() << "\nData: `" << pre << "figure3_final.csv`.\n\n"
      << "### Figure 4\n\n![Figure 4](" << pre << "figure4.png)\n\nFigure: `" << pre
      << "figure4.png` (also `.svg`); data `" << pre << "figure4.csv`.\n\n"
-     << "### Learned values against the exact limits\n\nAt f(0), every effort profile of the "
-        "reference model: the learned fleet total sum_j Q_j (mean over seeds) against Q* (the "
-        "limit of local Sarsa) and sum_j Q~_j (the limit of local Q, optimistic by eq. 7):\n\n"
+     << "### Learned values against the exact limits\n\n"
      << probes_md.str() << "\n### The paper's findings (Section 5.3)\n\n"
      << findings.str() << "\n";
   if (!options.command.empty())

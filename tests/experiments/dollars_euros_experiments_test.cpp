@@ -146,7 +146,7 @@ TEST_CASE("report: parts and the errata fallback without the source tree", "[exp
   std::vector<std::string> ids;
   for (const auto& p : report_parts()) ids.push_back(p.id);
   CHECK(ids == std::vector<std::string>{"dollars-euros", "convergence", "racetrack", "fishery",
-                                       "errata", "claims"});
+                                        "errata", "claims"});
 
   const fs::path dir =
       fs::temp_directory_path() / ("qdecomp_report_part_" + std::to_string(::getpid()));

@@ -156,6 +156,11 @@ TEST_CASE("fishery experiment: the references agree with Monte Carlo in the simu
     CHECK(c.contains());
     CHECK(c.half_width < 2);
   }
+  // probes: every profile at f(0) and at the next 4 distinct grid stocks of pi*'s episode
+  const auto probes = fishery_probes(ref.model.world, &ref, 2003);
+  REQUIRE(probes.size() == 5 * ref.model.profiles.size());
+  CHECK(probes.front().stock == 400);
+  for (const auto& p : probes) CHECK(ref.model.state_of(static_cast<std::int64_t>(p.stock)) > 0);
   // the optimism of the selfish fixed point (eq. 7) and the loss of its policy, at f(0)
   const int s0 = ref.initial_state;
   // pi*_sym: the boats' values are equal (the policy is permutation-invariant and the model's
