@@ -480,6 +480,15 @@ set yrange [0:*]
                       efforts_text(ref.model.profiles[static_cast<std::size_t>(
                           ref.selfish.policy[static_cast<std::size_t>(s0)])]),
                       g(v_star));
+      const auto& a0 =
+          ref.model
+              .profiles[static_cast<std::size_t>(ref.selfish.policy[static_cast<std::size_t>(s0)])];
+      if (std::all_of(a0.begin(), a0.end(), [](double x) { return x == 0; }))
+        findings << "   The limit of local Q does not crash the stock: pi~ waits at f(0), because "
+                    "each boat's Q~_j counts on fishing alone later (the optimism of eq. 7, as "
+                    "NoOp in the dollars-and-euros world). The crash the paper describes is the "
+                    "independent-selfish baseline's (every boat at its own selfish maximiser"
+                 << (has_independent ? ", value " + g(v_independent) : std::string()) << ").\n";
     }
     if (!ls.empty()) {
       const auto s = per_seed(ls, late_seasons);

@@ -192,4 +192,14 @@ TEST_CASE("Fishery runs are determined by the seed", "[fishery][learn]") {
     CHECK(a->trajectory_stock == b->trajectory_stock);
     CHECK(a->checkpoints.back().value != c->checkpoints.back().value);
   }
+  // one RBF for all boats (--shared): also determined by the seed, and a different learner
+  FisheryLearnerOptions shared = o;
+  shared.shared = true;
+  const auto s1 = run_fishery_learner(world, shared, p, LearnMethod::local_sarsa, 3);
+  const auto s2 = run_fishery_learner(world, shared, p, LearnMethod::local_sarsa, 3);
+  const auto own = run_fishery_learner(world, o, p, LearnMethod::local_sarsa, 3);
+  CHECK(s1->checkpoints.back().value == s2->checkpoints.back().value);
+  CHECK(s1->train_seasons == s2->train_seasons);
+  CHECK((s1->checkpoints.back().value != own->checkpoints.back().value ||
+         s1->train_seasons != own->train_seasons));
 }
