@@ -208,3 +208,23 @@ TEST_CASE("fishery learners: local Q's values are optimistic against local Sarsa
     CHECK(tq > ts + 100);
   }
 }
+
+TEST_CASE("fishery references: with one boat the selfish fixed point is the optimum",
+          "[fishery][experiment]") {
+  // n = 1: eq. 3 for the only component is eq. 1, so Q~_1 = Q*, pi~ is optimal and the
+  // independent-selfish policy is pi~ (a check that joins the three solves through the model);
+  // 1e-9: rounding of values below 1e3
+  FisheryOptions w = tiny_world();
+  w.boats = 1;
+  FisheryModelOptions m;
+  m.effort_levels = 5;
+  const FisheryReference ref = fishery_reference(w, m);
+  const double b = ref.optimal.total.certificate.bound + ref.selfish.selfish[0].certificate.bound;
+  for (int s = 1; s < ref.model.mdp.num_states(); ++s) {
+    const auto us = static_cast<std::size_t>(s);
+    CHECK(std::abs(ref.selfish.selfish[0].v[us] - ref.optimal.total.v[us]) <= b + 1e-9);
+    CHECK(std::abs(ref.selfish.policy_values.total_v(s) - ref.optimal.total.v[us]) <=
+          b + ref.selfish.evaluation_bound[0] + 1e-9);
+    CHECK(ref.independent_policy[us] == ref.selfish.policy[us]);
+  }
+}
