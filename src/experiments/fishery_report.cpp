@@ -389,7 +389,11 @@ set yrange [0:*]
           << " | " << ci(e) << " | "
           << (checks ? fmt::format("{} / {}, {:.3g}", misses, checks, shortfall)
                      : std::string("not checked"))
-          << " | " << fmt::format("{:.1f}", t.mean) << " |\n";
+          << " | "
+          << (std::all_of(rs.begin(), rs.end(), [](const FisheryRun* r) { return r->resumed; })
+                  ? std::string("kept from an earlier invocation")
+                  : fmt::format("{:.1f}", t.mean))
+          << " |\n";
   }
   ctx.write(pre + "figure3_final.csv", final_csv);
 
