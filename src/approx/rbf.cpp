@@ -152,6 +152,10 @@ double NormalizedRbf3::Slice::value(double x1, double x2) const {
   double u1[kMaxCentres], u2[kMaxCentres];
   net_->axis_features(1, x1, u1);
   net_->axis_features(2, x2, u2);
+  return value_from_features(u1, u2);
+}
+
+double NormalizedRbf3::Slice::value_from_features(const double* u1, const double* u2) const {
   const int G1 = net_->axes_[1].centres, G2 = net_->axes_[2].centres;
   double q = 0;
   for (int j = 0; j < G1; ++j) {

@@ -62,6 +62,9 @@ class NormalizedRbf3 {
   class Slice {
    public:
     double value(double x1, double x2) const;
+    /// The same value from precomputed axis features u_1(x1), u_2(x2) (axis_features of the
+    /// network's axes 1 and 2): bitwise equal to value(x1, x2).
+    double value_from_features(const double* u1, const double* u2) const;
     /// Q and (dQ/dx1, dQ/dx2).
     double value_and_gradient(double x1, double x2, double& d1, double& d2) const;
     const NormalizedRbf3& network() const { return *net_; }

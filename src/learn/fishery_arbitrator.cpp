@@ -104,11 +104,35 @@ Arbitration maximise_grid(const std::vector<BoatSlice>& boats, int levels) {
   std::vector<std::vector<double>> q(
       n, std::vector<double>(static_cast<std::size_t>(levels) * (others_max + 1)));
   int evaluations = 0;
-  for (int j = 0; j < n; ++j)
-    for (int m = 0; m <= M; ++m)
-      for (int b = 0; b <= others_max; ++b, ++evaluations)
-        q[j][static_cast<std::size_t>(m) * (others_max + 1) + b] =
-            boats[j].value(m * unit, b * unit);
+  // The axis features at the grid points, once for all boats when they share the axes (the
+  // same values as Slice::value computes, so the results are bitwise the same).
+  const auto& net0 = boats[0].network();
+  bool same_axes = true;
+  for (const auto& b : boats) {
+    const auto& ax = b.network().axes();
+    for (int k = 1; k < 3; ++k)
+      same_axes = same_axes && ax[k].lo == net0.axes()[k].lo && ax[k].hi == net0.axes()[k].hi &&
+                  ax[k].centres == net0.axes()[k].centres;
+    same_axes = same_axes && b.network().width() == net0.width();
+  }
+  if (same_axes) {
+    const int G1 = net0.axes()[1].centres, G2 = net0.axes()[2].centres;
+    std::vector<double> u1(static_cast<std::size_t>(levels) * G1),
+        u2(static_cast<std::size_t>(others_max + 1) * G2);
+    for (int m = 0; m <= M; ++m) net0.axis_features(1, m * unit, u1.data() + m * G1);
+    for (int b = 0; b <= others_max; ++b) net0.axis_features(2, b * unit, u2.data() + b * G2);
+    for (int j = 0; j < n; ++j)
+      for (int m = 0; m <= M; ++m)
+        for (int b = 0; b <= others_max; ++b, ++evaluations)
+          q[j][static_cast<std::size_t>(m) * (others_max + 1) + b] =
+              boats[j].value_from_features(u1.data() + m * G1, u2.data() + b * G2);
+  } else {
+    for (int j = 0; j < n; ++j)
+      for (int m = 0; m <= M; ++m)
+        for (int b = 0; b <= others_max; ++b, ++evaluations)
+          q[j][static_cast<std::size_t>(m) * (others_max + 1) + b] =
+              boats[j].value(m * unit, b * unit);
+  }
   Arbitration best{std::vector<double>(n, 0.0), kMinusInf, evaluations};
   const int T_max = n * M;
   std::vector<double> dp(T_max + 1), next(T_max + 1);
