@@ -5,7 +5,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config clang-format
-  libeigen3-dev libsuitesparse-dev libnlopt-cxx-dev catch2 librapidcheck-dev
+  libeigen3-dev libsuitesparse-dev libnlopt-dev libnlopt-cxx-dev catch2 librapidcheck-dev
   libgmp-dev libflint-dev libginac-dev libcli11-dev nlohmann-json3-dev libfmt-dev
   libboost-math-dev gnuplot-nox libbenchmark-dev
   "$@"
