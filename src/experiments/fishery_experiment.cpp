@@ -337,18 +337,9 @@ bool FisheryMonteCarlo::contains() const {
 
 namespace {
 
-/// The model's error on a total value at f(0) (fishery_model.hpp, simulation lemma): per
-/// component (rho + gamma delta span_j) / (1 - gamma), summed over the n boats, plus the
-/// 100-season horizon gamma^T max|r| / (1 - gamma).
+/// The model's error on a total value at f(0): n per-component errors plus the horizon.
 double total_model_error(const FisheryReference& r) {
-  const FisheryOptions& w = r.model.world;
-  const double F = static_cast<double>(fishery_stock_bound(w));
-  const double per_boat =
-      (r.model.reward_error + w.gamma * r.model.law_error * (F + w.effort_cost) / (1 - w.gamma)) /
-      (1 - w.gamma);
-  const double horizon =
-      std::pow(w.gamma, w.max_seasons) * std::max(F, w.boats * w.effort_cost) / (1 - w.gamma);
-  return w.boats * per_boat + horizon;
+  return r.model.world.boats * r.component_model_error() + r.horizon_error();
 }
 
 }  // namespace

@@ -108,21 +108,25 @@ std::string FisheryReference::policy_csv() const {
   return out;
 }
 
+double FisheryReference::component_model_error() const {
+  const FisheryOptions& w = model.world;
+  const double F = static_cast<double>(fishery_stock_bound(w));
+  return (model.reward_error + w.gamma * model.law_error * (F + w.effort_cost) / (1 - w.gamma)) /
+         (1 - w.gamma);
+}
+
+double FisheryReference::horizon_error() const {
+  const FisheryOptions& w = model.world;
+  const double F = static_cast<double>(fishery_stock_bound(w));
+  return std::pow(w.gamma, w.max_seasons) * std::max(F, w.boats * w.effort_cost) / (1 - w.gamma);
+}
+
 std::string FisheryReference::summary_markdown() const {
   std::ostringstream out;
   const FisheryOptions& w = model.world;
   const int s0 = initial_state;
-  const double gamma = w.gamma;
-  // Simulation lemma (fishery_model.hpp): per-component value error of the model against the
-  // exact same-grid model, span_j <= (reward range)/(1 - gamma), r_j in [-zeta, F]. The
-  // horizon: a return cut after T seasons moves by at most gamma^T max|r|/(1 - gamma), with the
-  // fleet's |r| <= max(F, n zeta).
-  const double F = static_cast<double>(fishery_stock_bound(w));
-  const double model_error =
-      (model.reward_error + gamma * model.law_error * (F + w.effort_cost) / (1 - gamma)) /
-      (1 - gamma);
-  const double horizon_error =
-      std::pow(gamma, w.max_seasons) * std::max(F, w.boats * w.effort_cost) / (1 - gamma);
+  const double model_error = component_model_error();
+  const double horizon = horizon_error();
   out << "| quantity | value at f(0) = " << w.initial_stock << " | certificate |\n|---|---|---|\n";
   out << "| V* | " << fmt_double(optimal.total.v[s0], 10) << " | "
       << to_string(optimal.total.certificate.status) << ", bound "
@@ -167,7 +171,7 @@ std::string FisheryReference::summary_markdown() const {
       << "; resulting bound on every value against the exact same-grid model "
       << format_bound(model_error) << ". Horizon: the world stops after " << w.max_seasons
       << " seasons, which moves a value by at most gamma^" << w.max_seasons
-      << " max|V| = " << format_bound(horizon_error) << ".\n";
+      << " max|V| = " << format_bound(horizon) << ".\n";
   return out.str();
 }
 

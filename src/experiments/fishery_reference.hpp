@@ -34,6 +34,12 @@ struct FisheryReference {
   double solve_seconds = 0;
   int initial_state = 0;
 
+  /// The model's error on one component's value (fishery_model.hpp, simulation lemma):
+  /// (rho + gamma delta span) / (1 - gamma), span <= (F + zeta) / (1 - gamma).
+  double component_model_error() const;
+  /// The 100-season horizon's effect on a fleet value: gamma^T max(F, n zeta) / (1 - gamma).
+  double horizon_error() const;
+
   /// One line per grid stock: stock, pi*, pi~, independent efforts and the values.
   std::string policy_csv() const;
   /// The values at f(0) as a Markdown table, with certificates and the model's error terms.

@@ -24,20 +24,6 @@ double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-std::vector<const FisheryRun*> runs_of(const FisheryRuns& r, LearnMethod m) {
-  std::vector<const FisheryRun*> out;
-  for (const auto& run : r.runs)
-    if (run.method == m) out.push_back(&run);
-  return out;
-}
-
-std::vector<LearnMethod> methods_in(const FisheryRuns& r) {
-  std::vector<LearnMethod> out;
-  for (const auto& run : r.runs)
-    if (std::find(out.begin(), out.end(), run.method) == out.end()) out.push_back(run.method);
-  return out;
-}
-
 template <class Get>
 SeedSummary per_seed(const std::vector<const FisheryRun*>& runs, Get get) {
   std::vector<double> v;
@@ -67,17 +53,6 @@ double early(const FisheryRun& r, double fraction, std::int64_t episodes) {
   return n ? s / n : r.checkpoints.front().value;
 }
 
-/// Paired per-seed differences a - b of a per-run quantity.
-template <class Get>
-SeedSummary paired(const std::vector<const FisheryRun*>& a, const std::vector<const FisheryRun*>& b,
-                   Get get) {
-  std::vector<double> d;
-  for (const auto* x : a)
-    for (const auto* y : b)
-      if (x->seed == y->seed) d.push_back(get(*x) - get(*y));
-  return summarize(d);
-}
-
 std::string ci(const SeedSummary& s, int digits = 1) {
   if (s.runs == 0) return "n/a";
   if (s.runs == 1) return fmt::format("{:.{}f} (1 seed)", s.mean, digits);
@@ -101,30 +76,10 @@ std::string verdict(const SeedSummary& s, Claim claim) {
 }
 
 const char* colour(LearnMethod m) {
-  switch (m) {
-    case LearnMethod::local_q:
-      return "#d95f02";
-    case LearnMethod::local_sarsa:
-      return "#1b9e77";
-    case LearnMethod::global_q:
-      return "#7570b3";
-    case LearnMethod::global_sarsa:
-      return "#e7298a";
-  }
-  return "#000000";
+  return learner_line_style(m).first;
 }
 const char* dash(LearnMethod m) {
-  switch (m) {
-    case LearnMethod::local_q:
-      return "dt 2";
-    case LearnMethod::local_sarsa:
-      return "dt 1";
-    case LearnMethod::global_q:
-      return "dt 4";
-    case LearnMethod::global_sarsa:
-      return "dt 3";
-  }
-  return "dt 1";
+  return learner_line_style(m).second;
 }
 
 std::string efforts_text(const std::vector<double>& a) {
@@ -219,14 +174,14 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
     sec.markdown = md.str();
     return sec;
   }
-  const auto methods = methods_in(runs);
+  const auto methods = methods_in(runs.runs);
   const auto& p = exp.protocol;
 
   // ---- Figure 3: curves ----
   std::string curves = "episode,method,seeds,value_mean,value_sd,seasons_mean,final_stock_mean\n";
   std::ostringstream dat;
   for (LearnMethod m : methods) {
-    const auto rs = runs_of(runs, m);
+    const auto rs = runs_of(runs.runs, m);
     for (std::size_t c = 0; c < rs.front()->checkpoints.size(); ++c) {
       const auto v = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].value; });
       const auto s = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].seasons; });
@@ -322,7 +277,7 @@ set xrange [0:{}]
       first = false;
     };
     for (LearnMethod m : methods) {
-      const auto rs = runs_of(runs, m);
+      const auto rs = runs_of(runs.runs, m);
       series(std::string(method_name(m)) + " (seed 0)", rs.front()->trajectory_stock,
              rs.front()->trajectory_effort,
              fmt::format("lw 2 {} lc rgb \"{}\"", dash(m), colour(m)));
@@ -371,7 +326,7 @@ set yrange [0:*]
            "arbitration vs grid (misses / checks, worst shortfall) | seconds per run |\n"
            "|---|---|---|---|---|---|---|\n";
   for (LearnMethod m : methods) {
-    const auto rs = runs_of(runs, m);
+    const auto rs = runs_of(runs.runs, m);
     const auto v = per_seed(rs, late_value), s = per_seed(rs, late_seasons),
                f = per_seed(rs, late_stock), e = per_seed(rs, early_value),
                t = per_seed(rs, [](const FisheryRun&r) { return r.seconds; });
@@ -435,7 +390,7 @@ set yrange [0:*]
         probes.size(), probes.size() / static_cast<std::size_t>(P));
     for (LearnMethod m : methods) {
       if (!is_local(m)) continue;
-      const auto rs = runs_of(runs, m);
+      const auto rs = runs_of(runs.runs, m);
       int hold_star = 0, hold_selfish = 0;
       double d_star = 0, d_selfish = 0;
       for (std::size_t q = 0; q < probes.size(); ++q) {
@@ -462,10 +417,10 @@ set yrange [0:*]
   // ---- the paper's findings ----
   std::ostringstream findings;
   {
-    const auto lq = runs_of(runs, LearnMethod::local_q),
-               ls = runs_of(runs, LearnMethod::local_sarsa),
-               gq = runs_of(runs, LearnMethod::global_q),
-               gs = runs_of(runs, LearnMethod::global_sarsa);
+    const auto lq = runs_of(runs.runs, LearnMethod::local_q),
+               ls = runs_of(runs.runs, LearnMethod::local_sarsa),
+               gq = runs_of(runs.runs, LearnMethod::global_q),
+               gs = runs_of(runs.runs, LearnMethod::global_sarsa);
     const double T = world.max_seasons;
     if (!lq.empty()) {
       const auto s = per_seed(lq, late_seasons);

@@ -10,6 +10,20 @@
 #include <vector>
 
 namespace qdecomp::experiments {
+
+std::pair<const char*, const char*> learner_line_style(LearnMethod m) {
+  switch (m) {
+    case LearnMethod::local_q:
+      return {"#d95f02", "dt 2"};
+    case LearnMethod::local_sarsa:
+      return {"#1b9e77", "dt 1"};
+    case LearnMethod::global_q:
+      return {"#7570b3", "dt 4"};
+    case LearnMethod::global_sarsa:
+      return {"#e7298a", "dt 3"};
+  }
+  return {"#000000", "dt 1"};
+}
 namespace {
 
 namespace fs = std::filesystem;

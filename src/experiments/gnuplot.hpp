@@ -5,7 +5,10 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "learn/learner.hpp"
 
 namespace qdecomp::experiments {
 
@@ -14,6 +17,11 @@ class ToolError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// The line style of a learner in every learning-curve figure (Figures 2, 3 and 4): a colour
+/// and a dash type ("#d95f02", "dt 2" for local Q, ...), so that one learner looks the same
+/// everywhere.
+std::pair<const char*, const char*> learner_line_style(LearnMethod m);
 
 /// The gnuplot executable: $QDECOMP_GNUPLOT if set, else "gnuplot" found on PATH.
 /// Throws ToolError with installation advice if it cannot be found.

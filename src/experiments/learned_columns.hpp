@@ -17,6 +17,7 @@
 /// interval for E[estimate after N steps]; the reference lies inside it only when the
 /// finite-time bias is small compared with the interval (it need not be: the learners are
 /// biased at finite N).
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -48,6 +49,36 @@ struct SeedSummary {
 };
 /// Mean, sample sd and 95% half-width, summed in the given (run) order.
 SeedSummary summarize(std::span<const double> values);
+
+/// The runs (any type with `method` and `seed`) of one method, in their order.
+template <class Run>
+std::vector<const Run*> runs_of(const std::vector<Run>& runs, LearnMethod m) {
+  std::vector<const Run*> out;
+  for (const auto& run : runs)
+    if (run.method == m) out.push_back(&run);
+  return out;
+}
+/// The methods present, in order of first appearance.
+template <class Run>
+std::vector<LearnMethod> methods_in(const std::vector<Run>& runs) {
+  std::vector<LearnMethod> out;
+  for (const auto& run : runs)
+    if (std::find(out.begin(), out.end(), run.method) == out.end()) out.push_back(run.method);
+  return out;
+}
+/// Paired per-seed differences get(a) - get(b) of a per-run quantity (seeds present in both;
+/// NaN values skipped), with a t-interval.
+template <class Run, class Get>
+SeedSummary paired(const std::vector<const Run*>& a, const std::vector<const Run*>& b, Get get) {
+  std::vector<double> d;
+  for (const auto* x : a)
+    for (const auto* y : b)
+      if (x->seed == y->seed) {
+        const double u = get(*x), v = get(*y);
+        if (!std::isnan(u) && !std::isnan(v)) d.push_back(u - v);
+      }
+  return summarize(d);
+}
 
 /// The exact reference a learner is compared with (see the file comment), per learned table t
 /// (t = component j for local learners, t = 0 = the total for global ones).

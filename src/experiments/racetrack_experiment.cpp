@@ -565,21 +565,6 @@ Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<dou
 
 namespace {
 
-/// Runs of one method, in seed order.
-std::vector<const RacetrackRun*> runs_of(const Figure2Result& r, LearnMethod m) {
-  std::vector<const RacetrackRun*> out;
-  for (const auto& run : r.runs)
-    if (run.method == m) out.push_back(&run);
-  return out;
-}
-
-std::vector<LearnMethod> methods_in(const Figure2Result& r) {
-  std::vector<LearnMethod> out;
-  for (const auto& run : r.runs)
-    if (std::find(out.begin(), out.end(), run.method) == out.end()) out.push_back(run.method);
-  return out;
-}
-
 template <class Get>
 SeedSummary across(const std::vector<const RacetrackRun*>& runs, std::size_t c, Get get) {
   std::vector<double> v;
@@ -603,8 +588,8 @@ std::string figure2_curves_csv(const Figure2Result& result) {
       "episode,method,seeds,unshaped_mean,unshaped_sd,shaped_mean,shaped_sd,collisions_mean,"
       "steps_mean,lap_fraction,exact_seeds,exact_unshaped_mean,exact_unshaped_sd,"
       "exact_bound_max\n";
-  for (LearnMethod m : methods_in(result)) {
-    const auto runs = runs_of(result, m);
+  for (LearnMethod m : methods_in(result.runs)) {
+    const auto runs = runs_of(result.runs, m);
     const std::size_t C = runs.front()->checkpoints.size();
     for (std::size_t c = 0; c < C; ++c) {
       const auto un = across(runs, c, [](const auto& k) { return k.unshaped; });
@@ -629,19 +614,6 @@ std::string figure2_curves_csv(const Figure2Result& result) {
 }
 
 namespace {
-
-/// Paired differences (a - b) per seed of a final quantity, with a t-interval.
-SeedSummary paired(const std::vector<const RacetrackRun*>& a,
-                   const std::vector<const RacetrackRun*>& b, double (*get)(const RacetrackRun&)) {
-  std::vector<double> d;
-  for (const auto* x : a)
-    for (const auto* y : b)
-      if (x->seed == y->seed) {
-        const double u = get(*x), v = get(*y);
-        if (!std::isnan(u) && !std::isnan(v)) d.push_back(u - v);
-      }
-  return summarize(d);
-}
 
 double final_test(const RacetrackRun& r) {
   return r.checkpoints.back().unshaped;
@@ -676,8 +648,8 @@ Figure2Summary summarize_figure2(const Figure2Result& result, const RacetrackPro
         "(last 10 blocks) | exact value of the final greedy policy | limit (exact) |\n"
         "|---|---|---|---|---|---|---|\n";
   std::map<LearnMethod, std::vector<const RacetrackRun*>> by;
-  for (LearnMethod m : methods_in(result)) by[m] = runs_of(result, m);
-  for (LearnMethod m : methods_in(result)) {
+  for (LearnMethod m : methods_in(result.runs)) by[m] = runs_of(result.runs, m);
+  for (LearnMethod m : methods_in(result.runs)) {
     const auto& runs = by[m];
     std::vector<double> f, l, e;
     double steps = 0;
@@ -771,9 +743,9 @@ Figure2Summary summarize_figure2(const Figure2Result& result, const RacetrackPro
 Figure2Plot plot_figure2(const Figure2Result& result, const RacetrackProtocol& protocol,
                          const RacetrackReferences* references) {
   std::ostringstream data;
-  const auto methods = methods_in(result);
+  const auto methods = methods_in(result.runs);
   for (LearnMethod m : methods) {
-    const auto runs = runs_of(result, m);
+    const auto runs = runs_of(result.runs, m);
     for (std::size_t c = 0; c < runs.front()->checkpoints.size(); ++c) {
       const auto un = across(runs, c, [](const auto& k) { return k.unshaped; });
       data << runs.front()->checkpoints[c].episode << ' ' << fmt::format("{:.9g}", un.mean) << ' '
@@ -783,7 +755,7 @@ Figure2Plot plot_figure2(const Figure2Result& result, const RacetrackProtocol& p
   }
   std::ostringstream exact;
   for (LearnMethod m : methods) {
-    const auto runs = runs_of(result, m);
+    const auto runs = runs_of(result.runs, m);
     for (std::size_t c = 0; c < runs.front()->checkpoints.size(); ++c) {
       const auto ex = across(runs, c, [](const auto& k) { return k.exact_unshaped; });
       if (ex.runs > 0)
@@ -792,19 +764,8 @@ Figure2Plot plot_figure2(const Figure2Result& result, const RacetrackProtocol& p
     }
     exact << "\n\n";
   }
-  auto style = [](LearnMethod m) -> std::pair<const char*, const char*> {
-    switch (m) {
-      case LearnMethod::local_q:
-        return {"#d95f02", "dt 2"};
-      case LearnMethod::local_sarsa:
-        return {"#1b9e77", "dt 1"};
-      case LearnMethod::global_q:
-        return {"#7570b3", "dt 4"};
-      case LearnMethod::global_sarsa:
-        return {"#e7298a", "dt 3"};
-    }
-    return {"#000000", "dt 1"};
-  };
+  auto style = [](LearnMethod m) { return learner_line_style(m); };
+
   std::string plot = "plot ";
   bool first = true;
   auto add = [&](const std::string& x) {
@@ -847,7 +808,7 @@ Figure2Plot plot_figure2(const Figure2Result& result, const RacetrackProtocol& p
   // cut off at the bottom so that the converged part is readable.
   double ylo = 1e300, yhi = -1e300;
   for (LearnMethod m : methods) {
-    const auto runs = runs_of(result, m);
+    const auto runs = runs_of(result.runs, m);
     for (std::size_t c = 0; c < runs.front()->checkpoints.size(); ++c) {
       if (runs.front()->checkpoints[c].episode * 10 < protocol.episodes) continue;
       const auto un = across(runs, c, [](const auto& k) { return k.unshaped; });

@@ -72,8 +72,7 @@ struct FisheryAgent::Impl {
   std::vector<approx::NormalizedRbf3> rbfs;
   std::optional<approx::SigmoidNetwork> net;
   std::vector<double> warm;
-  CheckStats checks;
-  std::int64_t decisions = 0;
+  CheckStats checks;  ///< checks.decisions counts the greedy decisions
 
   approx::NormalizedRbf3& rbf(int j) { return rbfs[options.shared ? 0 : j]; }
   const approx::NormalizedRbf3& rbf(int j) const { return rbfs[options.shared ? 0 : j]; }
@@ -90,7 +89,7 @@ struct FisheryAgent::Impl {
       const auto s = slices(stock);
       if (options.effort_levels > 0) return maximise_grid(s, options.effort_levels);
       Arbitration a = maximise_nlopt(s, options.arbitration, warm);
-      if (count && options.check_every > 0 && decisions % options.check_every == 0) {
+      if (count && options.check_every > 0 && checks.decisions % options.check_every == 0) {
         const Arbitration g = maximise_grid(s, options.check_levels);
         ++checks.checks;
         const double shortfall = g.value - a.value;
@@ -154,7 +153,6 @@ const FisheryAgent::CheckStats& FisheryAgent::check_stats() const {
 std::vector<double> FisheryAgent::greedy(double stock) {
   Impl& m = *impl_;
   Arbitration a = m.arbitrate(stock, true);
-  ++m.decisions;
   ++m.checks.decisions;
   m.checks.evaluations += a.evaluations;
   m.warm = a.efforts;
