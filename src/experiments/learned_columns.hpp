@@ -28,6 +28,7 @@
 #include <thread>
 #include <vector>
 
+#include "experiments/run_file.hpp"
 #include "learn/learner.hpp"
 #include "learn/runner.hpp"
 #include "mdp/decomposed_mdp.hpp"
@@ -146,41 +147,17 @@ std::vector<LearnResult<Scalar>> run_seeds_with_progress(const Simulator<Scalar>
   ro.validate();
   options.validate(sim);
   std::vector<LearnResult<Scalar>> out(static_cast<std::size_t>(runs));
-  std::atomic<int> next{0};
-  std::atomic<bool> failed{false};
-  std::exception_ptr error;
-  std::mutex mutex;
-  auto worker = [&] {
-    for (;;) {
-      if (failed.load()) return;
-      const int i = next.fetch_add(1);
-      if (i >= runs) return;
-      try {
-        Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
-        for (std::int64_t done = 0; done < steps && !failed.load();) {
-          const std::int64_t n = std::min(chunk, steps - done);
-          learner.run(n);
-          done += n;
-          if (progress) progress->fetch_add(n);
-        }
-        out[static_cast<std::size_t>(i)] = learner.result();
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        failed.store(true);
-        return;
-      }
-    }
-  };
-  const int T = std::min(threads, runs);
-  if (T == 1) {
-    worker();
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 0; t < T; ++t) pool.emplace_back(worker);
-    for (auto& th : pool) th.join();
-  }
-  if (error) std::rethrow_exception(error);
+  run_jobs(static_cast<std::size_t>(runs), threads,
+           [&](std::size_t i, const std::function<bool()>& should_stop) {
+             Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
+             for (std::int64_t done = 0; done < steps && !should_stop();) {
+               const std::int64_t n = std::min(chunk, steps - done);
+               learner.run(n);
+               done += n;
+               if (progress) progress->fetch_add(n);
+             }
+             out[i] = learner.result();
+           });
   return out;
 }
 
