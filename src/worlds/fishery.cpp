@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <map>
 #include <stdexcept>
 #include <string>
+
+#include <unsupported/Eigen/FFT>
 
 #include "mdp/error.hpp"
 
@@ -109,8 +113,10 @@ PmfWindow single_boat_law(const FisheryOptions& o, std::int64_t f, double lambda
   return out;
 }
 
+}  // namespace
+
 /// n = 2, both fishing: mixture over f_1 ~ Bin(f, 1/2) of L(f_1, lambda_1) * L(f - f_1, lambda_2).
-PmfWindow two_boat_law(std::int64_t f, double lambda1, double lambda2, double tail) {
+PmfWindow two_boat_law_direct(std::int64_t f, double lambda1, double lambda2, double tail) {
   const PmfWindow counts = binomial_window(f, 0.5, tail);
   std::vector<PmfWindow> first, second;
   std::int64_t lo = f, hi = 0;
@@ -138,7 +144,136 @@ PmfWindow two_boat_law(std::int64_t f, double lambda1, double lambda2, double ta
   return out;
 }
 
+
+namespace {
+/// The window [lo, hi] of region_escapement(k, lambda, tail), without its probabilities.
+std::pair<std::int64_t, std::int64_t> region_window(std::int64_t k, double lambda, double tail) {
+  if (k == 0 || lambda == 0) return {k, k};
+  const PmfWindow catches = poisson_window(lambda * static_cast<double>(k), tail);
+  return {std::max<std::int64_t>(k - catches.hi(), 0), std::max<std::int64_t>(k - catches.lo, 0)};
+}
 }  // namespace
+
+std::int64_t two_boat_law_width(std::int64_t f, double lambda1, double lambda2, double tail) {
+  const PmfWindow counts = binomial_window(f, 0.5, tail);
+  std::int64_t lo = f, hi = 0;
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const std::int64_t k = counts.lo + static_cast<std::int64_t>(i);
+    const auto a = region_window(k, lambda1, tail), b = region_window(f - k, lambda2, tail);
+    lo = std::min(lo, a.first + b.first);
+    hi = std::max(hi, a.second + b.second);
+  }
+  return hi - lo + 1;
+}
+
+struct TwoBoatLawTable::Impl {
+  /// One region's escapement law and its transform (split real and imaginary parts).
+  struct Spectrum {
+    std::int64_t lo = 0, hi = 0;
+    double neglected = 0;
+    std::vector<double> re, im;
+  };
+  std::int64_t n;
+  double tail;
+  Eigen::FFT<double> fft;
+  std::map<double, std::map<std::int64_t, Spectrum>> cache;  // lambda -> k -> spectrum
+  long fallbacks = 0;
+  std::vector<double> time;
+  std::vector<std::complex<double>> freq;
+
+  Impl(std::int64_t size, double t) : n(size), tail(t) {
+    fft.SetFlag(Eigen::FFT<double>::HalfSpectrum);
+    time.resize(static_cast<std::size_t>(n));
+    freq.resize(static_cast<std::size_t>(n / 2 + 1));
+  }
+
+  const Spectrum& spectrum(std::int64_t k, double lambda) {
+    auto& by_k = cache[lambda];
+    auto it = by_k.find(k);
+    if (it != by_k.end()) return it->second;
+    const PmfWindow law = region_escapement(k, lambda, tail);
+    Spectrum s{law.lo, law.hi(), law.neglected, {}, {}};
+    std::fill(time.begin(), time.end(), 0.0);
+    for (std::size_t i = 0; i < law.p.size(); ++i)
+      time[static_cast<std::size_t>((law.lo + static_cast<std::int64_t>(i)) % n)] += law.p[i];
+    fft.fwd(freq, time);
+    s.re.resize(freq.size());
+    s.im.resize(freq.size());
+    for (std::size_t w = 0; w < freq.size(); ++w) {
+      s.re[w] = freq[w].real();
+      s.im[w] = freq[w].imag();
+    }
+    return by_k.emplace(k, std::move(s)).first->second;
+  }
+};
+
+TwoBoatLawTable::TwoBoatLawTable(std::int64_t transform_size, double tail) {
+  if (transform_size < 2 || (transform_size & (transform_size - 1)) != 0)
+    throw std::invalid_argument("TwoBoatLawTable: the transform size must be a power of two");
+  impl_ = std::make_unique<Impl>(transform_size, tail);
+}
+TwoBoatLawTable::~TwoBoatLawTable() = default;
+TwoBoatLawTable::TwoBoatLawTable(TwoBoatLawTable&&) noexcept = default;
+TwoBoatLawTable& TwoBoatLawTable::operator=(TwoBoatLawTable&&) noexcept = default;
+long TwoBoatLawTable::direct_fallbacks() const { return impl_->fallbacks; }
+
+void TwoBoatLawTable::forget_below(std::int64_t k) {
+  for (auto& [lambda, by_k] : impl_->cache) by_k.erase(by_k.begin(), by_k.lower_bound(k));
+}
+
+EscapementLaw TwoBoatLawTable::law(std::int64_t f, double lambda1, double lambda2) {
+  Impl& t = *impl_;
+  const PmfWindow counts = binomial_window(f, 0.5, t.tail);
+  // The region transforms (cached), and the law's window from theirs. A region wider than N
+  // is wrapped in its transform, but then so is every law using it, and those are computed
+  // directly.
+  std::vector<const Impl::Spectrum*> first, second;
+  std::int64_t lo = f, hi = 0;
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const std::int64_t k = counts.lo + static_cast<std::int64_t>(i);
+    first.push_back(&t.spectrum(k, lambda1));
+    second.push_back(&t.spectrum(f - k, lambda2));
+    lo = std::min(lo, first.back()->lo + second.back()->lo);
+    hi = std::max(hi, first.back()->hi + second.back()->hi);
+  }
+  const std::int64_t width = hi - lo + 1;
+  EscapementLaw out;
+  if (width > t.n) {
+    ++t.fallbacks;
+    out.law = two_boat_law_direct(f, lambda1, lambda2, t.tail);
+    return out;
+  }
+  const std::size_t m = static_cast<std::size_t>(t.n / 2 + 1);
+  std::vector<double> re(m, 0.0), im(m, 0.0);
+  double neglected = counts.neglected;
+  for (std::size_t i = 0; i < counts.p.size(); ++i) {
+    const Impl::Spectrum& a = *first[i];
+    const Impl::Spectrum& b = *second[i];
+    const double w = counts.p[i];
+    const double *ar = a.re.data(), *ai = a.im.data(), *br = b.re.data(), *bi = b.im.data();
+    for (std::size_t x = 0; x < m; ++x) {
+      re[x] += w * (ar[x] * br[x] - ai[x] * bi[x]);
+      im[x] += w * (ar[x] * bi[x] + ai[x] * br[x]);
+    }
+    neglected += w * (a.neglected + b.neglected);
+  }
+  for (std::size_t x = 0; x < m; ++x) t.freq[x] = {re[x], im[x]};
+  t.fft.inv(t.time, t.freq, static_cast<Eigen::Index>(t.n));  // scaled by 1/N
+  out.law.lo = lo;
+  out.law.p.resize(static_cast<std::size_t>(width));
+  for (std::int64_t e = lo; e <= hi; ++e)
+    out.law.p[static_cast<std::size_t>(e - lo)] =
+        std::max(0.0, t.time[static_cast<std::size_t>(e % t.n)]);
+  // The rounding bound of the header comment.
+  const double u = 0x1p-53, mu = 4 * u, gamma4 = 4 * u / (1 - 4 * u);
+  const double eta = mu + gamma4 * (std::sqrt(2.0) + mu);
+  const double eps = 2 * (std::log2(static_cast<double>(t.n)) + 1) * eta;
+  const double growth = 1 + eps * std::sqrt(static_cast<double>(t.n));
+  const double l2 = 3 * eps * growth * growth +
+                    2.02 * (static_cast<double>(counts.p.size()) + 4) * u + u;
+  out.law.neglected = neglected + std::sqrt(static_cast<double>(width)) * l2;
+  return out;
+}
 
 const char* to_string(FisheryGrowth g) {
   return g == FisheryGrowth::escapement ? "escapement" : "pre-harvest";
@@ -252,7 +387,7 @@ EscapementLaw escapement_law(const FisheryOptions& o, std::int64_t f,
   } else if (fishing.size() == 1) {  // also n = 1: N = f
     out.law = single_boat_law(o, f, o.efficiency * efforts[fishing[0]], tail);
   } else if (o.boats == 2) {
-    out.law = two_boat_law(f, o.efficiency * efforts[0], o.efficiency * efforts[1], tail);
+    out.law = two_boat_law_direct(f, o.efficiency * efforts[0], o.efficiency * efforts[1], tail);
   } else {
     const bool equal =
         std::all_of(efforts.begin(), efforts.end(), [&](double a) { return a == efforts[0]; });

@@ -32,6 +32,7 @@
 /// Other profiles for n >= 3 are refused (std::invalid_argument). Windows are truncated where
 /// the mass left out is below `tail`; the mass left out is summed into `neglected`.
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -93,6 +94,58 @@ struct EscapementLaw {
 };
 EscapementLaw escapement_law(const FisheryOptions& o, std::int64_t f,
                              std::span<const double> efforts, double tail = 1e-13);
+
+/// The n = 2 law with both boats fishing, for many stocks, in the Fourier domain (the
+/// reference model at many effort levels; docs/worlds/fishery.md, "The n = 2 law in the
+/// Fourier domain"). The direct mixture
+///   P(e | f; lambda_1, lambda_2) = sum_k Bin(k; f, 1/2) (L(k, lambda_1) * L(f - k, lambda_2))(e),
+/// L(k, lambda) = region_escapement(k, lambda), costs K W_1 W_2 per law (K the binomial window,
+/// W_i the region laws' widths). With hat the length-N DFT, N a power of two not below the
+/// law's width W (so that the circular convolution is the linear one on the window),
+///   hat P = sum_k Bin(k; f, 1/2) hat L(k, lambda_1) . hat L(f - k, lambda_2)
+/// pointwise, and one inverse DFT gives P. The region transforms do not depend on f and are
+/// cached (per lambda, per k), so a law costs K (N/2 + 1) complex products.
+///
+/// Rounding, charged to EscapementLaw::law.neglected (u = 2^-53). A computed DFT of length N
+/// (Eigen's kissfft, radix 4 and 2, twiddles accurate to mu <= 4u) is taken to satisfy
+/// ||fl(DFT x) - DFT x||_2 <= eps ||DFT x||_2 with eps = 2 (log2 N + 1) eta,
+/// eta = mu + gamma_4 (sqrt 2 + mu): Higham's bound for radix-2 Cooley-Tukey (Accuracy and
+/// Stability of Numerical Algorithms, 2nd ed., Thm. 24.2) with one stage added for the
+/// real-input post-processing and a factor 2 for the radix-4 butterflies. Each region law
+/// has mass <= 1, so |hat L| <= 1 pointwise and ||hat L||_2 <= sqrt N; the K-term sum of
+/// products adds <= 2.02 (K + 4) u sqrt N in 2-norm; the inverse DFT eps again. The computed
+/// law p^ then satisfies ||p^ - p||_2 <= 3 eps (1 + eps sqrt N)^2 + 2.02 (K + 4) u + u, and
+/// on the W entries kept ||p^ - p||_1 <= sqrt W times that (negative entries are set to 0,
+/// which only moves them towards p >= 0). tests/worlds/fishery_test.cpp checks the computed
+/// laws against the direct mixture within this bound.
+class TwoBoatLawTable {
+ public:
+  /// N = transform_size, a power of two >= 2. Laws wider than N are computed directly.
+  explicit TwoBoatLawTable(std::int64_t transform_size, double tail = 1e-13);
+  ~TwoBoatLawTable();
+  TwoBoatLawTable(TwoBoatLawTable&&) noexcept;
+  TwoBoatLawTable& operator=(TwoBoatLawTable&&) noexcept;
+
+  /// P(e | f; lambda_1 = eta a_1, lambda_2 = eta a_2), both > 0.
+  EscapementLaw law(std::int64_t f, double lambda1, double lambda2);
+  /// Laws computed by the direct mixture because their width exceeded N.
+  long direct_fallbacks() const;
+  /// Drops the cached region transforms of regions smaller than k fish (a caller walking
+  /// the stocks upwards never needs them again).
+  void forget_below(std::int64_t k);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The width of the window of P(e | f; lambda_1, lambda_2) for n = 2 (both > 0), from the
+/// windows alone: what TwoBoatLawTable needs N to be at least.
+std::int64_t two_boat_law_width(std::int64_t f, double lambda1, double lambda2, double tail);
+
+/// The direct mixture of convolutions for n = 2 with both boats fishing (the oracle of
+/// TwoBoatLawTable).
+PmfWindow two_boat_law_direct(std::int64_t f, double lambda1, double lambda2, double tail);
 
 /// Escapement of one region holding k fish fished at catch rate lambda = eta a:
 /// max(k - Poisson(lambda k), 0).

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <stdexcept>
 #include <thread>
 
@@ -217,7 +218,22 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
     row.add(k, p * t);
   };
 
-  auto build_state = [&](int s, std::vector<Row>& rows) {
+  // The transform size of the n = 2 laws: the widest law at the top stock (the widths grow
+  // with the stock), rounded up to a power of two; a wider law falls back to the direct sum.
+  std::int64_t transform_size = 0;
+  const bool fourier = n == 2 && options.fourier_two_boat;
+  if (fourier) {
+    std::int64_t width = 1;
+    for (int k1 = 1; k1 < L; ++k1)
+      for (int k2 = k1; k2 < L; ++k2)
+        width = std::max(width, two_boat_law_width(grid.back(), world.efficiency * m.levels[k1],
+                                                   world.efficiency * m.levels[k2],
+                                                   options.tail));
+    transform_size = 2;
+    while (transform_size < width) transform_size *= 2;
+  }
+
+  auto build_state = [&](int s, std::vector<Row>& rows, TwoBoatLawTable* table) {
     const std::int64_t f = m.stocks[s];
     std::map<std::vector<double>, EscapementLaw> laws;
     std::vector<ExpectedCatch> catches(static_cast<std::size_t>(L));
@@ -228,8 +244,13 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
       const std::vector<double>& profile = m.profiles[a];
       const std::vector<double> key = law_key(profile);
       auto it = laws.find(key);
-      if (it == laws.end())
-        it = laws.emplace(key, escapement_law(world, f, key, options.tail)).first;
+      if (it == laws.end()) {
+        EscapementLaw law = table && key[0] > 0
+                                ? table->law(f, world.efficiency * key[0],
+                                             world.efficiency * key[1])
+                                : escapement_law(world, f, key, options.tail);
+        it = laws.emplace(key, std::move(law)).first;
+      }
       const EscapementLaw& law = it->second;
       for (std::size_t i = 0; i < law.law.p.size(); ++i) {
         if (law.law.p[i] == 0) continue;
@@ -259,7 +280,15 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
   for (int t = 0; t < threads; ++t)
     pool.emplace_back([&, t] {
       try {
-        for (int s = 1 + t; s < S; s += threads) build_state(s, all[s]);
+        std::unique_ptr<TwoBoatLawTable> table;
+        if (fourier) table = std::make_unique<TwoBoatLawTable>(transform_size, options.tail);
+        for (int s = 1 + t; s < S; s += threads) {
+          if (table) {  // regions below the next stocks' binomial windows are not needed again
+            const double f = static_cast<double>(m.stocks[s]);
+            table->forget_below(static_cast<std::int64_t>(f / 2 - 20 * std::sqrt(f) - 10));
+          }
+          build_state(s, all[s], table.get());
+        }
       } catch (...) {
         errors[t] = std::current_exception();
       }

@@ -46,6 +46,10 @@ struct FisheryModelOptions {
   FisheryActionSet actions = FisheryActionSet::automatic;  ///< automatic: joint iff n <= 2
   double tail = 1e-13;         ///< truncation target of every window (pmf.hpp)
   int threads = 0;             ///< 0 = hardware concurrency; results do not depend on it
+  /// n = 2, both boats fishing: the law in the Fourier domain (TwoBoatLawTable, N the power of
+  /// two >= the widest law at the top stock) instead of the direct mixture; both are exact up
+  /// to their charged bounds, the Fourier one is ~10 times faster at 11 levels.
+  bool fourier_two_boat = true;
   long max_rows = 50'000'000;  ///< refuse models with more (state, action) rows
   void validate(const FisheryOptions& world) const;
 };

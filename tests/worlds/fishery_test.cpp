@@ -273,6 +273,65 @@ TEST_CASE("fishery: the integer-grid model is a valid MDP with the law's rows", 
   CHECK(m.mdp.reward(m.mdp.row_begin(m.mdp.pair(s, a)), 0) == Approx(r1).epsilon(1e-14));
 }
 
+TEST_CASE("fishery: the Fourier-domain n = 2 law equals the direct mixture within its bound",
+          "[fishery]") {
+  // The oracle is the direct mixture of convolutions (a different computation: no transform).
+  // Both carry their truncation in `neglected`; the Fourier law's also holds the rounding bound
+  // of TwoBoatLawTable (worlds/fishery.hpp), so their L1 distance must be below the two
+  // neglected masses together. The bound must also be small enough to matter (< 1e-9).
+  TwoBoatLawTable table(1024);
+  const std::vector<std::int64_t> stocks{200, 731, 1500, 1999};
+  const std::vector<std::pair<double, double>> pairs{
+      {0.098, 0.098}, {0.49, 0.784}, {0.98, 0.098}, {0.98, 0.98}, {0.5, 0.5}};
+  double worst = 0;
+  for (const std::int64_t f : stocks)
+    for (const auto& [l1, l2] : pairs) {
+      INFO("f " << f << " lambda " << l1 << " " << l2);
+      const EscapementLaw fourier = table.law(f, l1, l2);
+      const PmfWindow direct = two_boat_law_direct(f, l1, l2, 1e-13);
+      REQUIRE(two_boat_law_width(f, l1, l2, 1e-13) <= 1024);
+      double l1_distance = 0;
+      const std::int64_t lo = std::min(fourier.law.lo, direct.lo);
+      const std::int64_t hi = std::max(fourier.law.hi(), direct.hi());
+      for (std::int64_t e = lo; e <= hi; ++e)
+        l1_distance += std::fabs(fourier.law.at(e) - direct.at(e));
+      CHECK(l1_distance <= fourier.law.neglected + direct.neglected);
+      CHECK(fourier.law.neglected < 1e-9);
+      worst = std::max(worst, l1_distance);
+    }
+  CHECK(table.direct_fallbacks() == 0);
+  // A transform too short for the law falls back to the direct mixture, bitwise.
+  TwoBoatLawTable short_table(64);
+  const EscapementLaw fallback = short_table.law(1500, 0.5, 0.5);
+  CHECK(short_table.direct_fallbacks() == 1);
+  CHECK(fallback.law.p == two_boat_law_direct(1500, 0.5, 0.5, 1e-13).p);
+  CHECK_THROWS_AS(TwoBoatLawTable(1000), std::invalid_argument);
+  WARN("largest L1 distance Fourier vs direct: " << worst);
+}
+
+TEST_CASE("fishery: the model's values do not depend on how the n = 2 law is computed",
+          "[fishery]") {
+  // Both models are exact up to their law errors; by the simulation lemma of
+  // fishery_model.hpp two models whose rows are within delta_1 + delta_2 give V* within
+  // gamma (delta_1 + delta_2) span / (1 - gamma), span <= (F + 2 zeta) / (1 - gamma).
+  FisheryModelOptions mo;
+  mo.effort_levels = 4;
+  const FisheryModel fourier = fishery_model(tiny_world(), mo);
+  mo.fourier_two_boat = false;
+  const FisheryModel direct = fishery_model(tiny_world(), mo);
+  const OptimalComponents<double> a = optimal_components(fourier.mdp);
+  const OptimalComponents<double> b = optimal_components(direct.mdp);
+  const double gamma = tiny_world().gamma;
+  const double span = (static_cast<double>(fishery_stock_bound(tiny_world())) + 20) / (1 - gamma);
+  const double bound = gamma * (fourier.law_error + direct.law_error) * span / (1 - gamma) +
+                       a.total.certificate.bound + b.total.certificate.bound;
+  REQUIRE(bound < 1e-4);
+  double worst = 0;
+  for (int s = 1; s < fourier.mdp.num_states(); ++s)
+    worst = std::max(worst, std::fabs(a.total.v[s] - b.total.v[s]));
+  CHECK(worst <= bound);
+}
+
 TEST_CASE("fishery: reference values match Monte-Carlo returns of the real simulator",
           "[fishery]") {
   // The integer-grid model has no grid error, so V^pi(f0) on the model is the value of pi in
