@@ -144,7 +144,6 @@ PmfWindow two_boat_law_direct(std::int64_t f, double lambda1, double lambda2, do
   return out;
 }
 
-
 namespace {
 /// The window [lo, hi] of region_escapement(k, lambda, tail), without its probabilities.
 std::pair<std::int64_t, std::int64_t> region_window(std::int64_t k, double lambda, double tail) {
@@ -215,7 +214,9 @@ TwoBoatLawTable::TwoBoatLawTable(std::int64_t transform_size, double tail) {
 TwoBoatLawTable::~TwoBoatLawTable() = default;
 TwoBoatLawTable::TwoBoatLawTable(TwoBoatLawTable&&) noexcept = default;
 TwoBoatLawTable& TwoBoatLawTable::operator=(TwoBoatLawTable&&) noexcept = default;
-long TwoBoatLawTable::direct_fallbacks() const { return impl_->fallbacks; }
+long TwoBoatLawTable::direct_fallbacks() const {
+  return impl_->fallbacks;
+}
 
 void TwoBoatLawTable::forget_below(std::int64_t k) {
   for (auto& [lambda, by_k] : impl_->cache) by_k.erase(by_k.begin(), by_k.lower_bound(k));
@@ -269,8 +270,8 @@ EscapementLaw TwoBoatLawTable::law(std::int64_t f, double lambda1, double lambda
   const double eta = mu + gamma4 * (std::sqrt(2.0) + mu);
   const double eps = 2 * (std::log2(static_cast<double>(t.n)) + 1) * eta;
   const double growth = 1 + eps * std::sqrt(static_cast<double>(t.n));
-  const double l2 = 3 * eps * growth * growth +
-                    2.02 * (static_cast<double>(counts.p.size()) + 4) * u + u;
+  const double l2 =
+      3 * eps * growth * growth + 2.02 * (static_cast<double>(counts.p.size()) + 4) * u + u;
   out.law.neglected = neglected + std::sqrt(static_cast<double>(width)) * l2;
   return out;
 }

@@ -227,8 +227,7 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
     for (int k1 = 1; k1 < L; ++k1)
       for (int k2 = k1; k2 < L; ++k2)
         width = std::max(width, two_boat_law_width(grid.back(), world.efficiency * m.levels[k1],
-                                                   world.efficiency * m.levels[k2],
-                                                   options.tail));
+                                                   world.efficiency * m.levels[k2], options.tail));
     transform_size = 2;
     while (transform_size < width) transform_size *= 2;
   }
@@ -245,10 +244,9 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
       const std::vector<double> key = law_key(profile);
       auto it = laws.find(key);
       if (it == laws.end()) {
-        EscapementLaw law = table && key[0] > 0
-                                ? table->law(f, world.efficiency * key[0],
-                                             world.efficiency * key[1])
-                                : escapement_law(world, f, key, options.tail);
+        EscapementLaw law = table && key[0] > 0 ? table->law(f, world.efficiency * key[0],
+                                                             world.efficiency * key[1])
+                                                : escapement_law(world, f, key, options.tail);
         it = laws.emplace(key, std::move(law)).first;
       }
       const EscapementLaw& law = it->second;

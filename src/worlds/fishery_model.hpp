@@ -44,8 +44,8 @@ struct FisheryModelOptions {
   int effort_levels = 11;       ///< L >= 2: efforts 0, 1/(L-1), ..., 1
   std::int64_t stock_step = 0;  ///< h; 0 = every integer stock (no grid error)
   FisheryActionSet actions = FisheryActionSet::automatic;  ///< automatic: joint iff n <= 2
-  double tail = 1e-13;         ///< truncation target of every window (pmf.hpp)
-  int threads = 0;             ///< 0 = hardware concurrency; results do not depend on it
+  double tail = 1e-13;  ///< truncation target of every window (pmf.hpp)
+  int threads = 0;      ///< 0 = hardware concurrency; results do not depend on it
   /// n = 2, both boats fishing: the law in the Fourier domain (TwoBoatLawTable, N the power of
   /// two >= the widest law at the top stock) instead of the direct mixture; both are exact up
   /// to their charged bounds, the Fourier one is ~10 times faster at 11 levels.
