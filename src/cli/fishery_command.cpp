@@ -250,7 +250,7 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
     bool quick = false;
   };
   auto r = std::make_shared<Args>();
-  r->report.reference.effort_levels = 3;
+  r->report.reference.effort_levels = 9;  // the refinement study: within ~0.04% of the limit
   add_world_options(cmd, a);
   auto& e = r->report.experiment;
   cmd->add_option("--output", r->output, "output directory (created; files replaced atomically)")
@@ -332,7 +332,7 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
         put("root-seed", e.protocol.root_seed, d.experiment.protocol.root_seed);
         put("effort-levels", e.learner.effort_levels, d.experiment.learner.effort_levels);
         put("check-every", e.learner.check_every, d.experiment.learner.check_every);
-        put("reference-levels", o.reference.effort_levels, 3);
+        put("reference-levels", o.reference.effort_levels, 9);
         put("monte-carlo", o.monte_carlo_episodes, d.monte_carlo_episodes);
         if (!r->methods.empty()) {
           c += " --methods ";

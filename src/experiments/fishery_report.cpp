@@ -532,7 +532,9 @@ set yrange [0:*]
 ReportSection fishery_report_part(ReportContext& ctx) {
   FisheryReportOptions o;
   o.experiment.seeds = 2;
-  o.reference.effort_levels = 3;
+  // 5 levels keep the main job's memory near 1 GB (9 levels: 3.8 GB); V* within 0.15% of its
+  // limit (docs/worlds/fishery.md, "Refinement study")
+  o.reference.effort_levels = 5;
   if (ctx.quick()) {
     o.experiment.world.initial_stock = 400;
     o.experiment.world.carrying_capacity = 500;
