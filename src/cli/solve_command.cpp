@@ -1,6 +1,7 @@
 // qdecomp validate / solve.
 #include <fmt/format.h>
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -28,6 +29,34 @@ struct SolveOptions {
   std::string output;
   std::vector<std::string> states;
   double memory_limit_gib = kDefaultMemoryLimitGiB;
+  bool timings = false;
+};
+
+/// Wall-clock seconds of the phases of one solve (--timings), printed to stderr at the end.
+class PhaseTimes {
+ public:
+  explicit PhaseTimes(bool enabled) : enabled_(enabled) {}
+  /// Closes the phase that ran since the previous mark.
+  void mark(const std::string& phase) {
+    const auto now = std::chrono::steady_clock::now();
+    phases_.emplace_back(phase, std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+  void print() const {
+    if (!enabled_) return;
+    double total = 0;
+    std::string line = "timings:";
+    for (const auto& [phase, seconds] : phases_) {
+      line += fmt::format(" {} {:.3f} s,", phase, seconds);
+      total += seconds;
+    }
+    std::cerr << line << fmt::format(" total {:.3f} s\n", total);
+  }
+
+ private:
+  bool enabled_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+  std::vector<std::pair<std::string, double>> phases_;
 };
 
 Format parse_format(const std::string& f) {
@@ -139,11 +168,13 @@ class Report {
       if (mdp_.is_terminal(s)) continue;
       for (int a = 0; a < mdp_.num_actions(); ++a) {
         if (!mdp_.is_available(s, a)) continue;
-        std::vector<std::string> row{mdp_.state_label(s), mdp_.action_label(a),
-                                     show(r.total.Q(s, a))};
-        nlohmann::json jr{{"state", mdp_.state_label(s)},
-                          {"action", mdp_.action_label(a)},
-                          {"Q", jvalue(r.total.Q(s, a))}};
+        std::vector<std::string> row;
+        if (want_text_) row = {mdp_.state_label(s), mdp_.action_label(a), show(r.total.Q(s, a))};
+        nlohmann::json jr;
+        if (want_json_)
+          jr = nlohmann::json{{"state", mdp_.state_label(s)},
+                              {"action", mdp_.action_label(a)},
+                              {"Q", jvalue(r.total.Q(s, a))}};
         const bool tied = is_tied(r.total.tied[s], a);
         const std::string flags = flag_list(r.total.policy[s] == a ? "pi*" : "", tied);
         add_csv("optimal", "Q*", "total", s, a, r.total.Q(s, a), r.total.certificate.bound,
@@ -152,23 +183,23 @@ class Report {
         nlohmann::json jc;
         for (int c = 0; c < K; ++c) {
           if (have) {
-            row.push_back(show(r.components.Q(c, s, a)));
-            jc[mdp_.component_names()[c]] = jvalue(r.components.Q(c, s, a));
+            if (want_text_) row.push_back(show(r.components.Q(c, s, a)));
+            if (want_json_) jc[mdp_.component_names()[c]] = jvalue(r.components.Q(c, s, a));
             add_csv("optimal", "Q*_j", mdp_.component_names()[c], s, a, r.components.Q(c, s, a),
                     component_bound(r.components, c), r.components.certificate, flags);
           } else {
-            row.push_back("-");
+            if (want_text_) row.push_back("-");
           }
         }
-        jr["Q_j"] = jc;
+        if (want_json_) jr["Q_j"] = jc;
         std::string mark;
         if (r.total.policy[s] == a) mark = "pi*";
         if (tied) mark += mark.empty() ? "tie" : " (tie)";
-        jr["pi_star"] = r.total.policy[s] == a;
-        jr["tied"] = tied;
-        row.push_back(mark);
-        t.rows.push_back(row);
-        rows.push_back(jr);
+        if (want_json_) jr["pi_star"] = r.total.policy[s] == a;
+        if (want_json_) jr["tied"] = tied;
+        if (want_text_) row.push_back(mark);
+        if (want_text_) t.rows.push_back(row);
+        if (want_json_) rows.push_back(jr);
       }
     }
     text_ << t.render();
@@ -188,11 +219,12 @@ class Report {
     j["q"] = rows;
     j["policy"] = policy_json(r.total.policy);
     json_["optimal"] = j;
-    for (int s : states_)
-      if (!mdp_.is_terminal(s))
-        csv_ << csv_line({"optimal", "pi*", "", mdp_.state_label(s),
-                          mdp_.action_label(r.total.policy[s]), "", "", "", "",
-                          r.total.tied[s].size() > 1 ? "tie" : ""});
+    if (format_ == Format::csv)
+      for (int s : states_)
+        if (!mdp_.is_terminal(s))
+          csv_ << csv_line({"optimal", "pi*", "", mdp_.state_label(s),
+                            mdp_.action_label(r.total.policy[s]), "", "", "", "",
+                            r.total.tied[s].size() > 1 ? "tie" : ""});
   }
 
   void selfish(const SelfishComponents<Scalar>& r) {
@@ -231,14 +263,17 @@ class Report {
       if (mdp_.is_terminal(s)) continue;
       for (int a = 0; a < mdp_.num_actions(); ++a) {
         if (!mdp_.is_available(s, a)) continue;
-        std::vector<std::string> row{mdp_.state_label(s), mdp_.action_label(a)};
-        nlohmann::json jr{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
+        std::vector<std::string> row;
+        if (want_text_) row = {mdp_.state_label(s), mdp_.action_label(a)};
+        nlohmann::json jr;
+        if (want_json_)
+          jr = nlohmann::json{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
         nlohmann::json jc;
         std::string mark;
         const bool tied = is_tied(r.tied[s], a);
         for (int c = 0; c < K; ++c) {
-          row.push_back(show(r.selfish[c].Q(s, a)));
-          jc[mdp_.component_names()[c]] = jvalue(r.selfish[c].Q(s, a));
+          if (want_text_) row.push_back(show(r.selfish[c].Q(s, a)));
+          if (want_json_) jc[mdp_.component_names()[c]] = jvalue(r.selfish[c].Q(s, a));
           add_csv("selfish", "Q~_j", mdp_.component_names()[c], s, a, r.selfish[c].Q(s, a),
                   r.selfish[c].certificate.bound, r.selfish[c].certificate,
                   flag_list(r.selfish[c].policy[s] == a ? "best" : "",
@@ -247,18 +282,18 @@ class Report {
             mark += (mark.empty() ? "" : ", ") + ("best for " + mdp_.component_names()[c]);
         }
         const Scalar sum = r.selfish_sum(s, a);
-        row.push_back(show(sum));
+        if (want_text_) row.push_back(show(sum));
         add_csv("selfish", "sum_j Q~_j", "total", s, a, sum, sum_bound, sum_cert,
                 flag_list(r.policy[s] == a ? "pi~" : "", tied));
         if (r.policy[s] == a) mark = "pi~" + (mark.empty() ? "" : ", " + mark);
         if (tied) mark += mark.empty() ? "tie" : " (tie)";
-        row.push_back(mark);
-        jr["Q_j"] = jc;
-        jr["sum"] = jvalue(sum);
-        jr["pi_tilde"] = r.policy[s] == a;
-        jr["tied"] = tied;
-        t.rows.push_back(row);
-        rows.push_back(jr);
+        if (want_text_) row.push_back(mark);
+        if (want_json_) jr["Q_j"] = jc;
+        if (want_json_) jr["sum"] = jvalue(sum);
+        if (want_json_) jr["pi_tilde"] = r.policy[s] == a;
+        if (want_json_) jr["tied"] = tied;
+        if (want_text_) t.rows.push_back(row);
+        if (want_json_) rows.push_back(jr);
       }
     }
     text_ << t.render();
@@ -279,20 +314,22 @@ class Report {
       nlohmann::json vr = nlohmann::json::array();
       for (int s : states_) {
         if (mdp_.is_terminal(s)) continue;
-        std::vector<std::string> row{mdp_.state_label(s)};
-        nlohmann::json jr{{"state", mdp_.state_label(s)}};
+        std::vector<std::string> row;
+        if (want_text_) row = {mdp_.state_label(s)};
+        nlohmann::json jr;
+        if (want_json_) jr = nlohmann::json{{"state", mdp_.state_label(s)}};
         for (int c = 0; c < K; ++c) {
-          row.push_back(show(r.policy_values.V(c, s)));
-          jr["V_j"][mdp_.component_names()[c]] = jvalue(r.policy_values.V(c, s));
+          if (want_text_) row.push_back(show(r.policy_values.V(c, s)));
+          if (want_json_) jr["V_j"][mdp_.component_names()[c]] = jvalue(r.policy_values.V(c, s));
           add_csv("selfish", "V^pi~_j", mdp_.component_names()[c], s, -1, r.policy_values.V(c, s),
                   component_bound(r.policy_values, c), r.policy_values.certificate, "");
         }
-        row.push_back(show(r.policy_values.total_v(s)));
+        if (want_text_) row.push_back(show(r.policy_values.total_v(s)));
         if (!r.loss.empty()) {
-          row.push_back(show(r.optimal_total.v[s]));
-          row.push_back(show(r.loss[s]));
-          jr["V_star"] = jvalue(r.optimal_total.v[s]);
-          jr["loss"] = jvalue(r.loss[s]);
+          if (want_text_) row.push_back(show(r.optimal_total.v[s]));
+          if (want_text_) row.push_back(show(r.loss[s]));
+          if (want_json_) jr["V_star"] = jvalue(r.optimal_total.v[s]);
+          if (want_json_) jr["loss"] = jvalue(r.loss[s]);
           double loss_bound = r.optimal_total.certificate.bound;
           for (int c = 0; c < K; ++c) loss_bound += component_bound(r.policy_values, c);
           Certificate loss_cert;
@@ -301,17 +338,19 @@ class Report {
           add_csv("selfish", "loss", "total", s, -1, r.loss[s], loss_bound * (1 + 1e-15 * (K + 1)),
                   loss_cert, "");
         }
-        v.rows.push_back(row);
-        vr.push_back(jr);
+        if (want_text_) v.rows.push_back(row);
+        if (want_json_) vr.push_back(jr);
       }
       text_ << v.render();
       j["policy_values"] = vr;
     }
     json_["selfish"] = j;
-    for (int s : states_)
-      if (!mdp_.is_terminal(s))
-        csv_ << csv_line({"selfish", "pi~", "", mdp_.state_label(s), mdp_.action_label(r.policy[s]),
-                          "", "", "", "", r.tied[s].size() > 1 ? "tie" : ""});
+    if (format_ == Format::csv)
+      for (int s : states_)
+        if (!mdp_.is_terminal(s))
+          csv_ << csv_line({"selfish", "pi~", "", mdp_.state_label(s),
+                            mdp_.action_label(r.policy[s]), "", "", "", "",
+                            r.tied[s].size() > 1 ? "tie" : ""});
   }
 
   void evaluation(const ComponentValues<Scalar>& r, const std::string& policy_path) {
@@ -331,18 +370,21 @@ class Report {
         if (mdp_.is_terminal(s)) continue;
         for (int a = 0; a < mdp_.num_actions(); ++a) {
           if (!mdp_.is_available(s, a)) continue;
-          std::vector<std::string> row{mdp_.state_label(s), mdp_.action_label(a)};
-          nlohmann::json jr{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
+          std::vector<std::string> row;
+          if (want_text_) row = {mdp_.state_label(s), mdp_.action_label(a)};
+          nlohmann::json jr;
+          if (want_json_)
+            jr = nlohmann::json{{"state", mdp_.state_label(s)}, {"action", mdp_.action_label(a)}};
           for (int c = 0; c < K; ++c) {
-            row.push_back(show(r.Q(c, s, a)));
-            jr["Q_j"][mdp_.component_names()[c]] = jvalue(r.Q(c, s, a));
+            if (want_text_) row.push_back(show(r.Q(c, s, a)));
+            if (want_json_) jr["Q_j"][mdp_.component_names()[c]] = jvalue(r.Q(c, s, a));
             add_csv("evaluate", "Q^pi_j", mdp_.component_names()[c], s, a, r.Q(c, s, a),
                     component_bound(r, c), r.certificate, "");
           }
-          row.push_back(show(r.total_q(s, a)));
-          jr["Q"] = jvalue(r.total_q(s, a));
-          t.rows.push_back(row);
-          rows.push_back(jr);
+          if (want_text_) row.push_back(show(r.total_q(s, a)));
+          if (want_json_) jr["Q"] = jvalue(r.total_q(s, a));
+          if (want_text_) t.rows.push_back(row);
+          if (want_json_) rows.push_back(jr);
         }
       }
       text_ << t.render();
@@ -351,14 +393,15 @@ class Report {
       for (int c = 0; c < K; ++c) v.header.push_back("V^pi_" + mdp_.component_names()[c]);
       v.header.push_back("V^pi");
       for (int s : states_) {
-        std::vector<std::string> row{mdp_.state_label(s)};
+        std::vector<std::string> row;
+        if (want_text_) row = {mdp_.state_label(s)};
         for (int c = 0; c < K; ++c) {
-          row.push_back(show(r.V(c, s)));
+          if (want_text_) row.push_back(show(r.V(c, s)));
           add_csv("evaluate", "V^pi_j", mdp_.component_names()[c], s, -1, r.V(c, s),
                   component_bound(r, c), r.certificate, "");
         }
-        row.push_back(show(r.total_v(s)));
-        v.rows.push_back(row);
+        if (want_text_) row.push_back(show(r.total_v(s)));
+        if (want_text_) v.rows.push_back(row);
       }
       text_ << v.render();
       j["q"] = rows;
@@ -418,6 +461,7 @@ class Report {
   void add_csv(const std::string& section, const std::string& quantity,
                const std::string& component, int s, int a, const Scalar& value, double bound,
                const Certificate& cert, const std::string& flags) {
+    if (format_ != Format::csv) return;
     std::string b;
     if (cert.accuracy == Accuracy::exact)
       b = "0";
@@ -432,6 +476,9 @@ class Report {
 
   const DecomposedMdp<Scalar>& mdp_;
   Format format_;
+  /// Only the requested format's rows are built (the others cost as much as the solve on large
+  /// models: docs/performance.md, "Solve phases").
+  bool want_text_ = format_ == Format::table, want_json_ = format_ == Format::json;
   std::vector<int> states_;
   std::ostringstream text_, csv_;
   nlohmann::json json_;
@@ -439,7 +486,7 @@ class Report {
 
 template <class Scalar>
 int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& exact_mdp,
-              const SolveOptions& o) {
+              const SolveOptions& o, PhaseTimes& times) {
   const Format f = parse_format(o.format);
   OptimalOptions opt;
   opt.method = o.method == "vi" ? OptimalMethod::value_iteration : OptimalMethod::policy_iteration;
@@ -459,14 +506,18 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
   std::optional<OptimalValues<Scalar>> total;
   if (o.what == "optimal" || o.what == "all") {
     const auto r = optimal_components(mdp, opt);
+    times.mark("solve optimal");
     ok(r.certificate);
     rep.optimal(r);
+    times.mark("report optimal");
     total = r.total;
   }
   if (o.what == "selfish" || o.what == "all") {
     const auto r = selfish_components(mdp, opt, total ? &*total : nullptr);
+    times.mark("solve selfish");
     ok(r.certificate);
     rep.selfish(r);
+    times.mark("report selfish");
   }
   if (o.what == "evaluate") {
     Policy<Rational> exact_policy = read_policy_file(o.policy, exact_mdp);
@@ -486,10 +537,16 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
       }
       r = evaluate_policy(mdp, p, opt.evaluation);
     }
+    times.mark("evaluate");
     ok(r.certificate);
     rep.evaluation(r, o.policy);
+    times.mark("report evaluate");
   }
-  emit(o.output, rep.render());
+  const std::string out = rep.render();
+  times.mark("render");
+  emit(o.output, out);
+  times.mark("write");
+  times.print();
   return all_ok ? 0 : 1;
 }
 
@@ -544,6 +601,9 @@ void add_solve_command(CLI::App& app, Runner& run) {
       ->delimiter(',');
   cmd->add_option("-o,--output", o->output, "write to this file (atomically) instead of stdout");
   add_memory_limit_option(cmd, o->memory_limit_gib);
+  cmd->add_flag("--timings", o->timings,
+                "print the wall-clock seconds of each phase (read, convert, solve, report, render, "
+                "write) to stderr");
   cmd->callback([&run, o] {
     run = [o] {
       if (o->what == "evaluate" && o->policy.empty())
@@ -552,11 +612,14 @@ void add_solve_command(CLI::App& app, Runner& run) {
         throw InputError("--policy is only used with --what evaluate");
       if (!(o->tolerance > 0) || !std::isfinite(o->tolerance))
         throw InputError("--tolerance: must be a finite number > 0");
+      PhaseTimes times(o->timings);
       const auto exact = read_model_file(o->model);
+      times.mark("read");
       check_memory("solve", estimate_solve(exact, o->exact, o->what), o->memory_limit_gib);
-      if (o->exact) return run_solve(exact, exact, *o);
+      if (o->exact) return run_solve(exact, exact, *o, times);
       const auto mdp = exact.convert<double>();
-      return run_solve(mdp, exact, *o);
+      times.mark("convert");
+      return run_solve(mdp, exact, *o, times);
     };
   });
 }

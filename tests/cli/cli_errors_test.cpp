@@ -119,3 +119,28 @@ TEST_CASE("CLI: solve exit codes follow the certificates", "[cli]") {
   CHECK(ok.exit_code == 0);
   CHECK(ok.err.empty());
 }
+
+TEST_CASE("CLI: solve --timings names every phase on stderr and changes no output byte", "[cli]") {
+  // Each format is built on its own now (only the requested one); the output with and without
+  // --timings must be the same bytes, and stderr must name the phases of the solve.
+  const std::string model = "'" + data_path("models/three_components.qdm") + "'";
+  for (const char* format : {"table", "csv", "json"}) {
+    INFO(format);
+    const auto plain = run_cli("solve " + model + " --what all --format " + format);
+    const auto timed = run_cli("solve " + model + " --what all --format " + format + " --timings");
+    // (exit 1 here: a double certificate of this model misses the default 1e-9; same for both)
+    CHECK((plain.exit_code == 0 || plain.exit_code == 1));
+    CHECK(timed.exit_code == plain.exit_code);
+    CHECK(plain.out == timed.out);
+    CHECK(plain.err.empty());
+    for (const char* phase : {"read ", "convert ", "solve optimal ", "report optimal ",
+                              "solve selfish ", "report selfish ", "render ", "write ", "total "})
+      CHECK_THAT(timed.err, Catch::Contains(phase));
+    CHECK(count_lines(timed.err) == 1);
+  }
+  // the formats do not leak into each other: CSV has no JSON brace, JSON no CSV header
+  const auto csv = run_cli("solve " + model + " --what all --format csv");
+  const auto json = run_cli("solve " + model + " --what all --format json");
+  CHECK(csv.out.rfind("section,quantity", 0) == 0);
+  CHECK(json.out.rfind("{", 0) == 0);
+}
