@@ -50,18 +50,11 @@ void NormalizedRbf3::axis_features(int k, double x, double* u, double* du) const
   const double dk = x - (a.lo + nearest * h);
   const double q = step_ratio_[k];
   u[nearest] = 1;
-  // the upward and downward chains side by side (two independent dependency chains)
-  double up_ratio = std::exp((2 * h * dk - h * h) * 0.5 * s2), up = 1;
-  double down_ratio = std::exp((-2 * h * dk - h * h) * 0.5 * s2), down = 1;
-  const int both = std::min(G - 1 - nearest, nearest);
-  for (int t = 1; t <= both; ++t) {
-    u[nearest + t] = up *= up_ratio;
-    u[nearest - t] = down *= down_ratio;
-    up_ratio *= q;
-    down_ratio *= q;
-  }
-  for (int i = nearest + both + 1; i < G; ++i, up_ratio *= q) u[i] = up *= up_ratio;
-  for (int i = nearest - both - 1; i >= 0; --i, down_ratio *= q) u[i] = down *= down_ratio;
+  double ratio = std::exp((2 * h * dk - h * h) * 0.5 * s2), g = 1;
+  for (int i = nearest + 1; i < G; ++i, ratio *= q) u[i] = g *= ratio;
+  ratio = std::exp((-2 * h * dk - h * h) * 0.5 * s2);
+  g = 1;
+  for (int i = nearest - 1; i >= 0; --i, ratio *= q) u[i] = g *= ratio;
   double sum = 0;
   for (int i = 0; i < G; ++i) sum += u[i];
   const double inv = 1 / sum;
@@ -97,8 +90,6 @@ double NormalizedRbf3::value_and_gradient(const std::array<double, 3>& x,
       ds.contracted_[t] += d0[i] * w[t];
     }
   }
-  s.transpose_from(std::vector<double>(s.contracted_));
-  ds.transpose_from(std::vector<double>(ds.contracted_));
   const double q = s.value_and_gradient(x[1], x[2], grad[1], grad[2]);
   grad[0] = ds.value(x[1], x[2]);
   return q;
@@ -147,22 +138,12 @@ NormalizedRbf3::Slice NormalizedRbf3::slice(double x0) const {
     const double* w = weights_.data() + static_cast<std::ptrdiff_t>(i) * G12;
     for (int t = 0; t < G12; ++t) s.contracted_[t] += u0[i] * w[t];
   }
-  s.transpose_from(std::vector<double>(s.contracted_));
   return s;
-}
-
-void NormalizedRbf3::Slice::transpose_from(const std::vector<double>& row_major) {
-  const int G1 = net_->axes_[1].centres, G2 = net_->axes_[2].centres;
-  contracted_.resize(row_major.size());
-  for (int j = 0; j < G1; ++j)
-    for (int l = 0; l < G2; ++l)
-      contracted_[static_cast<std::size_t>(l) * G1 + j] =
-          row_major[static_cast<std::size_t>(j) * G2 + l];
 }
 
 Eigen::MatrixXd NormalizedRbf3::Slice::centre_values() const {
   const int G1 = net_->axes_[1].centres, G2 = net_->axes_[2].centres;
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>> W(
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> W(
       contracted_.data(), G1, G2);
   return net_->centre_features_[1].transpose() * W * net_->centre_features_[2];
 }
@@ -175,16 +156,14 @@ double NormalizedRbf3::Slice::value(double x1, double x2) const {
 }
 
 double NormalizedRbf3::Slice::value_from_features(const double* u1, const double* u2) const {
-  // q = sum_j u1_j (sum_l W_jl u2_l), each sum in increasing index order
   const int G1 = net_->axes_[1].centres, G2 = net_->axes_[2].centres;
-  double cb[kMaxCentres] = {};
-  for (int l = 0; l < G2; ++l) {
-    const double* column = contracted_.data() + static_cast<std::ptrdiff_t>(l) * G1;
-    const double ul = u2[l];
-    for (int j = 0; j < G1; ++j) cb[j] += column[j] * ul;
-  }
   double q = 0;
-  for (int j = 0; j < G1; ++j) q += u1[j] * cb[j];
+  for (int j = 0; j < G1; ++j) {
+    const double* row = contracted_.data() + static_cast<std::ptrdiff_t>(j) * G2;
+    double cb = 0;
+    for (int l = 0; l < G2; ++l) cb += row[l] * u2[l];
+    q += u1[j] * cb;
+  }
   return q;
 }
 
@@ -194,22 +173,18 @@ double NormalizedRbf3::Slice::value_and_gradient(double x1, double x2, double& d
   net_->axis_features(1, x1, u1, g1);
   net_->axis_features(2, x2, u2, g2);
   const int G1 = net_->axes_[1].centres, G2 = net_->axes_[2].centres;
-  // cb_j = sum_l W_jl u2_l and cdb_j = sum_l W_jl g2_l, each in increasing l
-  double cb[kMaxCentres] = {}, cdb[kMaxCentres] = {};
-  for (int l = 0; l < G2; ++l) {
-    const double* column = contracted_.data() + static_cast<std::ptrdiff_t>(l) * G1;
-    const double ul = u2[l], gl = g2[l];
-    for (int j = 0; j < G1; ++j) {
-      cb[j] += column[j] * ul;
-      cdb[j] += column[j] * gl;
-    }
-  }
   double q = 0;
   d1 = d2 = 0;
   for (int j = 0; j < G1; ++j) {
-    q += u1[j] * cb[j];
-    d1 += g1[j] * cb[j];
-    d2 += u1[j] * cdb[j];
+    const double* row = contracted_.data() + static_cast<std::ptrdiff_t>(j) * G2;
+    double cb = 0, cdb = 0;
+    for (int l = 0; l < G2; ++l) {
+      cb += row[l] * u2[l];
+      cdb += row[l] * g2[l];
+    }
+    q += u1[j] * cb;
+    d1 += g1[j] * cb;
+    d2 += u1[j] * cdb;
   }
   return q;
 }

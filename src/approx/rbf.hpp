@@ -75,11 +75,7 @@ class NormalizedRbf3 {
    private:
     friend class NormalizedRbf3;
     const NormalizedRbf3* net_ = nullptr;
-    /// W stored transposed (column l of W contiguous: contracted_[l G_1 + j] = W_{jl}), so that
-    /// the G_1 row sums sum_l W_{jl} u_{2,l} run side by side over j (vectorised) while each
-    /// keeps the sequential order l = 0, 1, ..
-    std::vector<double> contracted_;
-    void transpose_from(const std::vector<double>& row_major);
+    std::vector<double> contracted_;  ///< W, G_1 x G_2, row-major
   };
   Slice slice(double x0) const;
 
