@@ -250,7 +250,7 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
     bool quick = false;
   };
   auto r = std::make_shared<Args>();
-  r->report.reference.effort_levels = 9;  // the refinement study: within ~0.04% of the limit
+  r->report.reference.effort_levels = 9;  // refinement study: small world ~0.04% from the limit
   add_world_options(cmd, a);
   auto& e = r->report.experiment;
   cmd->add_option("--output", r->output, "output directory (created; files replaced atomically)")
