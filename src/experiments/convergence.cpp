@@ -192,15 +192,8 @@ set grid lc rgb "#c0c0c0" lw 0.5
 set yrange [{ylo}:{yhi}]
 )GP",
       fmt::arg("title", title), fmt::arg("ylo", ymin / 2), fmt::arg("yhi", ymax * 2));
-  const std::string script =
-      "set terminal pngcairo size 1000,700 enhanced font \"DejaVu Sans,12\"\n"
-      "set output \"convergence.png\"\n" +
-      body + plot +
-      "set terminal svg size 1000,700 enhanced font \"DejaVu Sans,12\" background rgb "
-      "\"white\"\nset output \"convergence.svg\"\nreplot\nunset output\n";
-  auto out =
-      run_gnuplot(script, {{"conv.dat", data.str()}}, {"convergence.png", "convergence.svg"});
-  return ConvergenceFigure{out["convergence.png"], out["convergence.svg"]};
+  auto out = plot_png_and_svg("convergence", 1000, 700, body + plot, {{"conv.dat", data.str()}});
+  return ConvergenceFigure{out.png, out.svg};
 }
 
 ReportSection convergence_report_part(ReportContext& ctx) {

@@ -215,14 +215,8 @@ plot "map.dat" using 1:2:3 with image notitle, \
       fmt::arg("xlo", -dx / 2), fmt::arg("xhi", 1 + dx / 2), fmt::arg("N", N),
       fmt::arg("Nm1", N - 1), fmt::arg("Np1", N + 1), fmt::arg("r", rs), fmt::arg("M", Ms),
       fmt::arg("exact_title", exact_title));
-  const std::string script =
-      "set terminal pngcairo size 1000,800 enhanced font \"DejaVu Sans,12\"\n"
-      "set output \"map.png\"\n" +
-      body +
-      "set terminal svg size 1000,800 enhanced font \"DejaVu Sans,12\" background rgb "
-      "\"white\"\nset output \"map.svg\"\nreplot\nunset output\n";
-  auto out = run_gnuplot(script, {{"map.dat", data.str()}}, {"map.png", "map.svg"});
-  return MapFigure{out["map.png"], out["map.svg"]};
+  auto out = plot_png_and_svg("map", 1000, 800, body, {{"map.dat", data.str()}});
+  return MapFigure{out.png, out.svg};
 }
 
 }  // namespace qdecomp::experiments

@@ -235,15 +235,9 @@ set grid lc rgb "#c0c0c0" lw 0.5
 set xrange [0:{}]
 )GP",
         world.boats, exp.seeds, p.episodes);
-    const std::string script =
-        "set terminal pngcairo size 1300,800 enhanced font \"DejaVu Sans,12\"\n"
-        "set output \"figure3.png\"\n" +
-        body + plot +
-        "\nset terminal svg size 1300,800 enhanced font \"DejaVu Sans,12\" background rgb "
-        "\"white\"\nset output \"figure3.svg\"\nreplot\nunset output\n";
-    auto out = run_gnuplot(script, {{"curves.dat", dat.str()}}, {"figure3.png", "figure3.svg"});
-    ctx.write(pre + "figure3.png", out["figure3.png"]);
-    ctx.write(pre + "figure3.svg", out["figure3.svg"]);
+    auto out = plot_png_and_svg("figure3", 1300, 800, body + plot, {{"curves.dat", dat.str()}});
+    ctx.write(pre + "figure3.png", out.png);
+    ctx.write(pre + "figure3.svg", out.svg);
   }
 
   // ---- Figure 4: one greedy episode's stock ----
@@ -295,15 +289,9 @@ set key outside right top vertical box opaque font ",10"
 set grid lc rgb "#c0c0c0" lw 0.5
 set yrange [0:*]
 )GP");
-    const std::string script =
-        "set terminal pngcairo size 1300,800 enhanced font \"DejaVu Sans,12\"\n"
-        "set output \"figure4.png\"\n" +
-        body + plot +
-        "\nset terminal svg size 1300,800 enhanced font \"DejaVu Sans,12\" background rgb "
-        "\"white\"\nset output \"figure4.svg\"\nreplot\nunset output\n";
-    auto out = run_gnuplot(script, {{"stock.dat", d.str()}}, {"figure4.png", "figure4.svg"});
-    ctx.write(pre + "figure4.png", out["figure4.png"]);
-    ctx.write(pre + "figure4.svg", out["figure4.svg"]);
+    auto out = plot_png_and_svg("figure4", 1300, 800, body + plot, {{"stock.dat", d.str()}});
+    ctx.write(pre + "figure4.png", out.png);
+    ctx.write(pre + "figure4.svg", out.svg);
   }
 
   // ---- final values ----

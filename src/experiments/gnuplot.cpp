@@ -116,4 +116,17 @@ std::map<std::string, std::string> run_gnuplot(const std::string& script,
   return out;
 }
 
+PngAndSvg plot_png_and_svg(const std::string& name, int width, int height, const std::string& body,
+                           const std::map<std::string, std::string>& inputs) {
+  const std::string size = std::to_string(width) + "," + std::to_string(height);
+  const std::string script =
+      "set terminal pngcairo size " + size + " enhanced font \"DejaVu Sans,12\"\n" +
+      "set output \"" + name + ".png\"\n" + body +
+      (body.empty() || body.back() != '\n' ? "\n" : "") + "set terminal svg size " + size +
+      " enhanced font \"DejaVu Sans,12\" background rgb \"white\"\nset output \"" + name +
+      ".svg\"\nreplot\nunset output\n";
+  auto out = run_gnuplot(script, inputs, {name + ".png", name + ".svg"});
+  return {out[name + ".png"], out[name + ".svg"]};
+}
+
 }  // namespace qdecomp::experiments

@@ -35,4 +35,13 @@ std::map<std::string, std::string> run_gnuplot(const std::string& script,
                                                const std::map<std::string, std::string>& inputs,
                                                const std::vector<std::string>& outputs);
 
+/// One figure in two files from one script: `name`.png (pngcairo) and `name`.svg (white
+/// background), both width x height, with the same fonts in every figure of the project.
+/// `body` sets the axes and plots (a missing final newline is added); `inputs` as run_gnuplot.
+struct PngAndSvg {
+  std::string png, svg;
+};
+PngAndSvg plot_png_and_svg(const std::string& name, int width, int height, const std::string& body,
+                           const std::map<std::string, std::string>& inputs);
+
 }  // namespace qdecomp::experiments

@@ -842,15 +842,9 @@ set grid lc rgb "#c0c0c0" lw 0.5
 set xrange [0:{}]
 )GP",
       title, protocol.episodes);
-  const std::string script =
-      "set terminal pngcairo size 1300,800 enhanced font \"DejaVu Sans,12\"\n"
-      "set output \"figure2.png\"\n" +
-      body + plot +
-      "set terminal svg size 1300,800 enhanced font \"DejaVu Sans,12\" background rgb "
-      "\"white\"\nset output \"figure2.svg\"\nreplot\nunset output\n";
-  auto out = run_gnuplot(script, {{"curves.dat", data.str()}, {"exact.dat", exact.str()}},
-                         {"figure2.png", "figure2.svg"});
-  return Figure2Plot{out["figure2.png"], out["figure2.svg"]};
+  auto out = plot_png_and_svg("figure2", 1300, 800, body + plot,
+                              {{"curves.dat", data.str()}, {"exact.dat", exact.str()}});
+  return Figure2Plot{out.png, out.svg};
 }
 
 }  // namespace qdecomp::experiments
