@@ -219,7 +219,7 @@ class Report {
     j["q"] = rows;
     j["policy"] = policy_json(r.total.policy);
     json_["optimal"] = j;
-    if (format_ == Format::csv)
+    if (want_csv_)
       for (int s : states_)
         if (!mdp_.is_terminal(s))
           csv_ << csv_line({"optimal", "pi*", "", mdp_.state_label(s),
@@ -345,7 +345,7 @@ class Report {
       j["policy_values"] = vr;
     }
     json_["selfish"] = j;
-    if (format_ == Format::csv)
+    if (want_csv_)
       for (int s : states_)
         if (!mdp_.is_terminal(s))
           csv_ << csv_line({"selfish", "pi~", "", mdp_.state_label(s),
@@ -461,7 +461,7 @@ class Report {
   void add_csv(const std::string& section, const std::string& quantity,
                const std::string& component, int s, int a, const Scalar& value, double bound,
                const Certificate& cert, const std::string& flags) {
-    if (format_ != Format::csv) return;
+    if (!want_csv_) return;
     std::string b;
     if (cert.accuracy == Accuracy::exact)
       b = "0";
@@ -478,7 +478,8 @@ class Report {
   Format format_;
   /// Only the requested format's rows are built (the others cost as much as the solve on large
   /// models: docs/performance.md, "Solve phases").
-  bool want_text_ = format_ == Format::table, want_json_ = format_ == Format::json;
+  const bool want_text_ = format_ == Format::table, want_json_ = format_ == Format::json,
+             want_csv_ = format_ == Format::csv;
   std::vector<int> states_;
   std::ostringstream text_, csv_;
   nlohmann::json json_;

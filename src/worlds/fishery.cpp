@@ -144,23 +144,16 @@ PmfWindow two_boat_law_direct(std::int64_t f, double lambda1, double lambda2, do
   return out;
 }
 
-namespace {
-/// The window [lo, hi] of region_escapement(k, lambda, tail), without its probabilities.
-std::pair<std::int64_t, std::int64_t> region_window(std::int64_t k, double lambda, double tail) {
-  if (k == 0 || lambda == 0) return {k, k};
-  const PmfWindow catches = poisson_window(lambda * static_cast<double>(k), tail);
-  return {std::max<std::int64_t>(k - catches.hi(), 0), std::max<std::int64_t>(k - catches.lo, 0)};
-}
-}  // namespace
-
 std::int64_t two_boat_law_width(std::int64_t f, double lambda1, double lambda2, double tail) {
   const PmfWindow counts = binomial_window(f, 0.5, tail);
   std::int64_t lo = f, hi = 0;
   for (std::size_t i = 0; i < counts.p.size(); ++i) {
     const std::int64_t k = counts.lo + static_cast<std::int64_t>(i);
-    const auto a = region_window(k, lambda1, tail), b = region_window(f - k, lambda2, tail);
-    lo = std::min(lo, a.first + b.first);
-    hi = std::max(hi, a.second + b.second);
+    // the windows of the laws themselves (the probabilities are a by-product here)
+    const PmfWindow a = region_escapement(k, lambda1, tail);
+    const PmfWindow b = region_escapement(f - k, lambda2, tail);
+    lo = std::min(lo, a.lo + b.lo);
+    hi = std::max(hi, a.hi() + b.hi());
   }
   return hi - lo + 1;
 }
