@@ -1,7 +1,9 @@
 // Fishery learner and arbitration speed (docs/performance.md, "Fishery").
 //
 //   fishery_bench [--world small|paper] [--episodes N] [--decisions D] [--grid-start L]
-//                 [--starts A,B,..] [--check-every K] [--seeds S] [--methods M,..]
+//                 [--starts A,B,..] [--symmetric-with-grid] [--xtol X] [--check-every K] [--seeds
+//                 S]
+//                 [--methods M,..]
 //
 // 1. Arbitration per decision: a local-Sarsa agent is trained for N episodes of the paper's
 //    protocol (through run_fishery_learner's code path is not reusable here, so the same loop
@@ -11,7 +13,8 @@
 //    by how much NLopt falls below the grid optimum.
 //    --decisions 0 skips this part.
 // 2. Seasons per second of each learner: run_fishery_learner with N episodes (one core), for
-//    seeds 0..S-1, with the arbitrator's symmetric starts (--starts; default 0,0.5,1) and,
+//    seeds 0..S-1, with the arbitrator's symmetric starts (--starts; default 0,0.5,1; the
+//    decomposed learners use them only without a grid start or with --symmetric-with-grid) and,
 //    with --check-every K, how many checked decisions fell below the 11-level grid optimum.
 #include <fmt/core.h>
 
@@ -34,6 +37,8 @@ int main(int argc, char** argv) {
   std::vector<double> starts{0.0, 0.5, 1.0};
   std::int64_t check_every = 0;
   int seeds = 1;
+  bool symmetric_with_grid = false;
+  double xtol = learn::ArbitrationOptions{}.xtol;
   std::vector<LearnMethod> methods{LearnMethod::local_q, LearnMethod::local_sarsa,
                                    LearnMethod::global_q, LearnMethod::global_sarsa};
   auto split = [](const std::string& list) {
@@ -57,6 +62,10 @@ int main(int argc, char** argv) {
     } else if (a == "--starts") {
       starts.clear();
       for (const auto& x : split(next())) starts.push_back(std::stod(x));
+    } else if (a == "--xtol") {
+      xtol = std::stod(next());
+    } else if (a == "--symmetric-with-grid") {
+      symmetric_with_grid = true;
     } else if (a == "--check-every") {
       check_every = std::stoll(next());
     } else if (a == "--seeds") {
@@ -74,6 +83,8 @@ int main(int argc, char** argv) {
   learn::FisheryLearnerOptions options;
   options.arbitration.grid_start_levels = grid_start;
   options.arbitration.symmetric_starts = starts;
+  options.arbitration.symmetric_with_grid = symmetric_with_grid;
+  options.arbitration.xtol = xtol;
   options.check_every = check_every;
   fmt::print("world.boats: {}\n", world.boats);
 

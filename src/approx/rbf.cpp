@@ -58,14 +58,19 @@ void NormalizedRbf3::axis_features(int k, double x, double* u, double* du) const
   double sum = 0;
   for (int i = 0; i < G; ++i) sum += u[i];
   const double inv = 1 / sum;
-  for (int i = 0; i < a.centres; ++i) u[i] *= inv;
-  if (!du) return;
-  // at a clamped coordinate this is the derivative from inside the box (see the header)
-  double mean_v = 0;
-  for (int i = 0; i < a.centres; ++i)
-    mean_v += u[i] * (-(x - (a.lo + i * spacing_[k])) * inv_sigma2_[k]);
-  for (int i = 0; i < a.centres; ++i)
-    du[i] = u[i] * (-(x - (a.lo + i * spacing_[k])) * inv_sigma2_[k] - mean_v);
+  if (!du) {
+    for (int i = 0; i < G; ++i) u[i] *= inv;
+    return;
+  }
+  // at a clamped coordinate this is the derivative from inside the box (see the header);
+  // v_i = -(x - c_i) / sigma^2 once per centre
+  double v[kMaxCentres], mean_v = 0;
+  for (int i = 0; i < G; ++i) {
+    u[i] *= inv;
+    v[i] = -(x - (a.lo + i * h)) * s2;
+    mean_v += u[i] * v[i];
+  }
+  for (int i = 0; i < G; ++i) du[i] = u[i] * (v[i] - mean_v);
 }
 
 double NormalizedRbf3::value(const std::array<double, 3>& x) const {
@@ -141,11 +146,20 @@ NormalizedRbf3::Slice NormalizedRbf3::slice(double x0) const {
   return s;
 }
 
-Eigen::MatrixXd NormalizedRbf3::Slice::centre_values() const {
+Eigen::MatrixXd NormalizedRbf3::Slice::grid_values(const Eigen::MatrixXd& u1,
+                                                   const Eigen::MatrixXd& u2) const {
   const int G1 = net_->axes_[1].centres, G2 = net_->axes_[2].centres;
+  if (u1.rows() != G1 || u2.rows() != G2)
+    throw std::invalid_argument("NormalizedRbf3::Slice::grid_values: feature rows != centres");
   const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> W(
       contracted_.data(), G1, G2);
-  return net_->centre_features_[1].transpose() * W * net_->centre_features_[2];
+  const Eigen::Index P = u1.cols(), Q = u2.cols();
+  if (P * G2 * (G1 + Q) <= G1 * Q * (G2 + P)) return (u1.transpose() * W).eval() * u2;
+  return u1.transpose() * (W * u2).eval();
+}
+
+Eigen::MatrixXd NormalizedRbf3::Slice::centre_values() const {
+  return grid_values(net_->centre_features_[1], net_->centre_features_[2]);
 }
 
 double NormalizedRbf3::Slice::value(double x1, double x2) const {

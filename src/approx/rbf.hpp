@@ -68,8 +68,14 @@ class NormalizedRbf3 {
     /// Q and (dQ/dx1, dQ/dx2).
     double value_and_gradient(double x1, double x2, double& d1, double& d2) const;
     const NormalizedRbf3& network() const { return *net_; }
+    /// The values on a tensor grid of points (x1_p, x2_q): the P x Q matrix U_1^T W U_2, given
+    /// the columns U_1(., p) = u_1(x1_p) (G_1 x P) and U_2(., q) = u_2(x2_q) (G_2 x Q). Two
+    /// matrix products in the cheaper association, min(P G_2 (G_1 + Q), G_1 Q (G_2 + P))
+    /// multiply-adds instead of P Q G_1 G_2;
+    /// equal to value() at each point up to rounding (another summation order).
+    Eigen::MatrixXd grid_values(const Eigen::MatrixXd& u1, const Eigen::MatrixXd& u2) const;
     /// The values at every centre (x1, x2) = (c_{1,j}, c_{2,l}) of the two free axes, as a
-    /// G_1 x G_2 matrix: U_1^T W U_2 with U_k(i, j) = u_{k,i}(c_{k,j}) precomputed.
+    /// G_1 x G_2 matrix: grid_values at U_k(i, j) = u_{k,i}(c_{k,j}), precomputed.
     Eigen::MatrixXd centre_values() const;
 
    private:

@@ -92,17 +92,19 @@ std::string FisheryExperimentOptions::fingerprint(LearnMethod method, int seed) 
   std::string starts;
   for (double s : l.arbitration.symmetric_starts) starts += (starts.empty() ? "" : ",") + g17(s);
   return fmt::format(
-      "qdecomp fishery run v1; method={} seed={} root_seed={} episodes={} test_every={} "
+      "qdecomp fishery run v2; method={} seed={} root_seed={} episodes={} test_every={} "
       "test_episodes={} alpha={}/{}/{} explore={}->{}/{} rbf={}x{}x{}/{} shared={} hidden={} "
-      "effort_levels={} starts={} grid_start={} xtol={} max_evaluations={} check_every={} "
+      "effort_levels={} starts={} symmetric_with_grid={} grid_start={} xtol={} max_evaluations={} "
+      "check_every={} "
       "check_levels={}; "
       "world: {}",
       method_name(method), seed, p.root_seed, p.episodes, p.test_every, p.test_episodes,
       g17(p.alpha_initial), p.alpha_switch, g17(p.alpha_after), g17(p.explore_from),
       g17(p.explore_to), p.explore_over, l.stock_centres, l.own_centres, l.others_centres,
       g17(l.rbf_width), l.shared ? 1 : 0, l.hidden, l.effort_levels, starts,
-      l.arbitration.grid_start_for(world.boats), g17(l.arbitration.xtol),
-      l.arbitration.max_evaluations, l.check_every, l.check_levels, describe_world(world));
+      l.arbitration.symmetric_with_grid ? 1 : 0, l.arbitration.grid_start_for(world.boats),
+      g17(l.arbitration.xtol), l.arbitration.max_evaluations, l.check_every, l.check_levels,
+      describe_world(world));
 }
 
 std::string fishery_run_csv(const FisheryRun& run, const std::string& fingerprint) {

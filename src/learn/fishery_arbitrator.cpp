@@ -56,7 +56,7 @@ int ArbitrationOptions::grid_start_for(int boats) const {
   if (grid_start_levels >= 0) return grid_start_levels;
   int best = 0;
   for (int L = 3; L <= 11; ++L)
-    if (static_cast<long>(boats) * L * ((boats - 1L) * (L - 1) + 1) <= 600) best = L;
+    if (static_cast<long>(boats) * L * ((boats - 1L) * (L - 1) + 1) <= 2000) best = L;
   return best;
 }
 
@@ -83,9 +83,11 @@ Arbitration maximise_nlopt(const std::vector<BoatSlice>& boats, const Arbitratio
   Search s;
   s.objective = [&](const double* a, double* g) { return decomposed_objective(boats, a, g); };
   const std::vector<double> lo(n, 0.0), hi(n, 1.0);
-  for (double c : options.symmetric_starts)
-    run_lbfgs(s, std::vector<double>(n, c), lo, hi, options);
-  if (const int L = options.grid_start_for(static_cast<int>(n)); L >= 2) {
+  const int L = options.grid_start_for(static_cast<int>(n));
+  if (L < 2 || options.symmetric_with_grid)
+    for (double c : options.symmetric_starts)
+      run_lbfgs(s, std::vector<double>(n, c), lo, hi, options);
+  if (L >= 2) {
     const Arbitration g = maximise_grid(boats, L);
     s.evaluations += g.evaluations;
     run_lbfgs(s, g.efforts, lo, hi, options);
@@ -100,12 +102,11 @@ Arbitration maximise_grid(const std::vector<BoatSlice>& boats, int levels) {
   const int M = levels - 1;            // units per unit effort
   const int others_max = (n - 1) * M;  // largest a_-j in units
   const double unit = 1.0 / M;
-  // q[j][m][b] = Q_j(m unit, b unit)
-  std::vector<std::vector<double>> q(
-      n, std::vector<double>(static_cast<std::size_t>(levels) * (others_max + 1)));
+  // q[j](m, b) = Q_j(m unit, b unit)
+  std::vector<Eigen::MatrixXd> q(static_cast<std::size_t>(n));
   int evaluations = 0;
-  // The axis features at the grid points, once for all boats when they share the axes (the
-  // same values as Slice::value computes, so the results are bitwise the same).
+  // When the boats share the axes, the axis features at the grid points are computed once and
+  // each boat's table is two matrix products (Slice::grid_values).
   const auto& net0 = boats[0].network();
   bool same_axes = true;
   for (const auto& b : boats) {
@@ -117,22 +118,18 @@ Arbitration maximise_grid(const std::vector<BoatSlice>& boats, int levels) {
   }
   if (same_axes) {
     const int G1 = net0.axes()[1].centres, G2 = net0.axes()[2].centres;
-    std::vector<double> u1(static_cast<std::size_t>(levels) * G1),
-        u2(static_cast<std::size_t>(others_max + 1) * G2);
-    for (int m = 0; m <= M; ++m) net0.axis_features(1, m * unit, u1.data() + m * G1);
-    for (int b = 0; b <= others_max; ++b) net0.axis_features(2, b * unit, u2.data() + b * G2);
-    for (int j = 0; j < n; ++j)
-      for (int m = 0; m <= M; ++m)
-        for (int b = 0; b <= others_max; ++b, ++evaluations)
-          q[j][static_cast<std::size_t>(m) * (others_max + 1) + b] =
-              boats[j].value_from_features(u1.data() + m * G1, u2.data() + b * G2);
+    Eigen::MatrixXd u1(G1, levels), u2(G2, others_max + 1);
+    for (int m = 0; m <= M; ++m) net0.axis_features(1, m * unit, u1.col(m).data());
+    for (int b = 0; b <= others_max; ++b) net0.axis_features(2, b * unit, u2.col(b).data());
+    for (int j = 0; j < n; ++j) q[j] = boats[j].grid_values(u1, u2);
   } else {
-    for (int j = 0; j < n; ++j)
+    for (int j = 0; j < n; ++j) {
+      q[j].resize(levels, others_max + 1);
       for (int m = 0; m <= M; ++m)
-        for (int b = 0; b <= others_max; ++b, ++evaluations)
-          q[j][static_cast<std::size_t>(m) * (others_max + 1) + b] =
-              boats[j].value(m * unit, b * unit);
+        for (int b = 0; b <= others_max; ++b) q[j](m, b) = boats[j].value(m * unit, b * unit);
+    }
   }
+  evaluations = n * levels * (others_max + 1);
   Arbitration best{std::vector<double>(n, 0.0), kMinusInf, evaluations};
   const int T_max = n * M;
   std::vector<double> dp(T_max + 1), next(T_max + 1);
@@ -143,12 +140,14 @@ Arbitration maximise_grid(const std::vector<BoatSlice>& boats, int levels) {
     dp[0] = 0;
     for (int j = 0; j < n; ++j) {
       std::fill(next.begin(), next.end(), kMinusInf);
-      for (int s = 0; s <= T; ++s) {
+      // partial totals from which the remaining n - 1 - j boats cannot reach T are skipped
+      const int s_min = std::max(0, T - (n - j) * M);
+      for (int s = s_min; s <= T; ++s) {
         if (dp[s] == kMinusInf) continue;
         for (int m = 0; m <= M && s + m <= T; ++m) {
           const int b = T - m;
           if (b > others_max) continue;
-          const double v = dp[s] + q[j][static_cast<std::size_t>(m) * (others_max + 1) + b];
+          const double v = dp[s] + q[j](m, b);
           if (v > next[s + m]) {
             next[s + m] = v;
             choice[j][s + m] = m;

@@ -8,15 +8,18 @@
 /// whose gradient is dS/da_k = d1 Q_k(f, a_k, A - a_k) + sum_{j != k} d2 Q_j(f, a_j, A - a_j)
 /// (d1, d2: derivatives in the second and third argument).
 ///   maximise_nlopt  NLopt's LD_LBFGS (bound-constrained low-storage BFGS) from every start
-///                   of ArbitrationOptions (symmetric starts, the grid optimum on
-///                   grid_start_levels levels, the warm start); the best point seen by any
+///                   of ArbitrationOptions (the grid optimum on grid_start_levels levels, the
+///                   warm start, and the symmetric starts when asked or when there is no
+///                   grid start); the best point seen by any
 ///                   evaluation is kept (so a start that NLopt abandons on roundoff still
 ///                   counts, and the result is never below any start).
 ///   maximise_grid   the exact maximiser on the effort grid {0, 1/(L-1), ..., 1}^n: for a
 ///                   fixed grid total T (in units of 1/(L-1)) S is separable,
 ///                   S = sum_j q_j(m_j, T - m_j) with sum_j m_j = T, so a dynamic programme
 ///                   over the boats (best partial sums) is exact; every T = 0..n(L-1) is tried.
-///                   Cost O(n^2 L^3) additions plus n L ((n-1)(L-1)+1) evaluations of Q_j.
+///                   Cost O(n^3 L^3) additions (partial totals that cannot reach T are
+///                   skipped) plus the n tables of L ((n-1)(L-1)+1) values of Q_j, each two
+///                   matrix products (Slice::grid_values).
 /// Ties are broken towards the first found (NLopt: the earlier start; grid: lower T, then lower
 /// m_j for the first boats), so results are deterministic.
 ///
@@ -37,15 +40,19 @@
 namespace qdecomp::learn {
 
 struct ArbitrationOptions {
-  /// Start points of the continuous search: every boat at each of these efforts, plus the
-  /// given warm start (e.g. the previous decision's optimum) when non-empty.
+  /// Start points of the continuous search: every boat at each of these efforts. The
+  /// monolithic search always uses them (plus the warm start); the decomposed one only when it
+  /// has no grid start, or when symmetric_with_grid is set.
   std::vector<double> symmetric_starts{0.0, 0.5, 1.0};
-  /// Decomposed only: also start from the exact optimum on this many effort levels
+  /// Decomposed only: start from the exact optimum on this many effort levels
   /// (maximise_grid), so that the result is never below that grid's optimum. -1 (default) =
-  /// automatic: the largest L in [3, 11] whose grid costs at most 600 evaluations of the Q_j,
-  /// n L ((n - 1)(L - 1) + 1) <= 600 (L = 11 for n = 2, 3 for n = 10: about a third of the
-  /// continuous search's cost); 0 = no grid start.
+  /// automatic: the largest L in [3, 11] whose grid table has at most 2000 entries,
+  /// n L ((n - 1)(L - 1) + 1) <= 2000 (L = 11 for n = 2, 5 for n = 10); 0 = no grid start.
   int grid_start_levels = -1;
+  /// Decomposed only: run the symmetric starts as well as the grid start (off: measured on the
+  /// paper world, the polished 5-level grid optimum alone ends below the 11-level grid less
+  /// often than the symmetric starts plus the 3-level grid did; docs/worlds/fishery.md).
+  bool symmetric_with_grid = false;
   /// grid_start_levels resolved for n boats.
   int grid_start_for(int boats) const;
   double xtol = 1e-5;         ///< NLopt's relative x tolerance

@@ -116,6 +116,27 @@ TEST_CASE("RBF step moves the value at x by step * ||phi(x)||^2 and nowhere by m
   CHECK(centres(2, 7) == Approx(net.value({700, 2.0 / 8, 7.0 / 24})).margin(1e-12));
 }
 
+TEST_CASE("RBF slice values on a tensor grid equal the pointwise values", "[approx]") {
+  // grid_values sums the G_1 G_2 = 225 products in another order than value(); each is a
+  // convex combination of weights in [-1, 1] (features >= 0, summing to 1), so by the
+  // standard dot-product bound the two differ by at most 2 * 234 * 2^-53 ~ 5.2e-14: 1e-13.
+  // Both associations of the product are exercised (P < Q and P > Q).
+  const NormalizedRbf3 net = random_rbf(9);
+  const auto slice = net.slice(1234.5);
+  for (const auto& [P, Q] : {std::pair{5, 37}, std::pair{40, 3}}) {
+    Eigen::MatrixXd u1(9, P), u2(25, Q);
+    for (int p = 0; p < P; ++p) net.axis_features(1, p / (P - 1.0), u1.col(p).data());
+    for (int q = 0; q < Q; ++q) net.axis_features(2, 1.3 * q / (Q - 1.0), u2.col(q).data());
+    const Eigen::MatrixXd g = slice.grid_values(u1, u2);
+    REQUIRE(g.rows() == P);
+    REQUIRE(g.cols() == Q);
+    for (int p = 0; p < P; ++p)
+      for (int q = 0; q < Q; ++q)
+        CHECK(std::abs(g(p, q) - slice.value(p / (P - 1.0), 1.3 * q / (Q - 1.0))) <= 1e-13);
+  }
+  CHECK_THROWS(slice.grid_values(Eigen::MatrixXd(8, 2), Eigen::MatrixXd(25, 2)));
+}
+
 TEST_CASE("Sigmoid network gradients match central differences", "[approx]") {
   Eigen::VectorXd lo(4), hi(4);
   lo << 0, 0, 0, 0;
