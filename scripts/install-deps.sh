@@ -8,6 +8,7 @@ packages=(
   libeigen3-dev libsuitesparse-dev libnlopt-dev libnlopt-cxx-dev catch2 librapidcheck-dev
   libgmp-dev libflint-dev libginac-dev libcli11-dev nlohmann-json3-dev libfmt-dev
   libboost-math-dev gnuplot-nox libbenchmark-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest
   "$@"
 )
 missing=()

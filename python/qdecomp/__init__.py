@@ -1,0 +1,231 @@
+"""qdecomp: exact and certified reference values of MDPs with decomposed rewards.
+
+Q-decomposition (Russell & Zimdars, ICML 2003): the reward is a sum of components r_j; local
+Sarsa converges to Q*_j (component j's value under the optimal policy), local Q-learning to the
+selfish fixed point Q~_j. This module builds models from numpy arrays, the Gymnasium toy-text
+dictionary or .qdm files, and returns those references with their certificates.
+Guide: docs/python.md.
+
+Numbers are exact: a float is read as its shortest round-trip decimal (0.1 means 1/10), an int
+or fractions.Fraction as itself, a str by the model file's grammar ("1/3"). Every (s, a) row of
+probabilities must then sum to exactly 1; a row that does not is refused (qdecomp.InputError,
+a ValueError) unless snap=True, which moves the difference (at most snap_tolerance) onto the
+row's largest probability and says so in model.conversion_report.
+"""
+
+from fractions import Fraction
+import numbers
+
+import numpy as np
+
+from ._qdecomp import InputError, Model, read_model
+from ._qdecomp import solve as _solve
+from ._qdecomp import _build
+
+__all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve"]
+
+
+def _exact_text(v, what):
+    """The exact text of one number (the model file's grammar)."""
+    if isinstance(v, (bool, np.bool_)):
+        raise InputError(f"{what}: {v!r} is a bool, not a number")
+    if isinstance(v, Fraction):
+        return f"{v.numerator}/{v.denominator}"
+    if isinstance(v, numbers.Integral):
+        return str(int(v))
+    if isinstance(v, numbers.Real):
+        f = float(v)
+        if not np.isfinite(f):
+            raise InputError(f"{what}: {f!r} (every number must be finite)")
+        return repr(f)  # the shortest round-trip decimal
+    if isinstance(v, str):
+        return v
+    raise InputError(f"{what}: {v!r} is not a number (float, int, Fraction or str)")
+
+
+def _numbers(values, what):
+    """A flat float64 array (each read as its shortest decimal) or a list of exact texts."""
+    a = np.asarray(values)
+    if a.dtype.kind == "f":
+        return np.ascontiguousarray(a, dtype=np.float64).reshape(-1)
+    if a.dtype.kind in "iu":
+        if a.size == 0 or np.max(np.abs(a.astype(np.float64))) < 2.0**53:
+            return np.ascontiguousarray(a, dtype=np.float64).reshape(-1)
+        return [str(int(x)) for x in a.reshape(-1)]
+    if a.dtype == object:
+        return [_exact_text(x, f"{what}[{i}]") for i, x in enumerate(a.reshape(-1))]
+    raise InputError(f"{what}: arrays of dtype {a.dtype} are not numbers")
+
+
+def _gamma_text(gamma):
+    return _exact_text(gamma, "gamma")
+
+
+def _terminal_flags(terminal, S):
+    if terminal is None:
+        return None
+    t = np.asarray(terminal)
+    if t.dtype == bool:
+        if t.shape != (S,):
+            raise InputError(f"terminal: shape {t.shape}, expected ({S},) flags or a list of states")
+        return [bool(x) for x in t]
+    flags = [False] * S
+    for i, s in enumerate(np.asarray(terminal).reshape(-1)):
+        if not isinstance(s, numbers.Integral) or not 0 <= int(s) < S:
+            raise InputError(f"terminal[{i}]: {s!r} is not a state in [0, {S})")
+        flags[int(s)] = True
+    return flags
+
+
+def _component_names(components, K):
+    if components is None:
+        return [f"c{j}" for j in range(K)]
+    components = [str(c) for c in components]
+    if len(components) != K:
+        raise InputError(f"components: {len(components)} names for {K} reward components")
+    return components
+
+
+def from_arrays(P, R, gamma, *, components=None, terminal=None, actions=None, states=None,
+                name="", snap=False, snap_tolerance=1e-9):
+    """A model from arrays.
+
+    P: transition probabilities, either an array of shape (A, S, S) with P[a, s, s'], or a list
+       of A CSR triples (data, indices, indptr) of S x S matrices (duplicates are summed).
+    R: rewards, shape (S, A, K) (paid on every transition of (s, a)) or (S, A, S, K) (paid on
+       the transition s -> s'); K is the number of components.
+    gamma: discount in (0, 1] (float, Fraction or str).
+    terminal: S booleans, or a list of terminal states (absorbing, value 0; rows leaving them
+       are ignored and counted in conversion_report).
+    actions, states: names (optional); components: K names (default c0..c{K-1}).
+    An action whose row is all zero at a non-terminal state is unavailable there.
+    """
+    R = np.asarray(R)
+    if R.ndim not in (3, 4):
+        raise InputError(f"R: {R.ndim} dimensions; expected (S, A, K) or (S, A, S, K)")
+    if isinstance(P, (list, tuple)) and len(P) > 0 and isinstance(P[0], (list, tuple)) \
+            and len(P[0]) == 3:
+        A = len(P)
+        S = R.shape[0]
+        ss, aa, nn, pp = [], [], [], []
+        for a, (data, indices, indptr) in enumerate(P):
+            indptr = np.asarray(indptr, dtype=np.int64)
+            indices = np.asarray(indices, dtype=np.int64)
+            data = np.asarray(data)
+            if indptr.shape != (S + 1,) or indices.shape != data.shape or \
+                    (indptr.size and (indptr[0] != 0 or indptr[-1] != data.size
+                                      or np.any(np.diff(indptr) < 0))):
+                raise InputError(f"P[{a}]: not a CSR triple of an {S} x {S} matrix "
+                                 f"(indptr of length {S + 1}, increasing, ending at len(data))")
+            ss.append(np.repeat(np.arange(S, dtype=np.int64), np.diff(indptr)))
+            aa.append(np.full(data.size, a, dtype=np.int64))
+            nn.append(indices)
+            pp.append(data.reshape(-1))
+        s = np.concatenate(ss) if ss else np.zeros(0, np.int64)
+        a_idx = np.concatenate(aa) if aa else np.zeros(0, np.int64)
+        nxt = np.concatenate(nn) if nn else np.zeros(0, np.int64)
+        prob = np.concatenate(pp) if pp else np.zeros(0)
+        keep = prob != 0
+        s, a_idx, nxt, prob = s[keep], a_idx[keep], nxt[keep], prob[keep]
+    else:
+        P = np.asarray(P)
+        if P.ndim != 3 or P.shape[1] != P.shape[2]:
+            raise InputError(f"P: shape {P.shape}; expected (A, S, S) or a list of CSR triples")
+        A, S = P.shape[0], P.shape[1]
+        a_idx, s, nxt = (np.asarray(x, dtype=np.int64) for x in np.nonzero(P))
+        prob = P[a_idx, s, nxt]
+    if R.shape[0] != S or R.shape[1] != A or (R.ndim == 4 and R.shape[2] != S):
+        want = f"({S}, {A}, K)" if R.ndim == 3 else f"({S}, {A}, {S}, K)"
+        raise InputError(f"R: shape {R.shape}; expected {want} for {S} states and {A} actions")
+    K = R.shape[-1]
+    if np.any((nxt < 0) | (nxt >= S)):
+        raise InputError(f"P: a next-state index is outside [0, {S})")
+    rewards = R[s, a_idx] if R.ndim == 3 else R[s, a_idx, nxt]
+    return _build(S, A, _component_names(components, K), _gamma_text(gamma), s, a_idx, nxt,
+                  _numbers(prob, "P"), _numbers(rewards, "R"), _terminal_flags(terminal, S),
+                  name, [str(x) for x in states] if states is not None else [],
+                  [str(x) for x in actions] if actions is not None else [], bool(snap),
+                  float(snap_tolerance))
+
+
+def from_gym(P, gamma, *, components=None, num_actions=None, name="", snap=False,
+             snap_tolerance=1e-9):
+    """A model from the Gymnasium toy-text dictionary P[s][a] = [(prob, next, reward,
+    terminated), ...] (also with string keys, as loaded from JSON).
+
+    reward is a number (one component) or a sequence of K numbers. A next state reached with
+    terminated=True is terminal (absorbing, value 0): its own rows are ignored (counted in
+    conversion_report); a state reached both with terminated True and False is refused.
+    Duplicate next states are merged (probabilities summed, rewards probability-weighted).
+    """
+    def items(d, what):
+        if isinstance(d, dict):
+            out = []
+            for k, v in d.items():
+                try:
+                    out.append((int(k), v))
+                except (TypeError, ValueError):
+                    raise InputError(f"{what}: key {k!r} is not an integer") from None
+            return out
+        return list(enumerate(d))
+
+    rows = items(P, "P")
+    S = len(rows)
+    seen = sorted(k for k, _ in rows)
+    if seen != list(range(S)):
+        raise InputError(f"P: the states must be 0..{S - 1}")
+    A = num_actions or 0
+    ss, aa, nn, pp, rr = [], [], [], [], []
+    reached_terminal = {}
+    K = None
+    for s, by_action in rows:
+        for a, entries in items(by_action, f"P[{s}]"):
+            if a < 0 or (num_actions is not None and a >= num_actions):
+                raise InputError(f"P[{s}][{a}]: action out of range")
+            A = max(A, a + 1)
+            for i, e in enumerate(entries):
+                where = f"P[{s}][{a}][{i}]"
+                if len(e) != 4:
+                    raise InputError(f"{where}: expected (prob, next_state, reward, terminated)")
+                p, nxt, r, done = e
+                if not isinstance(nxt, numbers.Integral) or not 0 <= int(nxt) < S:
+                    raise InputError(f"{where}: next state {nxt!r} is not in [0, {S})")
+                nxt = int(nxt)
+                r = list(r) if isinstance(r, (list, tuple, np.ndarray)) else [r]
+                if K is None:
+                    K = len(r)
+                elif len(r) != K:
+                    raise InputError(f"{where}: {len(r)} reward components, earlier entries had {K}")
+                done = bool(done)
+                if reached_terminal.setdefault(nxt, done) != done:
+                    raise InputError(f"{where}: state {nxt} is reached both with terminated="
+                                     f"{not done} and terminated={done}")
+                ss.append(s)
+                aa.append(a)
+                nn.append(nxt)
+                pp.append(_exact_text(p, f"{where} probability"))
+                rr.extend(_exact_text(x, f"{where} reward") for x in r)
+    if K is None:
+        raise InputError("P: no transitions")
+    terminal = [bool(reached_terminal.get(s, False)) for s in range(S)]
+    return _build(S, A, _component_names(components, K), _gamma_text(gamma),
+                  np.asarray(ss, dtype=np.int64), np.asarray(aa, dtype=np.int64),
+                  np.asarray(nn, dtype=np.int64), pp, rr, terminal, name, [], [], bool(snap),
+                  float(snap_tolerance))
+
+
+def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy=None):
+    """Reference values of `model`.
+
+    what: "optimal" (Q*, V*, pi* and Q*_j, V*_j), "selfish" (Q~_j, pi~, and the true values
+    Q_j^pi~, V_j^pi~ and the loss V* - V^pi~), "evaluate" (Q_j^pi of `policy`, one action per
+    state), or "all" (optimal and selfish, and evaluate when a policy is given).
+    exact: rational arithmetic (small models); values are fractions.Fraction in object arrays.
+    tolerance: the certified bound requested (double mode); method: "pi" or "vi".
+    Returns a dict of dicts of numpy arrays (q[j, s, a], v[j, s]; NaN or None where an action is
+    unavailable) with a "certificate" dict each (status, accuracy, bound, ...). The GIL is
+    released while solving.
+    """
+    if policy is not None:
+        policy = [int(x) for x in np.asarray(policy).reshape(-1)]
+    return _solve(model, what, bool(exact), float(tolerance), method, policy)

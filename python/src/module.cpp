@@ -1,0 +1,359 @@
+// The compiled part of the Python module `qdecomp` (docs/python.md): models (exact, with their
+// double conversion cached), the reference solvers, and the conversion of results to numpy
+// arrays (double) or arrays of fractions.Fraction (exact). The array-shape logic (dense P,
+// CSR triples, the Gymnasium dictionary) is in python/qdecomp/__init__.py, which hands this
+// module flat transition lists.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mdp/array_model.hpp"
+#include "mdp/model_io.hpp"
+#include "solvers/components.hpp"
+#include "solvers/optimal.hpp"
+#include "solvers/policy_evaluation.hpp"
+
+namespace py = pybind11;
+using namespace qdecomp;
+
+namespace {
+
+/// A model: the exact model is the model; the double one is its nearest rounding (relative
+/// error 2^-53 per number, which every certificate covers), made once when first needed.
+struct Model {
+  std::shared_ptr<const DecomposedMdp<Rational>> exact;
+  std::string report;  ///< how the arrays were converted (empty for files)
+  mutable std::once_flag converted;
+  mutable std::shared_ptr<const DecomposedMdp<double>> dbl;
+
+  const DecomposedMdp<double>& as_double() const {
+    std::call_once(converted, [&] {
+      if (!exact->double_conversion_issue().empty())
+        throw InputError(exact->double_conversion_issue());
+      dbl = std::make_shared<DecomposedMdp<double>>(exact->convert<double>());
+    });
+    return *dbl;
+  }
+};
+
+py::object fraction(const Rational& q) {
+  static py::object Fraction = py::module_::import("fractions").attr("Fraction");
+  return Fraction(py::int_(py::str(q.get_num().get_str())),
+                  py::int_(py::str(q.get_den().get_str())));
+}
+
+/// Values q[(j S + s) A + a] (or without j) as an array of `shape`; entries for which
+/// `present` is false are NaN (double) or None (exact).
+template <class Scalar>
+py::object to_array(const std::vector<Scalar>& values, std::vector<py::ssize_t> shape,
+                    const std::vector<char>* present = nullptr) {
+  if constexpr (std::is_same_v<Scalar, double>) {
+    py::array_t<double> out(shape);
+    double* d = out.mutable_data();
+    for (std::size_t i = 0; i < values.size(); ++i)
+      d[i] = (present && !(*present)[i % present->size()])
+                 ? std::numeric_limits<double>::quiet_NaN()
+                 : values[i];
+    return out;
+  } else {
+    py::list flat;
+    for (std::size_t i = 0; i < values.size(); ++i)
+      flat.append((present && !(*present)[i % present->size()]) ? py::none() : fraction(values[i]));
+    py::module_ np = py::module_::import("numpy");
+    py::object arr = np.attr("empty")(py::cast(shape), py::arg("dtype") = "object");
+    arr.attr("reshape")(-1).attr("__setitem__")(py::slice(0, values.size(), 1), flat);
+    return arr;
+  }
+}
+
+py::array_t<int> int_array(const std::vector<int>& v) {
+  py::array_t<int> out(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), out.mutable_data());
+  return out;
+}
+
+py::dict certificate_dict(const Certificate& c) {
+  py::dict d;
+  d["status"] = to_string(c.status);
+  d["accuracy"] = to_string(c.accuracy);
+  d["bound"] = c.bound;
+  d["iterations"] = c.iterations;
+  d["residual"] = c.residual;
+  d["method"] = c.method;
+  d["message"] = c.message;
+  d["meets_request"] = c.meets_request();
+  return d;
+}
+
+template <class Scalar>
+std::vector<char> available_mask(const DecomposedMdp<Scalar>& m) {
+  std::vector<char> out(static_cast<std::size_t>(m.num_pairs()));
+  for (int s = 0; s < m.num_states(); ++s)
+    for (int a = 0; a < m.num_actions(); ++a) out[m.pair(s, a)] = m.is_available(s, a);
+  return out;
+}
+
+template <class Scalar>
+py::dict solve_in(const DecomposedMdp<Scalar>& m, const std::string& what,
+                  const OptimalOptions& opt, const std::optional<std::vector<int>>& policy) {
+  const auto S = static_cast<py::ssize_t>(m.num_states());
+  const auto A = static_cast<py::ssize_t>(m.num_actions());
+  const auto K = static_cast<py::ssize_t>(m.num_components());
+  const std::vector<char> avail = available_mask(m);
+  py::dict out;
+  const bool all = what == "all";
+  std::optional<OptimalComponents<Scalar>> star;
+  std::optional<SelfishComponents<Scalar>> selfish;
+  std::optional<ComponentValues<Scalar>> evaluated;
+  std::optional<Policy<Scalar>> pol;
+  if (policy) {
+    if (policy->size() != static_cast<std::size_t>(S))
+      throw InputError("policy: " + std::to_string(policy->size()) + " actions for " +
+                       std::to_string(S) + " states");
+    pol = Policy<Scalar>::deterministic(m, *policy);
+    validate_policy(m, *pol, "policy");
+  } else if (what == "evaluate") {
+    throw InputError("solve: what='evaluate' needs a policy (one action per state)");
+  }
+  {
+    py::gil_scoped_release release;
+    if (all || what == "optimal" || what == "selfish") star = optimal_components(m, opt);
+    if (all || what == "selfish") selfish = selfish_components(m, opt, &star->total);
+    if (pol && (all || what == "evaluate")) evaluated = evaluate_policy(m, *pol, opt.evaluation);
+  }
+  if (star && (all || what == "optimal")) {
+    py::dict d;
+    d["q"] = to_array(star->total.q, {S, A}, &avail);
+    d["v"] = to_array(star->total.v, {S});
+    d["policy"] = int_array(star->total.policy);
+    d["policy_certified_optimal"] = star->total.policy_certified_optimal;
+    d["certificate"] = certificate_dict(star->total.certificate);
+    out["optimal"] = d;
+    py::dict c;
+    c["q"] = to_array(star->components.q, {K, S, A}, &avail);
+    c["v"] = to_array(star->components.v, {K, S});
+    c["bound"] = star->components.component_bound;
+    c["certificate"] = certificate_dict(star->certificate);
+    out["optimal_components"] = c;
+  }
+  if (selfish) {
+    std::vector<Scalar> q, v;
+    std::vector<double> bound;
+    Certificate cert;
+    bool first = true;
+    for (const auto& c : selfish->selfish) {
+      q.insert(q.end(), c.q.begin(), c.q.end());
+      v.insert(v.end(), c.v.begin(), c.v.end());
+      bound.push_back(c.certificate.bound);
+      cert = first ? c.certificate : combine(cert, c.certificate);
+      first = false;
+    }
+    py::dict d;
+    d["q"] = to_array(q, {K, S, A}, &avail);
+    d["v"] = to_array(v, {K, S});
+    d["bound"] = bound;
+    d["certificate"] = certificate_dict(cert);
+    d["policy"] = int_array(selfish->policy);
+    d["tie_rule"] = selfish->tie_rule;
+    const auto& pv = selfish->policy_values;
+    if (pv.certificate.has_values()) {
+      d["policy_q"] = to_array(pv.q, {K, S, A}, &avail);
+      d["policy_v"] = to_array(pv.v, {K, S});
+      d["policy_bound"] = pv.component_bound;
+      d["loss"] = to_array(selfish->loss, {S});
+    }
+    d["policy_certificate"] = certificate_dict(pv.certificate);
+    out["selfish"] = d;
+  }
+  if (evaluated) {
+    py::dict d;
+    if (evaluated->certificate.has_values()) {
+      d["q"] = to_array(evaluated->q, {K, S, A}, &avail);
+      d["v"] = to_array(evaluated->v, {K, S});
+      d["bound"] = evaluated->component_bound;
+    }
+    d["certificate"] = certificate_dict(evaluated->certificate);
+    out["evaluate"] = d;
+  }
+  return out;
+}
+
+std::vector<Rational> rationals(const py::handle& values, const std::string& what) {
+  std::vector<Rational> out;
+  if (py::isinstance<py::array>(values)) {
+    const auto arr = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(values);
+    if (!arr) throw InputError(what + ": expected an array of float64");
+    const double* d = arr.data();
+    out.reserve(static_cast<std::size_t>(arr.size()));
+    for (py::ssize_t i = 0; i < arr.size(); ++i)
+      out.push_back(shortest_decimal(d[i], what + "[" + std::to_string(i) + "]"));
+    return out;
+  }
+  // a list of exact texts ("1/3", "0.25", "7")
+  std::size_t i = 0;
+  for (const auto& item : values) {
+    const std::string text = py::str(item);
+    std::string why;
+    auto q = parse_rational(text, &why);
+    if (!q) throw InputError(what + "[" + std::to_string(i) + "]: '" + text + "': " + why);
+    out.push_back(std::move(*q));
+    ++i;
+  }
+  return out;
+}
+
+template <class T>
+std::vector<T> ints(const py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>& a,
+                    const std::string& what, std::int64_t limit) {
+  std::vector<T> out(static_cast<std::size_t>(a.size()));
+  const std::int64_t* d = a.data();
+  for (py::ssize_t i = 0; i < a.size(); ++i) {
+    if (d[i] < 0 || d[i] > limit)
+      throw InputError(what + "[" + std::to_string(i) + "] = " + std::to_string(d[i]) +
+                       " out of range");
+    out[static_cast<std::size_t>(i)] = static_cast<T>(d[i]);
+  }
+  return out;
+}
+
+std::shared_ptr<Model> build(int num_states, int num_actions, std::vector<std::string> components,
+                             const std::string& gamma, const py::array_t<std::int64_t>& s,
+                             const py::array_t<std::int64_t>& a,
+                             const py::array_t<std::int64_t>& next, const py::object& probability,
+                             const py::object& reward,
+                             const std::optional<std::vector<bool>>& terminal, std::string name,
+                             std::vector<std::string> state_names,
+                             std::vector<std::string> action_names, bool snap,
+                             double snap_tolerance) {
+  ArrayTransitions t;
+  t.num_states = num_states;
+  t.num_actions = num_actions;
+  t.components = std::move(components);
+  std::string why;
+  auto g = parse_rational(gamma, &why);
+  if (!g) throw InputError("gamma: '" + gamma + "': " + why);
+  t.gamma = *g;
+  const std::int64_t big = std::numeric_limits<int>::max();
+  t.s = ints<int>(s, "s", big);
+  t.a = ints<int>(a, "a", big);
+  t.next = ints<int>(next, "next", big);
+  t.probability = rationals(probability, "probability");
+  t.reward = rationals(reward, "reward");
+  if (terminal) t.terminal.assign(terminal->begin(), terminal->end());
+  t.name = std::move(name);
+  t.state_names = std::move(state_names);
+  t.action_names = std::move(action_names);
+  ArrayModelOptions o;
+  o.snap = snap;
+  o.snap_tolerance = snap_tolerance;
+  ArrayModelReport rep;
+  auto m = std::make_shared<Model>();
+  m->exact = std::make_shared<DecomposedMdp<Rational>>(build_array_model(t, o, &rep));
+  m->report = rep.text();
+  return m;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_qdecomp, mod) {
+  mod.doc() = "qdecomp: exact and certified reference values of decomposed-reward MDPs";
+  static py::exception<InputError> input_error(mod, "InputError", PyExc_ValueError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const InputError& e) {
+      PyErr_SetString(input_error.ptr(), e.what());
+    }
+  });
+
+  py::class_<Model, std::shared_ptr<Model>>(mod, "Model")
+      .def_property_readonly("num_states", [](const Model& m) { return m.exact->num_states(); })
+      .def_property_readonly("num_actions", [](const Model& m) { return m.exact->num_actions(); })
+      .def_property_readonly("num_components",
+                             [](const Model& m) { return m.exact->num_components(); })
+      .def_property_readonly("num_transitions",
+                             [](const Model& m) { return m.exact->num_entries(); })
+      .def_property_readonly("gamma", [](const Model& m) { return fraction(m.exact->gamma()); })
+      .def_property_readonly("name", [](const Model& m) { return m.exact->name(); })
+      .def_property_readonly("components",
+                             [](const Model& m) { return m.exact->component_names(); })
+      .def_property_readonly("actions", [](const Model& m) { return m.exact->action_names(); })
+      .def_property_readonly("states",
+                             [](const Model& m) {
+                               std::vector<std::string> out;
+                               for (int s = 0; s < m.exact->num_states(); ++s)
+                                 out.push_back(m.exact->state_label(s));
+                               return out;
+                             })
+      .def_property_readonly("terminal",
+                             [](const Model& m) {
+                               py::array_t<bool> out(m.exact->num_states());
+                               for (int s = 0; s < m.exact->num_states(); ++s)
+                                 out.mutable_data()[s] = m.exact->is_terminal(s);
+                               return out;
+                             })
+      .def_property_readonly("available",
+                             [](const Model& m) {
+                               const auto S = m.exact->num_states(), A = m.exact->num_actions();
+                               py::array_t<bool> out({S, A});
+                               for (int s = 0; s < S; ++s)
+                                 for (int a = 0; a < A; ++a)
+                                   out.mutable_data()[s * A + a] = m.exact->is_available(s, a);
+                               return out;
+                             })
+      .def_property_readonly("conversion_report", [](const Model& m) { return m.report; })
+      .def(
+          "write",
+          [](const Model& m, const std::string& path, const std::string& comment) {
+            write_model_file(path, *m.exact, comment);
+          },
+          py::arg("path"), py::arg("comment") = "",
+          "Writes the exact model as a .qdm file (canonical form, atomically).")
+      .def("__repr__", [](const Model& m) {
+        return "<qdecomp.Model " + std::to_string(m.exact->num_states()) + " states, " +
+               std::to_string(m.exact->num_actions()) + " actions, " +
+               std::to_string(m.exact->num_components()) + " components>";
+      });
+
+  mod.def(
+      "read_model",
+      [](const std::string& path) {
+        auto m = std::make_shared<Model>();
+        m->exact = std::make_shared<DecomposedMdp<Rational>>(read_model_file(path));
+        return m;
+      },
+      py::arg("path"), "Reads a .qdm model file (exactly).");
+
+  mod.def("_build", &build,
+          "Builds a model from flat transition arrays (used by qdecomp.from_arrays and from_gym).");
+
+  mod.def(
+      "solve",
+      [](const Model& m, const std::string& what, bool exact, double tolerance,
+         const std::string& method, const std::optional<std::vector<int>>& policy) {
+        if (what != "all" && what != "optimal" && what != "selfish" && what != "evaluate")
+          throw InputError("solve: what = '" + what +
+                           "' (must be 'all', 'optimal', 'selfish' or 'evaluate')");
+        if (method != "pi" && method != "vi")
+          throw InputError("solve: method = '" + method + "' (must be 'pi' or 'vi')");
+        OptimalOptions opt;
+        opt.method =
+            method == "vi" ? OptimalMethod::value_iteration : OptimalMethod::policy_iteration;
+        opt.tolerance = tolerance;
+        opt.evaluation.tolerance = tolerance;
+        opt.validate();
+        opt.evaluation.validate();
+        if (exact) return solve_in(*m.exact, what, opt, policy);
+        return solve_in(m.as_double(), what, opt, policy);
+      },
+      py::arg("model"), py::arg("what") = "all", py::arg("exact") = false,
+      py::arg("tolerance") = 1e-9, py::arg("method") = "pi", py::arg("policy") = py::none(),
+      "Reference values; see docs/python.md.");
+}

@@ -1,0 +1,163 @@
+#include "mdp/array_model.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <numeric>
+
+namespace qdecomp {
+
+Rational shortest_decimal(double x, const std::string& what) {
+  if (!std::isfinite(x))
+    throw InputError(what + ": " + (std::isnan(x) ? std::string("NaN") : std::string("infinite")) +
+                     " (every number must be finite)");
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  std::string why;
+  auto q = parse_rational(std::string_view(buf, static_cast<std::size_t>(r.ptr - buf)), &why);
+  if (!q) throw InputError(what + ": " + why);  // unreachable for finite doubles
+  return *q;
+}
+
+void ArrayModelOptions::validate() const {
+  if (!(snap_tolerance >= 0 && snap_tolerance <= 0.5))
+    throw InputError("snap tolerance: must be in [0, 0.5], got " +
+                     ScalarTraits<double>::format(snap_tolerance));
+}
+
+std::string ArrayModelReport::text() const {
+  return std::to_string(entries) + " entries: " + std::to_string(merged) + " merged, " +
+         std::to_string(zero_dropped) + " with probability 0 dropped, " +
+         std::to_string(terminal_dropped) + " leaving terminal states dropped, " +
+         std::to_string(snapped_rows) + " rows snapped" +
+         (snapped_rows > 0 ? " (largest change " + ScalarTraits<double>::format(max_snap) + ")"
+                           : std::string());
+}
+
+DecomposedMdp<Rational> build_array_model(const ArrayTransitions& in,
+                                          const ArrayModelOptions& options,
+                                          ArrayModelReport* report) {
+  options.validate();
+  const int S = in.num_states, A = in.num_actions;
+  const int K = static_cast<int>(in.components.size());
+  const std::size_t n = in.s.size();
+  if (in.a.size() != n || in.next.size() != n || in.probability.size() != n)
+    throw InputError("transitions: s, a, next and probability have different lengths");
+  if (in.reward.size() != n * static_cast<std::size_t>(K))
+    throw InputError("transitions: " + std::to_string(in.reward.size()) + " rewards for " +
+                     std::to_string(n) + " entries and " + std::to_string(K) +
+                     " components (need entries x components)");
+  if (!in.terminal.empty() && in.terminal.size() != static_cast<std::size_t>(S))
+    throw InputError("terminal: " + std::to_string(in.terminal.size()) + " flags for " +
+                     std::to_string(S) + " states");
+  DecomposedMdpBuilder<Rational> b(S, A, in.components);  // checks S, A, names
+  b.set_gamma(in.gamma);
+  if (!in.name.empty()) b.set_name(in.name);
+  if (!in.action_names.empty()) b.set_action_names(in.action_names);
+  if (!in.state_names.empty()) b.set_state_names(in.state_names);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (in.s[i] < 0 || in.s[i] >= S || in.a[i] < 0 || in.a[i] >= A || in.next[i] < 0 ||
+        in.next[i] >= S)
+      throw InputError("transition " + std::to_string(i) + ": (s=" + std::to_string(in.s[i]) +
+                       ", a=" + std::to_string(in.a[i]) + ") -> " + std::to_string(in.next[i]) +
+                       " out of range (" + std::to_string(S) + " states, " + std::to_string(A) +
+                       " actions)");
+    if (in.probability[i] < 0 || in.probability[i] > 1)
+      throw InputError("transition (s=" + std::to_string(in.s[i]) +
+                       ", a=" + std::to_string(in.a[i]) + ") -> " + std::to_string(in.next[i]) +
+                       ": probability " + detail::show_with_decimal(in.probability[i]) +
+                       " outside [0, 1]");
+  }
+  ArrayModelReport rep;
+  rep.entries = static_cast<std::int64_t>(n);
+  const auto is_terminal = [&](int s) { return !in.terminal.empty() && in.terminal[s] != 0; };
+  for (int s = 0; s < S; ++s)
+    if (is_terminal(s)) b.set_terminal(s);
+  // entries in (s, a, next) order; stable, so merged duplicates keep the given order
+  std::vector<std::size_t> order;
+  order.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (is_terminal(in.s[i])) {
+      ++rep.terminal_dropped;
+      continue;
+    }
+    if (sgn(in.probability[i]) == 0) {
+      ++rep.zero_dropped;
+      continue;
+    }
+    order.push_back(i);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    if (in.s[x] != in.s[y]) return in.s[x] < in.s[y];
+    if (in.a[x] != in.a[y]) return in.a[x] < in.a[y];
+    return in.next[x] < in.next[y];
+  });
+  struct Entry {
+    int next;
+    Rational p;
+    std::vector<Rational> r;  // merged: sum of p_i r_i until the row is finished
+    bool merged;
+  };
+  std::vector<Entry> row;
+  auto flush = [&](int s, int a) {
+    if (row.empty()) return;
+    Rational sum(0);
+    for (auto& e : row) {
+      if (e.merged)
+        for (auto& r : e.r) {
+          r /= e.p;
+          r.canonicalize();
+        }
+      sum += e.p;
+    }
+    const std::string where = "(s=" + std::to_string(s) + ", a=" + std::to_string(a) + ")";
+    if (sum != 1) {
+      const Rational off = sum - 1;
+      const double off_d = std::abs(to_double_nearest(off));
+      if (!options.snap || off_d > options.snap_tolerance)
+        throw InputError("row " + where + ": the probabilities (" + std::to_string(row.size()) +
+                         " entries, each read as its shortest decimal) sum to " +
+                         detail::show_with_decimal(sum) + ", not exactly 1" +
+                         (options.snap
+                              ? " (off by more than the snap tolerance " +
+                                    ScalarTraits<double>::format(options.snap_tolerance) + ")"
+                              : " (give exact probabilities, or ask to snap)"));
+      auto largest = std::max_element(row.begin(), row.end(),
+                                      [](const Entry& x, const Entry& y) { return x.p < y.p; });
+      largest->p -= off;
+      if (sgn(largest->p) <= 0)
+        throw InputError("row " + where + ": snapping would make a probability <= 0");
+      ++rep.snapped_rows;
+      rep.max_snap = std::max(rep.max_snap, off_d);
+    }
+    for (auto& e : row) b.add_transition(s, a, e.next, std::move(e.p), std::move(e.r));
+    row.clear();
+  };
+  int cur_s = -1, cur_a = -1;
+  for (const std::size_t i : order) {
+    const int s = in.s[i], a = in.a[i];
+    if (s != cur_s || a != cur_a) {
+      flush(cur_s, cur_a);
+      cur_s = s;
+      cur_a = a;
+    }
+    const Rational* r = in.reward.data() + i * static_cast<std::size_t>(K);
+    if (!row.empty() && row.back().next == in.next[i]) {
+      Entry& e = row.back();
+      if (!e.merged) {
+        for (auto& x : e.r) x *= e.p;
+        e.merged = true;
+      }
+      for (int j = 0; j < K; ++j) e.r[j] += in.probability[i] * r[j];
+      e.p += in.probability[i];
+      ++rep.merged;
+      continue;
+    }
+    row.push_back(Entry{in.next[i], in.probability[i], std::vector<Rational>(r, r + K), false});
+  }
+  flush(cur_s, cur_a);
+  if (report) *report = rep;
+  return b.build();
+}
+
+}  // namespace qdecomp
