@@ -47,7 +47,7 @@ find_package(NLopt REQUIRED)       # the fishery arbitrator (src/learn/fishery_a
 # ---- core library: model, randomness, worlds, solvers, learners, experiments ----
 file(GLOB QDECOMP_CORE_SOURCES CONFIGURE_DEPENDS
   src/mdp/*.cpp src/random/*.cpp src/approx/*.cpp src/worlds/*.cpp src/learn/*.cpp src/experiments/*.cpp
-  solvers/*.cpp)
+  src/oracle/*.cpp solvers/*.cpp)
 add_library(qdecomp_core ${QDECOMP_CORE_SOURCES})
 add_library(qdecomp::core ALIAS qdecomp_core)
 target_include_directories(qdecomp_core PUBLIC

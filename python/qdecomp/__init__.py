@@ -21,8 +21,9 @@ import numpy as np
 from ._qdecomp import InputError, Model, read_model
 from ._qdecomp import solve as _solve
 from ._qdecomp import _build
+from ._qdecomp import check as _check
 
-__all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve"]
+__all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve", "check"]
 
 
 def _exact_text(v, what):
@@ -229,3 +230,28 @@ def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy
     if policy is not None:
         policy = [int(x) for x in np.asarray(policy).reshape(-1)]
     return _solve(model, what, bool(exact), float(tolerance), method, policy)
+
+
+def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowance=0.0,
+          tolerance=-1.0, min_visits=1, min_runs=2, policy=None):
+    """Verdicts on learned tables (docs/oracle.md; the same as `qdecomp check`).
+
+    tables: shape (runs, K, S, A) (several independent runs, e.g. seeds) or (K, S, A) (one
+    run), Q_j(s, a) as learned; NaN where a run has no value. visits: the same shape (optional);
+    a run's value is used only where visits >= min_visits.
+    against: "selfish" (Q~_j, local Q's limit), "optimal" (Q*_j, local Sarsa's) or "policy"
+    (Q_j^pi of `policy`, one action per state).
+    Many runs: each entry passes when the reference lies in its Bonferroni t-interval
+    (family-wise false-failure probability alpha under a normal model of the runs) widened by
+    `allowance` and the reference's certified bound. One run: within `tolerance` (-1: 1e-2
+    max(1, max |reference|)). Entries with too few usable runs are "unvisited", not failed.
+    Returns a dict: passed, counts, statement, closer_to ("Q~_j" or "Q*_j": which limit the
+    means are nearer), per-entry arrays (K, S, A) mean, allowed, reference_values,
+    other_values, status, the greedy policy beside pi_star and pi_tilde, and failures (text).
+    """
+    if policy is not None:
+        policy = [int(x) for x in np.asarray(policy).reshape(-1)]
+    t = np.ascontiguousarray(np.asarray(tables, dtype=np.float64))
+    v = None if visits is None else np.ascontiguousarray(np.asarray(visits, dtype=np.float64))
+    return _check(model, t, v, against, float(alpha), float(allowance), float(tolerance),
+                  float(min_visits), int(min_runs), policy)

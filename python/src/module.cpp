@@ -16,6 +16,7 @@
 
 #include "mdp/array_model.hpp"
 #include "mdp/model_io.hpp"
+#include "oracle/check.hpp"
 #include "solvers/components.hpp"
 #include "solvers/optimal.hpp"
 #include "solvers/policy_evaluation.hpp"
@@ -260,6 +261,125 @@ std::shared_ptr<Model> build(int num_states, int num_actions, std::vector<std::s
   return m;
 }
 
+py::dict check(
+    const Model& model,
+    const py::array_t<double, py::array::c_style | py::array::forcecast>& tables,
+    const std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>>& visits,
+    const std::string& against, double alpha, double allowance, double tolerance, double min_visits,
+    int min_runs, const std::optional<std::vector<int>>& policy) {
+  const auto& m = model.as_double();
+  const int K = m.num_components(), S = m.num_states(), A = m.num_actions();
+  oracle::LearnedTables t;
+  t.components = K;
+  t.states = S;
+  t.actions = A;
+  auto shape_of = [](const py::array& a) {
+    std::string out = "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) out += (i ? ", " : "") + std::to_string(a.shape(i));
+    return out + (a.ndim() == 1 ? ",)" : ")");
+  };
+  const std::string want = "(runs, " + std::to_string(K) + ", " + std::to_string(S) + ", " +
+                           std::to_string(A) + ") or (" + std::to_string(K) + ", " +
+                           std::to_string(S) + ", " + std::to_string(A) + ")";
+  auto runs_of = [&](const py::array& a, const char* what) {
+    const bool one = a.ndim() == 3;
+    if (!(a.ndim() == 3 || a.ndim() == 4) || a.shape(a.ndim() - 3) != K ||
+        a.shape(a.ndim() - 2) != S || a.shape(a.ndim() - 1) != A)
+      throw InputError(std::string(what) + ": shape " + shape_of(a) + "; expected " + want);
+    return one ? 1 : static_cast<int>(a.shape(0));
+  };
+  t.runs = runs_of(tables, "tables");
+  t.value.assign(tables.data(), tables.data() + tables.size());
+  if (visits) {
+    if (runs_of(*visits, "visits") != t.runs || visits->size() != tables.size())
+      throw InputError("visits: shape " + shape_of(*visits) + " differs from the tables' " +
+                       shape_of(tables));
+    t.visits.assign(visits->data(), visits->data() + visits->size());
+  }
+  oracle::CheckOptions o;
+  if (against == "selfish")
+    o.against = oracle::CheckTarget::selfish;
+  else if (against == "optimal")
+    o.against = oracle::CheckTarget::optimal;
+  else if (against == "policy")
+    o.against = oracle::CheckTarget::policy;
+  else
+    throw InputError("check: against = '" + against +
+                     "' (must be 'selfish', 'optimal' or 'policy')");
+  o.alpha = alpha;
+  o.allowance = allowance;
+  o.tolerance = tolerance;
+  o.min_visits = min_visits;
+  o.min_runs = min_runs;
+  std::optional<Policy<double>> pol;
+  if (o.against == oracle::CheckTarget::policy) {
+    if (!policy)
+      throw InputError("check: against = 'policy' needs a policy (one action per state)");
+    if (policy->size() != static_cast<std::size_t>(S))
+      throw InputError("policy: " + std::to_string(policy->size()) + " actions for " +
+                       std::to_string(S) + " states");
+    pol = Policy<double>::deterministic(m, *policy);
+    validate_policy(m, *pol, "policy");
+  }
+  oracle::CheckResult r;
+  {
+    py::gil_scoped_release release;
+    r = oracle::check_tables(m, t, o, pol ? &*pol : nullptr);
+  }
+  py::dict d;
+  d["passed"] = r.pass();
+  d["reference"] = r.reference_name;
+  d["other"] = r.other_name;
+  d["runs"] = r.runs;
+  d["counts"] = py::dict(py::arg("pass") = r.passed, py::arg("fail") = r.failed,
+                         py::arg("unvisited") = r.unvisited);
+  d["statement"] = r.statement;
+  d["closer_to"] = r.closer_to;
+  d["rms_to_reference"] = r.rms_reference;
+  d["rms_to_other"] = r.rms_other;
+  d["inside_other"] = r.inside_other;
+  d["reference_bound"] = r.reference_bound;
+  d["tolerance"] = r.tolerance;
+  // per entry arrays of shape (K, S, A): status ("pass", "fail", "unvisited", "" if not judged)
+  const auto n = static_cast<std::size_t>(K) * S * A;
+  std::vector<double> mean(n, std::numeric_limits<double>::quiet_NaN()),
+      allowed = mean, reference = mean, other = mean;
+  py::list status;
+  std::vector<std::string> st(n, "");
+  for (const auto& e : r.entries) {
+    const std::size_t i = (static_cast<std::size_t>(e.component) * S + e.state) * A + e.action;
+    if (e.runs > 0) mean[i] = e.mean;
+    allowed[i] = e.half_width;
+    reference[i] = e.reference;
+    other[i] = e.other;
+    st[i] = oracle::to_string(e.status);
+  }
+  const std::vector<py::ssize_t> shape{K, S, A};
+  d["mean"] = to_array(mean, shape);
+  d["allowed"] = to_array(allowed, shape);
+  d["reference_values"] = to_array(reference, shape);
+  d["other_values"] = to_array(other, shape);
+  py::module_ np = py::module_::import("numpy");
+  d["status"] = np.attr("array")(py::cast(st)).attr("reshape")(py::cast(shape));
+  d["greedy"] = int_array(r.greedy);
+  d["pi_star"] = int_array(r.pi_star);
+  d["pi_tilde"] = int_array(r.pi_tilde);
+  d["greedy_equals_pi_star"] = r.greedy_equals_pi_star;
+  d["greedy_equals_pi_tilde"] = r.greedy_equals_pi_tilde;
+  std::vector<std::string> worst;
+  for (const auto& e : r.entries)
+    if (e.status == oracle::EntryStatus::fail)
+      worst.push_back("(" + m.component_names()[e.component] + ", " + m.state_label(e.state) +
+                      ", " + m.action_label(e.action) + "): mean " +
+                      ScalarTraits<double>::format(e.mean) + ", " + r.reference_name + " " +
+                      ScalarTraits<double>::format(e.reference) + ", interval half-width " +
+                      ScalarTraits<double>::format(e.half_width) +
+                      (r.many_runs ? " + allowance " + ScalarTraits<double>::format(allowance)
+                                   : std::string()));
+  d["failures"] = worst;
+  return d;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_qdecomp, mod) {
@@ -333,6 +453,11 @@ PYBIND11_MODULE(_qdecomp, mod) {
 
   mod.def("_build", &build,
           "Builds a model from flat transition arrays (used by qdecomp.from_arrays and from_gym).");
+
+  mod.def("check", &check, py::arg("model"), py::arg("tables"), py::arg("visits") = py::none(),
+          py::arg("against") = "selfish", py::arg("alpha") = 1e-3, py::arg("allowance") = 0.0,
+          py::arg("tolerance") = -1.0, py::arg("min_visits") = 1.0, py::arg("min_runs") = 2,
+          py::arg("policy") = py::none(), "Verdicts on learned tables; see docs/oracle.md.");
 
   mod.def(
       "solve",

@@ -1,0 +1,84 @@
+"""The tutorial of docs/oracle.md (examples/oracle_tutorial.py) and qdecomp.check.
+
+The tutorial's learner is deterministic given its seeds (numpy's default_rng), so these
+verdicts are fixed; what they assert was derived by hand: with gamma = 1/2 and the rewards of
+the tutorial's model, Q~_first(s0) = (2, 0), Q~_second(s0) = (1.75, 3.5) (stay: 0 + 3.5 / 2), Q~_second(s1) =
+(1, 1), Q~_first(s1) = (0, 0). Swapping the components makes Q_first(s0, leave) learn 3.5;
+leaving Q(T, .) at its initial value 1 adds gamma * 1 = 0.5 to each entry leading into T.
+"""
+
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+import qdecomp
+
+ROOT = os.environ.get("QDECOMP_ROOT", os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+@pytest.fixture(scope="module")
+def tutorial():
+    spec = importlib.util.spec_from_file_location(
+        "oracle_tutorial", os.path.join(ROOT, "examples", "oracle_tutorial.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_references_are_the_hand_values(tutorial):
+    r = qdecomp.solve(tutorial.make_model(), exact=True)
+    q = r["selfish"]["q"]
+    assert list(q[0, 0]) == [2, 0] and list(q[1, 0]) == [1.75, 3.5]
+    assert list(q[0, 1]) == [0, 0] and list(q[1, 1]) == [1, 1]
+
+
+def test_the_correct_learner_passes_and_each_bug_is_caught(tutorial):
+    model = tutorial.make_model()
+    ok = qdecomp.check(model, tutorial.tables(), "selfish", allowance=0.01)
+    assert ok["passed"] and ok["counts"]["fail"] == 0 and ok["closer_to"] == "Q~_j"
+    # without an allowance the correct learner is (rightly) not yet at its limit
+    assert not qdecomp.check(model, tutorial.tables(), "selfish")["passed"]
+
+    sarsa = qdecomp.check(model, tutorial.tables("sarsa-target"), "selfish", allowance=0.01)
+    assert not sarsa["passed"]
+    assert sarsa["closer_to"] == "Q*_j"
+    assert sarsa["status"][0, 0, 0] == "fail"  # (first, s0, stay): its own optimum is 2
+
+    swapped = qdecomp.check(model, tutorial.tables("swapped-components"), "selfish",
+                            allowance=0.01)
+    assert swapped["counts"]["fail"] == 8
+    assert swapped["mean"][0, 0, 1] == pytest.approx(3.5, abs=0.01)
+
+    terminal = qdecomp.check(model, tutorial.tables("terminal-not-zeroed"), "selfish",
+                             allowance=0.01)
+    assert not terminal["passed"]
+    assert terminal["mean"][0, 1, 0] == pytest.approx(0.5, abs=0.01)  # 0 + gamma * 1
+    assert any("interval half-width" in f for f in terminal["failures"])
+
+
+def test_check_arguments_and_single_runs(tutorial):
+    model = tutorial.make_model()
+    one = tutorial.learn(0)
+    r = qdecomp.check(model, one, "selfish")
+    assert r["runs"] == 1 and r["passed"]
+    assert r["tolerance"] == pytest.approx(0.035)  # 1e-2 * max(1, 3.5)
+    with pytest.raises(qdecomp.InputError, match="shape"):
+        qdecomp.check(model, np.zeros((2, 2, 2)), "selfish")
+    with pytest.raises(qdecomp.InputError, match="against"):
+        qdecomp.check(model, one, "best")
+    with pytest.raises(qdecomp.InputError, match="alpha"):
+        qdecomp.check(model, tutorial.tables(), alpha=2)
+    with pytest.raises(qdecomp.InputError, match="needs a policy"):
+        qdecomp.check(model, one, "policy")
+    # the values of a policy: always leave; every entry of a table equal to them passes
+    ev = qdecomp.solve(model, "evaluate", policy=[1, 0, 0])["evaluate"]["q"]
+    tables = np.nan_to_num(ev, nan=0.0)
+    assert qdecomp.check(model, tables, "policy", policy=[1, 0, 0])["passed"]
+    # unvisited entries (NaN) are not failed
+    partial = tutorial.tables().copy()
+    partial[:, 1, 1, :] = np.nan
+    p = qdecomp.check(model, partial, "selfish", allowance=0.01)
+    assert p["passed"] and p["counts"]["unvisited"] == 2
+    assert p["status"][1, 1, 0] == "unvisited"

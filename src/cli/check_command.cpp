@@ -1,0 +1,220 @@
+// qdecomp check (docs/cli.md, docs/oracle.md): verdicts on someone else's learned Q-tables
+// against the exact references of a model (src/oracle/check.hpp). Exit 0 every judged entry
+// passes, 1 some entry fails, 2 bad input.
+#include <fmt/format.h>
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "cli/commands.hpp"
+#include "cli/output.hpp"
+#include "mdp/model_io.hpp"
+#include "oracle/check.hpp"
+
+namespace qdecomp::cli {
+namespace {
+
+struct CheckArgs {
+  std::string model, tables, against = "selfish", format = "table", output;
+  double alpha = 1e-3, allowance = 0, tolerance = -1, min_visits = 1;
+  int min_runs = 2;
+  int show = 10;
+};
+
+std::string read_text(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0)
+    throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open for reading");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int run_check(const CheckArgs& args) {
+  if (args.format != "table" && args.format != "json")
+    throw InputError("--format: unknown format '" + args.format + "' (table or json)");
+  if (args.show < 0) throw InputError("--show: must be >= 0");
+  oracle::CheckOptions o;
+  std::string policy_path;
+  if (args.against == "selfish") {
+    o.against = oracle::CheckTarget::selfish;
+  } else if (args.against == "optimal") {
+    o.against = oracle::CheckTarget::optimal;
+  } else if (args.against.rfind("policy:", 0) == 0 && args.against.size() > 7) {
+    o.against = oracle::CheckTarget::policy;
+    policy_path = args.against.substr(7);
+  } else {
+    throw InputError("--against: '" + args.against +
+                     "' (must be selfish, optimal or policy:FILE.qdp)");
+  }
+  o.alpha = args.alpha;
+  o.allowance = args.allowance;
+  o.tolerance = args.tolerance;
+  o.min_visits = args.min_visits;
+  o.min_runs = args.min_runs;
+  o.validate();
+  const auto exact = read_model_file(args.model);
+  if (!exact.double_conversion_issue().empty()) throw InputError(exact.double_conversion_issue());
+  const auto mdp = exact.convert<double>();
+  std::optional<Policy<double>> policy;
+  if (!policy_path.empty()) {
+    const Policy<Rational> ep = read_policy_file(policy_path, exact);
+    if (!ep.double_conversion_issue.empty()) throw InputError(ep.double_conversion_issue);
+    Policy<double> p;
+    p.offset = ep.offset;
+    p.action = ep.action;
+    for (const auto& x : ep.probability) {
+      p.probability.push_back(to_double_nearest(x));
+      if (Rational(p.probability.back()) != x)
+        p.representation_error = ScalarTraits<double>::conversion_error;
+    }
+    policy = std::move(p);
+  }
+  const auto tables = oracle::read_tables_csv(read_text(args.tables), args.tables, mdp);
+  const auto r = oracle::check_tables(mdp, tables, o, policy ? &*policy : nullptr);
+
+  auto name = [&](const oracle::CheckEntry& e) {
+    return fmt::format("({}, {}, {})", mdp.component_names()[e.component], mdp.state_label(e.state),
+                       mdp.action_label(e.action));
+  };
+  auto act = [&](int a) { return a >= 0 ? mdp.action_label(a) : std::string("-"); };
+  // the worst entries: failures first, by deviation beyond the allowed width
+  std::vector<const oracle::CheckEntry*> worst;
+  for (const auto& e : r.entries)
+    if (e.status != oracle::EntryStatus::unvisited) worst.push_back(&e);
+  std::stable_sort(worst.begin(), worst.end(), [](const auto* x, const auto* y) {
+    return std::abs(x->mean - x->reference) - x->half_width >
+           std::abs(y->mean - y->reference) - y->half_width;
+  });
+  if (worst.size() > static_cast<std::size_t>(args.show)) worst.resize(args.show);
+  const std::string verdict = r.pass() ? "PASS" : "FAIL";
+  std::string text;
+  if (args.format == "table") {
+    std::ostringstream os;
+    os << fmt::format("check {} against {} ({}): {} run{}, {} entries\n", args.tables,
+                      r.reference_name, oracle::to_string(r.against), r.runs,
+                      r.runs == 1 ? "" : "s", r.entries.size());
+    os << r.statement << "\n";
+    os << fmt::format("entries: {} pass, {} fail, {} unvisited (too few usable runs: not judged)\n",
+                      r.passed, r.failed, r.unvisited);
+    os << fmt::format(
+        "closer to: {} (root-mean-square distance of the means: {} to {}, {} to {}); the same "
+        "test against {} passes at {} of {} judged entries\n",
+        r.closer_to, show(r.rms_reference), r.reference_name, show(r.rms_other), r.other_name,
+        r.other_name, r.inside_other, r.passed + r.failed);
+    if (r.against == oracle::CheckTarget::selfish && r.closer_to == r.other_name)
+      os << "note: these tables look like Q*_j, not Q~_j: a local Q-learner whose target is the "
+            "next action's value (Sarsa's) instead of max_a' Q_j(s', a') learns Q*_j\n";
+    if (r.against == oracle::CheckTarget::optimal && r.closer_to == r.other_name)
+      os << "note: these tables look like Q~_j, not Q*_j: a local Sarsa learner whose target is "
+            "max_a' Q_j(s', a') (Q-learning's) learns the selfish Q~_j\n";
+    os << fmt::format(
+        "greedy policy (argmax_a sum_j Q_j, majority over runs): = pi* at {} of {} "
+        "states, = pi~ at {} of {}\n",
+        r.greedy_equals_pi_star, r.policy_states, r.greedy_equals_pi_tilde, r.policy_states);
+    if (!worst.empty()) {
+      Table t;
+      t.header = {"entry (j, s, a)", "runs",       "mean",       "+- interval",
+                  r.reference_name,  "mean - ref", r.other_name, "status"};
+      for (const auto* e : worst)
+        t.rows.push_back({name(*e), std::to_string(e->runs), show(e->mean), show(e->half_width),
+                          show(e->reference), fmt::format("{:+.6g}", e->mean - e->reference),
+                          show(e->other), oracle::to_string(e->status)});
+      os << "\nlargest deviations beyond the allowed width:\n" << t.render();
+    }
+    os << "\nverdict: " << verdict << "\n";
+    text = os.str();
+  } else {
+    using nlohmann::json;
+    json j;
+    j["schema"] = "qdecomp-check 1";
+    j["tables"] = args.tables;
+    j["against"] = oracle::to_string(r.against);
+    j["reference"] = r.reference_name;
+    j["other"] = r.other_name;
+    j["runs"] = r.runs;
+    j["statement"] = r.statement;
+    j["alpha"] = o.alpha;
+    j["allowance"] = o.allowance;
+    j["tolerance"] = r.many_runs ? json(nullptr) : json(r.tolerance);
+    j["reference_bound"] = r.reference_bound;
+    j["counts"] = {{"pass", r.passed}, {"fail", r.failed}, {"unvisited", r.unvisited}};
+    j["closer_to"] = r.closer_to;
+    j["rms_to_reference"] = r.rms_reference;
+    j["rms_to_other"] = r.rms_other;
+    j["inside_other"] = r.inside_other;
+    json entries = json::array();
+    for (const auto& e : r.entries)
+      entries.push_back({{"component", mdp.component_names()[e.component]},
+                         {"state", mdp.state_label(e.state)},
+                         {"action", mdp.action_label(e.action)},
+                         {"state_index", e.state},
+                         {"action_index", e.action},
+                         {"runs", e.runs},
+                         {"mean", e.runs > 0 ? json(e.mean) : json(nullptr)},
+                         {"sd", e.runs >= 2 ? json(e.sd) : json(nullptr)},
+                         {"allowed", json(e.half_width)},
+                         {"reference", e.reference},
+                         {"other", e.other},
+                         {"status", oracle::to_string(e.status)}});
+    j["entries"] = entries;
+    json pol = json::array();
+    for (int s = 0; s < mdp.num_states(); ++s)
+      if (!mdp.is_terminal(s))
+        pol.push_back({{"state", mdp.state_label(s)},
+                       {"greedy", act(r.greedy[s])},
+                       {"agreeing", r.greedy_agreeing[s]},
+                       {"pi_star", act(r.pi_star[s])},
+                       {"pi_tilde", act(r.pi_tilde[s])}});
+    j["policy"] = pol;
+    j["verdict"] = verdict;
+    text = j.dump(2) + "\n";
+  }
+  emit(args.output, text);
+  return r.pass() ? 0 : 1;
+}
+
+}  // namespace
+
+void add_check_command(CLI::App& app, Runner& run) {
+  auto a = std::make_shared<CheckArgs>();
+  auto* cmd = app.add_subcommand(
+      "check",
+      "Judge learned Q-tables (one or many runs, CSV: run,component,state,action,value[,visits]) "
+      "against the exact Q~_j (selfish), Q*_j (optimal) or Q_j^pi of a policy; exit 0 pass, 1 "
+      "fail, 2 bad input (docs/oracle.md)");
+  cmd->add_option("MODEL", a->model, "model file (.qdm)")->required();
+  cmd->add_option("--tables", a->tables, "learned tables (CSV)")->required();
+  cmd->add_option("--against", a->against, "selfish | optimal | policy:FILE.qdp")
+      ->capture_default_str();
+  cmd->add_option("--alpha", a->alpha,
+                  "many runs: family-wise false-failure probability (Bonferroni), in (0, 1)")
+      ->capture_default_str();
+  cmd->add_option("--allowance", a->allowance,
+                  "many runs: accepted distance to the limit (absolute, >= 0)")
+      ->capture_default_str();
+  cmd->add_option("--tolerance", a->tolerance,
+                  "one run: absolute tolerance (-1: 1e-2 max(1, max |reference|))")
+      ->capture_default_str();
+  cmd->add_option("--min-visits", a->min_visits,
+                  "with a visits column: a run's value is used only with at least this many")
+      ->capture_default_str();
+  cmd->add_option("--min-runs", a->min_runs,
+                  "many runs: entries with fewer usable runs are reported unvisited (>= 2)")
+      ->capture_default_str();
+  cmd->add_option("--show", a->show, "table: how many of the largest deviations to list")
+      ->capture_default_str();
+  cmd->add_option("--format", a->format, "table | json")->capture_default_str();
+  cmd->add_option("-o,--output", a->output, "write to FILE (atomically) instead of stdout");
+  cmd->callback([&run, a] { run = [a] { return run_check(*a); }; });
+}
+
+}  // namespace qdecomp::cli

@@ -1,0 +1,449 @@
+#include "oracle/check.hpp"
+
+#include <boost/math/distributions/students_t.hpp>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <unordered_map>
+
+#include "solvers/components.hpp"
+#include "solvers/policy_evaluation.hpp"
+
+namespace qdecomp::oracle {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string fmt_double(double x) {
+  return ScalarTraits<double>::format(x);
+}
+
+/// Splits one CSV line (RFC 4180: quoted fields with "" for a quote).
+std::vector<std::string> split_csv(const std::string& line, const std::string& where) {
+  std::vector<std::string> out;
+  std::string cur;
+  bool quoted = false, was_quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"') {
+        if (i + 1 < line.size() && line[i + 1] == '"') {
+          cur += '"';
+          ++i;
+        } else {
+          quoted = false;
+        }
+      } else {
+        cur += c;
+      }
+    } else if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+      was_quoted = false;
+    } else if (c == '"' && cur.empty() && !was_quoted) {
+      quoted = was_quoted = true;
+    } else {
+      cur += c;
+    }
+  }
+  if (quoted) throw InputError(where + ": unterminated quoted field");
+  out.push_back(cur);
+  return out;
+}
+
+/// A name of `names` or an index in [0, n).
+class NameIndex {
+ public:
+  NameIndex(const std::vector<std::string>& names, int n) : n_(n) {
+    for (int i = 0; i < static_cast<int>(names.size()); ++i) index_.emplace(names[i], i);
+  }
+  int find(const std::string& text, const std::string& where, const char* what) const {
+    if (auto it = index_.find(text); it != index_.end()) return it->second;
+    int v = -1;
+    const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (r.ec == std::errc() && r.ptr == text.data() + text.size() && v >= 0 && v < n_) return v;
+    throw InputError(where + ": " + what + " '" + text +
+                     "' is neither a name of the model nor an " + "index in [0, " +
+                     std::to_string(n_) + ")");
+  }
+
+ private:
+  std::unordered_map<std::string, int> index_;
+  int n_;
+};
+
+double parse_number(const std::string& text, const std::string& where, const char* what) {
+  double v = 0;
+  const char* b = text.data();
+  const char* e = b + text.size();
+  while (b < e && *b == ' ') ++b;
+  while (e > b && e[-1] == ' ') --e;
+  const auto r = std::from_chars(b, e, v);
+  if (b == e || r.ec != std::errc() || r.ptr != e)
+    throw InputError(where + ": " + what + " '" + text + "' is not a number");
+  return v;
+}
+
+struct References {
+  std::vector<double> target, other;  // [(j S + s) A + a]
+  double target_bound = 0, other_bound = 0;
+  std::string target_name, other_name;
+  std::vector<int> pi_star, pi_tilde;
+};
+
+void require_certified(const Certificate& c, const std::string& what) {
+  if (!c.has_values() || c.accuracy == Accuracy::none)
+    throw InputError("check: the reference " + what + " could not be computed: " +
+                     to_string(c.status) + (c.message.empty() ? "" : " (" + c.message + ")"));
+}
+
+References references(const DecomposedMdp<double>& mdp, const CheckOptions& o,
+                      const Policy<double>* policy) {
+  OptimalOptions opt;
+  opt.tolerance = o.solver_tolerance;
+  opt.evaluation.tolerance = o.solver_tolerance;
+  const auto star = optimal_components(mdp, opt);
+  require_certified(star.certificate, "Q*_j");
+  const auto selfish = selfish_components(mdp, opt, &star.total);
+  References r;
+  r.pi_star = star.total.policy;
+  r.pi_tilde = selfish.policy;
+  const int K = mdp.num_components();
+  const std::size_t SA = static_cast<std::size_t>(mdp.num_pairs());
+  std::vector<double> tilde(SA * K);
+  double tilde_bound = 0;
+  for (int j = 0; j < K; ++j) {
+    require_certified(selfish.selfish[j].certificate, "Q~_" + mdp.component_names()[j]);
+    std::copy(selfish.selfish[j].q.begin(), selfish.selfish[j].q.end(), tilde.begin() + j * SA);
+    tilde_bound = std::max(tilde_bound, selfish.selfish[j].certificate.bound);
+  }
+  const std::vector<double>& qstar = star.components.q;  // [(j S + s) A + a]
+  const double star_bound = star.certificate.bound;
+  if (o.against == CheckTarget::selfish) {
+    r.target = tilde;
+    r.other = qstar;
+    r.target_bound = tilde_bound;
+    r.other_bound = star_bound;
+    r.target_name = "Q~_j";
+    r.other_name = "Q*_j";
+  } else if (o.against == CheckTarget::optimal) {
+    r.target = qstar;
+    r.other = tilde;
+    r.target_bound = star_bound;
+    r.other_bound = tilde_bound;
+    r.target_name = "Q*_j";
+    r.other_name = "Q~_j";
+  } else {
+    if (!policy) throw InputError("check: --against policy needs a policy");
+    EvaluationOptions eo;
+    eo.tolerance = o.solver_tolerance;
+    const auto pv = evaluate_policy(mdp, *policy, eo);
+    require_certified(pv.certificate, "Q_j^pi");
+    r.target = pv.q;
+    r.target_bound = pv.certificate.bound;
+    r.target_name = "Q_j^pi";
+    r.other = qstar;
+    r.other_bound = star_bound;
+    r.other_name = "Q*_j";
+  }
+  return r;
+}
+
+}  // namespace
+
+const char* to_string(CheckTarget t) {
+  switch (t) {
+    case CheckTarget::selfish:
+      return "selfish";
+    case CheckTarget::optimal:
+      return "optimal";
+    case CheckTarget::policy:
+      return "policy";
+  }
+  return "?";
+}
+
+const char* to_string(EntryStatus s) {
+  switch (s) {
+    case EntryStatus::pass:
+      return "pass";
+    case EntryStatus::fail:
+      return "fail";
+    case EntryStatus::unvisited:
+      return "unvisited";
+  }
+  return "?";
+}
+
+void CheckOptions::validate() const {
+  if (!(alpha > 0 && alpha < 1))
+    throw InputError("alpha: " + fmt_double(alpha) + " must be in (0, 1)");
+  if (!(allowance >= 0) || !std::isfinite(allowance))
+    throw InputError("allowance: " + fmt_double(allowance) + " must be finite and >= 0");
+  if (!(tolerance >= 0 || tolerance == -1) || !std::isfinite(tolerance))
+    throw InputError("tolerance: " + fmt_double(tolerance) + " must be >= 0 (or -1: automatic)");
+  if (!(min_visits >= 0) || !std::isfinite(min_visits))
+    throw InputError("min-visits: " + fmt_double(min_visits) + " must be finite and >= 0");
+  if (min_runs < 2) throw InputError("min-runs: " + std::to_string(min_runs) + " must be >= 2");
+  if (!(solver_tolerance > 0) || !std::isfinite(solver_tolerance))
+    throw InputError("solver tolerance: must be finite and > 0");
+}
+
+LearnedTables read_tables_csv(const std::string& text, const std::string& source,
+                              const DecomposedMdp<double>& mdp) {
+  const int K = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
+  std::vector<std::string> state_names;
+  for (int s = 0; s < S; ++s) state_names.push_back(mdp.state_label(s));
+  const NameIndex comp(mdp.component_names(), K), state(state_names, S),
+      action(mdp.action_names(), A);
+  std::istringstream in(text);
+  std::string line;
+  int lineno = 0;
+  int col[6] = {-1, -1, -1, -1, -1, -1};  // run, component, state, action, value, visits
+  const char* names[6] = {"run", "component", "state", "action", "value", "visits"};
+  bool header = false;
+  struct Row {
+    long long run;
+    int j, s, a;
+    double value, visits;
+    int line;
+  };
+  std::vector<Row> rows;
+  std::size_t width = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    const std::string where = source + ":" + std::to_string(lineno);
+    auto f = split_csv(line, where);
+    if (!header) {
+      for (std::size_t i = 0; i < f.size(); ++i)
+        for (int c = 0; c < 6; ++c)
+          if (f[i] == names[c]) {
+            if (col[c] >= 0) throw InputError(where + ": header: column '" + f[i] + "' twice");
+            col[c] = static_cast<int>(i);
+          }
+      for (int c = 0; c < 5; ++c)
+        if (col[c] < 0)
+          throw InputError(where + ": header: no column '" + names[c] +
+                           "' (need run, component, state, action, value; optional visits)");
+      width = f.size();
+      header = true;
+      continue;
+    }
+    if (f.size() != width)
+      throw InputError(where + ": " + std::to_string(f.size()) + " fields, the header has " +
+                       std::to_string(width));
+    long long run = 0;
+    {
+      const std::string& t = f[col[0]];
+      const auto r = std::from_chars(t.data(), t.data() + t.size(), run);
+      if (t.empty() || r.ec != std::errc() || r.ptr != t.data() + t.size())
+        throw InputError(where + ": run '" + t + "' is not an integer");
+    }
+    Row row{run,
+            comp.find(f[col[1]], where, "component"),
+            state.find(f[col[2]], where, "state"),
+            action.find(f[col[3]], where, "action"),
+            parse_number(f[col[4]], where, "value"),
+            col[5] >= 0 ? parse_number(f[col[5]], where, "visits") : kNaN,
+            lineno};
+    if (!std::isfinite(row.value))
+      throw InputError(where + ": value '" + f[col[4]] +
+                       "' is not finite (leave the entry out if the run has no value)");
+    if (col[5] >= 0 && !(row.visits >= 0))
+      throw InputError(where + ": visits '" + f[col[5]] + "' must be >= 0");
+    rows.push_back(row);
+  }
+  if (!header) throw InputError(source + ": empty (expected a header line)");
+  if (rows.empty()) throw InputError(source + ": no entries after the header");
+  std::map<long long, int> run_index;
+  for (const auto& r : rows) run_index.emplace(r.run, 0);
+  int n = 0;
+  for (auto& [k, v] : run_index) v = n++;
+  LearnedTables t;
+  t.runs = n;
+  t.components = K;
+  t.states = S;
+  t.actions = A;
+  const std::size_t size = static_cast<std::size_t>(n) * K * S * A;
+  t.value.assign(size, kNaN);
+  if (col[5] >= 0) t.visits.assign(size, kNaN);
+  std::vector<int> first_line(size, 0);
+  for (const auto& r : rows) {
+    const std::size_t i =
+        ((static_cast<std::size_t>(run_index[r.run]) * K + r.j) * S + r.s) * A + r.a;
+    if (first_line[i] != 0)
+      throw InputError(source + ":" + std::to_string(r.line) + ": entry (run " +
+                       std::to_string(r.run) + ", component " + mdp.component_names()[r.j] +
+                       ", state " + mdp.state_label(r.s) + ", action " + mdp.action_label(r.a) +
+                       ") repeats line " + std::to_string(first_line[i]));
+    first_line[i] = r.line;
+    t.value[i] = r.value;
+    if (!t.visits.empty()) t.visits[i] = r.visits;
+  }
+  return t;
+}
+
+CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,
+                         const CheckOptions& o, const Policy<double>* policy) {
+  o.validate();
+  const int K = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
+  if (tables.components != K || tables.states != S || tables.actions != A)
+    throw InputError("check: tables of " + std::to_string(tables.components) + " components x " +
+                     std::to_string(tables.states) + " states x " + std::to_string(tables.actions) +
+                     " actions for a model of " + std::to_string(K) + " x " + std::to_string(S) +
+                     " x " + std::to_string(A));
+  if (tables.runs < 1) throw InputError("check: no runs");
+  const std::size_t size = static_cast<std::size_t>(tables.runs) * K * S * A;
+  if (tables.value.size() != size || (!tables.visits.empty() && tables.visits.size() != size))
+    throw InputError("check: table arrays of the wrong length");
+  const References ref = references(mdp, o, policy);
+  CheckResult res;
+  res.against = o.against;
+  res.reference_name = ref.target_name;
+  res.other_name = ref.other_name;
+  res.runs = tables.runs;
+  res.many_runs = tables.runs >= 2;
+  res.reference_bound = ref.target_bound;
+  res.other_bound = ref.other_bound;
+  res.pi_star = ref.pi_star;
+  res.pi_tilde = ref.pi_tilde;
+  const std::size_t SA = static_cast<std::size_t>(S) * A;
+  auto usable = [&](int r, int j, int s, int a) {
+    const std::size_t i = ((static_cast<std::size_t>(r) * K + j) * S + s) * A + a;
+    if (!std::isfinite(tables.value[i])) return false;
+    return tables.visits.empty() || tables.visits[i] >= o.min_visits;
+  };
+  // the entries and their samples
+  double max_ref = 0;
+  for (int j = 0; j < K; ++j)
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      for (int a = 0; a < A; ++a) {
+        if (!mdp.is_available(s, a)) continue;
+        CheckEntry e;
+        e.component = j;
+        e.state = s;
+        e.action = a;
+        e.reference = ref.target[j * SA + s * A + a];
+        e.other = ref.other[j * SA + s * A + a];
+        max_ref = std::max(max_ref, std::abs(e.reference));
+        double sum = 0;
+        for (int r = 0; r < tables.runs; ++r)
+          if (usable(r, j, s, a)) {
+            sum += tables.get(r, j, s, a);
+            ++e.runs;
+          }
+        if (e.runs > 0) {
+          e.mean = sum / e.runs;
+          double ss = 0;
+          for (int r = 0; r < tables.runs; ++r)
+            if (usable(r, j, s, a)) ss += std::pow(tables.get(r, j, s, a) - e.mean, 2);
+          e.sd = e.runs >= 2 ? std::sqrt(ss / (e.runs - 1)) : 0.0;
+        }
+        res.entries.push_back(e);
+      }
+    }
+  const int needed = res.many_runs ? o.min_runs : 1;
+  int judged = 0, smallest_n = std::numeric_limits<int>::max();
+  for (const auto& e : res.entries)
+    if (e.runs >= needed) {
+      ++judged;
+      smallest_n = std::min(smallest_n, e.runs);
+    }
+  res.tolerance = o.tolerance >= 0 ? o.tolerance : 1e-2 * std::max(1.0, max_ref);
+  if (res.many_runs && judged > 0) {
+    res.level = 1 - o.alpha / judged;
+    res.t_quantile = boost::math::quantile(boost::math::complement(
+        boost::math::students_t(smallest_n - 1.0), o.alpha / (2.0 * judged)));
+    res.statement =
+        "each entry's interval: mean +- t_{n-1}(1 - alpha/(2M)) sd/sqrt(n) + allowance " +
+        fmt_double(o.allowance) +
+        " + the reference's certified bound; M = " + std::to_string(judged) +
+        " entries judged, alpha = " + fmt_double(o.alpha) +
+        ": if the runs were independent and each entry normal with mean " + ref.target_name +
+        ", the probability that any entry fails is at most " + fmt_double(o.alpha) +
+        " (Bonferroni)";
+  } else if (!res.many_runs) {
+    res.statement = "one run: an entry passes when |value - " + ref.target_name +
+                    "| <= " + fmt_double(res.tolerance) +
+                    (o.tolerance >= 0 ? "" : " (automatic: 1e-2 max(1, max |reference|))") +
+                    " + the reference's certified bound; no statistical statement";
+  }
+  double ss_ref = 0, ss_other = 0;
+  int with_mean = 0;
+  for (auto& e : res.entries) {
+    if (e.runs > 0) {
+      ss_ref += std::pow(e.mean - e.reference, 2);
+      ss_other += std::pow(e.mean - e.other, 2);
+      ++with_mean;
+    }
+    if (e.runs < needed) {
+      e.status = EntryStatus::unvisited;
+      ++res.unvisited;
+      continue;
+    }
+    if (res.many_runs) {
+      const double t = boost::math::quantile(
+          boost::math::complement(boost::math::students_t(e.runs - 1.0), o.alpha / (2.0 * judged)));
+      e.half_width = t * e.sd / std::sqrt(static_cast<double>(e.runs));
+    } else {
+      e.half_width = res.tolerance;
+    }
+    const double allow = e.half_width + (res.many_runs ? o.allowance : 0.0);
+    const double dev = std::abs(e.mean - e.reference);
+    res.max_deviation = std::max(res.max_deviation, dev);
+    e.status = dev <= allow + ref.target_bound ? EntryStatus::pass : EntryStatus::fail;
+    e.inside_other = std::abs(e.mean - e.other) <= allow + ref.other_bound;
+    (e.status == EntryStatus::pass ? res.passed : res.failed) += 1;
+    res.inside_other += e.inside_other;
+  }
+  if (with_mean > 0) {
+    res.rms_reference = std::sqrt(ss_ref / with_mean);
+    res.rms_other = std::sqrt(ss_other / with_mean);
+  }
+  res.closer_to = res.rms_reference < res.rms_other   ? ref.target_name
+                  : res.rms_other < res.rms_reference ? ref.other_name
+                                                      : "equally close";
+  // greedy policies
+  res.greedy.assign(S, -1);
+  res.greedy_agreeing.assign(S, 0);
+  for (int s = 0; s < S; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    std::vector<int> votes(A, 0);
+    for (int r = 0; r < tables.runs; ++r) {
+      int best = -1;
+      double best_v = -std::numeric_limits<double>::infinity();
+      for (int a = 0; a < A; ++a) {
+        if (!mdp.is_available(s, a)) continue;
+        double v = 0;
+        bool ok = true;
+        for (int j = 0; j < K && ok; ++j) {
+          const double x = tables.get(r, j, s, a);
+          ok = std::isfinite(x);
+          v += x;
+        }
+        if (ok && v > best_v) {
+          best_v = v;
+          best = a;
+        }
+      }
+      if (best >= 0) ++votes[best];
+    }
+    const auto it = std::max_element(votes.begin(), votes.end());
+    if (*it == 0) continue;
+    res.greedy[s] = static_cast<int>(it - votes.begin());
+    res.greedy_agreeing[s] = *it;
+    ++res.policy_states;
+    res.greedy_equals_pi_star += res.greedy[s] == res.pi_star[s];
+    res.greedy_equals_pi_tilde += res.greedy[s] == res.pi_tilde[s];
+  }
+  return res;
+}
+
+}  // namespace qdecomp::oracle

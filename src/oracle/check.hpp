@@ -1,0 +1,116 @@
+#pragma once
+/// \file
+/// Verdicts on someone else's learned Q-tables (`qdecomp check`, `qdecomp.check`;
+/// docs/oracle.md): one or many runs' tables Q_j(s, a) of a decomposed learner against the
+/// exact references of the model: Q~_j (selfish, local Q-learning's limit, eq. 3), Q*_j =
+/// Q_j^{pi*} (local Sarsa's, eq. 4) or Q_j^pi of a given policy.
+///
+/// Entries. The judged entries are the (j, s, a) with s non-terminal and a available. A run's
+/// value of an entry is used when it is finite and, if visit counts are given, the run visited
+/// (s, a) at least min_visits times; an entry with fewer than `min_runs` usable runs (1 for a
+/// single run) is reported `unvisited`, never failed.
+///
+/// Many runs (R >= 2 usable values; the runs are taken as independent draws, e.g. seeds).
+/// With n usable runs, mean m and sample sd s, the entry passes when
+///   |m - ref| <= t_{n-1}(1 - alpha / (2 M)) s / sqrt(n) + allowance + bound,
+/// M = the number of entries judged this way and `bound` the reference's certified error.
+/// If every run's value were drawn from a normal law with mean ref, each entry would fail with
+/// probability at most alpha / M and so (Bonferroni, no independence between entries needed)
+/// any entry with probability at most alpha: the false-failure probability stated in the
+/// output. For a learner that has not yet converged, `allowance` (absolute) is the distance to
+/// the limit that the user accepts; with 0 the test asks for convergence. The normal model is
+/// an approximation for few runs of a skewed law: say so when quoting the result.
+/// One run. The entry passes when |value - ref| <= tolerance + bound (tolerance absolute; the
+/// default -1 means 1e-2 max(1, max |ref|), printed with the verdict). There is no statistical
+/// statement for one run.
+/// Which limit. The same test is also run against the other limit (Q*_j when checking Q~_j and
+/// vice versa; both when checking a policy) and the root-mean-square distance of the means to
+/// each is reported, so that "my local Q learned Q*_j" (a Sarsa target in Q-learning) shows as
+/// "closer to Q*_j".
+/// Greedy policy. Per run and non-terminal state, argmax_a sum_j Q_j(s, a) over the available
+/// actions whose values are finite (lowest index on ties); the majority over runs (lowest index
+/// on ties) is compared with pi* and pi~.
+#include <string>
+#include <vector>
+
+#include "mdp/decomposed_mdp.hpp"
+#include "mdp/policy.hpp"
+
+namespace qdecomp::oracle {
+
+enum class CheckTarget { selfish, optimal, policy };
+const char* to_string(CheckTarget t);
+
+/// Tables of R runs: value[((r K + j) S + s) A + a]; NaN where a run gives no value.
+struct LearnedTables {
+  int runs = 0, components = 0, states = 0, actions = 0;
+  std::vector<double> value;
+  std::vector<double> visits;  ///< same layout, or empty (not given)
+  double& at(int r, int j, int s, int a) {
+    return value[((static_cast<std::size_t>(r) * components + j) * states + s) * actions + a];
+  }
+  double get(int r, int j, int s, int a) const {
+    return value[((static_cast<std::size_t>(r) * components + j) * states + s) * actions + a];
+  }
+};
+
+/// Reads the CSV form: a header naming the columns run, component, state, action, value and
+/// optionally visits (any order; `#` lines are comments), one line per (run, component, state,
+/// action). component, state and action are names of the model or indices; run is any integer
+/// (runs are numbered in increasing order). InputError "SOURCE:LINE: field ..." on any problem,
+/// including a repeated entry.
+LearnedTables read_tables_csv(const std::string& text, const std::string& source,
+                              const DecomposedMdp<double>& mdp);
+
+struct CheckOptions {
+  CheckTarget against = CheckTarget::selfish;
+  double alpha = 1e-3;    ///< family-wise false-failure probability, in (0, 1)
+  double allowance = 0;   ///< >= 0, absolute
+  double tolerance = -1;  ///< one run: absolute >= 0, or -1 = 1e-2 max(1, max |ref|)
+  double min_visits = 1;  ///< with visit counts: fewer visits and the run's value is unused
+  int min_runs = 2;       ///< many runs: fewer usable runs and the entry is `unvisited`
+  double solver_tolerance = 1e-9;  ///< certified bound asked of the reference solvers
+  void validate() const;
+};
+
+enum class EntryStatus { pass, fail, unvisited };
+const char* to_string(EntryStatus s);
+
+struct CheckEntry {
+  int component = 0, state = 0, action = 0;
+  int runs = 0;  ///< usable runs
+  double mean = 0, sd = 0, half_width = 0;
+  double reference = 0, other = 0;  ///< the target and the other limit
+  EntryStatus status = EntryStatus::unvisited;
+  bool inside_other = false;  ///< the same test against the other limit passes
+};
+
+struct CheckResult {
+  CheckTarget against = CheckTarget::selfish;
+  std::string reference_name, other_name;  ///< "Q~_j", "Q*_j", "Q_j^pi"
+  int runs = 0;
+  bool many_runs = false;
+  std::vector<CheckEntry> entries;  ///< judged entries, in (j, s, a) order
+  int passed = 0, failed = 0, unvisited = 0;
+  int inside_other = 0;
+  double level = 0;       ///< per-entry two-sided level 1 - alpha / M (many runs)
+  double t_quantile = 0;  ///< at the smallest n (for the text)
+  double tolerance = 0;   ///< one run: the tolerance used
+  double reference_bound = 0, other_bound = 0;  ///< certified errors of the references
+  double rms_reference = 0, rms_other = 0;      ///< over entries with a mean
+  double max_deviation = 0;
+  std::string closer_to;                       ///< reference_name, other_name, or "equally close"
+  std::vector<int> greedy, pi_star, pi_tilde;  ///< per state (-1 terminal / none)
+  std::vector<int> greedy_agreeing;            ///< runs whose greedy action is the majority
+  int greedy_equals_pi_star = 0, greedy_equals_pi_tilde = 0, policy_states = 0;
+  std::string statement;  ///< the false-failure statement or the single-run rule
+  bool pass() const { return failed == 0; }
+};
+
+/// Judges `tables` (whose sizes must be the model's) against the references of `mdp`;
+/// `policy` is needed for CheckTarget::policy. InputError on mismatched sizes or options; a
+/// reference that cannot be certified (the solvers' status) is an InputError too, naming it.
+CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,
+                         const CheckOptions& options, const Policy<double>* policy = nullptr);
+
+}  // namespace qdecomp::oracle
