@@ -180,16 +180,33 @@ TEST_CASE("fishery experiment: the references agree with Monte Carlo in the simu
   CHECK(mc[1].reference < mc[0].reference);
 }
 
-TEST_CASE("fishery learners: local Q's values are optimistic against local Sarsa's",
-          "[fishery][learn]") {
+TEST_CASE(
+    "fishery learners: local Q's values are optimistic against local Sarsa's, as their "
+    "limits are",
+    "[fishery][learn]") {
   // Q~_j >= Q*_j entrywise (eq. 7): a local Q learner bootstraps on its own maximum, a local
   // Sarsa learner on the action taken, so on the same random numbers local Q's fleet total
-  // sum_j Q_j is the larger one wherever both have learned. This does not wait for
-  // convergence (neither learner is near its limit after 400 episodes; docs/worlds/fishery.md)
-  // and fails if the two learners' targets are exchanged. Deterministic: fixed seeds; the
-  // margin at these seeds is large (local Q's total exceeds local Sarsa's by 200 to 2400 at
-  // the three seeds, values 400-5000), so the threshold 100 is not tuned to pass.
+  // sum_j Q_j is the larger one wherever both have learned. Neither learner is near its limit
+  // after 400 episodes (docs/worlds/fishery.md), so the test compares the ordering of the
+  // learners with the ordering of their exact limits at the probe, sum_j Q~_j (local Q's) >
+  // Q* = sum_j Q*_j (local Sarsa's), from the 3-level reference: it fails if the learners'
+  // targets are exchanged and if the two references are (the reference margin is checked
+  // beyond the certified bounds). Deterministic: fixed seeds; the learners' margin at these
+  // seeds is large (local Q's total exceeds local Sarsa's by 200 to 2400 at the three seeds,
+  // values 400-5000), so the threshold 100 is not tuned to pass.
   const FisheryOptions world = small_fishery_options();
+  FisheryModelOptions m;
+  m.effort_levels = 3;
+  const FisheryReference ref = fishery_reference(world, m);
+  const int s0 = ref.initial_state;
+  const int a_half = ref.model.action_of({0.5, 0.5});
+  REQUIRE(a_half >= 0);
+  const double limit_q = ref.selfish.selfish_sum(s0, a_half);
+  const double limit_sarsa = ref.optimal.total.Q(s0, a_half);
+  double bounds = ref.optimal.total.certificate.bound;
+  for (const auto& c : ref.selfish.selfish) bounds += c.certificate.bound;
+  INFO("limits at (f(0), 0.5/0.5): sum_j Q~_j " << limit_q << ", Q* " << limit_sarsa);
+  CHECK(limit_q - limit_sarsa > bounds);
   learn::FisheryProtocol p;
   p.episodes = 400;
   p.test_every = 100;
