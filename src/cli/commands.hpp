@@ -27,6 +27,7 @@ void add_learn_command(CLI::App& app, Runner& run);    // learn_command.cpp
 void add_trace_command(CLI::App& app, Runner& run);    // trace_command.cpp
 void add_fishery_command(CLI::App& app, Runner& run);  // fishery_command.cpp
 void add_check_command(CLI::App& app, Runner& run);    // check_command.cpp
+void add_export_command(CLI::App& app, Runner& run);   // export_command.cpp
 
 /// Every command above, in the order of `qdecomp --help` (main.cpp, tests/fuzz/fuzz_options.cpp).
 inline void add_all_commands(CLI::App& app, Runner& run) {
@@ -40,6 +41,7 @@ inline void add_all_commands(CLI::App& app, Runner& run) {
   add_trace_command(app, run);
   add_fishery_command(app, run);
   add_check_command(app, run);
+  add_export_command(app, run);
 }
 
 }  // namespace qdecomp::cli

@@ -194,23 +194,30 @@ LearnerOptions<Scalar> learner_options(const LearnArgs& a) {
   return o;
 }
 
+/// dollars-euros at (--epsilon, --gamma) (empty text: the default), checked.
+inline DollarsEurosOptions dollars_euros_args(const std::string& epsilon,
+                                              const std::string& gamma) {
+  DollarsEurosOptions o;
+  if (!epsilon.empty()) {
+    o.epsilon = parse_exact_number("--epsilon", epsilon);
+    if (!(o.epsilon >= 0 && o.epsilon <= 1))
+      throw InputError("--epsilon: must be in [0, 1], got " + format_rational(o.epsilon));
+  }
+  if (!gamma.empty()) {
+    o.gamma = parse_exact_number("--gamma", gamma);
+    if (!(o.gamma > 0 && o.gamma < 1))
+      throw InputError("--gamma: must be in (0, 1) (0 and 1 excluded), got " +
+                       format_rational(o.gamma));
+  }
+  return o;
+}
+
 /// The exact model: a .qdm file, or dollars-euros at (--epsilon, --gamma). `label` gets a
 /// description for the output ("dollars-euros(epsilon=1/10, gamma=9/10)" or the path).
 inline DecomposedMdp<Rational> load_learn_model(const LearnArgs& a, std::string* label) {
   DecomposedMdp<Rational> m = [&] {
     if (a.model == "dollars-euros") {
-      DollarsEurosOptions o;
-      if (!a.epsilon.empty()) {
-        o.epsilon = parse_exact_number("--epsilon", a.epsilon);
-        if (!(o.epsilon >= 0 && o.epsilon <= 1))
-          throw InputError("--epsilon: must be in [0, 1], got " + format_rational(o.epsilon));
-      }
-      if (!a.gamma.empty()) {
-        o.gamma = parse_exact_number("--gamma", a.gamma);
-        if (!(o.gamma > 0 && o.gamma < 1))
-          throw InputError("--gamma: must be in (0, 1) (0 and 1 excluded), got " +
-                           format_rational(o.gamma));
-      }
+      const DollarsEurosOptions o = dollars_euros_args(a.epsilon, a.gamma);
       *label = "dollars-euros(epsilon=" + format_rational(o.epsilon) +
                ", gamma=" + format_rational(o.gamma) + ")";
       return dollars_euros_mdp(o);

@@ -9,6 +9,7 @@
 #include "cli/interrupt.hpp"
 #include "cli/learn_common.hpp"
 #include "cli/options.hpp"
+#include "cli/racetrack_world_args.hpp"
 #include "experiments/gnuplot.hpp"
 #include "experiments/racetrack_experiment.hpp"
 #include "experiments/report.hpp"
@@ -22,7 +23,7 @@ namespace {
 
 struct RacetrackArgs {
   std::string output = "racetrack-report";
-  std::string track = "default";
+  RacetrackWorldArgs world;
   int seeds = 10;
   std::int64_t episodes = 4000;
   std::int64_t explore_over = -1, alpha_over = -1;  ///< -1: derived from episodes
@@ -32,51 +33,12 @@ struct RacetrackArgs {
   std::string root_seed = "2003";
   std::vector<std::string> methods;
   bool quick = false, no_references = false, no_exact = false, force = false;
-  // geometry and world overrides (unset = the track's value)
-  std::optional<int> grid_width, grid_height, max_speed, max_episode_steps, backward_laps;
-  std::vector<int> infield;
-  std::vector<std::string> noise;
-  std::string shaping;
 };
-
-Rational exact_option(const std::string& text, const std::string& option) {
-  std::string why;
-  auto q = parse_rational(text, &why);
-  if (!q) throw InputError(option + ": '" + text + "' is not an exact number (" + why + ")");
-  return *q;
-}
 
 /// Everything checked before any work: InputError naming the option.
 experiments::RacetrackReportOptions make_options(const RacetrackArgs& a) {
   experiments::RacetrackReportOptions o;
-  o.world = RacetrackOptions::preset(a.track, "--track");
-  if (a.grid_width) o.world.grid_width = *a.grid_width;
-  if (a.grid_height) o.world.grid_height = *a.grid_height;
-  if (a.max_speed) o.world.max_speed = *a.max_speed;
-  if (a.max_episode_steps) o.world.max_episode_steps = *a.max_episode_steps;
-  if (a.backward_laps) o.world.max_backward_laps = *a.backward_laps;
-  if (!a.infield.empty()) {
-    if (a.infield.size() != 4)
-      throw InputError("--infield: expected X0,X1,Y0,Y1 (4 integers), got " +
-                       std::to_string(a.infield.size()));
-    o.world.infield_x_min = a.infield[0];
-    o.world.infield_x_max = a.infield[1];
-    o.world.infield_y_min = a.infield[2];
-    o.world.infield_y_max = a.infield[3];
-  }
-  if (!a.shaping.empty()) o.world.shaping_per_radian = exact_option(a.shaping, "--shaping");
-  if (!a.noise.empty()) {
-    if (a.noise.size() != 4)
-      throw InputError(
-          "--noise: expected P_INTENDED,P_ROTATE_45,P_ROTATE_90,P_ZERO (4 exact "
-          "numbers), got " +
-          std::to_string(a.noise.size()));
-    o.world.p_intended = exact_option(a.noise[0], "--noise");
-    o.world.p_rotate_45 = exact_option(a.noise[1], "--noise");
-    o.world.p_rotate_90 = exact_option(a.noise[2], "--noise");
-    o.world.p_zero = exact_option(a.noise[3], "--noise");
-  }
-  o.world.validate();  // InputError "RacetrackOptions.<field>: ..."
+  o.world = racetrack_world(a.world);
 
   auto& p = o.protocol;
   if (a.quick) {
@@ -160,27 +122,7 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
                   "of --test-every; 0 = only at the end)")
       ->transform(decimal_integer(1, kMaxEpisodes))
       ->capture_default_str();
-  cmd->add_option("--track", a->track, "default (35 x 40, paper), small (5 x 5) or tiny (3 x 3)")
-      ->capture_default_str();
-  cmd->add_option("--grid-width", a->grid_width, "override: grid width W")
-      ->transform(decimal_integer_of<int>());
-  cmd->add_option("--grid-height", a->grid_height, "override: grid height H")
-      ->transform(decimal_integer_of<int>());
-  cmd->add_option("--infield", a->infield, "override: infield X0,X1,Y0,Y1 (inclusive cells)")
-      ->transform(decimal_integer_of<int>())
-      ->delimiter(',');
-  cmd->add_option("--max-speed", a->max_speed, "override: V_MAX")
-      ->transform(decimal_integer_of<int>());
-  cmd->add_option("--max-episode-steps", a->max_episode_steps,
-                  "override: episode truncation (paper: 1000)")
-      ->transform(decimal_integer(0, kMaxSteps));
-  cmd->add_option("--backward-laps", a->backward_laps, "override: backward winding cap B")
-      ->transform(decimal_integer_of<int>());
-  cmd->add_option("--shaping", a->shaping, "override: shaping reward per radian (exact)");
-  cmd->add_option("--noise", a->noise,
-                  "override: P_INTENDED,P_ROTATE_45,P_ROTATE_90,P_ZERO (exact; P_INTENDED + 2 "
-                  "P_ROTATE_45 + 2 P_ROTATE_90 + P_ZERO must be 1; paper 0.9,0.03,0.01,0.02)")
-      ->delimiter(',');
+  add_racetrack_world_options(cmd, a->world);
   cmd->add_flag("--no-references", a->no_references, "skip the exact references");
   cmd->add_flag("--force", a->force,
                 "recompute runs whose files were written with other settings or altered "
@@ -197,7 +139,7 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
         return 3;
       }
       std::string command = "build/qdecomp reproduce racetrack --output " + a->output;
-      if (a->track != "default") command += " --track " + a->track;
+      if (a->world.track != "default") command += " --track " + a->world.track;
       command += " --seeds " + std::to_string(o.protocol.seeds) + " --episodes " +
                  std::to_string(o.protocol.episodes);
       o.command = command;
