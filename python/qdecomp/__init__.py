@@ -94,20 +94,37 @@ def from_arrays(P, R, gamma, *, components=None, terminal=None, actions=None, st
     P: transition probabilities, either an array of shape (A, S, S) with P[a, s, s'], or a list
        of A CSR triples (data, indices, indptr) of S x S matrices (duplicates are summed).
     R: rewards, shape (S, A, K) (paid on every transition of (s, a)) or (S, A, S, K) (paid on
-       the transition s -> s'); K is the number of components.
+       the transition s -> s'); K is the number of components. With CSR triples, R may also be
+       a list of A arrays of shape (nnz_a, K) aligned with each triple's data (per transition).
     gamma: discount in (0, 1] (float, Fraction or str).
     terminal: S booleans, or a list of terminal states (absorbing, value 0; rows leaving them
        are ignored and counted in conversion_report).
     actions, states: names (optional); components: K names (default c0..c{K-1}).
     An action whose row is all zero at a non-terminal state is unavailable there.
     """
-    R = np.asarray(R)
-    if R.ndim not in (3, 4):
-        raise InputError(f"R: {R.ndim} dimensions; expected (S, A, K) or (S, A, S, K)")
-    if isinstance(P, (list, tuple)) and len(P) > 0 and isinstance(P[0], (list, tuple)) \
-            and len(P[0]) == 3:
+    csr = isinstance(P, (list, tuple)) and len(P) > 0 and isinstance(P[0], (list, tuple)) \
+        and len(P[0]) == 3
+    per_entry = csr and isinstance(R, (list, tuple))
+    if per_entry:
+        # rewards aligned with the CSR data: R[a] of shape (nnz_a, K)
+        if len(R) != len(P):
+            raise InputError(f"R: {len(R)} reward arrays for {len(P)} actions")
+        R = [np.asarray(x) for x in R]
+        for a, x in enumerate(R):
+            if x.ndim != 2 or x.shape[0] != np.asarray(P[a][0]).size:
+                raise InputError(f"R[{a}]: shape {x.shape}; expected (len(P[{a}] data), K)")
+        if len({x.shape[1] for x in R}) != 1:
+            raise InputError("R: the arrays give different numbers of components")
+    else:
+        R = np.asarray(R)
+        if R.ndim not in (3, 4):
+            raise InputError(f"R: {R.ndim} dimensions; expected (S, A, K) or (S, A, S, K)")
+    if csr:
         A = len(P)
-        S = R.shape[0]
+        if per_entry:
+            S = np.asarray(P[0][2]).size - 1
+        else:
+            S = R.shape[0]
         ss, aa, nn, pp = [], [], [], []
         for a, (data, indices, indptr) in enumerate(P):
             indptr = np.asarray(indptr, dtype=np.int64)
@@ -128,6 +145,8 @@ def from_arrays(P, R, gamma, *, components=None, terminal=None, actions=None, st
         prob = np.concatenate(pp) if pp else np.zeros(0)
         keep = prob != 0
         s, a_idx, nxt, prob = s[keep], a_idx[keep], nxt[keep], prob[keep]
+        if per_entry:
+            entry_rewards = np.concatenate(R)[keep]
     else:
         P = np.asarray(P)
         if P.ndim != 3 or P.shape[1] != P.shape[2]:
@@ -135,13 +154,18 @@ def from_arrays(P, R, gamma, *, components=None, terminal=None, actions=None, st
         A, S = P.shape[0], P.shape[1]
         a_idx, s, nxt = (np.asarray(x, dtype=np.int64) for x in np.nonzero(P))
         prob = P[a_idx, s, nxt]
-    if R.shape[0] != S or R.shape[1] != A or (R.ndim == 4 and R.shape[2] != S):
-        want = f"({S}, {A}, K)" if R.ndim == 3 else f"({S}, {A}, {S}, K)"
-        raise InputError(f"R: shape {R.shape}; expected {want} for {S} states and {A} actions")
-    K = R.shape[-1]
     if np.any((nxt < 0) | (nxt >= S)):
         raise InputError(f"P: a next-state index is outside [0, {S})")
-    rewards = R[s, a_idx] if R.ndim == 3 else R[s, a_idx, nxt]
+    if per_entry:
+        rewards = entry_rewards
+        K = rewards.shape[1]
+    else:
+        if R.shape[0] != S or R.shape[1] != A or (R.ndim == 4 and R.shape[2] != S):
+            want = f"({S}, {A}, K)" if R.ndim == 3 else f"({S}, {A}, {S}, K)"
+            raise InputError(f"R: shape {R.shape}; expected {want} for {S} states and {A} "
+                             "actions")
+        K = R.shape[-1]
+        rewards = R[s, a_idx] if R.ndim == 3 else R[s, a_idx, nxt]
     return _build(S, A, _component_names(components, K), _gamma_text(gamma), s, a_idx, nxt,
                   _numbers(prob, "P"), _numbers(rewards, "R"), _terminal_flags(terminal, S),
                   name, [str(x) for x in states] if states is not None else [],

@@ -154,7 +154,13 @@ def test_csr_triples_and_duplicates():
     with pytest.raises(qdecomp.InputError, match="CSR"):
         qdecomp.from_arrays([(data, indices, np.array([0, 3]))], R, 0.5, terminal=[1])
     # per-transition rewards differ between the duplicates: 4 and 8, merged to the
-    # probability-weighted mean (1/4 * 4 + 1/4 * 8) / (1/2) = 6
+    # probability-weighted mean (1/4 * 4 + 1/4 * 8) / (1/2) = 6; Q = 1/2 * 6 + 1/4 Q => Q = 4,
+    # given as CSR-aligned rewards and through the Gymnasium path
+    c = qdecomp.from_arrays([(data, indices, indptr)], [np.array([[4.0], [8.0], [0.0]])], 0.5,
+                            terminal=[1])
+    assert qdecomp.solve(c, exact=True)["optimal"]["q"][0, 0] == 4
+    with pytest.raises(qdecomp.InputError, match=r"R\[0\]: shape"):
+        qdecomp.from_arrays([(data, indices, indptr)], [np.zeros((2, 1))], 0.5, terminal=[1])
     gym = {0: {0: [(0.25, 0, 4.0, False), (0.25, 0, 8.0, False), (0.5, 1, 0.0, True)]},
            1: {0: [(1.0, 1, 0.0, True)]}}
     g = qdecomp.from_gym(gym, 0.5)
