@@ -50,6 +50,7 @@ file(GLOB QDECOMP_CORE_SOURCES CONFIGURE_DEPENDS
   src/oracle/*.cpp solvers/*.cpp)
 add_library(qdecomp_core ${QDECOMP_CORE_SOURCES})
 add_library(qdecomp::core ALIAS qdecomp_core)
+set_target_properties(qdecomp_core PROPERTIES EXPORT_NAME core)
 target_include_directories(qdecomp_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
@@ -61,6 +62,7 @@ target_link_libraries(qdecomp_core
 # ---- analytic closed forms: header-only, over a generic scalar ----
 add_library(qdecomp_analytic INTERFACE)
 add_library(qdecomp::analytic ALIAS qdecomp_analytic)
+set_target_properties(qdecomp_analytic PROPERTIES EXPORT_NAME analytic)
 target_include_directories(qdecomp_analytic INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>
@@ -95,6 +97,13 @@ if(QDECOMP_BUILD_PYTHON)
 endif()
 if(QDECOMP_BUILD_TESTS)
   add_subdirectory(tests)
+  # find_package(qdecomp) from an install prefix, by a tiny project (examples/consumer); not in
+  # instrumented builds, whose static library an uninstrumented consumer cannot link
+  if(NOT QDECOMP_SANITIZE AND NOT QDECOMP_FUZZ)
+    add_test(NAME consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test-consumer.sh
+      ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(consumer PROPERTIES LABELS "consumer")
+  endif()
 endif()
 if(QDECOMP_BUILD_PROOFS)
   add_subdirectory(proofs)
@@ -114,4 +123,5 @@ install(TARGETS qdecomp RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY src/ DESTINATION include/qdecomp FILES_MATCHING PATTERN "*.hpp")
 install(DIRECTORY solvers analytic DESTINATION include/qdecomp FILES_MATCHING PATTERN "*.hpp")
 install(EXPORT qdecompTargets NAMESPACE qdecomp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qdecomp)
-install(FILES cmake/qdecompConfig.cmake cmake/FindGMP.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qdecomp)
+install(FILES cmake/qdecompConfig.cmake cmake/FindGMP.cmake cmake/FindFLINT.cmake
+  cmake/FindSuiteSparse.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qdecomp)

@@ -1,5 +1,13 @@
+# find_package(qdecomp) from an install prefix: the target qdecomp::core (a static library)
+# and qdecomp::analytic (headers), with the packages they link (examples/consumer).
 include(CMakeFindDependencyMacro)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_LIST_DIR})
 find_dependency(Eigen3 3.3 NO_MODULE)
 find_dependency(GMP)
+# linked by the static core library (LINK_ONLY in the exported targets)
+find_dependency(FLINT)
+find_dependency(SuiteSparse)
+find_dependency(fmt)
+find_dependency(Threads)
+find_dependency(NLopt)
 include(${CMAKE_CURRENT_LIST_DIR}/qdecompTargets.cmake)
