@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -84,7 +85,7 @@ double parse_number(const std::string& text, const std::string& where, const cha
   while (e > b && e[-1] == ' ') --e;
   const auto r = std::from_chars(b, e, v);
   if (b == e || r.ec != std::errc() || r.ptr != e)
-    throw InputError(where + ": " + what + " '" + text + "' is not a number");
+    throw InputError(where + ": " + what + " '" + abbreviated(text) + "' is not a number");
   return v;
 }
 
@@ -219,6 +220,15 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     const std::string where = source + ":" + std::to_string(lineno);
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const auto c = static_cast<unsigned char>(line[i]);
+      if ((c < 0x20 && c != '\t') || c == 0x7F) {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "0x%02X", c);
+        throw InputError(where + ": control character " + hex + " at column " +
+                         std::to_string(i + 1) + " (binary data? the tables are CSV text)");
+      }
+    }
     auto f = split_csv(line, where);
     if (!header) {
       for (std::size_t i = 0; i < f.size(); ++i)
@@ -243,7 +253,7 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
       const std::string& t = f[col[0]];
       const auto r = std::from_chars(t.data(), t.data() + t.size(), run);
       if (t.empty() || r.ec != std::errc() || r.ptr != t.data() + t.size())
-        throw InputError(where + ": run '" + t + "' is not an integer");
+        throw InputError(where + ": run '" + abbreviated(t) + "' is not an integer");
     }
     Row row{run,
             comp.find(f[col[1]], where, "component"),
@@ -253,10 +263,10 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
             col[5] >= 0 ? parse_number(f[col[5]], where, "visits") : kNaN,
             lineno};
     if (!std::isfinite(row.value))
-      throw InputError(where + ": value '" + f[col[4]] +
+      throw InputError(where + ": value '" + abbreviated(f[col[4]]) +
                        "' is not finite (leave the entry out if the run has no value)");
     if (col[5] >= 0 && !(row.visits >= 0))
-      throw InputError(where + ": visits '" + f[col[5]] + "' must be >= 0");
+      throw InputError(where + ": visits '" + abbreviated(f[col[5]]) + "' must be >= 0");
     rows.push_back(row);
   }
   if (!header) throw InputError(source + ": empty (expected a header line)");

@@ -1,0 +1,35 @@
+// libFuzzer target for the learned-tables reader of `qdecomp check` (src/oracle/check.hpp):
+// bytes go to read_tables_csv against a fixed model (examples/illusion.qdm's), and accepted
+// tables are judged by check_tables. The only accepted failure is InputError; any other
+// exception, crash, sanitizer report or hang is a bug.
+#include <cstdint>
+#include <sstream>
+#include <string>
+
+#include "mdp/model_io.hpp"
+#include "oracle/check.hpp"
+
+namespace {
+
+const qdecomp::DecomposedMdp<double>& model() {
+  static const auto m = [] {
+    std::istringstream in(
+        "qdecomp-model 1\ngamma 1/2\nstates 2 s0 T\nactions 2 stay leave\n"
+        "components 2 first second\nterminal 1\nt 0 0 0 1 1 0\nt 0 1 1 1 0 3\n");
+    return qdecomp::read_model(in, "illusion").convert<double>();
+  }();
+  return m;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size > 1 << 16) return 0;
+  const std::string bytes(reinterpret_cast<const char*>(data), size);
+  try {
+    const auto t = qdecomp::oracle::read_tables_csv(bytes, "fuzz.csv", model());
+    if (t.runs <= 64) (void)qdecomp::oracle::check_tables(model(), t, {});
+  } catch (const qdecomp::InputError&) {
+  }
+  return 0;
+}
