@@ -257,7 +257,8 @@ def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy
 
 
 def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowance=0.0,
-          tolerance=-1.0, min_visits=1, min_runs=2, policy=None):
+          tolerance=-1.0, min_visits=1, min_runs=2, policy=None, method="pi",
+          solver_tolerance=1e-9):
     """Verdicts on learned tables (docs/oracle.md; the same as `qdecomp check`).
 
     tables: shape (runs, K, S, A) (several independent runs, e.g. seeds) or (K, S, A) (one
@@ -272,10 +273,12 @@ def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowanc
     Returns a dict: passed, counts, statement, closer_to ("Q~_j" or "Q*_j": which limit the
     means are nearer), per-entry arrays (K, S, A) mean, allowed, reference_values,
     other_values, status, the greedy policy beside pi_star and pi_tilde, and failures (text).
+    The references (solved by `method`, "pi" or "vi", to `solver_tolerance`) are kept in the
+    model, so that checking more tables of the same model does not solve again.
     """
     if policy is not None:
         policy = [int(x) for x in np.asarray(policy).reshape(-1)]
     t = np.ascontiguousarray(np.asarray(tables, dtype=np.float64))
     v = None if visits is None else np.ascontiguousarray(np.asarray(visits, dtype=np.float64))
     return _check(model, t, v, against, float(alpha), float(allowance), float(tolerance),
-                  float(min_visits), int(min_runs), policy)
+                  float(min_visits), int(min_runs), policy, method, float(solver_tolerance))

@@ -8,10 +8,12 @@
 #include <pybind11/stl.h>
 
 #include <limits>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "mdp/array_model.hpp"
@@ -33,6 +35,11 @@ struct Model {
   std::string report;  ///< how the arrays were converted (empty for files)
   mutable std::once_flag converted;
   mutable std::shared_ptr<const DecomposedMdp<double>> dbl;
+  /// References of `check`, by target and policy (solving them is most of a check's time).
+  mutable std::mutex references_mutex;
+  mutable std::map<std::tuple<int, double, std::vector<int>>,
+                   std::shared_ptr<const oracle::CheckReferences>>
+      references;
 
   const DecomposedMdp<double>& as_double() const {
     std::call_once(converted, [&] {
@@ -266,7 +273,8 @@ py::dict check(
     const py::array_t<double, py::array::c_style | py::array::forcecast>& tables,
     const std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>>& visits,
     const std::string& against, double alpha, double allowance, double tolerance, double min_visits,
-    int min_runs, const std::optional<std::vector<int>>& policy) {
+    int min_runs, const std::optional<std::vector<int>>& policy, const std::string& method,
+    double solver_tolerance) {
   const auto& m = model.as_double();
   const int K = m.num_components(), S = m.num_states(), A = m.num_actions();
   oracle::LearnedTables t;
@@ -311,6 +319,10 @@ py::dict check(
   o.tolerance = tolerance;
   o.min_visits = min_visits;
   o.min_runs = min_runs;
+  if (method != "pi" && method != "vi")
+    throw InputError("check: method = '" + method + "' (must be 'pi' or 'vi')");
+  o.value_iteration = method == "vi";
+  o.solver_tolerance = solver_tolerance;
   std::optional<Policy<double>> pol;
   if (o.against == oracle::CheckTarget::policy) {
     if (!policy)
@@ -324,7 +336,23 @@ py::dict check(
   oracle::CheckResult r;
   {
     py::gil_scoped_release release;
-    r = oracle::check_tables(m, t, o, pol ? &*pol : nullptr);
+    o.validate();
+    // the target, the solver and its tolerance, and the policy identify the references
+    std::vector<int> id{o.value_iteration ? 1 : 0};
+    if (pol) id.insert(id.end(), policy->begin(), policy->end());
+    const auto key = std::make_tuple(static_cast<int>(o.against), o.solver_tolerance, id);
+    std::shared_ptr<const oracle::CheckReferences> refs;
+    {
+      std::lock_guard<std::mutex> lock(model.references_mutex);
+      if (auto it = model.references.find(key); it != model.references.end()) refs = it->second;
+    }
+    if (!refs) {
+      refs = std::make_shared<oracle::CheckReferences>(
+          oracle::check_references(m, o, pol ? &*pol : nullptr));
+      std::lock_guard<std::mutex> lock(model.references_mutex);
+      model.references.emplace(key, refs);
+    }
+    r = oracle::check_tables(m, t, o, *refs);
   }
   py::dict d;
   d["passed"] = r.pass();
@@ -337,6 +365,7 @@ py::dict check(
   d["closer_to"] = r.closer_to;
   d["rms_to_reference"] = r.rms_reference;
   d["rms_to_other"] = r.rms_other;
+  d["distinguishing_entries"] = r.distinguishing;
   d["inside_other"] = r.inside_other;
   d["reference_bound"] = r.reference_bound;
   d["tolerance"] = r.tolerance;
@@ -457,7 +486,8 @@ PYBIND11_MODULE(_qdecomp, mod) {
   mod.def("check", &check, py::arg("model"), py::arg("tables"), py::arg("visits") = py::none(),
           py::arg("against") = "selfish", py::arg("alpha") = 1e-3, py::arg("allowance") = 0.0,
           py::arg("tolerance") = -1.0, py::arg("min_visits") = 1.0, py::arg("min_runs") = 2,
-          py::arg("policy") = py::none(), "Verdicts on learned tables; see docs/oracle.md.");
+          py::arg("policy") = py::none(), py::arg("method") = "pi",
+          py::arg("solver_tolerance") = 1e-9, "Verdicts on learned tables; see docs/oracle.md.");
 
   mod.def(
       "solve",

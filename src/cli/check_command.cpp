@@ -20,7 +20,8 @@ namespace qdecomp::cli {
 namespace {
 
 struct CheckArgs {
-  std::string model, tables, against = "selfish", format = "table", output;
+  std::string model, tables, against = "selfish", format = "table", output, method = "pi";
+  double solver_tolerance = 1e-9;
   double alpha = 1e-3, allowance = 0, tolerance = -1, min_visits = 1;
   int min_runs = 2;
   int show = 10;
@@ -60,6 +61,10 @@ int run_check(const CheckArgs& args) {
   o.tolerance = args.tolerance;
   o.min_visits = args.min_visits;
   o.min_runs = args.min_runs;
+  if (args.method != "pi" && args.method != "vi")
+    throw InputError("--method: '" + args.method + "' (must be pi or vi)");
+  o.value_iteration = args.method == "vi";
+  o.solver_tolerance = args.solver_tolerance;
   o.validate();
   const auto exact = read_model_file(args.model);
   if (!exact.double_conversion_issue().empty()) throw InputError(exact.double_conversion_issue());
@@ -106,10 +111,11 @@ int run_check(const CheckArgs& args) {
     os << fmt::format("entries: {} pass, {} fail, {} unvisited (too few usable runs: not judged)\n",
                       r.passed, r.failed, r.unvisited);
     os << fmt::format(
-        "closer to: {} (root-mean-square distance of the means: {} to {}, {} to {}); the same "
-        "test against {} passes at {} of {} judged entries\n",
-        r.closer_to, show(r.rms_reference), r.reference_name, show(r.rms_other), r.other_name,
-        r.other_name, r.inside_other, r.passed + r.failed);
+        "closer to: {} (root-mean-square distance of the means over the {} entries where the "
+        "limits differ: {} to {}, {} to {}); the same test against {} passes at {} of {} "
+        "judged entries\n",
+        r.closer_to, r.distinguishing, show(r.rms_reference), r.reference_name, show(r.rms_other),
+        r.other_name, r.other_name, r.inside_other, r.passed + r.failed);
     if (r.against == oracle::CheckTarget::selfish && r.closer_to == r.other_name)
       os << "note: these tables look like Q*_j, not Q~_j: a local Q-learner whose target is the "
             "next action's value (Sarsa's) instead of max_a' Q_j(s', a') learns Q*_j\n";
@@ -150,6 +156,7 @@ int run_check(const CheckArgs& args) {
     j["closer_to"] = r.closer_to;
     j["rms_to_reference"] = r.rms_reference;
     j["rms_to_other"] = r.rms_other;
+    j["distinguishing_entries"] = r.distinguishing;
     j["inside_other"] = r.inside_other;
     json entries = json::array();
     for (const auto& e : r.entries)
@@ -209,6 +216,12 @@ void add_check_command(CLI::App& app, Runner& run) {
       ->capture_default_str();
   cmd->add_option("--min-runs", a->min_runs,
                   "many runs: entries with fewer usable runs are reported unvisited (>= 2)")
+      ->capture_default_str();
+  cmd->add_option("--method", a->method,
+                  "the references' solver: pi (policy iteration) or vi (value iteration)")
+      ->capture_default_str();
+  cmd->add_option("--solver-tolerance", a->solver_tolerance,
+                  "certified bound asked of the references (absolute, > 0)")
       ->capture_default_str();
   cmd->add_option("--show", a->show, "table: how many of the largest deviations to list")
       ->capture_default_str();

@@ -89,28 +89,28 @@ double parse_number(const std::string& text, const std::string& where, const cha
   return v;
 }
 
-struct References {
-  std::vector<double> target, other;  // [(j S + s) A + a]
-  double target_bound = 0, other_bound = 0;
-  std::string target_name, other_name;
-  std::vector<int> pi_star, pi_tilde;
-};
-
 void require_certified(const Certificate& c, const std::string& what) {
   if (!c.has_values() || c.accuracy == Accuracy::none)
     throw InputError("check: the reference " + what + " could not be computed: " +
                      to_string(c.status) + (c.message.empty() ? "" : " (" + c.message + ")"));
 }
 
-References references(const DecomposedMdp<double>& mdp, const CheckOptions& o,
-                      const Policy<double>* policy) {
+}  // namespace
+
+CheckReferences check_references(const DecomposedMdp<double>& mdp, const CheckOptions& o,
+                                 const Policy<double>* policy) {
+  o.validate();
   OptimalOptions opt;
+  if (o.value_iteration) opt.method = OptimalMethod::value_iteration;
   opt.tolerance = o.solver_tolerance;
   opt.evaluation.tolerance = o.solver_tolerance;
   const auto star = optimal_components(mdp, opt);
   require_certified(star.certificate, "Q*_j");
   const auto selfish = selfish_components(mdp, opt, &star.total);
-  References r;
+  CheckReferences r;
+  r.against = o.against;
+  r.solver_tolerance = o.solver_tolerance;
+  r.value_iteration = o.value_iteration;
   r.pi_star = star.total.policy;
   r.pi_tilde = selfish.policy;
   const int K = mdp.num_components();
@@ -153,8 +153,6 @@ References references(const DecomposedMdp<double>& mdp, const CheckOptions& o,
   }
   return r;
 }
-
-}  // namespace
 
 const char* to_string(CheckTarget t) {
   switch (t) {
@@ -301,7 +299,15 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
 
 CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,
                          const CheckOptions& o, const Policy<double>* policy) {
+  return check_tables(mdp, tables, o, check_references(mdp, o, policy));
+}
+
+CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,
+                         const CheckOptions& o, const CheckReferences& ref) {
   o.validate();
+  if (ref.against != o.against || ref.solver_tolerance != o.solver_tolerance ||
+      ref.value_iteration != o.value_iteration)
+    throw InputError("check: the references were computed for other options");
   const int K = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
   if (tables.components != K || tables.states != S || tables.actions != A)
     throw InputError("check: tables of " + std::to_string(tables.components) + " components x " +
@@ -312,7 +318,6 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   const std::size_t size = static_cast<std::size_t>(tables.runs) * K * S * A;
   if (tables.value.size() != size || (!tables.visits.empty() && tables.visits.size() != size))
     throw InputError("check: table arrays of the wrong length");
-  const References ref = references(mdp, o, policy);
   CheckResult res;
   res.against = o.against;
   res.reference_name = ref.target_name;
@@ -324,6 +329,8 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   res.pi_star = ref.pi_star;
   res.pi_tilde = ref.pi_tilde;
   const std::size_t SA = static_cast<std::size_t>(S) * A;
+  if (ref.target.size() != SA * K || ref.other.size() != SA * K)
+    throw InputError("check: the references are of another model");
   auto usable = [&](int r, int j, int s, int a) {
     const std::size_t i = ((static_cast<std::size_t>(r) * K + j) * S + s) * A + a;
     if (!std::isfinite(tables.value[i])) return false;
@@ -387,8 +394,10 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   }
   double ss_ref = 0, ss_other = 0;
   int with_mean = 0;
+  std::map<int, double> t_by_runs;  // the quantile depends on the entry only through n
   for (auto& e : res.entries) {
-    if (e.runs > 0) {
+    // only entries where the two limits differ beyond their bounds tell them apart
+    if (e.runs > 0 && std::abs(e.reference - e.other) > ref.target_bound + ref.other_bound) {
       ss_ref += std::pow(e.mean - e.reference, 2);
       ss_other += std::pow(e.mean - e.other, 2);
       ++with_mean;
@@ -399,8 +408,11 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
       continue;
     }
     if (res.many_runs) {
-      const double t = boost::math::quantile(
-          boost::math::complement(boost::math::students_t(e.runs - 1.0), o.alpha / (2.0 * judged)));
+      auto [it, fresh] = t_by_runs.try_emplace(e.runs, 0.0);
+      if (fresh)
+        it->second = boost::math::quantile(boost::math::complement(
+            boost::math::students_t(e.runs - 1.0), o.alpha / (2.0 * judged)));
+      const double t = it->second;
       e.half_width = t * e.sd / std::sqrt(static_cast<double>(e.runs));
     } else {
       e.half_width = res.tolerance;
@@ -417,7 +429,9 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
     res.rms_reference = std::sqrt(ss_ref / with_mean);
     res.rms_other = std::sqrt(ss_other / with_mean);
   }
-  res.closer_to = res.rms_reference < res.rms_other   ? ref.target_name
+  res.distinguishing = with_mean;
+  res.closer_to = with_mean == 0                      ? "either (the two limits agree here)"
+                  : res.rms_reference < res.rms_other ? ref.target_name
                   : res.rms_other < res.rms_reference ? ref.other_name
                                                       : "equally close";
   // greedy policies

@@ -25,11 +25,11 @@
 /// statement for one run.
 /// Which limit. The same test is also run against the other limit (Q*_j when checking Q~_j and
 /// vice versa; both when checking a policy) and the root-mean-square distance of the means to
-/// each is reported, so that "my local Q learned Q*_j" (a Sarsa target in Q-learning) shows as
-/// "closer to Q*_j".
-/// Greedy policy. Per run and non-terminal state, argmax_a sum_j Q_j(s, a) over the available
-/// actions whose values are finite (lowest index on ties); the majority over runs (lowest index
-/// on ties) is compared with pi* and pi~.
+/// each, over the entries where the two limits differ beyond their bounds, is reported, so that "my
+/// local Q learned Q*_j" (a Sarsa target in Q-learning) shows as "closer to Q*_j". Greedy policy.
+/// Per run and non-terminal state, argmax_a sum_j Q_j(s, a) over the available actions whose values
+/// are finite (lowest index on ties); the majority over runs (lowest index on ties) is compared
+/// with pi* and pi~.
 #include <string>
 #include <vector>
 
@@ -70,6 +70,7 @@ struct CheckOptions {
   double min_visits = 1;  ///< with visit counts: fewer visits and the run's value is unused
   int min_runs = 2;       ///< many runs: fewer usable runs and the entry is `unvisited`
   double solver_tolerance = 1e-9;  ///< certified bound asked of the reference solvers
+  bool value_iteration = false;    ///< references by value iteration (default: policy iteration)
   void validate() const;
 };
 
@@ -97,9 +98,13 @@ struct CheckResult {
   double t_quantile = 0;  ///< at the smallest n (for the text)
   double tolerance = 0;   ///< one run: the tolerance used
   double reference_bound = 0, other_bound = 0;  ///< certified errors of the references
-  double rms_reference = 0, rms_other = 0;      ///< over entries with a mean
+  /// Over the `distinguishing` entries: with a mean, and where the two limits differ by more
+  /// than their bounds (with one component, or where Q~_j = Q*_j, none do).
+  double rms_reference = 0, rms_other = 0;
+  int distinguishing = 0;
   double max_deviation = 0;
-  std::string closer_to;                       ///< reference_name, other_name, or "equally close"
+  /// reference_name, other_name, "equally close", or "either (the two limits agree here)"
+  std::string closer_to;
   std::vector<int> greedy, pi_star, pi_tilde;  ///< per state (-1 terminal / none)
   std::vector<int> greedy_agreeing;            ///< runs whose greedy action is the majority
   int greedy_equals_pi_star = 0, greedy_equals_pi_tilde = 0, policy_states = 0;
@@ -107,10 +112,29 @@ struct CheckResult {
   bool pass() const { return failed == 0; }
 };
 
-/// Judges `tables` (whose sizes must be the model's) against the references of `mdp`;
-/// `policy` is needed for CheckTarget::policy. InputError on mismatched sizes or options; a
-/// reference that cannot be certified (the solvers' status) is an InputError too, naming it.
+/// The references a check needs (the target and the other limit, [(j S + s) A + a], their
+/// certified bounds, pi* and pi~), computed once: solving them is most of a check's time on a
+/// large model, so callers that judge many tables (the Python module) keep them.
+struct CheckReferences {
+  CheckTarget against = CheckTarget::selfish;
+  double solver_tolerance = 0;
+  bool value_iteration = false;
+  std::vector<double> target, other;
+  double target_bound = 0, other_bound = 0;
+  std::string target_name, other_name;
+  std::vector<int> pi_star, pi_tilde;
+};
+/// `policy` is needed for CheckTarget::policy. A reference that cannot be certified (the
+/// solvers' status) is an InputError naming it.
+CheckReferences check_references(const DecomposedMdp<double>& mdp, const CheckOptions& options,
+                                 const Policy<double>* policy = nullptr);
+
+/// Judges `tables` (whose sizes must be the model's) against the references of `mdp`.
+/// InputError on mismatched sizes or options.
 CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,
                          const CheckOptions& options, const Policy<double>* policy = nullptr);
+/// The same with references computed before (for the same against and solver_tolerance).
+CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,
+                         const CheckOptions& options, const CheckReferences& references);
 
 }  // namespace qdecomp::oracle

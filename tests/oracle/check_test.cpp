@@ -9,6 +9,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <sstream>
 #include <string>
 
 #include "mdp/model_io.hpp"
@@ -155,4 +156,28 @@ TEST_CASE("check: the CSV reader names the line and the field", "[oracle]") {
   CheckOptions bad;
   bad.alpha = 0;
   CHECK_THROWS_WITH(check_tables(m, tables_around(kTilde), bad), Catch::Contains("alpha"));
+}
+
+TEST_CASE("check: with one component the two limits agree and neither is named", "[oracle]") {
+  // one component: Q~_1 solves the same equation as Q* (eq. 3 = eq. 1), so no entry tells the
+  // limits apart; s0 --a--> T with reward 1 (Q = 1), or --b--> s0 with reward 0 (Q = 1/2)
+  std::istringstream in(
+      "qdecomp-model 1\ngamma 1/2\nstates 2\nactions 2 a b\ncomponents 1 r\nterminal 1\n"
+      "t 0 0 1 1 1\nt 0 1 0 1 0\n");
+  const auto m = read_model(in, "one").convert<double>();
+  LearnedTables t;
+  t.runs = 5;
+  t.components = 1;
+  t.states = 2;
+  t.actions = 2;
+  t.value.assign(20, std::nan(""));
+  const double off[5] = {0.1, -0.1, 0.05, -0.05, 0};
+  for (int r = 0; r < 5; ++r) {
+    t.at(r, 0, 0, 0) = 1 + off[r];
+    t.at(r, 0, 0, 1) = 0.5 + off[r];
+  }
+  const CheckResult res = check_tables(m, t, {});
+  CHECK(res.pass());
+  CHECK(res.distinguishing == 0);
+  CHECK(res.closer_to == "either (the two limits agree here)");
 }
