@@ -66,12 +66,12 @@ int run_check(const CheckArgs& args) {
   o.value_iteration = args.method == "vi";
   o.solver_tolerance = args.solver_tolerance;
   o.validate();
-  const auto exact = read_model_file(args.model);
-  if (!exact.double_conversion_issue().empty()) throw InputError(exact.double_conversion_issue());
-  const auto mdp = exact.convert<double>();
   std::optional<Policy<double>> policy;
+  std::optional<DecomposedMdp<Rational>> exact;  // only to read a policy against
+  if (!policy_path.empty()) exact = read_model_file(args.model);
+  const auto mdp = exact ? exact->convert<double>() : read_model_file_double(args.model);
   if (!policy_path.empty()) {
-    const Policy<Rational> ep = read_policy_file(policy_path, exact);
+    const Policy<Rational> ep = read_policy_file(policy_path, *exact);
     if (!ep.double_conversion_issue.empty()) throw InputError(ep.double_conversion_issue);
     Policy<double> p;
     p.offset = ep.offset;

@@ -17,7 +17,8 @@ struct Sizes {
   double states, pairs, entries, components;
 };
 
-Sizes sizes(const DecomposedMdp<Rational>& m) {
+template <class Scalar>
+Sizes sizes(const DecomposedMdp<Scalar>& m) {
   return {static_cast<double>(m.num_states()), static_cast<double>(m.num_pairs()),
           static_cast<double>(m.num_entries()), static_cast<double>(m.num_components())};
 }
@@ -36,12 +37,11 @@ double model_bytes(const Sizes& z, double number) {
 
 }  // namespace
 
-MemoryEstimate estimate_solve(const DecomposedMdp<Rational>& m, bool exact,
-                              const std::string& what) {
-  const Sizes z = sizes(m);
+namespace {
+/// The solvers' working memory, beyond the model(s).
+double solve_work_bytes(const Sizes& z, bool exact, const std::string& what) {
   const double number = exact ? kRationalBytes : kDoubleBytes;
-  double b = model_bytes(z, kRationalBytes);  // the exact model is always read
-  if (!exact) b += model_bytes(z, kDoubleBytes);
+  double b = 0;
   // per reward column solved (total, and each component for selfish / Q*_j): Q, its error,
   // long-double Q, error, tied sets; per pair and column
   const double columns = what == "optimal"    ? 2 + z.components
@@ -51,7 +51,23 @@ MemoryEstimate estimate_solve(const DecomposedMdp<Rational>& m, bool exact,
   b += z.entries * (exact ? 0 : 16);          // reward columns and the policy chain
   b += z.components * z.components * number;  // the component weight matrix
   b += z.states * columns * 64;
+  return b;
+}
+}  // namespace
+
+MemoryEstimate estimate_solve(const DecomposedMdp<Rational>& m, bool exact,
+                              const std::string& what) {
+  const Sizes z = sizes(m);
+  double b = model_bytes(z, kRationalBytes);  // the exact model is always read
+  if (!exact) b += model_bytes(z, kDoubleBytes);
+  b += solve_work_bytes(z, exact, what);
   return {b, describe(z) + (exact ? ", exact arithmetic" : ", double")};
+}
+
+MemoryEstimate estimate_solve(const DecomposedMdp<double>& m, const std::string& what) {
+  const Sizes z = sizes(m);
+  const double b = model_bytes(z, kDoubleBytes) + solve_work_bytes(z, false, what);
+  return {b, describe(z) + ", double"};
 }
 
 MemoryEstimate estimate_learn(const DecomposedMdp<Rational>& m, int tables, std::int64_t runs) {

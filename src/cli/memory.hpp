@@ -27,6 +27,8 @@ struct MemoryEstimate {
 /// per-transition and per-component arrays for `what` (optimal, selfish, all, evaluate).
 MemoryEstimate estimate_solve(const DecomposedMdp<Rational>& m, bool exact,
                               const std::string& what);
+/// The same for a double model read without its exact one (read_model_file_double).
+MemoryEstimate estimate_solve(const DecomposedMdp<double>& m, const std::string& what);
 /// `learn` / `trace`: the model, `runs` learners' tables (T tables of states x actions) kept
 /// until the summary, and the references.
 MemoryEstimate estimate_learn(const DecomposedMdp<Rational>& m, int tables, std::int64_t runs);

@@ -486,7 +486,7 @@ class Report {
 };
 
 template <class Scalar>
-int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& exact_mdp,
+int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* exact_mdp,
               const SolveOptions& o, PhaseTimes& times) {
   const Format f = parse_format(o.format);
   OptimalOptions opt;
@@ -521,7 +521,7 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>& e
     times.mark("report selfish");
   }
   if (o.what == "evaluate") {
-    Policy<Rational> exact_policy = read_policy_file(o.policy, exact_mdp);
+    Policy<Rational> exact_policy = read_policy_file(o.policy, *exact_mdp);  // read for evaluate
     ComponentValues<Scalar> r;
     if constexpr (ScalarTraits<Scalar>::is_exact) {
       r = evaluate_policy(mdp, exact_policy, opt.evaluation);
@@ -614,13 +614,21 @@ void add_solve_command(CLI::App& app, Runner& run) {
       if (!(o->tolerance > 0) || !std::isfinite(o->tolerance))
         throw InputError("--tolerance: must be a finite number > 0");
       PhaseTimes times(o->timings);
+      if (!o->exact && o->what != "evaluate") {
+        // no exact model needed: the double reader (bitwise the exact one's conversion,
+        // without rationals when the numbers allow; model_io.hpp)
+        const auto mdp = read_model_file_double(o->model);
+        times.mark("read");
+        check_memory("solve", estimate_solve(mdp, o->what), o->memory_limit_gib);
+        return run_solve(mdp, static_cast<const DecomposedMdp<Rational>*>(nullptr), *o, times);
+      }
       const auto exact = read_model_file(o->model);
       times.mark("read");
       check_memory("solve", estimate_solve(exact, o->exact, o->what), o->memory_limit_gib);
-      if (o->exact) return run_solve(exact, exact, *o, times);
+      if (o->exact) return run_solve(exact, &exact, *o, times);
       const auto mdp = exact.convert<double>();
       times.mark("convert");
-      return run_solve(mdp, exact, *o, times);
+      return run_solve(mdp, &exact, *o, times);
     };
   });
 }

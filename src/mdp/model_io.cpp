@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cfloat>
+#include <charconv>
 #include <climits>
 #include <cmath>
 #include <cstring>
@@ -242,11 +243,90 @@ struct UnavailableRecord {
 
 enum class Key { kName, kGamma, kStates, kActions, kComponents, kTerminal };
 
+/// Thrown by the double reader when the file needs the exact reader (a number it does not
+/// read fast, a row whose sum it cannot check in fixed point, any error): the caller reads the
+/// file again exactly, so the result and every message are those of the exact reader.
+struct NeedsExactReader {};
+
+__extension__ typedef unsigned __int128 Uint128;  // GCC and clang; exact fixed-point sums
+
+/// A decimal token as mant x 10^exp10 (|value|), with its sign; false if the token is not a
+/// plain decimal of at most 19 significant digits and a modest exponent (fractions, long
+/// numbers: the exact reader handles them).
+struct DecimalParts {
+  bool negative = false;
+  std::uint64_t mant = 0;
+  int exp10 = 0;
+};
+bool split_decimal(std::string_view t, DecimalParts& d) {
+  std::size_t i = 0;
+  if (i < t.size() && (t[i] == '+' || t[i] == '-')) d.negative = t[i++] == '-';
+  int digits = 0, frac = 0, sig = 0;
+  bool dot = false;
+  d.mant = 0;
+  for (; i < t.size(); ++i) {
+    const char c = t[i];
+    if (c == '.') {
+      if (dot) return false;
+      dot = true;
+      continue;
+    }
+    if (c < '0' || c > '9') break;
+    ++digits;
+    if (dot) ++frac;
+    if (sig > 0 || c != '0') {
+      if (++sig > 19) return false;
+      d.mant = d.mant * 10 + static_cast<std::uint64_t>(c - '0');
+    }
+  }
+  if (digits == 0) return false;
+  long long e = 0;
+  if (i < t.size() && (t[i] == 'e' || t[i] == 'E')) {
+    ++i;
+    bool eneg = false;
+    if (i < t.size() && (t[i] == '+' || t[i] == '-')) eneg = t[i++] == '-';
+    const std::size_t start = i;
+    for (; i < t.size() && t[i] >= '0' && t[i] <= '9'; ++i) {
+      e = e * 10 + (t[i] - '0');
+      if (e > 100000) return false;
+    }
+    if (i == start) return false;
+    if (eneg) e = -e;
+  }
+  if (i != t.size()) return false;
+  d.exp10 = static_cast<int>(e) - frac;
+  return true;
+}
+
+/// Whether mant x 10^exp10 is a double exactly (checked cheaply where it can be; `unknown`
+/// when it cannot, and then the caller compares exactly).
+enum class Exactness { exact, inexact, unknown };
+Exactness decimal_exactness(const DecimalParts& d) {
+  if (d.mant == 0) return Exactness::exact;
+  constexpr std::uint64_t kTwo53 = std::uint64_t{1} << 53;
+  if (d.exp10 >= 0) {
+    Uint128 v = d.mant;
+    for (int k = 0; k < d.exp10; ++k) {
+      v *= 10;
+      if (v > kTwo53) return Exactness::unknown;
+    }
+    return v <= kTwo53 ? Exactness::exact : Exactness::unknown;
+  }
+  // mant / 10^k is dyadic iff 5^k divides mant
+  std::uint64_t q = d.mant;
+  for (int k = 0; k < -d.exp10; ++k) {
+    if (q % 5 != 0) return Exactness::inexact;
+    q /= 5;
+  }
+  return q <= kTwo53 && -d.exp10 < 1000 ? Exactness::exact : Exactness::unknown;
+}
+
+template <class Scalar>
 class ModelReader {
  public:
   ModelReader(std::istream& in, const std::string& source) : r_(in, source) {}
 
-  DecomposedMdp<Rational> read() {
+  DecomposedMdp<Scalar> read() {
     read_version();
     std::string content;
     std::vector<std::string_view> tok;
@@ -439,25 +519,66 @@ class ModelReader {
     const int n = resolve(r_, tok[3], states_, where + ": next state");
     if (is_terminal(s))
       r_.fail(where + ": state " + std::to_string(s) + " is terminal and must have no transitions");
-    const std::string to = where + " -> " + std::to_string(n);
-    Rational p = parse_number(r_, tok[4], to + ": probability");
-    if (!(p > 0))
-      r_.fail(to + ": probability " + abbreviated(format_rational(p)) +
-              " must be positive (omit zero-probability entries)");
-    if (!(p <= 1)) r_.fail(to + ": probability " + abbreviated(format_rational(p)) + " exceeds 1");
-    check_double(p, tok[4], to + ": probability");
-    const long long given = static_cast<long long>(tok.size()) - 5;
-    if (given != K)
-      r_.fail(to + ": " + std::to_string(given) + " rewards given for " + std::to_string(K) +
-              " components");
-    transitions_.push_back({static_cast<std::int64_t>(s) * actions_.count + a, n, r_.line(),
-                            static_cast<std::int64_t>(probability_.size())});
-    probability_.push_back(std::move(p));
-    for (long long j = 0; j < K; ++j) {
-      const std::string field = to + ": reward of component '" + component_names_[j] + "'";
-      reward_.push_back(parse_number(r_, tok[5 + j], field));
-      check_double(reward_.back(), tok[5 + j], field);
+    if constexpr (std::is_same_v<Scalar, double>) {
+      // the fast path: no message strings, any doubt goes to the exact reader
+      if (static_cast<long long>(tok.size()) - 5 != K) throw NeedsExactReader{};
+      DecimalParts d;
+      if (!split_decimal(tok[4], d) || d.negative || d.mant == 0 || d.exp10 > 0 || d.exp10 < -19)
+        throw NeedsExactReader{};
+      // fixed point at scale 10^19: p = fixed / 10^19 exactly, and p <= 1
+      Uint128 fixed = d.mant;
+      for (int k = 0; k < 19 + d.exp10; ++k) fixed *= 10;
+      if (fixed > kFixedOne) throw NeedsExactReader{};
+      transitions_.push_back({static_cast<std::int64_t>(s) * actions_.count + a, n, r_.line(),
+                              static_cast<std::int64_t>(probability_.size())});
+      fixed_.push_back(static_cast<std::uint64_t>(fixed));
+      probability_.push_back(fast_double(tok[4], d));
+      for (long long j = 0; j < K; ++j) {
+        DecimalParts rd;
+        if (!split_decimal(tok[5 + j], rd)) throw NeedsExactReader{};
+        reward_.push_back(fast_double(tok[5 + j], rd));
+      }
+      return;
+    } else {
+      const std::string to = where + " -> " + std::to_string(n);
+      Rational p = parse_number(r_, tok[4], to + ": probability");
+      if (!(p > 0))
+        r_.fail(to + ": probability " + abbreviated(format_rational(p)) +
+                " must be positive (omit zero-probability entries)");
+      if (!(p <= 1))
+        r_.fail(to + ": probability " + abbreviated(format_rational(p)) + " exceeds 1");
+      check_double(p, tok[4], to + ": probability");
+      const long long given = static_cast<long long>(tok.size()) - 5;
+      if (given != K)
+        r_.fail(to + ": " + std::to_string(given) + " rewards given for " + std::to_string(K) +
+                " components");
+      transitions_.push_back({static_cast<std::int64_t>(s) * actions_.count + a, n, r_.line(),
+                              static_cast<std::int64_t>(probability_.size())});
+      probability_.push_back(std::move(p));
+      for (long long j = 0; j < K; ++j) {
+        const std::string field = to + ": reward of component '" + component_names_[j] + "'";
+        reward_.push_back(parse_number(r_, tok[5 + j], field));
+        check_double(reward_.back(), tok[5 + j], field);
+      }
     }
+  }
+
+  /// The double nearest the decimal token (from_chars rounds correctly), a normal double or
+  /// 0 (else the exact reader, which names the problem); notes whether it was rounded.
+  double fast_double(std::string_view tok, const DecimalParts& d) {
+    if (!tok.empty() && tok[0] == '+') tok.remove_prefix(1);
+    double v = 0;
+    const auto r = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+    if (r.ec != std::errc() || r.ptr != tok.data() + tok.size() || !std::isfinite(v))
+      throw NeedsExactReader{};
+    if (d.mant == 0) return 0.0;  // also "-0": the exact value is 0, whose double is +0
+    if (!(std::abs(v) >= DBL_MIN)) throw NeedsExactReader{};
+    if (!rounded_) {
+      const Exactness e = decimal_exactness(d);
+      rounded_ = e == Exactness::inexact ||
+                 (e == Exactness::unknown && from_double_exact(v) != *parse_rational(tok));
+    }
+    return v;
   }
 
   /// The first number that would not survive conversion to double (DecomposedMdp::
@@ -504,6 +625,18 @@ class ModelReader {
         dup = &sorted[i];
         dup_first = sorted[i - 1].line;
       }
+    if constexpr (std::is_same_v<Scalar, double>) {
+      if (dup) throw NeedsExactReader{};
+      // every row's probabilities sum to exactly 1: in fixed point at scale 10^19
+      for (std::size_t i = 0; i < sorted.size();) {
+        Uint128 sum = 0;
+        std::size_t j = i;
+        for (; j < sorted.size() && sorted[j].pair == sorted[i].pair; ++j)
+          sum += fixed_[static_cast<std::size_t>(sorted[j].index)];
+        if (sum != kFixedOne) throw NeedsExactReader{};
+        i = j;
+      }
+    }
     if (dup)
       r_.fail(dup->line, "transition " + pair_name(state_of(dup->pair), action_of(dup->pair)) +
                              " -> " + std::to_string(dup->next) +
@@ -601,13 +734,22 @@ class ModelReader {
     }
   }
 
-  DecomposedMdp<Rational> build() {
+  DecomposedMdp<Scalar> build() {
     try {
-      DecomposedMdpBuilder<Rational> b(static_cast<int>(states_.count),
-                                       static_cast<int>(actions_.count), component_names_);
+      DecomposedMdpBuilder<Scalar> b(static_cast<int>(states_.count),
+                                     static_cast<int>(actions_.count), component_names_);
       b.set_name(name_);
-      b.set_gamma(*gamma_);
-      b.set_double_conversion_issue(double_issue_);
+      if constexpr (std::is_same_v<Scalar, double>) {
+        if (!double_issue_.empty()) throw NeedsExactReader{};
+        const double g = to_double_nearest(*gamma_);
+        rounded_ = rounded_ || from_double_exact(g) != *gamma_;
+        b.set_gamma(g);
+        // as DecomposedMdp::convert<double>() of the exact model
+        b.set_representation_error(rounded_ ? ScalarTraits<double>::conversion_error : 0.0);
+      } else {
+        b.set_gamma(*gamma_);
+        b.set_double_conversion_issue(double_issue_);
+      }
       b.set_action_names(action_names_);
       if (!state_names_.empty()) b.set_state_names(state_names_);
       for (int s : terminal_) b.set_terminal(s);
@@ -616,7 +758,7 @@ class ModelReader {
       const std::size_t K = component_names_.size();
       for (const auto& t : transitions_)
         b.add_transition(state_of(t.pair), action_of(t.pair), t.next, probability_[t.index],
-                         std::span<const Rational>(reward_.data() + t.index * K, K), t.line);
+                         std::span<const Scalar>(reward_.data() + t.index * K, K), t.line);
       return b.build();
     } catch (const InputError& e) {
       rethrow_builder_error(r_, e);
@@ -634,8 +776,13 @@ class ModelReader {
   std::vector<int> terminal_;
   std::vector<TransitionRecord> transitions_;
   std::vector<UnavailableRecord> unavailable_;
-  std::vector<Rational> probability_, reward_;
+  std::vector<Scalar> probability_, reward_;
   std::string double_issue_;
+  // the double reader: probabilities in fixed point at scale 10^19, and whether any number was
+  // rounded (DecomposedMdp::representation_error)
+  static constexpr std::uint64_t kFixedOne = 10000000000000000000ULL;
+  std::vector<std::uint64_t> fixed_;
+  bool rounded_ = false;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -944,7 +1091,7 @@ std::string policy_text(const DecomposedMdp<Scalar>& mdp, const Policy<Scalar>& 
 }  // namespace
 
 DecomposedMdp<Rational> read_model(std::istream& in, const std::string& source_name) {
-  return ModelReader(in, source_name).read();
+  return ModelReader<Rational>(in, source_name).read();
 }
 
 namespace {
@@ -969,6 +1116,25 @@ DecomposedMdp<Rational> read_model_file(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
   return read_model(f, path);
+}
+
+DecomposedMdp<double> read_model_file_double(const std::string& path, bool* fast) {
+  require_regular_input(path);
+  {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
+    try {
+      auto m = ModelReader<double>(f, path).read();
+      if (fast) *fast = true;
+      return m;
+    } catch (const NeedsExactReader&) {
+    } catch (const InputError&) {
+      // the exact reader gives the message (and decides: it may accept what the fast one
+      // doubted)
+    }
+  }
+  if (fast) *fast = false;
+  return read_model_file(path).convert<double>();
 }
 
 void write_model(std::ostream& out, const DecomposedMdp<Rational>& mdp,

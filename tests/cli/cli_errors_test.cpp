@@ -133,11 +133,16 @@ TEST_CASE("CLI: solve --timings names every phase on stderr and changes no outpu
     CHECK(timed.exit_code == plain.exit_code);
     CHECK(plain.out == timed.out);
     CHECK(plain.err.empty());
-    for (const char* phase : {"read ", "convert ", "solve optimal ", "report optimal ",
-                              "solve selfish ", "report selfish ", "render ", "write ", "total "})
+    // (no "convert": without --exact or --what evaluate the double reader reads the model
+    // straight into double)
+    for (const char* phase : {"read ", "solve optimal ", "report optimal ", "solve selfish ",
+                              "report selfish ", "render ", "write ", "total "})
       CHECK_THAT(timed.err, Catch::Contains(phase));
     CHECK(count_lines(timed.err) == 1);
   }
+  // --exact: read, then the exact solve, no conversion
+  const auto ex = run_cli("solve " + model + " --exact --timings");
+  CHECK_THAT(ex.err, Catch::Contains("read ") && !Catch::Contains("convert "));
   // the formats do not leak into each other: CSV has no JSON brace, JSON no CSV header
   const auto csv = run_cli("solve " + model + " --what all --format csv");
   const auto json = run_cli("solve " + model + " --what all --format json");
