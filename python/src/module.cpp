@@ -12,6 +12,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -29,12 +30,16 @@ using namespace qdecomp;
 namespace {
 
 /// A model: the exact model is the model; the double one is its nearest rounding (relative
-/// error 2^-53 per number, which every certificate covers), made once when first needed.
+/// error 2^-53 per number, which every certificate covers). Either is made from the other when
+/// first needed: from a file or exact input the exact model comes first; from float arrays
+/// that need no rationals (array_model.hpp, build_array_model_fast) the double model does, and
+/// the exact one is then its numbers' shortest decimals (read back from its canonical text).
 struct Model {
-  std::shared_ptr<const DecomposedMdp<Rational>> exact;
-  std::string report;  ///< how the arrays were converted (empty for files)
-  mutable std::once_flag converted;
+  mutable std::shared_ptr<const DecomposedMdp<Rational>> exact;
   mutable std::shared_ptr<const DecomposedMdp<double>> dbl;
+  Rational gamma;      ///< exact
+  std::string report;  ///< how the arrays were converted (empty for files)
+  mutable std::mutex made;
   /// References of `check`, by target and policy (solving them is most of a check's time).
   mutable std::mutex references_mutex;
   mutable std::map<std::tuple<int, double, std::vector<int>>,
@@ -42,12 +47,28 @@ struct Model {
       references;
 
   const DecomposedMdp<double>& as_double() const {
-    std::call_once(converted, [&] {
+    std::lock_guard<std::mutex> lock(made);
+    if (!dbl) {
       if (!exact->double_conversion_issue().empty())
         throw InputError(exact->double_conversion_issue());
       dbl = std::make_shared<DecomposedMdp<double>>(exact->convert<double>());
-    });
+    }
     return *dbl;
+  }
+  const DecomposedMdp<Rational>& exact_model() const {
+    std::lock_guard<std::mutex> lock(made);
+    if (!exact) {
+      std::stringstream text;
+      write_model(text, *dbl);
+      exact = std::make_shared<DecomposedMdp<Rational>>(read_model(text, "model"));
+    }
+    return *exact;
+  }
+  /// f(the model that exists), for its structure (sizes, names: the same in both).
+  template <class F>
+  auto structure(F&& f) const {
+    if (exact) return f(*exact);
+    return f(*dbl);
   }
 };
 
@@ -240,13 +261,49 @@ std::shared_ptr<Model> build(int num_states, int num_actions, std::vector<std::s
                              std::vector<std::string> state_names,
                              std::vector<std::string> action_names, bool snap,
                              double snap_tolerance) {
+  std::string why;
+  auto g = parse_rational(gamma, &why);
+  if (!g) throw InputError("gamma: '" + gamma + "': " + why);
+  if (py::isinstance<py::array>(probability) && py::isinstance<py::array>(reward)) {
+    // float arrays: without rationals when nothing needs them (bitwise the exact path's result)
+    DoubleTransitions d;
+    d.num_states = num_states;
+    d.num_actions = num_actions;
+    d.components = components;
+    d.gamma = *g;
+    const std::int64_t big = std::numeric_limits<int>::max();
+    d.s = ints<int>(s, "s", big);
+    d.a = ints<int>(a, "a", big);
+    d.next = ints<int>(next, "next", big);
+    const auto p =
+        py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(probability);
+    const auto r = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(reward);
+    if (p && r) {
+      d.probability.assign(p.data(), p.data() + p.size());
+      d.reward.assign(r.data(), r.data() + r.size());
+      if (terminal) d.terminal.assign(terminal->begin(), terminal->end());
+      d.name = name;
+      d.state_names = state_names;
+      d.action_names = action_names;
+      ArrayModelReport rep;
+      std::optional<DecomposedMdp<double>> fast;
+      {
+        py::gil_scoped_release release;
+        fast = build_array_model_fast(d, &rep);
+      }
+      if (fast) {
+        auto m = std::make_shared<Model>();
+        m->dbl = std::make_shared<DecomposedMdp<double>>(std::move(*fast));
+        m->gamma = *g;
+        m->report = rep.text();
+        return m;
+      }
+    }
+  }
   ArrayTransitions t;
   t.num_states = num_states;
   t.num_actions = num_actions;
   t.components = std::move(components);
-  std::string why;
-  auto g = parse_rational(gamma, &why);
-  if (!g) throw InputError("gamma: '" + gamma + "': " + why);
   t.gamma = *g;
   const std::int64_t big = std::numeric_limits<int>::max();
   t.s = ints<int>(s, "s", big);
@@ -264,6 +321,7 @@ std::shared_ptr<Model> build(int num_states, int num_actions, std::vector<std::s
   ArrayModelReport rep;
   auto m = std::make_shared<Model>();
   m->exact = std::make_shared<DecomposedMdp<Rational>>(build_array_model(t, o, &rep));
+  m->gamma = m->exact->gamma();
   m->report = rep.text();
   return m;
 }
@@ -423,52 +481,74 @@ PYBIND11_MODULE(_qdecomp, mod) {
   });
 
   py::class_<Model, std::shared_ptr<Model>>(mod, "Model")
-      .def_property_readonly("num_states", [](const Model& m) { return m.exact->num_states(); })
-      .def_property_readonly("num_actions", [](const Model& m) { return m.exact->num_actions(); })
-      .def_property_readonly("num_components",
-                             [](const Model& m) { return m.exact->num_components(); })
-      .def_property_readonly("num_transitions",
-                             [](const Model& m) { return m.exact->num_entries(); })
-      .def_property_readonly("gamma", [](const Model& m) { return fraction(m.exact->gamma()); })
-      .def_property_readonly("name", [](const Model& m) { return m.exact->name(); })
-      .def_property_readonly("components",
-                             [](const Model& m) { return m.exact->component_names(); })
-      .def_property_readonly("actions", [](const Model& m) { return m.exact->action_names(); })
+      .def_property_readonly(
+          "num_states",
+          [](const Model& m) { return m.structure([](auto& x) { return x.num_states(); }); })
+      .def_property_readonly(
+          "num_actions",
+          [](const Model& m) { return m.structure([](auto& x) { return x.num_actions(); }); })
+      .def_property_readonly(
+          "num_components",
+          [](const Model& m) { return m.structure([](auto& x) { return x.num_components(); }); })
+      .def_property_readonly(
+          "num_transitions",
+          [](const Model& m) { return m.structure([](auto& x) { return x.num_entries(); }); })
+      .def_property_readonly("gamma", [](const Model& m) { return fraction(m.gamma); })
+      .def_property_readonly(
+          "name", [](const Model& m) { return m.structure([](auto& x) { return x.name(); }); })
+      .def_property_readonly(
+          "components",
+          [](const Model& m) { return m.structure([](auto& x) { return x.component_names(); }); })
+      .def_property_readonly(
+          "actions",
+          [](const Model& m) { return m.structure([](auto& x) { return x.action_names(); }); })
       .def_property_readonly("states",
                              [](const Model& m) {
-                               std::vector<std::string> out;
-                               for (int s = 0; s < m.exact->num_states(); ++s)
-                                 out.push_back(m.exact->state_label(s));
-                               return out;
+                               return m.structure([](auto& x) {
+                                 std::vector<std::string> out;
+                                 for (int s = 0; s < x.num_states(); ++s)
+                                   out.push_back(x.state_label(s));
+                                 return out;
+                               });
                              })
       .def_property_readonly("terminal",
                              [](const Model& m) {
-                               py::array_t<bool> out(m.exact->num_states());
-                               for (int s = 0; s < m.exact->num_states(); ++s)
-                                 out.mutable_data()[s] = m.exact->is_terminal(s);
-                               return out;
+                               return m.structure([](auto& x) {
+                                 py::array_t<bool> out(x.num_states());
+                                 for (int s = 0; s < x.num_states(); ++s)
+                                   out.mutable_data()[s] = x.is_terminal(s);
+                                 return out;
+                               });
                              })
       .def_property_readonly("available",
                              [](const Model& m) {
-                               const auto S = m.exact->num_states(), A = m.exact->num_actions();
-                               py::array_t<bool> out({S, A});
-                               for (int s = 0; s < S; ++s)
-                                 for (int a = 0; a < A; ++a)
-                                   out.mutable_data()[s * A + a] = m.exact->is_available(s, a);
-                               return out;
+                               return m.structure([](auto& x) {
+                                 const auto S = x.num_states(), A = x.num_actions();
+                                 py::array_t<bool> out({S, A});
+                                 for (int s = 0; s < S; ++s)
+                                   for (int a = 0; a < A; ++a)
+                                     out.mutable_data()[s * A + a] = x.is_available(s, a);
+                                 return out;
+                               });
                              })
       .def_property_readonly("conversion_report", [](const Model& m) { return m.report; })
       .def(
           "write",
           [](const Model& m, const std::string& path, const std::string& comment) {
-            write_model_file(path, *m.exact, comment);
+            // the exact model, or the double one's shortest decimals: the same model
+            if (m.exact)
+              write_model_file(path, *m.exact, comment);
+            else
+              write_model_file(path, *m.dbl, comment);
           },
           py::arg("path"), py::arg("comment") = "",
           "Writes the exact model as a .qdm file (canonical form, atomically).")
       .def("__repr__", [](const Model& m) {
-        return "<qdecomp.Model " + std::to_string(m.exact->num_states()) + " states, " +
-               std::to_string(m.exact->num_actions()) + " actions, " +
-               std::to_string(m.exact->num_components()) + " components>";
+        return m.structure([](auto& x) {
+          return "<qdecomp.Model " + std::to_string(x.num_states()) + " states, " +
+                 std::to_string(x.num_actions()) + " actions, " +
+                 std::to_string(x.num_components()) + " components>";
+        });
       });
 
   mod.def(
@@ -476,6 +556,7 @@ PYBIND11_MODULE(_qdecomp, mod) {
       [](const std::string& path) {
         auto m = std::make_shared<Model>();
         m->exact = std::make_shared<DecomposedMdp<Rational>>(read_model_file(path));
+        m->gamma = m->exact->gamma();
         return m;
       },
       py::arg("path"), "Reads a .qdm model file (exactly).");
@@ -505,7 +586,7 @@ PYBIND11_MODULE(_qdecomp, mod) {
         opt.evaluation.tolerance = tolerance;
         opt.validate();
         opt.evaluation.validate();
-        if (exact) return solve_in(*m.exact, what, opt, policy);
+        if (exact) return solve_in(m.exact_model(), what, opt, policy);
         return solve_in(m.as_double(), what, opt, policy);
       },
       py::arg("model"), py::arg("what") = "all", py::arg("exact") = false,

@@ -1,9 +1,13 @@
 #include "mdp/array_model.hpp"
 
+#include <cfloat>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <numeric>
+
+#include "mdp/decimal.hpp"
 
 namespace qdecomp {
 
@@ -158,6 +162,117 @@ DecomposedMdp<Rational> build_array_model(const ArrayTransitions& in,
   flush(cur_s, cur_a);
   if (report) *report = rep;
   return b.build();
+}
+
+namespace {
+
+/// The shortest round-trip decimal of a finite double, split; false if it is not plain.
+bool shortest_parts(double x, DecimalParts& d, char (&buf)[64], std::string_view& text) {
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  text = std::string_view(buf, static_cast<std::size_t>(r.ptr - buf));
+  return split_decimal(text, d);
+}
+
+}  // namespace
+
+std::optional<DecomposedMdp<double>> build_array_model_fast(const DoubleTransitions& in,
+                                                            ArrayModelReport* report) {
+  const int S = in.num_states, A = in.num_actions;
+  const int K = static_cast<int>(in.components.size());
+  const std::size_t n = in.s.size();
+  if (S <= 0 || A <= 0 || K == 0 || in.a.size() != n || in.next.size() != n ||
+      in.probability.size() != n || in.reward.size() != n * static_cast<std::size_t>(K) ||
+      (!in.terminal.empty() && in.terminal.size() != static_cast<std::size_t>(S)))
+    return std::nullopt;
+  const auto is_terminal = [&](int s) { return !in.terminal.empty() && in.terminal[s] != 0; };
+  ArrayModelReport rep;
+  rep.entries = static_cast<std::int64_t>(n);
+  bool rounded = false;
+  char buf[64];
+  std::string_view text;
+  DecimalParts d;
+  auto note_rounding = [&](double v) {
+    if (rounded) return;
+    const Exactness e = decimal_exactness(d);
+    rounded = e == Exactness::inexact ||
+              (e == Exactness::unknown && from_double_exact(v) != *parse_rational(text));
+  };
+  std::vector<std::size_t> order;
+  order.reserve(n);
+  std::vector<std::uint64_t> fixed(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (in.s[i] < 0 || in.s[i] >= S || in.a[i] < 0 || in.a[i] >= A || in.next[i] < 0 ||
+        in.next[i] >= S)
+      return std::nullopt;
+    const double p = in.probability[i];
+    if (!std::isfinite(p) || p < 0 || p > 1) return std::nullopt;
+    for (int j = 0; j < K; ++j) {
+      const double r = in.reward[i * static_cast<std::size_t>(K) + j];
+      if (!std::isfinite(r) || (r != 0 && !(std::abs(r) >= DBL_MIN))) return std::nullopt;
+    }
+    if (is_terminal(in.s[i])) {
+      ++rep.terminal_dropped;
+      continue;
+    }
+    if (p == 0) {
+      ++rep.zero_dropped;
+      continue;
+    }
+    if (!(p >= DBL_MIN) || !shortest_parts(p, d, buf, text) || !fixed_probability(d, fixed[i]))
+      return std::nullopt;
+    note_rounding(p);
+    order.push_back(i);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    if (in.s[x] != in.s[y]) return in.s[x] < in.s[y];
+    if (in.a[x] != in.a[y]) return in.a[x] < in.a[y];
+    return in.next[x] < in.next[y];
+  });
+  for (std::size_t k = 0; k < order.size();) {
+    const std::size_t i0 = order[k];
+    Uint128 sum = 0;
+    std::size_t m = k;
+    for (; m < order.size() && in.s[order[m]] == in.s[i0] && in.a[order[m]] == in.a[i0]; ++m) {
+      if (m > k && in.next[order[m]] == in.next[order[m - 1]]) return std::nullopt;  // merge
+      sum += fixed[order[m]];
+    }
+    if (sum != kFixedOne) return std::nullopt;  // refuse or snap: the exact path
+    k = m;
+  }
+  const double g = to_double_nearest(in.gamma);
+  if (!(in.gamma > 0 && in.gamma <= 1) || !(g >= DBL_MIN) || (g == 1 && in.gamma != 1))
+    return std::nullopt;
+  rounded = rounded || from_double_exact(g) != in.gamma;
+  try {
+    DecomposedMdpBuilder<double> b(S, A, in.components);
+    b.set_gamma(g);
+    if (!in.name.empty()) b.set_name(in.name);
+    if (!in.action_names.empty()) b.set_action_names(in.action_names);
+    if (!in.state_names.empty()) b.set_state_names(in.state_names);
+    for (int s = 0; s < S; ++s)
+      if (is_terminal(s)) b.set_terminal(s);
+    b.reserve(order.size());
+    std::vector<double> r(static_cast<std::size_t>(K));
+    for (const std::size_t i : order) {
+      for (int j = 0; j < K; ++j) {
+        const double x = in.reward[i * static_cast<std::size_t>(K) + j];
+        // the exact value is x's shortest decimal, whose nearest double is x (+0 for -0)
+        if (x != 0 && !rounded) {
+          if (!shortest_parts(x, d, buf, text)) return std::nullopt;
+          note_rounding(x);
+        }
+        r[static_cast<std::size_t>(j)] = x == 0 ? 0.0 : x;
+      }
+      b.add_transition(in.s[i], in.a[i], in.next[i], in.probability[i],
+                       std::span<const double>(r.data(), r.size()));
+    }
+    b.set_representation_error(rounded ? ScalarTraits<double>::conversion_error : 0.0);
+    auto m = b.build();
+    if (report) *report = rep;
+    return m;
+  } catch (const InputError&) {
+    return std::nullopt;  // the exact path names it
+  }
 }
 
 }  // namespace qdecomp

@@ -20,6 +20,7 @@
 /// with no entries for an action has that action unavailable; one with none at all is refused
 /// by the builder.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -66,5 +67,27 @@ struct ArrayModelReport {
 DecomposedMdp<Rational> build_array_model(const ArrayTransitions& in,
                                           const ArrayModelOptions& options = {},
                                           ArrayModelReport* report = nullptr);
+
+/// The same transitions with the numbers as doubles (the Python module's float64 arrays).
+struct DoubleTransitions {
+  int num_states = 0, num_actions = 0;
+  std::vector<std::string> components;
+  Rational gamma{1};
+  std::vector<int> s, a, next;
+  std::vector<double> probability, reward;
+  std::vector<char> terminal;
+  std::string name;
+  std::vector<std::string> state_names, action_names;
+};
+
+/// build_array_model of the doubles' shortest decimals, converted to double, built without
+/// rationals: bitwise `build_array_model(decimals).convert<double>()` (tested), when nothing
+/// needs them: no duplicate to merge, every row's decimals sum to exactly 1 in fixed point at
+/// scale 10^-19 (decimal.hpp; so no snapping either), every number finite and normal or 0. On
+/// anything else nullopt, and the caller takes the exact path (which decides and names any
+/// problem). The exact model of the result is then its numbers' shortest decimals, e.g.
+/// `read_model(write_model(result))`.
+std::optional<DecomposedMdp<double>> build_array_model_fast(const DoubleTransitions& in,
+                                                            ArrayModelReport* report = nullptr);
 
 }  // namespace qdecomp

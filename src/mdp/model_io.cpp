@@ -1,6 +1,7 @@
 #include "mdp/model_io.hpp"
 
 #include "mdp/atomic_file.hpp"
+#include "mdp/decimal.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -248,79 +249,6 @@ enum class Key { kName, kGamma, kStates, kActions, kComponents, kTerminal };
 /// file again exactly, so the result and every message are those of the exact reader.
 struct NeedsExactReader {};
 
-__extension__ typedef unsigned __int128 Uint128;  // GCC and clang; exact fixed-point sums
-
-/// A decimal token as mant x 10^exp10 (|value|), with its sign; false if the token is not a
-/// plain decimal of at most 19 significant digits and a modest exponent (fractions, long
-/// numbers: the exact reader handles them).
-struct DecimalParts {
-  bool negative = false;
-  std::uint64_t mant = 0;
-  int exp10 = 0;
-};
-bool split_decimal(std::string_view t, DecimalParts& d) {
-  std::size_t i = 0;
-  if (i < t.size() && (t[i] == '+' || t[i] == '-')) d.negative = t[i++] == '-';
-  int digits = 0, frac = 0, sig = 0;
-  bool dot = false;
-  d.mant = 0;
-  for (; i < t.size(); ++i) {
-    const char c = t[i];
-    if (c == '.') {
-      if (dot) return false;
-      dot = true;
-      continue;
-    }
-    if (c < '0' || c > '9') break;
-    ++digits;
-    if (dot) ++frac;
-    if (sig > 0 || c != '0') {
-      if (++sig > 19) return false;
-      d.mant = d.mant * 10 + static_cast<std::uint64_t>(c - '0');
-    }
-  }
-  if (digits == 0) return false;
-  long long e = 0;
-  if (i < t.size() && (t[i] == 'e' || t[i] == 'E')) {
-    ++i;
-    bool eneg = false;
-    if (i < t.size() && (t[i] == '+' || t[i] == '-')) eneg = t[i++] == '-';
-    const std::size_t start = i;
-    for (; i < t.size() && t[i] >= '0' && t[i] <= '9'; ++i) {
-      e = e * 10 + (t[i] - '0');
-      if (e > 100000) return false;
-    }
-    if (i == start) return false;
-    if (eneg) e = -e;
-  }
-  if (i != t.size()) return false;
-  d.exp10 = static_cast<int>(e) - frac;
-  return true;
-}
-
-/// Whether mant x 10^exp10 is a double exactly (checked cheaply where it can be; `unknown`
-/// when it cannot, and then the caller compares exactly).
-enum class Exactness { exact, inexact, unknown };
-Exactness decimal_exactness(const DecimalParts& d) {
-  if (d.mant == 0) return Exactness::exact;
-  constexpr std::uint64_t kTwo53 = std::uint64_t{1} << 53;
-  if (d.exp10 >= 0) {
-    Uint128 v = d.mant;
-    for (int k = 0; k < d.exp10; ++k) {
-      v *= 10;
-      if (v > kTwo53) return Exactness::unknown;
-    }
-    return v <= kTwo53 ? Exactness::exact : Exactness::unknown;
-  }
-  // mant / 10^k is dyadic iff 5^k divides mant
-  std::uint64_t q = d.mant;
-  for (int k = 0; k < -d.exp10; ++k) {
-    if (q % 5 != 0) return Exactness::inexact;
-    q /= 5;
-  }
-  return q <= kTwo53 && -d.exp10 < 1000 ? Exactness::exact : Exactness::unknown;
-}
-
 template <class Scalar>
 class ModelReader {
  public:
@@ -522,16 +450,13 @@ class ModelReader {
     if constexpr (std::is_same_v<Scalar, double>) {
       // the fast path: no message strings, any doubt goes to the exact reader
       if (static_cast<long long>(tok.size()) - 5 != K) throw NeedsExactReader{};
+      // fixed point at scale 10^19: p = fixed / 10^19 exactly, and 0 < p <= 1
       DecimalParts d;
-      if (!split_decimal(tok[4], d) || d.negative || d.mant == 0 || d.exp10 > 0 || d.exp10 < -19)
-        throw NeedsExactReader{};
-      // fixed point at scale 10^19: p = fixed / 10^19 exactly, and p <= 1
-      Uint128 fixed = d.mant;
-      for (int k = 0; k < 19 + d.exp10; ++k) fixed *= 10;
-      if (fixed > kFixedOne) throw NeedsExactReader{};
+      std::uint64_t fixed = 0;
+      if (!split_decimal(tok[4], d) || !fixed_probability(d, fixed)) throw NeedsExactReader{};
       transitions_.push_back({static_cast<std::int64_t>(s) * actions_.count + a, n, r_.line(),
                               static_cast<std::int64_t>(probability_.size())});
-      fixed_.push_back(static_cast<std::uint64_t>(fixed));
+      fixed_.push_back(fixed);
       probability_.push_back(fast_double(tok[4], d));
       for (long long j = 0; j < K; ++j) {
         DecimalParts rd;
@@ -780,7 +705,6 @@ class ModelReader {
   std::string double_issue_;
   // the double reader: probabilities in fixed point at scale 10^19, and whether any number was
   // rounded (DecomposedMdp::representation_error)
-  static constexpr std::uint64_t kFixedOne = 10000000000000000000ULL;
   std::vector<std::uint64_t> fixed_;
   bool rounded_ = false;
 };

@@ -8,6 +8,11 @@
 #include "mdp/array_model.hpp"
 #include "mdp/model_io.hpp"
 
+#include <rapidcheck.h>
+#include <rapidcheck/catch.h>
+#include <bit>
+#include <cmath>
+
 using namespace qdecomp;
 
 namespace {
@@ -106,4 +111,104 @@ TEST_CASE("array model: zero entries and terminal rows are dropped and counted",
   CHECK(m.num_entries() == 1);
   CHECK(m.reward(0, 0) == 5);
   CHECK(rep.text().find("1 with probability 0 dropped") != std::string::npos);
+}
+
+namespace {
+
+/// The rational path of the same doubles (what build_array_model_fast must equal).
+ArrayTransitions as_rationals(const DoubleTransitions& d) {
+  ArrayTransitions t;
+  t.num_states = d.num_states;
+  t.num_actions = d.num_actions;
+  t.components = d.components;
+  t.gamma = d.gamma;
+  t.s = d.s;
+  t.a = d.a;
+  t.next = d.next;
+  for (double p : d.probability) t.probability.push_back(shortest_decimal(p));
+  for (double r : d.reward) t.reward.push_back(shortest_decimal(r));
+  t.terminal = d.terminal;
+  return t;
+}
+
+bool bitwise_equal(const DecomposedMdp<double>& x, const DecomposedMdp<double>& y) {
+  auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
+  if (x.num_entries() != y.num_entries() || bits(x.gamma()) != bits(y.gamma()) ||
+      x.representation_error() != y.representation_error())
+    return false;
+  for (std::int64_t p = 0; p <= x.num_pairs(); ++p)
+    if (x.row_offsets()[p] != y.row_offsets()[p]) return false;
+  for (std::int64_t e = 0; e < x.num_entries(); ++e) {
+    if (x.next_state(e) != y.next_state(e) || bits(x.probability(e)) != bits(y.probability(e)))
+      return false;
+    for (int j = 0; j < x.num_components(); ++j)
+      if (bits(x.reward(e, j)) != bits(y.reward(e, j))) return false;
+  }
+  for (int s = 0; s < x.num_states(); ++s)
+    if (x.is_terminal(s) != y.is_terminal(s)) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("array model: the double path equals the exact path converted, bitwise", "[mdp][array]") {
+  rc::prop("fast == exact path", [] {
+    DoubleTransitions d;
+    d.num_states = *rc::gen::inRange(2, 6);
+    d.num_actions = *rc::gen::inRange(1, 3);
+    d.components = {"x", "y"};
+    d.gamma = Rational(*rc::gen::inRange(1, 1000), 1000);
+    d.terminal.assign(static_cast<std::size_t>(d.num_states), 0);
+    d.terminal.back() = 1;
+    for (int s = 0; s < d.num_states - 1; ++s)
+      for (int a = 0; a < d.num_actions; ++a) {
+        // two decimals k/10^p and 1 - k/10^p, given as their nearest doubles
+        const int p = *rc::gen::inRange(1, 8);
+        const int scale = static_cast<int>(std::pow(10, p));
+        const int k = *rc::gen::inRange(1, scale);
+        const double p1 = std::stod(
+            "0." + std::string(static_cast<std::size_t>(p) - std::to_string(k).size(), '0') +
+            std::to_string(k));
+        const double p2 = to_double_nearest(Rational(scale - k, scale));
+        for (const auto& [next, prob] : {std::pair{s, p1}, std::pair{d.num_states - 1, p2}}) {
+          d.s.push_back(s);
+          d.a.push_back(a);
+          d.next.push_back(next);
+          d.probability.push_back(prob);
+          d.reward.push_back(*rc::gen::inRange(-1000, 1000) / 7.0);
+          d.reward.push_back(*rc::gen::element(0.0, -0.0, 0.5, 1e-300, 3.0));
+        }
+      }
+    ArrayModelReport fast_rep, exact_rep;
+    const auto fast = build_array_model_fast(d, &fast_rep);
+    RC_ASSERT(fast.has_value());
+    const auto exact = build_array_model(as_rationals(d), {}, &exact_rep).convert<double>();
+    RC_ASSERT(bitwise_equal(*fast, exact));
+    RC_ASSERT(fast_rep.text() == exact_rep.text());
+  });
+}
+
+TEST_CASE("array model: the double path declines what needs rationals", "[mdp][array]") {
+  DoubleTransitions d;
+  d.num_states = 2;
+  d.num_actions = 1;
+  d.components = {"c"};
+  d.gamma = Rational(9, 10);
+  d.terminal = {0, 1};
+  auto with = [&](std::vector<double> p, std::vector<int> next) {
+    DoubleTransitions x = d;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      x.s.push_back(0);
+      x.a.push_back(0);
+      x.next.push_back(next[i]);
+      x.probability.push_back(p[i]);
+      x.reward.push_back(1.0);
+    }
+    return x;
+  };
+  CHECK(build_array_model_fast(with({0.5, 0.5}, {0, 1})).has_value());
+  CHECK_FALSE(build_array_model_fast(with({0.25, 0.25, 0.5}, {0, 0, 1})).has_value());  // merge
+  CHECK_FALSE(build_array_model_fast(with({1.0 / 3, 2.0 / 3}, {0, 1})).has_value());    // sum
+  CHECK_FALSE(build_array_model_fast(with({std::nan(""), 1.0}, {0, 1})).has_value());
+  CHECK_FALSE(build_array_model_fast(with({1.0}, {2})).has_value());  // index
 }
