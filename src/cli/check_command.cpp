@@ -71,17 +71,7 @@ int run_check(const CheckArgs& args) {
   if (!policy_path.empty()) exact = read_model_file(args.model);
   const auto mdp = exact ? exact->convert<double>() : read_model_file_double(args.model);
   if (!policy_path.empty()) {
-    const Policy<Rational> ep = read_policy_file(policy_path, *exact);
-    if (!ep.double_conversion_issue.empty()) throw InputError(ep.double_conversion_issue);
-    Policy<double> p;
-    p.offset = ep.offset;
-    p.action = ep.action;
-    for (const auto& x : ep.probability) {
-      p.probability.push_back(to_double_nearest(x));
-      if (Rational(p.probability.back()) != x)
-        p.representation_error = ScalarTraits<double>::conversion_error;
-    }
-    policy = std::move(p);
+    policy = policy_to_double(read_policy_file(policy_path, *exact));
   }
   const auto tables = oracle::read_tables_csv(read_text(args.tables), args.tables, mdp);
   const auto r = oracle::check_tables(mdp, tables, o, policy ? &*policy : nullptr);

@@ -526,17 +526,7 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* e
     if constexpr (ScalarTraits<Scalar>::is_exact) {
       r = evaluate_policy(mdp, exact_policy, opt.evaluation);
     } else {
-      if (!exact_policy.double_conversion_issue.empty())
-        throw InputError(exact_policy.double_conversion_issue);
-      Policy<double> p;
-      p.offset = exact_policy.offset;
-      p.action = exact_policy.action;
-      for (const auto& x : exact_policy.probability) {
-        p.probability.push_back(to_double_nearest(x));
-        if (Rational(p.probability.back()) != x)
-          p.representation_error = ScalarTraits<double>::conversion_error;
-      }
-      r = evaluate_policy(mdp, p, opt.evaluation);
+      r = evaluate_policy(mdp, policy_to_double(exact_policy), opt.evaluation);
     }
     times.mark("evaluate");
     ok(r.certificate);

@@ -103,4 +103,20 @@ void validate_policy(const DecomposedMdp<Scalar>& mdp, const Policy<Scalar>& pol
   }
 }
 
+/// The nearest double of every probability of an exact policy, with representation_error
+/// 2^-53 if one was rounded; InputError with the reader's message if one does not survive
+/// conversion (Policy::double_conversion_issue).
+inline Policy<double> policy_to_double(const Policy<Rational>& exact) {
+  if (!exact.double_conversion_issue.empty()) throw InputError(exact.double_conversion_issue);
+  Policy<double> p;
+  p.offset = exact.offset;
+  p.action = exact.action;
+  for (const auto& x : exact.probability) {
+    p.probability.push_back(to_double_nearest(x));
+    if (Rational(p.probability.back()) != x)
+      p.representation_error = ScalarTraits<double>::conversion_error;
+  }
+  return p;
+}
+
 }  // namespace qdecomp
