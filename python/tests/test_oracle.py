@@ -82,3 +82,32 @@ def test_check_arguments_and_single_runs(tutorial):
     p = qdecomp.check(model, partial, "selfish", allowance=0.01)
     assert p["passed"] and p["counts"]["unvisited"] == 2
     assert p["status"][1, 1, 0] == "unvisited"
+
+
+def test_cli_check_reads_numpy_files(tutorial, tmp_path):
+    """`qdecomp check --tables FILE.npy` on files written by numpy itself (np.save), with the
+    same verdicts as qdecomp.check."""
+    import subprocess
+    cli = os.environ.get("QDECOMP_CLI", os.path.join(ROOT, "build", "qdecomp"))
+    model = tutorial.make_model()
+    qdm = tmp_path / "m.qdm"
+    model.write(str(qdm))
+    good, bad = tutorial.tables(), tutorial.tables("sarsa-target")
+    np.save(tmp_path / "good.npy", good)
+    np.save(tmp_path / "bad.npy", bad.astype(np.float32))  # float32 is read too
+    visits = np.full(good.shape, 100.0)
+    np.save(tmp_path / "visits.npy", visits)
+    run = lambda *a: subprocess.run([cli, "check", str(qdm), *a], capture_output=True, text=True)
+    ok = run("--tables", str(tmp_path / "good.npy"), "--allowance", "0.01", "--visits",
+             str(tmp_path / "visits.npy"))
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert "verdict: PASS" in ok.stdout
+    fail = run("--tables", str(tmp_path / "bad.npy"), "--allowance", "0.01")
+    assert fail.returncode == 1
+    assert "closer to: Q*_j" in fail.stdout
+    np.save(tmp_path / "wrong.npy", good[:, :, :2, :])
+    wrong = run("--tables", str(tmp_path / "wrong.npy"))
+    assert wrong.returncode == 2 and "shape (10, 2, 2, 2)" in wrong.stderr
+    np.save(tmp_path / "fortran.npy", np.asfortranarray(good))
+    fortran = run("--tables", str(tmp_path / "fortran.npy"))
+    assert fortran.returncode == 2 and "fortran_order" in fortran.stderr

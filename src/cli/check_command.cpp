@@ -15,12 +15,13 @@
 #include "cli/output.hpp"
 #include "mdp/model_io.hpp"
 #include "oracle/check.hpp"
+#include "oracle/npy.hpp"
 
 namespace qdecomp::cli {
 namespace {
 
 struct CheckArgs {
-  std::string model, tables, against = "selfish", format = "table", output, method = "pi";
+  std::string model, tables, visits, against = "selfish", format = "table", output, method = "pi";
   double solver_tolerance = 1e-9;
   double alpha = 1e-3, allowance = 0, tolerance = -1, min_visits = 1;
   int min_runs = 2;
@@ -73,7 +74,21 @@ int run_check(const CheckArgs& args) {
   if (!policy_path.empty()) {
     policy = policy_to_double(read_policy_file(policy_path, *exact));
   }
-  const auto tables = oracle::read_tables_csv(read_text(args.tables), args.tables, mdp);
+  auto ends_with = [](const std::string& x, const std::string& suffix) {
+    return x.size() >= suffix.size() &&
+           x.compare(x.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  if (!args.visits.empty() && !ends_with(args.tables, ".npy"))
+    throw InputError("--visits: only with --tables FILE.npy (a CSV file has a visits column)");
+  const auto tables = [&] {
+    if (!ends_with(args.tables, ".npy"))
+      return oracle::read_tables_csv(read_text(args.tables), args.tables, mdp);
+    oracle::NpyArray v = oracle::read_npy(read_text(args.tables), args.tables);
+    std::optional<oracle::NpyArray> n;
+    if (!args.visits.empty()) n = oracle::read_npy(read_text(args.visits), args.visits);
+    return oracle::tables_from_arrays(v.shape, std::move(v.data), n ? &n->data : nullptr,
+                                      n ? &n->shape : nullptr, mdp, args.tables);
+  }();
   const auto r = oracle::check_tables(mdp, tables, o, policy ? &*policy : nullptr);
 
   auto name = [&](const oracle::CheckEntry& e) {
@@ -189,7 +204,11 @@ void add_check_command(CLI::App& app, Runner& run) {
       "against the exact Q~_j (selfish), Q*_j (optimal) or Q_j^pi of a policy; exit 0 pass, 1 "
       "fail, 2 bad input (docs/oracle.md)");
   cmd->add_option("MODEL", a->model, "model file (.qdm)")->required();
-  cmd->add_option("--tables", a->tables, "learned tables (CSV)")->required();
+  cmd->add_option(
+         "--tables", a->tables,
+         "learned tables: CSV, or .npy of shape (runs, K, S, A) or (K, S, A), NaN = no value")
+      ->required();
+  cmd->add_option("--visits", a->visits, "with --tables FILE.npy: visit counts of the same shape");
   cmd->add_option("--against", a->against, "selfish | optimal | policy:FILE.qdp")
       ->capture_default_str();
   cmd->add_option("--alpha", a->alpha,

@@ -297,6 +297,44 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
   return t;
 }
 
+LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::vector<double> values,
+                                 const std::vector<double>* visits,
+                                 const std::vector<std::int64_t>* visits_shape,
+                                 const DecomposedMdp<double>& mdp, const std::string& source) {
+  const std::int64_t K = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
+  auto text = [](const std::vector<std::int64_t>& sh) {
+    std::string t = "(";
+    for (std::size_t i = 0; i < sh.size(); ++i) t += (i ? ", " : "") + std::to_string(sh[i]);
+    return t + (sh.size() == 1 ? ",)" : ")");
+  };
+  const bool one = shape.size() == 3;
+  if (!(shape.size() == 3 || shape.size() == 4) || shape[shape.size() - 3] != K ||
+      shape[shape.size() - 2] != S || shape[shape.size() - 1] != A)
+    throw InputError(source + ": shape " + text(shape) + "; expected (runs, " + std::to_string(K) +
+                     ", " + std::to_string(S) + ", " + std::to_string(A) + ") or (" +
+                     std::to_string(K) + ", " + std::to_string(S) + ", " + std::to_string(A) +
+                     ") for the model's components, states and actions");
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (std::isinf(values[i]))
+      throw InputError(source + ": value at flat index " + std::to_string(i) +
+                       " is infinite (NaN marks an entry without a value)");
+  LearnedTables t;
+  t.runs = one ? 1 : static_cast<int>(shape[0]);
+  if (t.runs < 1) throw InputError(source + ": no runs (shape " + text(shape) + ")");
+  t.components = static_cast<int>(K);
+  t.states = static_cast<int>(S);
+  t.actions = static_cast<int>(A);
+  t.value = std::move(values);
+  if (visits) {
+    if (!visits_shape || *visits_shape != shape)
+      throw InputError(source + ": the visits' shape " +
+                       (visits_shape ? text(*visits_shape) : std::string("?")) +
+                       " differs from the tables' " + text(shape));
+    t.visits = *visits;
+  }
+  return t;
+}
+
 CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,
                          const CheckOptions& o, const Policy<double>* policy) {
   return check_tables(mdp, tables, o, check_references(mdp, o, policy));

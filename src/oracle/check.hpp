@@ -62,6 +62,14 @@ struct LearnedTables {
 LearnedTables read_tables_csv(const std::string& text, const std::string& source,
                               const DecomposedMdp<double>& mdp);
 
+/// The same from arrays (e.g. `.npy` files, npy.hpp): `values` of shape (R, K, S, A) or
+/// (K, S, A) (one run) in C order, NaN where a run has no value; `visits` (optional) of the
+/// same shape. InputError naming `source` for other shapes or infinite values.
+LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::vector<double> values,
+                                 const std::vector<double>* visits,
+                                 const std::vector<std::int64_t>* visits_shape,
+                                 const DecomposedMdp<double>& mdp, const std::string& source);
+
 struct CheckOptions {
   CheckTarget against = CheckTarget::selfish;
   double alpha = 1e-3;    ///< family-wise false-failure probability, in (0, 1)

@@ -1,5 +1,6 @@
-// libFuzzer target for the learned-tables reader of `qdecomp check` (src/oracle/check.hpp):
-// bytes go to read_tables_csv against a fixed model (examples/illusion.qdm's), and accepted
+// libFuzzer target for the learned-tables readers of `qdecomp check` (src/oracle/check.hpp,
+// src/oracle/npy.hpp): bytes go to read_npy when they start with the .npy magic, otherwise to
+// read_tables_csv, against a fixed model (examples/illusion.qdm's), and accepted
 // tables are judged by check_tables. The only accepted failure is InputError; any other
 // exception, crash, sanitizer report or hang is a bug.
 #include <cstdint>
@@ -8,6 +9,7 @@
 
 #include "mdp/model_io.hpp"
 #include "oracle/check.hpp"
+#include "oracle/npy.hpp"
 
 namespace {
 
@@ -27,6 +29,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size > 1 << 16) return 0;
   const std::string bytes(reinterpret_cast<const char*>(data), size);
   try {
+    if (bytes.rfind("\x93NUMPY", 0) == 0) {  // the .npy reader, then the tables of its array
+      auto a = qdecomp::oracle::read_npy(bytes, "fuzz.npy");
+      const auto t = qdecomp::oracle::tables_from_arrays(a.shape, std::move(a.data), nullptr,
+                                                         nullptr, model(), "fuzz.npy");
+      if (t.runs <= 64) (void)qdecomp::oracle::check_tables(model(), t, {});
+      return 0;
+    }
     const auto t = qdecomp::oracle::read_tables_csv(bytes, "fuzz.csv", model());
     if (t.runs <= 64) (void)qdecomp::oracle::check_tables(model(), t, {});
   } catch (const qdecomp::InputError&) {

@@ -1,0 +1,153 @@
+#include "oracle/npy.hpp"
+
+#include <cstring>
+#include <limits>
+
+#include "mdp/error.hpp"
+
+namespace qdecomp::oracle {
+namespace {
+
+/// The value of key `key` in the header dict, as its raw text (up to the next top-level ',' or
+/// '}' outside parentheses and quotes).
+std::string field(const std::string& header, const std::string& key, const std::string& where) {
+  for (const char q : {'\'', '"'}) {
+    const std::string k = std::string(1, q) + key + std::string(1, q);
+    const auto at = header.find(k);
+    if (at == std::string::npos) continue;
+    auto i = header.find(':', at + k.size());
+    if (i == std::string::npos) break;
+    ++i;
+    int depth = 0;
+    char quote = 0;
+    std::string out;
+    for (; i < header.size(); ++i) {
+      const char c = header[i];
+      if (quote) {
+        if (c == quote) quote = 0;
+      } else if (c == '\'' || c == '"') {
+        quote = c;
+      } else if (c == '(') {
+        ++depth;
+      } else if (c == ')') {
+        --depth;
+      } else if ((c == ',' && depth == 0) || c == '}') {
+        break;
+      }
+      out += c;
+    }
+    const auto b = out.find_first_not_of(" ");
+    const auto e = out.find_last_not_of(" ");
+    return b == std::string::npos ? std::string() : out.substr(b, e - b + 1);
+  }
+  throw InputError(where + ": header has no '" + key + "'");
+}
+
+}  // namespace
+
+NpyArray read_npy(const std::string& bytes, const std::string& source) {
+  const std::string where = source + " (.npy)";
+  if (bytes.size() < 10 || std::memcmp(bytes.data(), "\x93NUMPY", 6) != 0)
+    throw InputError(where + ": not a .npy file (no \\x93NUMPY magic at byte 0)");
+  const auto major = static_cast<unsigned char>(bytes[6]);
+  std::size_t header_len = 0, start = 0;
+  if (major == 1) {
+    header_len = static_cast<unsigned char>(bytes[8]) |
+                 (static_cast<std::size_t>(static_cast<unsigned char>(bytes[9])) << 8);
+    start = 10;
+  } else if (major == 2 || major == 3) {
+    if (bytes.size() < 12) throw InputError(where + ": truncated header length");
+    for (int i = 0; i < 4; ++i)
+      header_len |= static_cast<std::size_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+    start = 12;
+  } else {
+    throw InputError(where + ": format version " + std::to_string(major) +
+                     " (versions 1, 2 and 3 are read)");
+  }
+  if (header_len > bytes.size() - start)
+    throw InputError(where + ": header of " + std::to_string(header_len) +
+                     " bytes runs past the end of the file");
+  const std::string header = bytes.substr(start, header_len);
+  for (const char c : header)
+    if (static_cast<unsigned char>(c) < 0x20 && c != '\n' && c != ' ')
+      throw InputError(where + ": control character in the header");
+  std::string descr = field(header, "descr", where);
+  if (descr.size() >= 2 && (descr.front() == '\'' || descr.front() == '"'))
+    descr = descr.substr(1, descr.size() - 2);
+  const std::string fortran = field(header, "fortran_order", where);
+  if (fortran != "False")
+    throw InputError(where + ": fortran_order " + fortran + " (C order is read; save with " +
+                     "numpy.ascontiguousarray)");
+  std::string kind = descr;
+  if (!kind.empty() && (kind[0] == '<' || kind[0] == '|' || kind[0] == '='))
+    kind = kind.substr(1);
+  else if (!kind.empty() && kind[0] == '>')
+    throw InputError(where + ": big-endian dtype '" + descr + "' (little-endian is read)");
+  std::size_t width = 0;
+  if (kind == "f8" || kind == "i8")
+    width = 8;
+  else if (kind == "f4" || kind == "i4")
+    width = 4;
+  else
+    throw InputError(where + ": dtype '" + descr + "' (float64, float32, int64 or int32 is read)");
+  const std::string shape_text = field(header, "shape", where);
+  if (shape_text.size() < 2 || shape_text.front() != '(' || shape_text.back() != ')')
+    throw InputError(where + ": shape '" + shape_text + "' is not a tuple");
+  NpyArray out;
+  std::int64_t count = 1;
+  std::string cur;
+  const std::string inner = shape_text.substr(1, shape_text.size() - 2) + ",";
+  for (const char c : inner) {
+    if (c == ',') {
+      const auto b = cur.find_first_not_of(" L");
+      if (b != std::string::npos) {
+        std::string t = cur.substr(b);
+        while (!t.empty() && (t.back() == ' ' || t.back() == 'L')) t.pop_back();
+        std::int64_t v = 0;
+        for (const char d : t) {
+          if (d < '0' || d > '9' || v > (std::int64_t{1} << 40))
+            throw InputError(where + ": shape '" + shape_text + "' is not a tuple of sizes");
+          v = v * 10 + (d - '0');
+        }
+        if (t.empty()) throw InputError(where + ": shape '" + shape_text + "': empty size");
+        out.shape.push_back(v);
+        if (v != 0 && count > (std::int64_t{1} << 34) / v)
+          throw InputError(where + ": shape '" + shape_text + "' is too large");
+        count *= v;
+      }
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  const std::size_t data_at = start + header_len;
+  const std::size_t need = static_cast<std::size_t>(count) * width;
+  if (bytes.size() - data_at != need)
+    throw InputError(where + ": " + std::to_string(bytes.size() - data_at) +
+                     " data bytes for shape " + shape_text + " of " + descr + " (" +
+                     std::to_string(need) + " expected)");
+  out.data.resize(static_cast<std::size_t>(count));
+  const char* p = bytes.data() + data_at;
+  for (std::size_t i = 0; i < out.data.size(); ++i, p += width) {
+    if (kind == "f8") {
+      double v;
+      std::memcpy(&v, p, 8);
+      out.data[i] = v;
+    } else if (kind == "f4") {
+      float v;
+      std::memcpy(&v, p, 4);
+      out.data[i] = v;
+    } else if (kind == "i8") {
+      std::int64_t v;
+      std::memcpy(&v, p, 8);
+      out.data[i] = static_cast<double>(v);
+    } else {
+      std::int32_t v;
+      std::memcpy(&v, p, 4);
+      out.data[i] = v;
+    }
+  }
+  return out;
+}
+
+}  // namespace qdecomp::oracle

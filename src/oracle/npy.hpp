@@ -1,0 +1,23 @@
+#pragma once
+/// \file
+/// numpy's `.npy` format, read (for `qdecomp check --tables FILE.npy`): magic "\x93NUMPY",
+/// version 1.0, 2.0 or 3.0, a little-endian header length (2 bytes, or 4 from version 2.0), a
+/// header that is a Python dict literal with 'descr', 'fortran_order' and 'shape', then the
+/// data (https://numpy.org/doc/stable/reference/generated/numpy.lib.format.html). Read here:
+/// C order, little-endian or native-endian ('<' or '|' or '=') float64, float32, int64 or
+/// int32, any shape; converted to double. Anything else is refused with an InputError naming
+/// the file and what is wrong (byte offset or header field).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace qdecomp::oracle {
+
+struct NpyArray {
+  std::vector<std::int64_t> shape;
+  std::vector<double> data;  ///< C order
+};
+
+NpyArray read_npy(const std::string& bytes, const std::string& source);
+
+}  // namespace qdecomp::oracle
