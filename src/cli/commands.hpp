@@ -23,11 +23,12 @@ void add_reproduce_command(CLI::App& app, Runner& run);  // reproduce_command.cp
 /// `reproduce racetrack` (racetrack_command.cpp), added by add_reproduce_command.
 void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run);
 void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run);
-void add_learn_command(CLI::App& app, Runner& run);    // learn_command.cpp
-void add_trace_command(CLI::App& app, Runner& run);    // trace_command.cpp
-void add_fishery_command(CLI::App& app, Runner& run);  // fishery_command.cpp
-void add_check_command(CLI::App& app, Runner& run);    // check_command.cpp
-void add_export_command(CLI::App& app, Runner& run);   // export_command.cpp
+void add_learn_command(CLI::App& app, Runner& run);         // learn_command.cpp
+void add_trace_command(CLI::App& app, Runner& run);         // trace_command.cpp
+void add_fishery_command(CLI::App& app, Runner& run);       // fishery_command.cpp
+void add_check_command(CLI::App& app, Runner& run);         // check_command.cpp
+void add_export_command(CLI::App& app, Runner& run);        // export_command.cpp
+void add_check_finite_command(CLI::App& app, Runner& run);  // check_finite_command.cpp
 
 /// Every command above, in the order of `qdecomp --help` (main.cpp, tests/fuzz/fuzz_options.cpp).
 inline void add_all_commands(CLI::App& app, Runner& run) {
@@ -42,6 +43,7 @@ inline void add_all_commands(CLI::App& app, Runner& run) {
   add_fishery_command(app, run);
   add_check_command(app, run);
   add_export_command(app, run);
+  add_check_finite_command(app, run);
 }
 
 }  // namespace qdecomp::cli

@@ -1,0 +1,107 @@
+#include "oracle/compare.hpp"
+
+#include <boost/math/distributions/students_t.hpp>
+
+#include <cmath>
+
+namespace qdecomp::oracle {
+
+void CompareOptions::validate() const {
+  if (!(alpha > 0 && alpha < 1))
+    throw InputError("alpha: " + ScalarTraits<double>::format(alpha) + " must be in (0, 1)");
+  if (!(min_visits >= 0) || !std::isfinite(min_visits))
+    throw InputError("min-visits: must be finite and >= 0");
+}
+
+namespace {
+
+struct Sample {
+  int n = 0;
+  double mean = 0, sd = 0;
+};
+
+Sample sample(const LearnedTables& t, int j, int s, int a, double min_visits) {
+  Sample out;
+  double sum = 0;
+  auto usable = [&](int r) {
+    const std::size_t i =
+        ((static_cast<std::size_t>(r) * t.components + j) * t.states + s) * t.actions + a;
+    return std::isfinite(t.value[i]) && (t.visits.empty() || t.visits[i] >= min_visits);
+  };
+  for (int r = 0; r < t.runs; ++r)
+    if (usable(r)) {
+      sum += t.get(r, j, s, a);
+      ++out.n;
+    }
+  if (out.n == 0) return out;
+  out.mean = sum / out.n;
+  double ss = 0;
+  for (int r = 0; r < t.runs; ++r)
+    if (usable(r)) ss += std::pow(t.get(r, j, s, a) - out.mean, 2);
+  out.sd = out.n >= 2 ? std::sqrt(ss / (out.n - 1)) : 0.0;
+  return out;
+}
+
+}  // namespace
+
+CompareResult compare_tables(const DecomposedMdp<double>& mdp, const LearnedTables& theirs,
+                             const LearnedTables& ours, const CompareOptions& o) {
+  o.validate();
+  const int K = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
+  for (const LearnedTables* t : {&theirs, &ours})
+    if (t->components != K || t->states != S || t->actions != A || t->runs < 1)
+      throw InputError("check-finite: tables of another size than the model's");
+  CompareResult res;
+  for (int j = 0; j < K; ++j)
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      for (int a = 0; a < A; ++a) {
+        if (!mdp.is_available(s, a)) continue;
+        CompareEntry e;
+        e.component = j;
+        e.state = s;
+        e.action = a;
+        const Sample x = sample(theirs, j, s, a, o.min_visits);
+        const Sample y = sample(ours, j, s, a, o.min_visits);
+        e.n_theirs = x.n;
+        e.n_ours = y.n;
+        e.mean_theirs = x.mean;
+        e.mean_ours = y.mean;
+        e.sd_theirs = x.sd;
+        e.sd_ours = y.sd;
+        e.tested = x.n >= 2 && y.n >= 2;
+        res.entries.push_back(e);
+        res.tested += e.tested;
+      }
+    }
+  res.untested = static_cast<int>(res.entries.size()) - res.tested;
+  res.threshold = res.tested > 0 ? o.alpha / res.tested : o.alpha;
+  for (auto& e : res.entries) {
+    if (!e.tested) continue;
+    const double vx = e.sd_theirs * e.sd_theirs / e.n_theirs;
+    const double vy = e.sd_ours * e.sd_ours / e.n_ours;
+    const double se = std::sqrt(vx + vy);
+    if (se == 0) {
+      e.p_value = e.mean_theirs == e.mean_ours ? 1.0 : 0.0;
+    } else {
+      const double t = (e.mean_theirs - e.mean_ours) / se;
+      // Welch-Satterthwaite degrees of freedom (at least 1)
+      const double df = std::max(
+          1.0, (vx + vy) * (vx + vy) / ((vx * vx) / (e.n_theirs - 1) + (vy * vy) / (e.n_ours - 1)));
+      e.p_value =
+          2 * boost::math::cdf(boost::math::complement(boost::math::students_t(df), std::abs(t)));
+    }
+    e.pass = e.p_value >= res.threshold;
+    (e.pass ? res.passed : res.failed) += 1;
+  }
+  res.statement =
+      "Welch's two-sample t-test per entry, two-sided, an entry fails when p < alpha/M = " +
+      ScalarTraits<double>::format(res.threshold) +
+      " (alpha = " + ScalarTraits<double>::format(o.alpha) + ", M = " + std::to_string(res.tested) +
+      " entries tested, Bonferroni): if your learner and qdecomp's give tables of the same law "
+      "after these steps (each entry roughly normal), the probability that any entry fails is "
+      "at most alpha";
+  return res;
+}
+
+}  // namespace qdecomp::oracle
