@@ -1,0 +1,60 @@
+// qdecomp check-trace (docs/cli.md, docs/oracle.md): replays a learner trace in exact rationals
+// and reports the first step and field that differ (src/oracle/trace_check.hpp). Exit 0 every
+// step matches, 1 a mismatch, 2 bad input.
+#include <sys/stat.h>
+
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "cli/commands.hpp"
+#include "cli/learn_common.hpp"
+#include "mdp/model_io.hpp"
+#include "oracle/trace_check.hpp"
+#include "worlds/dollars_euros.hpp"
+
+namespace qdecomp::cli {
+
+void add_check_trace_command(CLI::App& app, Runner& run) {
+  struct Args {
+    std::string model, trace, epsilon, gamma;
+    double tolerance = 1e-9;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand(
+      "check-trace",
+      "Replay a learner trace (docs/trace-format.md) in exact rationals: the first step and "
+      "field that differ from the method's update, with the expected value and why");
+  cmd->add_option("MODEL", a->model, "model file (.qdm) or the built-in world 'dollars-euros'")
+      ->required();
+  cmd->add_option("TRACE", a->trace, "the trace file")->required();
+  cmd->add_option("--epsilon", a->epsilon, "dollars-euros only: exact, in [0, 1]");
+  cmd->add_option("--gamma", a->gamma, "dollars-euros only: exact, in (0, 1)");
+  cmd->add_option("--tolerance", a->tolerance,
+                  "double traces: |got - expected| <= tolerance (1 + |expected|)")
+      ->capture_default_str();
+  cmd->callback([&run, a] {
+    run = [a] {
+      if (a->model != "dollars-euros" && (!a->epsilon.empty() || !a->gamma.empty()))
+        throw InputError("--epsilon and --gamma are only for the built-in world dollars-euros");
+      const auto mdp = a->model == "dollars-euros"
+                           ? dollars_euros_mdp(dollars_euros_args(a->epsilon, a->gamma))
+                           : read_model_file(a->model);
+      struct stat st;
+      if (::stat(a->trace.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
+        throw InputError(a->trace + ": not a readable regular file");
+      std::ifstream in(a->trace, std::ios::binary);
+      std::ostringstream text;
+      text << in.rdbuf();
+      oracle::TraceCheckOptions o;
+      o.tolerance = a->tolerance;
+      const auto r = oracle::check_trace(mdp, text.str(), a->trace, o);
+      std::cout << "check-trace " << a->trace << ": " << r.message() << "\n"
+                << "verdict: " << (r.pass ? "PASS" : "FAIL") << "\n";
+      return r.pass ? 0 : 1;
+    };
+  });
+}
+
+}  // namespace qdecomp::cli

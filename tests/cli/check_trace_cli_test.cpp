@@ -1,0 +1,101 @@
+// `qdecomp check-trace` through the built CLI (docs/oracle.md): the CLI's own traces of all
+// four learners replay without a mismatch (exact and double), a local Sarsa trace relabelled
+// as local Q is caught at its first differing update with the reason, and hand-written traces
+// on examples/illusion.qdm (gamma 1/2; s0 --stay--> s0 pays (1, 0), s0 --leave--> T pays
+// (0, 3)) show the terminal-not-zeroed and swapped-components hints, values derived by hand.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "support/run_cli.hpp"
+
+using qdecomp::testing::run_cli;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kIllusion = std::string(QDECOMP_TEST_DATA_DIR) + "/../../examples/illusion.qdm";
+
+fs::path temp(const std::string& name) {
+  return fs::temp_directory_path() /
+         ("qdecomp_checktrace_" + std::to_string(::getpid()) + "_" + name + ".txt");
+}
+
+std::string write(const std::string& name, const std::string& text) {
+  const fs::path p = temp(name);
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+/// A local-Q trace header for illusion.qdm, initial values 1.
+const std::string kHeader =
+    "qdecomp-trace 1\tseed=1\trun=0\tmethod=local-q\tmodel=illusion.qdm\tarithmetic=exact\t"
+    "states=2\tactions=2\tcomponents=2\ttables=2\tgamma=1/2\tstep_size=constant(1/2)\t"
+    "exploration=constant(0)\tinitial_q=1\tmax_episode_steps=0\ttruncation_bootstraps=1\t"
+    "start_states=default\tsteps=1\n# step episode s a r_0 r_1 s' a' q0_before q0_after "
+    "q1_before q1_after alpha explored terminal truncated\n";
+
+}  // namespace
+
+TEST_CASE("CLI: check-trace replays the CLI's own traces of the four learners", "[cli][oracle]") {
+  for (const char* m : {"local-q", "local-sarsa", "global-q", "global-sarsa"})
+    for (const char* exact : {" --exact", ""}) {
+      INFO(m << exact);
+      const fs::path t = temp(std::string(m) + (exact[0] ? "x" : "d"));
+      REQUIRE(run_cli(std::string("trace dollars-euros --method ") + m + " --steps 500 --seed 11" +
+                      exact + " -o '" + t.string() + "'")
+                  .exit_code == 0);
+      const auto r = run_cli("check-trace dollars-euros '" + t.string() + "'");
+      CHECK(r.exit_code == 0);
+      CHECK(r.out.find("replayed 500 steps") != std::string::npos);
+      fs::remove(t);
+    }
+}
+
+TEST_CASE("CLI: check-trace names the first wrong update and why", "[cli][oracle]") {
+  // a local Sarsa trace relabelled as local Q
+  const fs::path t = temp("sarsa");
+  REQUIRE(run_cli("trace dollars-euros --method local-sarsa --steps 200 --seed 3 --exact -o '" +
+                  t.string() + "'")
+              .exit_code == 0);
+  std::ifstream in(t);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text.replace(text.find("method=local-sarsa"), 18, "method=local-q");
+  const auto r = run_cli("check-trace dollars-euros '" + write("relabelled", text) + "'");
+  CHECK(r.exit_code == 1);
+  CHECK(r.out.find("Sarsa's target") != std::string::npos);
+  fs::remove(t);
+  // leave into T from initial values 1 with alpha 1/2: q1 = 1 + 1/2 (3 + 0 - 1) = 2; with the
+  // terminal's initial value bootstrapped, 1 + 1/2 (3 + 1/2 - 1) = 9/4
+  const auto term =
+      run_cli("check-trace '" + kIllusion + "' '" +
+              write("terminal", kHeader + "0 0 0 1 0 3 1 -1 1 1/2 1 9/4 1/2 0 1 0\n") + "'");
+  // (q0_after is right: 1 + 1/2 (0 - 1) = 1/2; the first wrong field is q1_after)
+  CHECK(term.exit_code == 1);
+  CHECK(term.out.find("q1_after = 9/4") != std::string::npos);
+  CHECK(term.out.find("terminal values must be 0") != std::string::npos);
+  // stay: table 0 fed r_1 = 0: 1 + 1/2 (0 + 1/2 * 1 - 1) = 3/4 instead of 1 + 1/2 (1 + 1/2 - 1)
+  // = 5/4
+  const auto swap =
+      run_cli("check-trace '" + kIllusion + "' '" +
+              write("swap", kHeader + "0 0 0 0 1 0 0 0 1 3/4 1 5/4 1/2 0 0 0\n") + "'");
+  CHECK(swap.exit_code == 1);
+  CHECK(swap.out.find("q0_after = 3/4") != std::string::npos);
+  CHECK(swap.out.find("component 1's reward in table 0") != std::string::npos);
+  // a transition the model does not have, and malformed input
+  const auto bad = run_cli("check-trace '" + kIllusion + "' '" +
+                           write("trans", kHeader + "0 0 0 0 1 0 1 -1 1 1 1 1 1/2 0 1 0\n") + "'");
+  CHECK(bad.exit_code == 1);
+  CHECK(bad.out.find("P(s'|s,a) = 0") != std::string::npos);
+  const auto few =
+      run_cli("check-trace '" + kIllusion + "' '" + write("few", kHeader + "0 0 0 0 1\n") + "'");
+  CHECK(few.exit_code == 2);
+  CHECK(few.err.find(":3: 5 fields, expected 16") != std::string::npos);
+  const auto sizes = run_cli("check-trace dollars-euros '" + write("sizes", kHeader) + "'");
+  CHECK(sizes.exit_code == 2);
+  CHECK(sizes.err.find("differ from the model's") != std::string::npos);
+  for (const char* n : {"relabelled", "terminal", "swap", "trans", "few", "sizes"})
+    fs::remove(temp(n));
+}
