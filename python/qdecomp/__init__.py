@@ -23,7 +23,8 @@ from ._qdecomp import solve as _solve
 from ._qdecomp import _build
 from ._qdecomp import check as _check
 
-__all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve", "check"]
+__all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve", "check",
+           "to_arrays", "to_gym", "save_npz", "load_npz"]
 
 
 def _exact_text(v, what):
@@ -282,3 +283,94 @@ def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowanc
     v = None if visits is None else np.ascontiguousarray(np.asarray(visits, dtype=np.float64))
     return _check(model, t, v, against, float(alpha), float(allowance), float(tolerance),
                   float(min_visits), int(min_runs), policy, method, float(solver_tolerance))
+
+
+def to_arrays(model, exact=False):
+    """The model as arrays: P as A CSR triples (data, indices, indptr) of S x S matrices, R as
+    A arrays of shape (nnz_a, K) aligned with them (per transition), and gamma, terminal,
+    names; `from_arrays(**to_arrays(m, exact=True))` gives the same model. exact=False:
+    float64 (the nearest doubles), which read back as their shortest decimals: the same model
+    when its numbers are short decimals, otherwise from_arrays refuses the rows (or snaps them
+    with snap=True: then a model within the snap tolerance).
+    """
+    t = model._transitions(exact)
+    S, A = model.num_states, model.num_actions
+    s, a, nxt = t["s"], t["a"], t["next"]
+    if exact:
+        p = np.array([Fraction(x) for x in t["p"]], dtype=object)
+        r = np.array([[Fraction(x) for x in row] for row in t["r"]], dtype=object).reshape(
+            len(t["r"]), model.num_components)
+    else:
+        p, r = t["p"], t["r"]
+    P, R = [], []
+    for act in range(A):
+        m = a == act
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(s[m], minlength=S))]).astype(np.int64)
+        P.append((p[m], nxt[m], indptr))
+        R.append(r[m])
+    return dict(P=P, R=R, gamma=model.gamma, terminal=np.asarray(model.terminal),
+                components=model.components, actions=model.actions,
+                states=_state_names(model), name=model.name)
+
+
+def _state_names(model):
+    """The model's state names, or None when it has none (its labels are then the indices)."""
+    labels = model.states
+    return None if labels == [str(i) for i in range(len(labels))] else labels
+
+
+def to_gym(model, exact=False):
+    """The Gymnasium toy-text dictionary P[s][a] = [(prob, next_state, rewards, terminated)]
+    (rewards a tuple of K numbers; terminal states get a self-loop of probability 1 and reward
+    0, marked terminated, as toy-text environments do; unavailable actions are left out).
+    `from_gym(to_gym(m), m.gamma)` gives the same model."""
+    t = model._transitions(exact)
+    conv = (lambda x: Fraction(x)) if exact else float
+    terminal = list(model.terminal)
+    K = model.num_components
+    P = {s: {} for s in range(model.num_states)}
+    for i in range(len(t["s"])):
+        s, a, n = int(t["s"][i]), int(t["a"][i]), int(t["next"][i])
+        rew = tuple(conv(x) for x in (t["r"][i] if exact else t["r"][i].tolist()))
+        P[s].setdefault(a, []).append((conv(t["p"][i]), n, rew, bool(terminal[n])))
+    for s in range(model.num_states):
+        if terminal[s]:
+            P[s] = {0: [(1 if exact else 1.0, s, tuple([0] * K), True)]}
+    return P
+
+
+def save_npz(model, path):
+    """The model as a numpy .npz (np.savez, uncompressed): arrays s, a, next (int64), p and r
+    (float64, r of shape (n, K); the double model), p_exact and r_exact (the exact numbers as
+    text, so that nothing is lost), terminal (bool), and gamma, components, actions, states,
+    name as text arrays. load_npz reads it back exactly."""
+    t = model._transitions(False)
+    e = model._transitions(True)
+    np.savez(path, s=t["s"], a=t["a"], next=t["next"], p=t["p"], r=t["r"],
+             p_exact=np.array(e["p"], dtype=str),
+             r_exact=np.array(e["r"], dtype=str).reshape(len(e["r"]), model.num_components),
+             terminal=np.asarray(model.terminal), gamma=np.array(str(model.gamma)),
+             components=np.array(model.components, dtype=str),
+             actions=np.array(model.actions, dtype=str),
+             states=np.array(_state_names(model) or [], dtype=str), name=np.array(model.name),
+             num_states=np.array(model.num_states), num_actions=np.array(model.num_actions))
+
+
+def load_npz(path):
+    """A model from save_npz's file (the exact numbers if present, else the floats)."""
+    z = np.load(path, allow_pickle=False)
+    need = ["s", "a", "next", "p", "r", "terminal", "gamma", "components", "num_states",
+            "num_actions"]
+    for k in need:
+        if k not in z.files:
+            raise InputError(f"{path}: no array '{k}' (expected the layout of qdecomp.save_npz)")
+    S, A = int(z["num_states"]), int(z["num_actions"])
+    comps = [str(c) for c in z["components"]]
+    exact = "p_exact" in z.files and "r_exact" in z.files
+    p = [str(x) for x in z["p_exact"]] if exact else z["p"]
+    r = [str(x) for x in z["r_exact"].reshape(-1)] if exact else z["r"].reshape(-1)
+    names = lambda k: [str(x) for x in z[k]] if k in z.files else []
+    return _build(S, A, comps, str(z["gamma"]), np.asarray(z["s"], dtype=np.int64),
+                  np.asarray(z["a"], dtype=np.int64), np.asarray(z["next"], dtype=np.int64), p,
+                  r, [bool(x) for x in z["terminal"]], str(z["name"]) if "name" in z.files else "",
+                  names("states"), names("actions"), False, 1e-9)

@@ -533,6 +533,56 @@ PYBIND11_MODULE(_qdecomp, mod) {
                              })
       .def_property_readonly("conversion_report", [](const Model& m) { return m.report; })
       .def(
+          "_transitions",
+          [](const Model& m, bool exact) {
+            // every entry: s, a, next, probability, rewards (K), in CSR order; exact: the
+            // numbers as exact texts ("p/q"), else float64 (the double model)
+            py::dict out;
+            auto fill = [&](const auto& x) {
+              const auto n = static_cast<py::ssize_t>(x.num_entries());
+              const int K = x.num_components();
+              py::array_t<std::int64_t> s(n), a(n), next(n);
+              std::int64_t e = 0;
+              for (int st = 0; st < x.num_states(); ++st)
+                for (int ac = 0; ac < x.num_actions(); ++ac)
+                  for (auto i = x.row_begin(x.pair(st, ac)); i < x.row_end(x.pair(st, ac));
+                       ++i, ++e) {
+                    s.mutable_data()[e] = st;
+                    a.mutable_data()[e] = ac;
+                    next.mutable_data()[e] = x.next_state(i);
+                  }
+              out["s"] = s;
+              out["a"] = a;
+              out["next"] = next;
+              using S = std::decay_t<decltype(x.probability(0))>;
+              if constexpr (std::is_same_v<S, double>) {
+                py::array_t<double> p(n), r({n, static_cast<py::ssize_t>(K)});
+                for (py::ssize_t i = 0; i < n; ++i) {
+                  p.mutable_data()[i] = x.probability(i);
+                  for (int j = 0; j < K; ++j) r.mutable_data()[i * K + j] = x.reward(i, j);
+                }
+                out["p"] = p;
+                out["r"] = r;
+              } else {
+                py::list p, r;
+                for (py::ssize_t i = 0; i < n; ++i) {
+                  p.append(format_rational(x.probability(i)));
+                  py::list row;
+                  for (int j = 0; j < K; ++j) row.append(format_rational(x.reward(i, j)));
+                  r.append(row);
+                }
+                out["p"] = p;
+                out["r"] = r;
+              }
+            };
+            if (exact)
+              fill(m.exact_model());
+            else
+              fill(m.as_double());
+            return out;
+          },
+          py::arg("exact") = false)
+      .def(
           "write",
           [](const Model& m, const std::string& path, const std::string& comment) {
             // the exact model, or the double one's shortest decimals: the same model

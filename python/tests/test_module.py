@@ -209,3 +209,50 @@ def test_evaluate_a_policy_and_bad_solve_arguments():
         qdecomp.solve(m, method="lp")
     with pytest.raises(qdecomp.InputError):
         qdecomp.read_model(os.path.join(ROOT, "no-such-file.qdm"))
+
+
+def _canonical(model, tmp_path, name):
+    p = tmp_path / f"{name}.qdm"
+    model.write(str(p))
+    # the canonical text without the comment lines
+    return [l for l in p.read_text().splitlines() if not l.startswith("#")]
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_arrays_gym_and_npz_round_trips(tmp_path, exact):
+    # a random model with a terminal state, read exactly from the CLI's file; through each
+    # format and back it must be the same model (the canonical .qdm text is a function of the
+    # model)
+    path = tmp_path / "r.qdm"
+    subprocess.run([CLI, "generate", "random", "--states", "6", "--actions", "3",
+                    "--successors", "3", "--components", "2", "--seed", "5", "--terminals", "1",
+                    "-o", str(path)], check=True)
+    m = qdecomp.read_model(str(path))
+    want = _canonical(m, tmp_path, "want")
+    arrays = qdecomp.to_arrays(m, exact=exact)
+    # the generator's probabilities are fractions (w / W): as floats their shortest decimals do
+    # not sum to 1, so the float path is refused unless asked to snap
+    if not exact:
+        with pytest.raises(qdecomp.InputError, match="not exactly 1"):
+            qdecomp.from_arrays(**arrays)
+    a = qdecomp.from_arrays(**arrays, snap=not exact)
+    gym = qdecomp.to_gym(m, exact=exact)
+    g = qdecomp.from_gym(gym, m.gamma, components=m.components, num_actions=m.num_actions,
+                         snap=not exact)
+    qdecomp.save_npz(m, tmp_path / "m.npz")
+    n = qdecomp.load_npz(tmp_path / "m.npz")
+    if exact:  # exact numbers: the very same model, names included where the format has them
+        assert _canonical(a, tmp_path, "a") == want
+        assert _canonical(n, tmp_path, "n") == want
+    # every path gives the same exact values (floats through from_arrays are their shortest
+    # decimals; the generator's fractions are not, so compare double solutions then)
+    ref = qdecomp.solve(m, tolerance=1e-12)
+    for other in (a, g, n):
+        got = qdecomp.solve(other, tolerance=1e-12)
+        for part in ("optimal", "selfish"):
+            bound = 2e-12 + 1e-9 * np.nanmax(np.abs(ref[part]["q"]))
+            assert np.nanmax(np.abs(got[part]["q"] - ref[part]["q"])) <= bound
+    assert n.states == m.states and n.gamma == m.gamma
+    with pytest.raises(qdecomp.InputError, match="no array"):
+        np.savez(tmp_path / "bad.npz", s=np.zeros(1))
+        qdecomp.load_npz(tmp_path / "bad.npz")
