@@ -244,17 +244,24 @@ def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy
     """Reference values of `model`.
 
     what: "optimal" (Q*, V*, pi* and Q*_j, V*_j), "selfish" (Q~_j, pi~, and the true values
-    Q_j^pi~, V_j^pi~ and the loss V* - V^pi~), "evaluate" (Q_j^pi of `policy`, one action per
-    state), or "all" (optimal and selfish, and evaluate when a policy is given).
+    Q_j^pi~, V_j^pi~ and the loss V* - V^pi~), "evaluate" (Q_j^pi of `policy`: one action per
+    state, or an S x A matrix pi(a|s) whose rows, read as shortest decimals, sum to exactly 1),
+    or "all" (optimal and selfish, and evaluate when a policy is given).
     exact: rational arithmetic (small models); values are fractions.Fraction in object arrays.
     tolerance: the certified bound requested (double mode); method: "pi" or "vi".
     Returns a dict of dicts of numpy arrays (q[j, s, a], v[j, s]; NaN or None where an action is
     unavailable) with a "certificate" dict each (status, accuracy, bound, ...). The GIL is
     released while solving.
     """
+    matrix = None
     if policy is not None:
-        policy = [int(x) for x in np.asarray(policy).reshape(-1)]
-    return _solve(model, what, bool(exact), float(tolerance), method, policy)
+        p = np.asarray(policy)
+        if p.ndim == 2:  # pi(a|s), S x A
+            matrix = np.asarray(p, dtype=np.float64).tolist()
+            policy = None
+        else:
+            policy = [int(x) for x in p.reshape(-1)]
+    return _solve(model, what, bool(exact), float(tolerance), method, policy, matrix)
 
 
 def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowance=0.0,

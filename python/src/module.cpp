@@ -131,7 +131,8 @@ std::vector<char> available_mask(const DecomposedMdp<Scalar>& m) {
 
 template <class Scalar>
 py::dict solve_in(const DecomposedMdp<Scalar>& m, const std::string& what,
-                  const OptimalOptions& opt, const std::optional<std::vector<int>>& policy) {
+                  const OptimalOptions& opt, const std::optional<std::vector<int>>& policy,
+                  const std::optional<std::vector<std::vector<double>>>& policy_matrix) {
   const auto S = static_cast<py::ssize_t>(m.num_states());
   const auto A = static_cast<py::ssize_t>(m.num_actions());
   const auto K = static_cast<py::ssize_t>(m.num_components());
@@ -148,6 +149,46 @@ py::dict solve_in(const DecomposedMdp<Scalar>& m, const std::string& what,
                        std::to_string(S) + " states");
     pol = Policy<Scalar>::deterministic(m, *policy);
     validate_policy(m, *pol, "policy");
+  } else if (policy_matrix) {
+    // pi(a|s) as an S x A matrix of floats, each read as its shortest decimal (as the model's
+    // numbers); every non-terminal row must sum to exactly 1; terminal rows are ignored
+    if (policy_matrix->size() != static_cast<std::size_t>(S))
+      throw InputError("policy: " + std::to_string(policy_matrix->size()) + " rows for " +
+                       std::to_string(S) + " states");
+    Policy<Scalar> p;
+    p.offset.assign(static_cast<std::size_t>(S) + 1, 0);
+    for (int s = 0; s < S; ++s) {
+      const auto& row = (*policy_matrix)[static_cast<std::size_t>(s)];
+      if (row.size() != static_cast<std::size_t>(A))
+        throw InputError("policy[" + std::to_string(s) + "]: " + std::to_string(row.size()) +
+                         " probabilities for " + std::to_string(A) + " actions");
+      if (!m.is_terminal(s)) {
+        Rational sum(0);
+        for (int a = 0; a < A; ++a) {
+          const std::string where = "policy[" + std::to_string(s) + "][" + std::to_string(a) + "]";
+          const Rational q = shortest_decimal(row[static_cast<std::size_t>(a)], where);
+          if (q < 0) throw InputError(where + ": negative probability");
+          if (q == 0) continue;
+          sum += q;
+          p.action.push_back(a);
+          if constexpr (ScalarTraits<Scalar>::is_exact) {
+            p.probability.push_back(q);
+          } else {
+            p.probability.push_back(row[static_cast<std::size_t>(a)]);
+            if (from_double_exact(row[static_cast<std::size_t>(a)]) != q)
+              p.representation_error = ScalarTraits<double>::conversion_error;
+          }
+        }
+        if (sum != 1)
+          throw InputError("policy[" + std::to_string(s) +
+                           "]: the probabilities, each read as "
+                           "its shortest decimal, sum to " +
+                           format_rational(sum) + ", not exactly 1");
+      }
+      p.offset[static_cast<std::size_t>(s) + 1] = static_cast<std::int64_t>(p.action.size());
+    }
+    validate_policy(m, p, "policy");
+    pol = std::move(p);
   } else if (what == "evaluate") {
     throw InputError("solve: what='evaluate' needs a policy (one action per state)");
   }
@@ -623,7 +664,8 @@ PYBIND11_MODULE(_qdecomp, mod) {
   mod.def(
       "solve",
       [](const Model& m, const std::string& what, bool exact, double tolerance,
-         const std::string& method, const std::optional<std::vector<int>>& policy) {
+         const std::string& method, const std::optional<std::vector<int>>& policy,
+         const std::optional<std::vector<std::vector<double>>>& policy_matrix) {
         if (what != "all" && what != "optimal" && what != "selfish" && what != "evaluate")
           throw InputError("solve: what = '" + what +
                            "' (must be 'all', 'optimal', 'selfish' or 'evaluate')");
@@ -636,10 +678,10 @@ PYBIND11_MODULE(_qdecomp, mod) {
         opt.evaluation.tolerance = tolerance;
         opt.validate();
         opt.evaluation.validate();
-        if (exact) return solve_in(m.exact_model(), what, opt, policy);
-        return solve_in(m.as_double(), what, opt, policy);
+        if (exact) return solve_in(m.exact_model(), what, opt, policy, policy_matrix);
+        return solve_in(m.as_double(), what, opt, policy, policy_matrix);
       },
       py::arg("model"), py::arg("what") = "all", py::arg("exact") = false,
       py::arg("tolerance") = 1e-9, py::arg("method") = "pi", py::arg("policy") = py::none(),
-      "Reference values; see docs/python.md.");
+      py::arg("policy_matrix") = py::none(), "Reference values; see docs/python.md.");
 }

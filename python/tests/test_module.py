@@ -256,3 +256,22 @@ def test_arrays_gym_and_npz_round_trips(tmp_path, exact):
     with pytest.raises(qdecomp.InputError, match="no array"):
         np.savez(tmp_path / "bad.npz", s=np.zeros(1))
         qdecomp.load_npz(tmp_path / "bad.npz")
+
+
+def test_evaluate_a_stochastic_policy():
+    # illusion, pi(stay|s0) = 1/2: Q_first(s0, stay) = 1 + 1/2 V_first(s0) with
+    # V_first(s0) = 1/2 Q_first(s0, stay) + 1/2 * 0  =>  Q = 1 + Q/4  =>  Q = 4/3;
+    # Q_second(s0, leave) = 3, Q_second(s0, stay) = 1/2 V_second(s0) = 1/2 (1/2 Q + 3/2)
+    # => Q = Q/4 + 3/4 => Q = 1
+    P, R = illusion_arrays()
+    m = qdecomp.from_arrays(P, R, 0.5, terminal=[1])
+    pi = [[0.5, 0.5], [0.0, 0.0]]
+    e = qdecomp.solve(m, "evaluate", exact=True, policy=pi)["evaluate"]
+    assert e["q"][0, 0, 0] == Fraction(4, 3)
+    assert e["q"][1, 0, 0] == 1
+    d = qdecomp.solve(m, "evaluate", policy=pi)["evaluate"]
+    assert abs(d["q"][0, 0, 0] - 4 / 3) <= d["bound"][0]
+    with pytest.raises(qdecomp.InputError, match=r"policy\[0\]: .* not exactly 1"):
+        qdecomp.solve(m, "evaluate", policy=[[1 / 3, 1 / 3], [0, 0]])
+    with pytest.raises(qdecomp.InputError, match="1 rows for 2 states"):
+        qdecomp.solve(m, "evaluate", policy=np.zeros((2, 2))[None, 0])
