@@ -57,4 +57,37 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
   });
 }
 
+void add_diff_trace_command(CLI::App& app, Runner& run) {
+  struct Args {
+    std::string a, b;
+    double tolerance = 1e-9;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand(
+      "diff-trace",
+      "Compare two learner traces (docs/trace-format.md): the first differing step "
+      "and field, numbers compared exactly or within a tolerance for double");
+  cmd->add_option("A", a->a, "first trace")->required();
+  cmd->add_option("B", a->b, "second trace")->required();
+  cmd->add_option("--tolerance", a->tolerance,
+                  "double traces: |x - y| <= tolerance (1 + max(|x|, |y|))")
+      ->capture_default_str();
+  cmd->callback([&run, a] {
+    run = [a] {
+      auto slurp = [](const std::string& p) {
+        struct stat st;
+        if (::stat(p.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
+          throw InputError(p + ": not a readable regular file");
+        std::ifstream in(p, std::ios::binary);
+        std::ostringstream text;
+        text << in.rdbuf();
+        return text.str();
+      };
+      const auto d = oracle::diff_traces(slurp(a->a), slurp(a->b), a->a, a->b, a->tolerance);
+      std::cout << "diff-trace: " << d.message() << "\n";
+      return d.same ? 0 : 1;
+    };
+  });
+}
+
 }  // namespace qdecomp::cli

@@ -30,6 +30,7 @@ void add_check_command(CLI::App& app, Runner& run);         // check_command.cpp
 void add_export_command(CLI::App& app, Runner& run);        // export_command.cpp
 void add_check_finite_command(CLI::App& app, Runner& run);  // check_finite_command.cpp
 void add_check_trace_command(CLI::App& app, Runner& run);   // check_trace_command.cpp
+void add_diff_trace_command(CLI::App& app, Runner& run);    // check_trace_command.cpp
 
 /// Every command above, in the order of `qdecomp --help` (main.cpp, tests/fuzz/fuzz_options.cpp).
 inline void add_all_commands(CLI::App& app, Runner& run) {
@@ -46,6 +47,7 @@ inline void add_all_commands(CLI::App& app, Runner& run) {
   add_export_command(app, run);
   add_check_finite_command(app, run);
   add_check_trace_command(app, run);
+  add_diff_trace_command(app, run);
 }
 
 }  // namespace qdecomp::cli

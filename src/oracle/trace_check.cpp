@@ -262,4 +262,94 @@ TraceCheckResult check_trace(const DecomposedMdp<Rational>& mdp, const std::stri
   return res;
 }
 
+std::string TraceDiff::message() const {
+  if (same) return "the traces agree (" + std::to_string(lines) + " step lines)";
+  return "line " + std::to_string(line) + ": " + field + " = " + a + " in the first, " + b +
+         " in the second";
+}
+
+TraceDiff diff_traces(const std::string& ta, const std::string& tb, const std::string& source_a,
+                      const std::string& source_b, double tolerance) {
+  if (!(tolerance >= 0) || !std::isfinite(tolerance))
+    throw InputError("--tolerance: must be finite and >= 0");
+  std::istringstream ia(ta), ib(tb);
+  std::string la, lb;
+  TraceDiff d;
+  auto header = [](const std::string& line, const std::string& src) {
+    const auto f = split(line, '\t');
+    if (f.empty() || f[0] != "qdecomp-trace 1")
+      throw InputError(src + ":1: first field must be 'qdecomp-trace 1' (docs/trace-format.md)");
+    std::map<std::string, std::string> h;
+    for (std::size_t i = 1; i < f.size(); ++i) {
+      const auto eq = f[i].find('=');
+      if (eq != std::string::npos) h[f[i].substr(0, eq)] = f[i].substr(eq + 1);
+    }
+    return h;
+  };
+  if (!std::getline(ia, la)) throw InputError(source_a + ": empty");
+  if (!std::getline(ib, lb)) throw InputError(source_b + ": empty");
+  const auto ha = header(la, source_a), hb = header(lb, source_b);
+  const bool exact = ha.count("arithmetic") && hb.count("arithmetic") &&
+                     ha.at("arithmetic") == "exact" && hb.at("arithmetic") == "exact";
+  d.line = 1;
+  for (const auto& [k, v] : ha) {
+    if (k == "model" || k == "arithmetic" || k == "gamma") continue;
+    const auto it = hb.find(k);
+    const std::string other = it == hb.end() ? "(absent)" : it->second;
+    if (other != v) {
+      d.same = false;
+      d.field = "header " + k;
+      d.a = v;
+      d.b = other;
+      return d;
+    }
+  }
+  std::vector<std::string> columns;
+  int line = 1;
+  while (true) {
+    const bool more_a = static_cast<bool>(std::getline(ia, la));
+    const bool more_b = static_cast<bool>(std::getline(ib, lb));
+    ++line;
+    if (!more_a && !more_b) return d;
+    if (more_a != more_b) {
+      d.same = false;
+      d.line = line;
+      d.field = "end of trace";
+      d.a = more_a ? "a step line" : "end";
+      d.b = more_b ? "a step line" : "end";
+      return d;
+    }
+    if (!la.empty() && la[0] == '#') {
+      columns = split(la.substr(1), ' ');
+      continue;
+    }
+    const auto fa = split(la, ' '), fb = split(lb, ' ');
+    ++d.lines;
+    for (std::size_t i = 0; i < std::max(fa.size(), fb.size()); ++i) {
+      const std::string x = i < fa.size() ? fa[i] : "(none)";
+      const std::string y = i < fb.size() ? fb[i] : "(none)";
+      bool equal = x == y;
+      if (!equal && i < fa.size() && i < fb.size()) {
+        const auto qx = parse_rational(x), qy = parse_rational(y);
+        if (qx && qy) {
+          if (exact)
+            equal = *qx == *qy;
+          else {
+            const double dx = to_double_nearest(*qx), dy = to_double_nearest(*qy);
+            equal = std::abs(dx - dy) <= tolerance * (1 + std::max(std::abs(dx), std::abs(dy)));
+          }
+        }
+      }
+      if (!equal) {
+        d.same = false;
+        d.line = line;
+        d.field = i < columns.size() ? columns[i] : "field " + std::to_string(i + 1);
+        d.a = x;
+        d.b = y;
+        return d;
+      }
+    }
+  }
+}
+
 }  // namespace qdecomp::oracle

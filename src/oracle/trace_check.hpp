@@ -52,4 +52,18 @@ struct TraceCheckResult {
 TraceCheckResult check_trace(const DecomposedMdp<Rational>& mdp, const std::string& text,
                              const std::string& source, const TraceCheckOptions& options = {});
 
+/// Two traces compared line by line (`qdecomp diff-trace`): the header fields other than
+/// `model` must be equal; then each step line field by field, as numbers (exactly, or within
+/// `tolerance` x (1 + |value|) when either trace is double). The first difference names the
+/// step, the field (by the column names of the format) and both values; `pass` when none.
+struct TraceDiff {
+  bool same = true;
+  int line = 0;
+  std::string field, a, b;
+  std::int64_t lines = 0;  ///< step lines compared
+  std::string message() const;
+};
+TraceDiff diff_traces(const std::string& a, const std::string& b, const std::string& source_a,
+                      const std::string& source_b, double tolerance = 1e-9);
+
 }  // namespace qdecomp::oracle

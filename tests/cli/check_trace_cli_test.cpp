@@ -99,3 +99,31 @@ TEST_CASE("CLI: check-trace names the first wrong update and why", "[cli][oracle
   for (const char* n : {"relabelled", "terminal", "swap", "trans", "few", "sizes"})
     fs::remove(temp(n));
 }
+
+TEST_CASE("CLI: diff-trace finds the first differing step and field", "[cli][oracle]") {
+  const fs::path x = temp("dx"), d = temp("dd");
+  REQUIRE(run_cli("trace dollars-euros --method local-q --steps 300 --seed 5 --exact -o '" +
+                  x.string() + "'")
+              .exit_code == 0);
+  REQUIRE(
+      run_cli("trace dollars-euros --method local-q --steps 300 --seed 5 -o '" + d.string() + "'")
+          .exit_code == 0);
+  // the exact and double runs of one seed agree within the tolerance (the same path here)
+  const auto same = run_cli("diff-trace '" + x.string() + "' '" + d.string() + "'");
+  CHECK(same.exit_code == 0);
+  CHECK(same.out.find("agree (300 step lines)") != std::string::npos);
+  // one value changed on the 5th step line (file line 7)
+  std::ifstream in(x);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::size_t at = 0;
+  for (int l = 0; l < 6; ++l) at = text.find('\n', at) + 1;
+  const std::size_t end = text.find('\n', at);
+  std::string line = text.substr(at, end - at);
+  line = line.substr(0, line.find_last_of(' ')) + " 1";  // `truncated` flipped to 1
+  const std::string changed = write("changed", text.substr(0, at) + line + text.substr(end));
+  const auto diff = run_cli("diff-trace '" + x.string() + "' '" + changed + "'");
+  CHECK(diff.exit_code == 1);
+  CHECK(diff.out.find("line 7: truncated") != std::string::npos);
+  CHECK(run_cli("diff-trace '" + x.string() + "' /nonexistent").exit_code == 2);
+  for (const auto& p : {x, d, temp("changed")}) fs::remove(p);
+}
