@@ -24,7 +24,7 @@ struct SolveOptions {
   std::string policy;
   bool exact = false;
   std::string format = "table";
-  std::string method = "pi";
+  std::string method = "auto";
   double tolerance = 1e-9;
   std::string output;
   std::vector<std::string> states;
@@ -490,10 +490,21 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* e
               const SolveOptions& o, PhaseTimes& times) {
   const Format f = parse_format(o.format);
   OptimalOptions opt;
-  opt.method = o.method == "vi" ? OptimalMethod::value_iteration : OptimalMethod::policy_iteration;
+  // auto: value iteration first (the faster on every benchmark of docs/performance.md, "Towards
+  // --method auto"), and policy iteration when its certificate misses the request (near ties
+  // left unresolved, W3); pi and vi: as asked
+  const bool automatic = o.method == "auto" && !ScalarTraits<Scalar>::is_exact;
+  opt.method = o.method == "pi" ? OptimalMethod::policy_iteration : OptimalMethod::value_iteration;
   opt.tolerance = o.tolerance;
   opt.evaluation.tolerance = o.tolerance;  // --what evaluate
   opt.validate();
+  OptimalOptions pi_opt = opt;
+  pi_opt.method = OptimalMethod::policy_iteration;
+  auto fallback_note = [](Certificate& c, const Certificate& first) {
+    c.message = "--method auto: value iteration missed the request (" +
+                std::string(to_string(first.status)) + ", bound " + show_bound(first.bound) +
+                "), so policy iteration" + (c.message.empty() ? "" : "; " + c.message);
+  };
   std::string note;
   Report<Scalar> rep(mdp, f, selected_states(mdp, o.states, f, &note));
   rep.header(o.model);
@@ -506,7 +517,13 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* e
   };
   std::optional<OptimalValues<Scalar>> total;
   if (o.what == "optimal" || o.what == "all") {
-    const auto r = optimal_components(mdp, opt);
+    auto r = optimal_components(mdp, opt);
+    if (automatic && !r.certificate.meets_request()) {
+      const Certificate first = r.certificate;
+      r = optimal_components(mdp, pi_opt);
+      fallback_note(r.certificate, first);
+      fallback_note(r.total.certificate, first);  // shown in every format
+    }
     times.mark("solve optimal");
     ok(r.certificate);
     rep.optimal(r);
@@ -514,7 +531,13 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* e
     total = r.total;
   }
   if (o.what == "selfish" || o.what == "all") {
-    const auto r = selfish_components(mdp, opt, total ? &*total : nullptr);
+    auto r = selfish_components(mdp, opt, total ? &*total : nullptr);
+    if (automatic && !r.certificate.meets_request()) {
+      const Certificate first = r.certificate;
+      r = selfish_components(mdp, pi_opt, total ? &*total : nullptr);
+      fallback_note(r.certificate, first);
+      for (auto& c : r.selfish) fallback_note(c.certificate, first);
+    }
     times.mark("solve selfish");
     ok(r.certificate);
     rep.selfish(r);
@@ -582,8 +605,9 @@ void add_solve_command(CLI::App& app, Runner& run) {
       ->check(CLI::IsMember({"table", "csv", "json"}))
       ->capture_default_str();
   cmd->add_option("--method", o->method,
-                  "pi (policy iteration) | vi (value iteration); double only")
-      ->check(CLI::IsMember({"pi", "vi"}))
+                  "auto (value iteration, then policy iteration if its certificate misses the "
+                  "request) | pi (policy iteration) | vi (value iteration); double only")
+      ->check(CLI::IsMember({"auto", "pi", "vi"}))
       ->capture_default_str();
   cmd->add_option("--tolerance", o->tolerance, "target certified bound (absolute), double only")
       ->capture_default_str();
