@@ -127,3 +127,36 @@ TEST_CASE("CLI: diff-trace finds the first differing step and field", "[cli][ora
   CHECK(run_cli("diff-trace '" + x.string() + "' /nonexistent").exit_code == 2);
   for (const auto& p : {x, d, temp("changed")}) fs::remove(p);
 }
+
+TEST_CASE("conformance traces: each replays, and qdecomp trace still writes it", "[cli][oracle]") {
+  const fs::path dir = fs::path(QDECOMP_TEST_DATA_DIR) / "conformance";
+  const fs::path root = fs::path(QDECOMP_TEST_DATA_DIR).parent_path().parent_path();
+  std::ifstream cases(dir / "CASES.tsv");
+  std::string line;
+  int n = 0;
+  while (std::getline(cases, line)) {
+    if (line.empty()) continue;
+    const auto tab = line.find('\t');
+    const std::string name = line.substr(0, tab), args = line.substr(tab + 1);
+    INFO(name);
+    const fs::path trace = dir / (name + ".trace");
+    const std::string model = args.substr(0, args.find(' '));
+    const std::string model_path =
+        model == "dollars-euros" ? model : "'" + (root / model).string() + "'";
+    const auto r = run_cli("check-trace " + model_path + " '" + trace.string() + "'");
+    CHECK(r.exit_code == 0);
+    // regenerated from the repository's root, byte for byte
+    const fs::path fresh = temp("conf_" + name);
+    const auto g =
+        qdecomp::testing::run_shell("cd '" + root.string() + "' && '" + QDECOMP_CLI_PATH +
+                                    "' trace " + args + " -o '" + fresh.string() + "'");
+    REQUIRE(g.exit_code == 0);
+    std::ifstream a(trace), b(fresh);
+    const std::string ta((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+    const std::string tb((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+    CHECK(ta == tb);
+    fs::remove(fresh);
+    ++n;
+  }
+  CHECK(n == 7);
+}
