@@ -2,11 +2,7 @@
 // against the exact references of a model (src/oracle/check.hpp). Exit 0 every judged entry
 // passes, 1 some entry fails, 2 bad input.
 #include <fmt/format.h>
-#include <sys/stat.h>
 
-#include <cerrno>
-#include <cstring>
-#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -15,7 +11,6 @@
 #include "cli/output.hpp"
 #include "mdp/model_io.hpp"
 #include "oracle/check.hpp"
-#include "oracle/npy.hpp"
 
 namespace qdecomp::cli {
 namespace {
@@ -27,18 +22,6 @@ struct CheckArgs {
   int min_runs = 2;
   int show = 10;
 };
-
-std::string read_text(const std::string& path) {
-  struct stat st;
-  if (::stat(path.c_str(), &st) != 0)
-    throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
-  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open for reading");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 int run_check(const CheckArgs& args) {
   if (args.format != "table" && args.format != "json")
@@ -74,21 +57,7 @@ int run_check(const CheckArgs& args) {
   if (!policy_path.empty()) {
     policy = policy_to_double(read_policy_file(policy_path, *exact));
   }
-  auto ends_with = [](const std::string& x, const std::string& suffix) {
-    return x.size() >= suffix.size() &&
-           x.compare(x.size() - suffix.size(), suffix.size(), suffix) == 0;
-  };
-  if (!args.visits.empty() && !ends_with(args.tables, ".npy"))
-    throw InputError("--visits: only with --tables FILE.npy (a CSV file has a visits column)");
-  const auto tables = [&] {
-    if (!ends_with(args.tables, ".npy"))
-      return oracle::read_tables_csv(read_text(args.tables), args.tables, mdp);
-    oracle::NpyArray v = oracle::read_npy(read_text(args.tables), args.tables);
-    std::optional<oracle::NpyArray> n;
-    if (!args.visits.empty()) n = oracle::read_npy(read_text(args.visits), args.visits);
-    return oracle::tables_from_arrays(v.shape, std::move(v.data), n ? &n->data : nullptr,
-                                      n ? &n->shape : nullptr, mdp, args.tables);
-  }();
+  const auto tables = oracle::read_tables_file(args.tables, args.visits, mdp);
   const auto r = oracle::check_tables(mdp, tables, o, policy ? &*policy : nullptr);
 
   auto name = [&](const oracle::CheckEntry& e) {

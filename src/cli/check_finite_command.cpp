@@ -4,10 +4,8 @@
 // entry fails, 2 bad input.
 #include <fmt/format.h>
 
-#include <sys/stat.h>
 #include <atomic>
 
-#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -19,7 +17,6 @@
 #include "experiments/learned_columns.hpp"
 #include "oracle/check.hpp"
 #include "oracle/compare.hpp"
-#include "oracle/npy.hpp"
 
 namespace qdecomp::cli {
 namespace {
@@ -31,14 +28,6 @@ struct CheckFiniteArgs {
   int threads = 1, show = 10;
   double alpha = 1e-3, min_visits = 1;
 };
-
-std::string slurp_regular(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open for reading");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 int run_check_finite(const CheckFiniteArgs& args) {
   if (args.format != "table" && args.format != "json")
@@ -59,23 +48,7 @@ int run_check_finite(const CheckFiniteArgs& args) {
   set_start_states(lo, args.common, mdp);
   Simulator<double> sim(mdp);
   lo.validate(sim);
-  for (const char* f : {"tables", "visits"}) {
-    const std::string& p = std::string(f) == "tables" ? args.tables : args.visits;
-    struct stat st;
-    if (!p.empty() && (::stat(p.c_str(), &st) != 0 || !S_ISREG(st.st_mode)))
-      throw InputError(p + ": not a readable regular file");
-  }
-  const bool npy = args.tables.size() > 4 && args.tables.substr(args.tables.size() - 4) == ".npy";
-  if (!args.visits.empty() && !npy)
-    throw InputError("--visits: only with --tables FILE.npy (a CSV file has a visits column)");
-  oracle::LearnedTables theirs = [&] {
-    if (!npy) return oracle::read_tables_csv(slurp_regular(args.tables), args.tables, mdp);
-    oracle::NpyArray v = oracle::read_npy(slurp_regular(args.tables), args.tables);
-    std::optional<oracle::NpyArray> n;
-    if (!args.visits.empty()) n = oracle::read_npy(slurp_regular(args.visits), args.visits);
-    return oracle::tables_from_arrays(v.shape, std::move(v.data), n ? &n->data : nullptr,
-                                      n ? &n->shape : nullptr, mdp, args.tables);
-  }();
+  oracle::LearnedTables theirs = oracle::read_tables_file(args.tables, args.visits, mdp);
   // qdecomp's runs with the same settings
   std::atomic<std::int64_t> done{0};
   const auto results = experiments::run_seeds_with_progress(

@@ -1,16 +1,23 @@
 #include "oracle/check.hpp"
 
+#include <sys/stat.h>
+
 #include <boost/math/distributions/students_t.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <unordered_map>
 
+#include "oracle/npy.hpp"
 #include "solvers/components.hpp"
 #include "solvers/policy_evaluation.hpp"
 
@@ -333,6 +340,33 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
     t.visits = *visits;
   }
   return t;
+}
+
+namespace {
+std::string read_regular_file(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0)
+    throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open for reading");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+}  // namespace
+
+LearnedTables read_tables_file(const std::string& path, const std::string& visits_path,
+                               const DecomposedMdp<double>& mdp) {
+  const bool npy = path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0;
+  if (!visits_path.empty() && !npy)
+    throw InputError("--visits: only with --tables FILE.npy (a CSV file has a visits column)");
+  if (!npy) return read_tables_csv(read_regular_file(path), path, mdp);
+  NpyArray v = read_npy(read_regular_file(path), path);
+  std::optional<NpyArray> n;
+  if (!visits_path.empty()) n = read_npy(read_regular_file(visits_path), visits_path);
+  return tables_from_arrays(v.shape, std::move(v.data), n ? &n->data : nullptr,
+                            n ? &n->shape : nullptr, mdp, path);
 }
 
 CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& tables,

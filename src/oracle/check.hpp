@@ -70,6 +70,12 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
                                  const std::vector<std::int64_t>* visits_shape,
                                  const DecomposedMdp<double>& mdp, const std::string& source);
 
+/// The tables of `path`: CSV (read_tables_csv), or `.npy` (npy.hpp, tables_from_arrays) when
+/// the name ends in ".npy", with the visit counts of `visits_path` (empty: none; only with a
+/// `.npy`). The files must be regular files. InputError naming the file on any problem.
+LearnedTables read_tables_file(const std::string& path, const std::string& visits_path,
+                               const DecomposedMdp<double>& mdp);
+
 struct CheckOptions {
   CheckTarget against = CheckTarget::selfish;
   double alpha = 1e-3;    ///< family-wise false-failure probability, in (0, 1)
