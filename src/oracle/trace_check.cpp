@@ -1,10 +1,12 @@
 #include "oracle/trace_check.hpp"
 
+#include <cmath>
 #include <map>
 #include <optional>
 #include <sstream>
 #include <vector>
 
+#include "learn/schedule.hpp"
 #include "mdp/rational.hpp"
 
 namespace qdecomp::oracle {
@@ -110,6 +112,45 @@ TraceCheckResult check_trace(const DecomposedMdp<Rational>& mdp, const std::stri
   const Rational gamma = number(key("gamma"), "header: gamma");
   const Rational initial = number(key("initial_q"), "header: initial_q");
   const bool bootstraps = key("truncation_bootstraps") == "1";
+  // the step-size schedule of the header (StepSize::describe's text), to check every alpha:
+  // constant(V), linear(F -> T over N steps|episodes), visit_count(c=C, omega=W)
+  std::optional<StepSize<Rational>> schedule;
+  double omega = 1;
+  {
+    const std::string& t = key("step_size");
+    auto inner = [&](const std::string& prefix) -> std::optional<std::string> {
+      if (t.rfind(prefix, 0) != 0 || t.back() != ')') return std::nullopt;
+      return t.substr(prefix.size(), t.size() - prefix.size() - 1);
+    };
+    if (auto v = inner("constant(")) {
+      schedule = StepSize<Rational>::constant(number(*v, "header: step_size"));
+    } else if (auto l = inner("linear(")) {
+      const auto arrow = l->find(" -> "), over = l->find(" over ");
+      if (arrow == std::string::npos || over == std::string::npos)
+        fail("header: step_size '" + t + "' is not linear(F -> T over N steps|episodes)");
+      const std::string rest = l->substr(over + 6);
+      const auto sp = rest.find(' ');
+      const std::string unit = sp == std::string::npos ? "" : rest.substr(sp + 1);
+      if (unit != "steps" && unit != "episodes")
+        fail("header: step_size '" + t + "': the unit must be steps or episodes");
+      schedule = StepSize<Rational>::linear(
+          number(l->substr(0, arrow), "header: step_size"),
+          number(l->substr(arrow + 4, over - arrow - 4), "header: step_size"),
+          integer(rest.substr(0, sp), "header: step_size", 1, 1LL << 62),
+          unit == "steps" ? ScheduleUnit::steps : ScheduleUnit::episodes);
+    } else if (auto v2 = inner("visit_count(c=")) {
+      const auto comma = v2->find(", omega=");
+      if (comma == std::string::npos)
+        fail("header: step_size '" + t + "' is not visit_count(c=C, omega=W)");
+      omega = to_double_nearest(number(v2->substr(comma + 8), "header: step_size"));
+      schedule = StepSize<Rational>::visit_count(number(v2->substr(0, comma), "header: step_size"));
+    }  // any other text: alpha is taken as given
+  }
+  if (schedule && omega != 1 && exact)
+    fail(
+        "header: step_size visit_count with omega != 1 in an exact trace (c / n^omega is "
+        "irrational)");
+  std::vector<std::int64_t> updates(static_cast<std::size_t>(S) * A, 0);
   auto close = [&](const Rational& got, const Rational& want) {
     if (exact) return got == want;
     const double g = to_double_nearest(got), w = to_double_nearest(want);
@@ -157,6 +198,7 @@ TraceCheckResult check_trace(const DecomposedMdp<Rational>& mdp, const std::stri
       after.push_back(number(f[7 + K + 2 * t], "q" + std::to_string(t) + "_after"));
     }
     const Rational alpha = number(f[6 + K + 2 * T], "alpha");
+    const long long episode = integer(f[1], "episode", 0, 1LL << 62);
     const bool terminal = integer(f[8 + K + 2 * T], "terminal", 0, 1) == 1;
     const bool truncated = integer(f[9 + K + 2 * T], "truncated", 0, 1) == 1;
     ++res.steps;
@@ -212,6 +254,28 @@ TraceCheckResult check_trace(const DecomposedMdp<Rational>& mdp, const std::stri
       mismatch("a'", std::to_string(an), "an action available at s'",
                "Sarsa bootstraps on the next action");
       return res;
+    }
+    // the step size of this update: the n-th of (s, a), after `episode` episodes and `step`
+    // steps completed
+    const std::int64_t n = ++updates[static_cast<std::size_t>(s) * A + a];
+    if (schedule) {
+      bool ok;
+      Rational want;
+      if (omega == 1) {
+        want = schedule->at(n, episode, step);
+        ok = close(alpha, want);
+      } else {
+        const double w = to_double_nearest(schedule->c) / std::pow(static_cast<double>(n), omega);
+        want = from_double_exact(w);
+        ok = std::abs(to_double_nearest(alpha) - w) <= o.tolerance * (1 + w);
+      }
+      if (!ok) {
+        mismatch("alpha", show(alpha), show(want),
+                 "the schedule " + key("step_size") + " at the " + std::to_string(n) +
+                     "-th update of (s, a), after " + std::to_string(episode) + " episodes and " +
+                     std::to_string(step) + " steps");
+        return res;
+      }
     }
     Rational total_r(0);
     for (const auto& x : r) total_r += x;

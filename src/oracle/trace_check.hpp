@@ -12,8 +12,10 @@
 ///      continues from the previous s' and a' unless the previous step ended it;
 ///   2. each table's `before` equals the replayed Q_t(s, a) (tables start at initial_q, a
 ///      global table at K initial_q; terminal states' values are 0);
-///   3. each `after` equals before + alpha (y - before) with the method's target (alpha as the
-///      trace gives it: the schedule is not re-derived)
+///   3. alpha is the header's step-size schedule at this update (constant, linear in steps or
+///      episodes, or visit_count c / n(s,a)^omega with n(s,a) the updates of (s,a) including
+///      this one; another schedule text: alpha is taken as given), and each `after` equals
+///      before + alpha (y - before) with the method's target
 ///        local Q      y_j = r_j + gamma max_{a''} Q_j(s', a'')
 ///        local Sarsa  y_j = r_j + gamma Q_j(s', a')
 ///        global Q     y   = sum_j r_j + gamma max_{a''} Q(s', a'')

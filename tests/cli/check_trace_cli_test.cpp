@@ -84,6 +84,14 @@ TEST_CASE("CLI: check-trace names the first wrong update and why", "[cli][oracle
   CHECK(swap.exit_code == 1);
   CHECK(swap.out.find("q0_after = 3/4") != std::string::npos);
   CHECK(swap.out.find("component 1's reward in table 0") != std::string::npos);
+  // alpha not the header's schedule constant(1/2): q values consistent with alpha 1/4
+  // (stay: 1 + 1/4 (1 + 1/2 - 1) = 9/8; q1: 1 + 1/4 (0 + 1/2 - 1) = 7/8)
+  const auto alpha =
+      run_cli("check-trace '" + kIllusion + "' '" +
+              write("alpha", kHeader + "0 0 0 0 1 0 0 0 1 9/8 1 7/8 1/4 0 0 0\n") + "'");
+  CHECK(alpha.exit_code == 1);
+  CHECK(alpha.out.find("alpha = 1/4") != std::string::npos);
+  CHECK(alpha.out.find("the schedule constant(1/2)") != std::string::npos);
   // a transition the model does not have, and malformed input
   const auto bad = run_cli("check-trace '" + kIllusion + "' '" +
                            write("trans", kHeader + "0 0 0 0 1 0 1 -1 1 1 1 1 1/2 0 1 0\n") + "'");
@@ -96,7 +104,7 @@ TEST_CASE("CLI: check-trace names the first wrong update and why", "[cli][oracle
   const auto sizes = run_cli("check-trace dollars-euros '" + write("sizes", kHeader) + "'");
   CHECK(sizes.exit_code == 2);
   CHECK(sizes.err.find("differ from the model's") != std::string::npos);
-  for (const char* n : {"relabelled", "terminal", "swap", "trans", "few", "sizes"})
+  for (const char* n : {"relabelled", "terminal", "swap", "alpha", "trans", "few", "sizes"})
     fs::remove(temp(n));
 }
 
