@@ -22,9 +22,10 @@ from ._qdecomp import InputError, Model, read_model
 from ._qdecomp import solve as _solve
 from ._qdecomp import _build
 from ._qdecomp import check as _check
+from ._qdecomp import check_trace as _check_trace
 
 __all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve", "check",
-           "to_arrays", "to_gym", "save_npz", "load_npz"]
+           "to_arrays", "to_gym", "save_npz", "load_npz", "check_trace"]
 
 
 def _exact_text(v, what):
@@ -381,3 +382,14 @@ def load_npz(path):
                   np.asarray(z["a"], dtype=np.int64), np.asarray(z["next"], dtype=np.int64), p,
                   r, [bool(x) for x in z["terminal"]], str(z["name"]) if "name" in z.files else "",
                   names("states"), names("actions"), False, 1e-9)
+
+
+def check_trace(model, trace, *, tolerance=1e-9):
+    """Replays a learner trace (docs/trace-format.md; `trace` is its text, or a path) in exact
+    rationals, as `qdecomp check-trace`: a dict with passed, steps, and for the first mismatch
+    step, line, field, got, expected, why and a one-line message."""
+    import os
+    if isinstance(trace, (str, os.PathLike)) and "\n" not in str(trace) and os.path.exists(trace):
+        with open(trace) as f:
+            trace = f.read()
+    return _check_trace(model, str(trace), float(tolerance))

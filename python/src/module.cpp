@@ -20,6 +20,7 @@
 #include "mdp/array_model.hpp"
 #include "mdp/model_io.hpp"
 #include "oracle/check.hpp"
+#include "oracle/trace_check.hpp"
 #include "solvers/components.hpp"
 #include "solvers/optimal.hpp"
 #include "solvers/policy_evaluation.hpp"
@@ -654,6 +655,32 @@ PYBIND11_MODULE(_qdecomp, mod) {
 
   mod.def("_build", &build,
           "Builds a model from flat transition arrays (used by qdecomp.from_arrays and from_gym).");
+
+  mod.def(
+      "check_trace",
+      [](const Model& m, const std::string& text, double tolerance) {
+        oracle::TraceCheckOptions o;
+        o.tolerance = tolerance;
+        const auto& exact = m.exact_model();
+        oracle::TraceCheckResult r;
+        {
+          py::gil_scoped_release release;
+          r = oracle::check_trace(exact, text, "trace", o);
+        }
+        py::dict d;
+        d["passed"] = r.pass;
+        d["steps"] = r.steps;
+        d["step"] = r.step;
+        d["line"] = r.line;
+        d["field"] = r.field;
+        d["got"] = r.got;
+        d["expected"] = r.expected;
+        d["why"] = r.why;
+        d["message"] = r.message();
+        return d;
+      },
+      py::arg("model"), py::arg("trace"), py::arg("tolerance") = 1e-9,
+      "Replays a trace (its text, docs/trace-format.md) exactly; see `qdecomp check-trace`.");
 
   mod.def("check", &check, py::arg("model"), py::arg("tables"), py::arg("visits") = py::none(),
           py::arg("against") = "selfish", py::arg("alpha") = 1e-3, py::arg("allowance") = 0.0,

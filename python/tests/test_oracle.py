@@ -111,3 +111,20 @@ def test_cli_check_reads_numpy_files(tutorial, tmp_path):
     np.save(tmp_path / "fortran.npy", np.asfortranarray(good))
     fortran = run("--tables", str(tmp_path / "fortran.npy"))
     assert fortran.returncode == 2 and "fortran_order" in fortran.stderr
+
+
+def test_check_trace_from_python(tmp_path):
+    """qdecomp.check_trace on a conformance trace (passes) and on the same trace relabelled as
+    another method (the first wrong update and its reason)."""
+    conf = os.path.join(ROOT, "tests", "data", "conformance")
+    model = qdecomp.read_model(os.path.join(ROOT, "tests", "data", "models",
+                                            "unavailable_action.qdm"))
+    path = os.path.join(conf, "unavailable_local-sarsa.trace")
+    ok = qdecomp.check_trace(model, path)
+    assert ok["passed"] and ok["steps"] == 60
+    text = open(path).read().replace("method=local-sarsa", "method=local-q", 1)
+    bad = qdecomp.check_trace(model, text)
+    assert not bad["passed"]
+    assert "Sarsa's target" in bad["why"]
+    with pytest.raises(qdecomp.InputError, match="qdecomp-trace 1"):
+        qdecomp.check_trace(model, "not a trace\n")
