@@ -128,3 +128,29 @@ def test_check_trace_from_python(tmp_path):
     assert "Sarsa's target" in bad["why"]
     with pytest.raises(qdecomp.InputError, match="qdecomp-trace 1"):
         qdecomp.check_trace(model, "not a trace\n")
+
+
+def test_cli_check_reads_npz_files(tutorial, tmp_path):
+    """`qdecomp check --tables FILE.npz` on numpy.savez files (tables and visits in one file);
+    numpy.savez_compressed is refused with a clear message."""
+    import subprocess
+    cli = os.environ.get("QDECOMP_CLI", os.path.join(ROOT, "build", "qdecomp"))
+    qdm = tmp_path / "m.qdm"
+    tutorial.make_model().write(str(qdm))
+    good = tutorial.tables()
+    np.savez(tmp_path / "g.npz", tables=good, visits=np.full(good.shape, 50.0))
+    r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "g.npz"),
+                        "--allowance", "0.01"], capture_output=True, text=True)
+    assert r.returncode == 0 and "verdict: PASS" in r.stdout, r.stdout + r.stderr
+    np.savez(tmp_path / "s.npz", tables=tutorial.tables("sarsa-target"))
+    r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "s.npz"),
+                        "--allowance", "0.01"], capture_output=True, text=True)
+    assert r.returncode == 1 and "closer to: Q*_j" in r.stdout
+    np.savez_compressed(tmp_path / "c.npz", tables=good)
+    r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "c.npz")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "savez_compressed" in r.stderr
+    np.savez(tmp_path / "n.npz", other=good)
+    r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "n.npz")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "no array 'tables'" in r.stderr

@@ -358,6 +358,19 @@ std::string read_regular_file(const std::string& path) {
 
 LearnedTables read_tables_file(const std::string& path, const std::string& visits_path,
                                const DecomposedMdp<double>& mdp) {
+  const bool npz = path.size() > 4 && path.compare(path.size() - 4, 4, ".npz") == 0;
+  if (npz) {  // numpy.savez(path, tables=Q[, visits=N])
+    if (!visits_path.empty())
+      throw InputError("--visits: not with a .npz file (save the counts in it as 'visits')");
+    std::optional<NpyArray> v, n;
+    for (auto& [name, member] : read_npz(read_regular_file(path), path)) {
+      if (name == "tables.npy") v = read_npy(member, path + ":tables.npy");
+      if (name == "visits.npy") n = read_npy(member, path + ":visits.npy");
+    }
+    if (!v) throw InputError(path + ": no array 'tables' (write numpy.savez(path, tables=Q))");
+    return tables_from_arrays(v->shape, std::move(v->data), n ? &n->data : nullptr,
+                              n ? &n->shape : nullptr, mdp, path);
+  }
   const bool npy = path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0;
   if (!visits_path.empty() && !npy)
     throw InputError("--visits: only with --tables FILE.npy (a CSV file has a visits column)");

@@ -150,4 +150,60 @@ NpyArray read_npy(const std::string& bytes, const std::string& source) {
   return out;
 }
 
+std::vector<std::pair<std::string, std::string>> read_npz(const std::string& bytes,
+                                                          const std::string& source) {
+  const std::string where = source + " (.npz)";
+  auto u16 = [&](std::size_t at) {
+    return static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at])) |
+           (static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + 1])) << 8);
+  };
+  auto u32 = [&](std::size_t at) { return u16(at) | (u16(at + 2) << 16); };
+  auto u64 = [&](std::size_t at) {
+    return static_cast<std::uint64_t>(u32(at)) | (static_cast<std::uint64_t>(u32(at + 4)) << 32);
+  };
+  std::vector<std::pair<std::string, std::string>> out;
+  std::size_t at = 0;
+  while (at + 4 <= bytes.size() && u32(at) == 0x04034b50) {
+    if (at + 30 > bytes.size())
+      throw InputError(where + ": truncated member header at byte " + std::to_string(at));
+    const std::uint32_t flags = u16(at + 6), method = u16(at + 8);
+    std::uint64_t csize = u32(at + 18), usize = u32(at + 22);
+    const std::size_t nlen = u16(at + 26), xlen = u16(at + 28);
+    if (at + 30 + nlen + xlen > bytes.size())
+      throw InputError(where + ": truncated member name at byte " + std::to_string(at));
+    const std::string name = bytes.substr(at + 30, nlen);
+    if (method != 0)
+      throw InputError(where + ": member '" + name + "' is compressed (numpy.savez_compressed); " +
+                       "write the file with numpy.savez");
+    if (flags & 0x8)
+      throw InputError(where + ": member '" + name +
+                       "' has a data descriptor (sizes after the data)");
+    if (csize == 0xFFFFFFFFu || usize == 0xFFFFFFFFu) {  // zip64 extra field
+      std::size_t x = at + 30 + nlen;
+      const std::size_t xend = x + xlen;
+      bool found = false;
+      while (x + 4 <= xend) {
+        const std::uint32_t id = u16(x), len = u16(x + 2);
+        if (id == 0x0001 && len >= 16 && x + 4 + 16 <= xend) {
+          usize = u64(x + 4);
+          csize = u64(x + 12);
+          found = true;
+          break;
+        }
+        x += 4 + len;
+      }
+      if (!found) throw InputError(where + ": member '" + name + "': zip64 sizes missing");
+    }
+    if (csize != usize) throw InputError(where + ": member '" + name + "': stored sizes differ");
+    const std::size_t data = at + 30 + nlen + xlen;
+    if (csize > bytes.size() - data)
+      throw InputError(where + ": member '" + name + "' runs past the end of the file");
+    out.emplace_back(name, bytes.substr(data, static_cast<std::size_t>(csize)));
+    at = data + static_cast<std::size_t>(csize);
+  }
+  if (out.empty())
+    throw InputError(where + ": not a zip of .npy members (no local header at byte 0)");
+  return out;
+}
+
 }  // namespace qdecomp::oracle

@@ -9,6 +9,7 @@
 /// the file and what is wrong (byte offset or header field).
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace qdecomp::oracle {
@@ -19,5 +20,12 @@ struct NpyArray {
 };
 
 NpyArray read_npy(const std::string& bytes, const std::string& source);
+
+/// The members of an uncompressed `.npz` (a zip of `.npy` files, as `numpy.savez` writes it:
+/// stored entries, sizes in the local headers or their zip64 extra field), by name ("a.npy").
+/// Compressed members (`numpy.savez_compressed`) and data descriptors are refused, naming the
+/// member.
+std::vector<std::pair<std::string, std::string>> read_npz(const std::string& bytes,
+                                                          const std::string& source);
 
 }  // namespace qdecomp::oracle

@@ -40,6 +40,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       (void)qdecomp::oracle::check_trace(exact_model(), bytes, "fuzz.trace");
       return 0;
     }
+    if (bytes.rfind("PK\x03\x04", 0) == 0) {  // .npz: every member through read_npy
+      for (const auto& [name, member] : qdecomp::oracle::read_npz(bytes, "fuzz.npz"))
+        (void)qdecomp::oracle::read_npy(member, name);
+      return 0;
+    }
     if (bytes.rfind("\x93NUMPY", 0) == 0) {  // the .npy reader, then the tables of its array
       auto a = qdecomp::oracle::read_npy(bytes, "fuzz.npy");
       const auto t = qdecomp::oracle::tables_from_arrays(a.shape, std::move(a.data), nullptr,
