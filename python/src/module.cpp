@@ -109,6 +109,17 @@ py::array_t<int> int_array(const std::vector<int>& v) {
   return out;
 }
 
+/// One action per state from Python, checked (InputError naming the policy).
+template <class Scalar>
+Policy<Scalar> deterministic_policy(const DecomposedMdp<Scalar>& m, const std::vector<int>& a) {
+  if (a.size() != static_cast<std::size_t>(m.num_states()))
+    throw InputError("policy: " + std::to_string(a.size()) + " actions for " +
+                     std::to_string(m.num_states()) + " states");
+  auto p = Policy<Scalar>::deterministic(m, a);
+  validate_policy(m, p, "policy");
+  return p;
+}
+
 py::dict certificate_dict(const Certificate& c) {
   py::dict d;
   d["status"] = to_string(c.status);
@@ -145,11 +156,7 @@ py::dict solve_in(const DecomposedMdp<Scalar>& m, const std::string& what,
   std::optional<ComponentValues<Scalar>> evaluated;
   std::optional<Policy<Scalar>> pol;
   if (policy) {
-    if (policy->size() != static_cast<std::size_t>(S))
-      throw InputError("policy: " + std::to_string(policy->size()) + " actions for " +
-                       std::to_string(S) + " states");
-    pol = Policy<Scalar>::deterministic(m, *policy);
-    validate_policy(m, *pol, "policy");
+    pol = deterministic_policy(m, *policy);
   } else if (policy_matrix) {
     // pi(a|s) as an S x A matrix of floats, each read as its shortest decimal (as the model's
     // numbers); every non-terminal row must sum to exactly 1; terminal rows are ignored
@@ -377,33 +384,18 @@ py::dict check(
     double solver_tolerance) {
   const auto& m = model.as_double();
   const int K = m.num_components(), S = m.num_states(), A = m.num_actions();
-  oracle::LearnedTables t;
-  t.components = K;
-  t.states = S;
-  t.actions = A;
-  auto shape_of = [](const py::array& a) {
-    std::string out = "(";
-    for (py::ssize_t i = 0; i < a.ndim(); ++i) out += (i ? ", " : "") + std::to_string(a.shape(i));
-    return out + (a.ndim() == 1 ? ",)" : ")");
+  auto dims = [](const py::array& a) {
+    return std::vector<std::int64_t>(a.shape(), a.shape() + a.ndim());
   };
-  const std::string want = "(runs, " + std::to_string(K) + ", " + std::to_string(S) + ", " +
-                           std::to_string(A) + ") or (" + std::to_string(K) + ", " +
-                           std::to_string(S) + ", " + std::to_string(A) + ")";
-  auto runs_of = [&](const py::array& a, const char* what) {
-    const bool one = a.ndim() == 3;
-    if (!(a.ndim() == 3 || a.ndim() == 4) || a.shape(a.ndim() - 3) != K ||
-        a.shape(a.ndim() - 2) != S || a.shape(a.ndim() - 1) != A)
-      throw InputError(std::string(what) + ": shape " + shape_of(a) + "; expected " + want);
-    return one ? 1 : static_cast<int>(a.shape(0));
-  };
-  t.runs = runs_of(tables, "tables");
-  t.value.assign(tables.data(), tables.data() + tables.size());
+  std::vector<double> counts;
+  std::vector<std::int64_t> counts_shape;
   if (visits) {
-    if (runs_of(*visits, "visits") != t.runs || visits->size() != tables.size())
-      throw InputError("visits: shape " + shape_of(*visits) + " differs from the tables' " +
-                       shape_of(tables));
-    t.visits.assign(visits->data(), visits->data() + visits->size());
+    counts.assign(visits->data(), visits->data() + visits->size());
+    counts_shape = dims(*visits);
   }
+  const oracle::LearnedTables t = oracle::tables_from_arrays(
+      dims(tables), std::vector<double>(tables.data(), tables.data() + tables.size()),
+      visits ? &counts : nullptr, visits ? &counts_shape : nullptr, m, "tables");
   oracle::CheckOptions o;
   if (against == "selfish")
     o.against = oracle::CheckTarget::selfish;
@@ -427,11 +419,7 @@ py::dict check(
   if (o.against == oracle::CheckTarget::policy) {
     if (!policy)
       throw InputError("check: against = 'policy' needs a policy (one action per state)");
-    if (policy->size() != static_cast<std::size_t>(S))
-      throw InputError("policy: " + std::to_string(policy->size()) + " actions for " +
-                       std::to_string(S) + " states");
-    pol = Policy<double>::deterministic(m, *policy);
-    validate_policy(m, *pol, "policy");
+    pol = deterministic_policy(m, *policy);
   }
   oracle::CheckResult r;
   {
