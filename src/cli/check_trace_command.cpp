@@ -1,16 +1,13 @@
 // qdecomp check-trace (docs/cli.md, docs/oracle.md): replays a learner trace in exact rationals
 // and reports the first step and field that differ (src/oracle/trace_check.hpp). Exit 0 every
 // step matches, 1 a mismatch, 2 bad input.
-#include <sys/stat.h>
-
-#include <fstream>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 #include "cli/commands.hpp"
 #include "cli/learn_common.hpp"
 #include "mdp/model_io.hpp"
+#include "oracle/check.hpp"
 #include "oracle/trace_check.hpp"
 #include "worlds/dollars_euros.hpp"
 
@@ -41,15 +38,9 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
       const auto mdp = a->model == "dollars-euros"
                            ? dollars_euros_mdp(dollars_euros_args(a->epsilon, a->gamma))
                            : read_model_file(a->model);
-      struct stat st;
-      if (::stat(a->trace.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
-        throw InputError(a->trace + ": not a readable regular file");
-      std::ifstream in(a->trace, std::ios::binary);
-      std::ostringstream text;
-      text << in.rdbuf();
       oracle::TraceCheckOptions o;
       o.tolerance = a->tolerance;
-      const auto r = oracle::check_trace(mdp, text.str(), a->trace, o);
+      const auto r = oracle::check_trace(mdp, oracle::read_text_file(a->trace), a->trace, o);
       std::cout << "check-trace " << a->trace << ": " << r.message() << "\n"
                 << "verdict: " << (r.pass ? "PASS" : "FAIL") << "\n";
       return r.pass ? 0 : 1;
@@ -74,16 +65,8 @@ void add_diff_trace_command(CLI::App& app, Runner& run) {
       ->capture_default_str();
   cmd->callback([&run, a] {
     run = [a] {
-      auto slurp = [](const std::string& p) {
-        struct stat st;
-        if (::stat(p.c_str(), &st) != 0 || !S_ISREG(st.st_mode))
-          throw InputError(p + ": not a readable regular file");
-        std::ifstream in(p, std::ios::binary);
-        std::ostringstream text;
-        text << in.rdbuf();
-        return text.str();
-      };
-      const auto d = oracle::diff_traces(slurp(a->a), slurp(a->b), a->a, a->b, a->tolerance);
+      const auto d = oracle::diff_traces(oracle::read_text_file(a->a), oracle::read_text_file(a->b),
+                                         a->a, a->b, a->tolerance);
       std::cout << "diff-trace: " << d.message() << "\n";
       return d.same ? 0 : 1;
     };

@@ -342,8 +342,7 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
   return t;
 }
 
-namespace {
-std::string read_regular_file(const std::string& path) {
+std::string read_text_file(const std::string& path) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0)
     throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
@@ -354,7 +353,6 @@ std::string read_regular_file(const std::string& path) {
   s << in.rdbuf();
   return s.str();
 }
-}  // namespace
 
 LearnedTables read_tables_file(const std::string& path, const std::string& visits_path,
                                const DecomposedMdp<double>& mdp) {
@@ -363,7 +361,7 @@ LearnedTables read_tables_file(const std::string& path, const std::string& visit
     if (!visits_path.empty())
       throw InputError("--visits: not with a .npz file (save the counts in it as 'visits')");
     std::optional<NpyArray> v, n;
-    for (auto& [name, member] : read_npz(read_regular_file(path), path)) {
+    for (auto& [name, member] : read_npz(read_text_file(path), path)) {
       if (name == "tables.npy") v = read_npy(member, path + ":tables.npy");
       if (name == "visits.npy") n = read_npy(member, path + ":visits.npy");
     }
@@ -374,10 +372,10 @@ LearnedTables read_tables_file(const std::string& path, const std::string& visit
   const bool npy = path.size() > 4 && path.compare(path.size() - 4, 4, ".npy") == 0;
   if (!visits_path.empty() && !npy)
     throw InputError("--visits: only with --tables FILE.npy (a CSV file has a visits column)");
-  if (!npy) return read_tables_csv(read_regular_file(path), path, mdp);
-  NpyArray v = read_npy(read_regular_file(path), path);
+  if (!npy) return read_tables_csv(read_text_file(path), path, mdp);
+  NpyArray v = read_npy(read_text_file(path), path);
   std::optional<NpyArray> n;
-  if (!visits_path.empty()) n = read_npy(read_regular_file(visits_path), visits_path);
+  if (!visits_path.empty()) n = read_npy(read_text_file(visits_path), visits_path);
   return tables_from_arrays(v.shape, std::move(v.data), n ? &n->data : nullptr,
                             n ? &n->shape : nullptr, mdp, path);
 }

@@ -70,6 +70,10 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
                                  const std::vector<std::int64_t>* visits_shape,
                                  const DecomposedMdp<double>& mdp, const std::string& source);
 
+/// The bytes of the regular file `path` (InputError "PATH: cannot open for reading: ..." or
+/// "PATH: not a regular file"); the readers of check, check-finite and the traces use it.
+std::string read_text_file(const std::string& path);
+
 /// The tables of `path`: CSV (read_tables_csv), or `.npy` (npy.hpp, tables_from_arrays) when
 /// the name ends in ".npy", with the visit counts of `visits_path` (empty: none; only with a
 /// `.npy`). The files must be regular files. InputError naming the file on any problem.
