@@ -250,6 +250,10 @@ def test_arrays_gym_and_npz_round_trips(tmp_path, exact):
     for other in (a, g, n):
         got = qdecomp.solve(other, tolerance=1e-12)
         for part in ("optimal", "selfish"):
+            # 2e-12: the two certified solves; the models differ only by rounding each number
+            # to double (2^-53 relative) and, snapped, by |row sum - 1| <= 3 * 2^-53 per row,
+            # so by the simulation lemma |dQ| <= (|dR| + gamma |dP|_1 max|V|) / (1 - gamma)
+            # ~ 4e-15 max|Q| at gamma = 9/10: 1e-9 max|Q| covers it with a wide margin
             bound = 2e-12 + 1e-9 * np.nanmax(np.abs(ref[part]["q"]))
             assert np.nanmax(np.abs(got[part]["q"] - ref[part]["q"])) <= bound
     assert n.states == m.states and n.gamma == m.gamma
