@@ -152,6 +152,14 @@ class DecomposedMdpBuilder {
     return add_transition(s, a, next, std::move(probability),
                           std::span<const Scalar>(rewards.begin(), rewards.size()), line);
   }
+  /// All transitions at once, as the model's own CSR arrays (see DecomposedMdp): `row_offset`
+  /// has num_pairs() + 1 entries, starting at 0 and non-decreasing; the entries of each pair
+  /// are sorted by next state; `reward` is entry-major (K per entry). Instead of add_transition
+  /// (not both): the arrays are moved into the model, so a reader that fills them in order
+  /// holds no second copy. build() checks every rule that add_transition and build() check
+  /// (its messages name no source line).
+  DecomposedMdpBuilder& set_rows(std::vector<std::int64_t> row_offset, std::vector<int> next,
+                                 std::vector<Scalar> probability, std::vector<Scalar> reward);
   /// Sizes of the model so far.
   int num_states() const { return model_.num_states_; }
   int num_actions() const { return model_.num_actions_; }
@@ -173,11 +181,15 @@ class DecomposedMdpBuilder {
                         std::span<const Scalar> rewards, int line) const;
   /// Records a transition whose probability and rewards were already appended to storage.
   void push_pending(int s, int a, int next, int line);
+  /// The rows given by set_rows: shapes, each entry as check_transition, sorted and distinct
+  /// next states, terminal states and declared-unavailable pairs without entries.
+  void check_rows() const;
   DecomposedMdp<Scalar> model_;
   std::vector<Pending> pending_;
   std::vector<Scalar> pending_probability_;
   std::vector<Scalar> pending_reward_;
   bool gamma_set_ = false;
+  bool rows_set_ = false;
 };
 
 }  // namespace qdecomp

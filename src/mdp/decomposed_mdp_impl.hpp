@@ -171,6 +171,7 @@ void DecomposedMdpBuilder<Scalar>::check_transition(int s, int a, int next,
 
 template <class Scalar>
 void DecomposedMdpBuilder<Scalar>::push_pending(int s, int a, int next, int line) {
+  if (rows_set_) throw InputError("DecomposedMdpBuilder: add_transition after set_rows");
   pending_.push_back(
       {model_.pair(s, a), next, line, static_cast<std::int64_t>(pending_probability_.size()) - 1});
   if constexpr (ScalarTraits<Scalar>::is_exact) {
@@ -203,6 +204,60 @@ DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::add_transition(
 }
 
 template <class Scalar>
+DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_rows(
+    std::vector<std::int64_t> row_offset, std::vector<int> next, std::vector<Scalar> probability,
+    std::vector<Scalar> reward) {
+  if (rows_set_ || !pending_.empty())
+    throw InputError("DecomposedMdpBuilder: set_rows after add_transition or set_rows");
+  model_.row_offset_ = std::move(row_offset);
+  model_.next_ = std::move(next);
+  model_.probability_ = std::move(probability);
+  model_.reward_ = std::move(reward);
+  if constexpr (ScalarTraits<Scalar>::is_exact) {
+    for (auto& x : model_.probability_) x.canonicalize();
+    for (auto& x : model_.reward_) x.canonicalize();
+  }
+  rows_set_ = true;
+  return *this;
+}
+
+template <class Scalar>
+void DecomposedMdpBuilder<Scalar>::check_rows() const {
+  const DecomposedMdp<Scalar>& m = model_;
+  const std::int64_t P = m.num_pairs(), n = static_cast<std::int64_t>(m.next_.size());
+  const int A = m.num_actions_, K = num_components();
+  if (static_cast<std::int64_t>(m.row_offset_.size()) != P + 1 || m.row_offset_[0] != 0 ||
+      m.row_offset_[P] != n || static_cast<std::int64_t>(m.probability_.size()) != n ||
+      static_cast<std::int64_t>(m.reward_.size()) != n * K)
+    throw InputError("DecomposedMdpBuilder: set_rows: array sizes do not match (" +
+                     std::to_string(m.row_offset_.size()) + " row offsets for " +
+                     std::to_string(P) + " pairs, " + std::to_string(n) + " entries)");
+  for (std::int64_t p = 0; p < P; ++p)
+    if (m.row_offset_[p + 1] < m.row_offset_[p])
+      throw InputError("DecomposedMdpBuilder: set_rows: row offsets decrease at pair " +
+                       std::to_string(p));
+  for (std::int64_t p = 0; p < P; ++p) {
+    const std::int64_t b = m.row_offset_[p], e = m.row_offset_[p + 1];
+    const int s = static_cast<int>(p / A), a = static_cast<int>(p % A);
+    if (b == e) continue;
+    if (m.terminal_[s])
+      throw InputError(where(s, a, 0) + ": state " + std::to_string(s) +
+                       " is terminal and must have no transitions");
+    if (!m.declared_unavailable_.empty() && m.declared_unavailable_[p])
+      throw InputError(where(s, a, 0) + ": action is declared unavailable but has transitions");
+    for (std::int64_t i = b; i < e; ++i) {
+      check_transition(s, a, m.next_[i], m.probability_[i],
+                       std::span<const Scalar>(m.reward_.data() + i * K, K), 0);
+      if (i > b && m.next_[i] == m.next_[i - 1])
+        throw InputError(where(s, a, 0) + ": duplicate entry for next state " +
+                         std::to_string(m.next_[i]));
+      if (i > b && m.next_[i] < m.next_[i - 1])
+        throw InputError(where(s, a, 0) + ": set_rows: entries not sorted by next state");
+    }
+  }
+}
+
+template <class Scalar>
 DecomposedMdpBuilder<Scalar>& DecomposedMdpBuilder<Scalar>::set_representation_error(
     double relative_error) {
   if (!(relative_error >= 0 && relative_error <= 0x1p-20))
@@ -216,54 +271,59 @@ template <class Scalar>
 DecomposedMdp<Scalar> DecomposedMdpBuilder<Scalar>::build() {
   if (!gamma_set_) throw InputError("gamma: not set");
   DecomposedMdp<Scalar>& m = model_;
-  const int A = m.num_actions_, K = num_components();
-  const auto before = [](const Pending& x, const Pending& y) {
-    return x.pair != y.pair ? x.pair < y.pair : x.next < y.next;
-  };
-  // Readers and generators usually add rows in order: then no sort and no permutation.
-  if (!std::is_sorted(pending_.begin(), pending_.end(), before))
-    std::sort(pending_.begin(), pending_.end(), before);
-  const std::size_t n = pending_.size();
-  m.row_offset_.assign(m.num_pairs() + 1, 0);
-  m.next_.resize(n);
-  bool identity = true;
-  for (std::size_t e = 0; e < n; ++e) {
-    const Pending& t = pending_[e];
-    const int s = static_cast<int>(t.pair / A), a = static_cast<int>(t.pair % A);
-    if (e > 0 && pending_[e - 1].pair == t.pair && pending_[e - 1].next == t.next) {
-      std::string lines;
-      if (t.line > 0 && pending_[e - 1].line > 0)
-        lines = " (lines " + std::to_string(std::min(t.line, pending_[e - 1].line)) + " and " +
-                std::to_string(std::max(t.line, pending_[e - 1].line)) + ")";
-      throw InputError(where(s, a, 0) + ": duplicate entry for next state " +
-                       std::to_string(t.next) + lines);
-    }
-    if (m.terminal_[s])
-      throw InputError(where(s, a, t.line) + ": state " + std::to_string(s) +
-                       " is terminal and must have no transitions");
-    if (!m.declared_unavailable_.empty() && m.declared_unavailable_[t.pair])
-      throw InputError(where(s, a, t.line) +
-                       ": action is declared unavailable but has transitions");
-    m.row_offset_[t.pair + 1]++;
-    m.next_[e] = t.next;
-    identity = identity && t.index == static_cast<std::int64_t>(e);
-  }
-  // Move the numbers into their final arrays, each constructed once.
-  if (identity) {
-    m.probability_ = std::move(pending_probability_);
-    m.reward_ = std::move(pending_reward_);
+  const int A = m.num_actions_;
+  if (rows_set_) {
+    check_rows();
   } else {
-    m.probability_.clear();
-    m.probability_.reserve(n);
-    m.reward_.clear();
-    m.reward_.reserve(n * K);
+    const int K = num_components();
+    const auto before = [](const Pending& x, const Pending& y) {
+      return x.pair != y.pair ? x.pair < y.pair : x.next < y.next;
+    };
+    // Readers and generators usually add rows in order: then no sort and no permutation.
+    if (!std::is_sorted(pending_.begin(), pending_.end(), before))
+      std::sort(pending_.begin(), pending_.end(), before);
+    const std::size_t n = pending_.size();
+    m.row_offset_.assign(m.num_pairs() + 1, 0);
+    m.next_.resize(n);
+    bool identity = true;
     for (std::size_t e = 0; e < n; ++e) {
-      const std::int64_t i = pending_[e].index;
-      m.probability_.push_back(std::move(pending_probability_[i]));
-      for (int j = 0; j < K; ++j) m.reward_.push_back(std::move(pending_reward_[i * K + j]));
+      const Pending& t = pending_[e];
+      const int s = static_cast<int>(t.pair / A), a = static_cast<int>(t.pair % A);
+      if (e > 0 && pending_[e - 1].pair == t.pair && pending_[e - 1].next == t.next) {
+        std::string lines;
+        if (t.line > 0 && pending_[e - 1].line > 0)
+          lines = " (lines " + std::to_string(std::min(t.line, pending_[e - 1].line)) + " and " +
+                  std::to_string(std::max(t.line, pending_[e - 1].line)) + ")";
+        throw InputError(where(s, a, 0) + ": duplicate entry for next state " +
+                         std::to_string(t.next) + lines);
+      }
+      if (m.terminal_[s])
+        throw InputError(where(s, a, t.line) + ": state " + std::to_string(s) +
+                         " is terminal and must have no transitions");
+      if (!m.declared_unavailable_.empty() && m.declared_unavailable_[t.pair])
+        throw InputError(where(s, a, t.line) +
+                         ": action is declared unavailable but has transitions");
+      m.row_offset_[t.pair + 1]++;
+      m.next_[e] = t.next;
+      identity = identity && t.index == static_cast<std::int64_t>(e);
     }
+    // Move the numbers into their final arrays, each constructed once.
+    if (identity) {
+      m.probability_ = std::move(pending_probability_);
+      m.reward_ = std::move(pending_reward_);
+    } else {
+      m.probability_.clear();
+      m.probability_.reserve(n);
+      m.reward_.clear();
+      m.reward_.reserve(n * K);
+      for (std::size_t e = 0; e < n; ++e) {
+        const std::int64_t i = pending_[e].index;
+        m.probability_.push_back(std::move(pending_probability_[i]));
+        for (int j = 0; j < K; ++j) m.reward_.push_back(std::move(pending_reward_[i * K + j]));
+      }
+    }
+    for (std::int64_t p = 0; p < m.num_pairs(); ++p) m.row_offset_[p + 1] += m.row_offset_[p];
   }
-  for (std::int64_t p = 0; p < m.num_pairs(); ++p) m.row_offset_[p + 1] += m.row_offset_[p];
   // first source line of each pair, for messages
   auto first_line = [&](std::int64_t p) {
     std::int64_t b = m.row_offset_[p];

@@ -248,11 +248,22 @@ enum class Key { kName, kGamma, kStates, kActions, kComponents, kTerminal };
 /// read fast, a row whose sum it cannot check in fixed point, any error): the caller reads the
 /// file again exactly, so the result and every message are those of the exact reader.
 struct NeedsExactReader {};
+/// Thrown by the double reader's row path at a transition whose pair comes before the pair of
+/// the row being read (the file's rows are not in pair order): the caller reads the file again
+/// on the record path.
+struct RowsOutOfOrder {};
 
 template <class Scalar>
 class ModelReader {
  public:
   ModelReader(std::istream& in, const std::string& source) : r_(in, source) {}
+  /// The double reader. `rows`: read the transitions straight into the model's CSR arrays
+  /// (throws RowsOutOfOrder when the file's rows are not in pair order), reserving room for
+  /// `max_entries` (the file's line count) and at most what `file_bytes` can hold; else keep a
+  /// record per transition and sort them at the end.
+  ModelReader(std::istream& in, const std::string& source, bool rows, std::size_t max_entries,
+              std::size_t file_bytes) requires std::is_same_v<Scalar, double>
+      : r_(in, source), rows_mode_(rows), max_entries_(max_entries), file_bytes_(file_bytes) {}
 
   DecomposedMdp<Scalar> read() {
     read_version();
@@ -430,6 +441,21 @@ class ModelReader {
       if (sorted[i] == sorted[i - 1])
         r_.fail(tline, "terminal: state " + std::to_string(sorted[i]) + " listed twice");
     terminal_ = std::move(sorted);
+    if (rows_mode_) {
+      // A transition line has 5 + K fields, each of at least one byte and a separator: at
+      // most bytes / (2 (5 + K)) of them, so the reservation is at most 7 times the file size,
+      // and untouched pages cost no memory.
+      const std::size_t K = component_names_.size();
+      const std::size_t entries = std::min(max_entries_, file_bytes_ / (2 * (5 + K)) + 1);
+      try {
+        row_offset_.reserve(static_cast<std::size_t>(states_.count * actions_.count) + 1);
+        next_.reserve(entries);
+        probability_.reserve(entries);
+        reward_.reserve(entries * K);
+      } catch (const std::bad_alloc&) {
+        // no reservation: the arrays grow as the lines come
+      }
+    }
   }
 
   bool is_terminal(int s) const {
@@ -454,9 +480,16 @@ class ModelReader {
       DecimalParts d;
       std::uint64_t fixed = 0;
       if (!split_decimal(tok[4], d) || !fixed_probability(d, fixed)) throw NeedsExactReader{};
-      transitions_.push_back({static_cast<std::int64_t>(s) * actions_.count + a, n, r_.line(),
-                              static_cast<std::int64_t>(probability_.size())});
-      fixed_.push_back(fixed);
+      const std::int64_t pair = static_cast<std::int64_t>(s) * actions_.count + a;
+      if (rows_mode_) {
+        if (pair != row_pair_) start_row(pair);
+        row_sum_ += fixed;
+        next_.push_back(n);
+      } else {
+        transitions_.push_back(
+            {pair, n, r_.line(), static_cast<std::int64_t>(probability_.size())});
+        fixed_.push_back(fixed);
+      }
       probability_.push_back(fast_double(tok[4], d));
       for (long long j = 0; j < K; ++j) {
         DecimalParts rd;
@@ -486,6 +519,50 @@ class ModelReader {
         check_double(reward_.back(), tok[5 + j], field);
       }
     }
+  }
+
+  /// The row path: closes the row being read and starts the row of `pair`, which must come
+  /// after it; the pairs in between have no entries.
+  void start_row(std::int64_t pair) {
+    if (pair < row_pair_) throw RowsOutOfOrder{};
+    close_row();
+    row_offset_.resize(static_cast<std::size_t>(pair) + 1, next_.size());
+    row_pair_ = pair;
+    row_sum_ = 0;
+  }
+  /// The row being read: its probabilities sum to exactly 1 (in fixed point at scale 10^19),
+  /// and its entries are sorted by next state (sorted here if the file did not) and distinct.
+  /// A row that fails is noted, not refused at once: the file may yet turn out to be out of
+  /// order (the row continued later), which the record path reads.
+  void close_row() {
+    if (row_pair_ < 0) return;
+    if (row_sum_ != kFixedOne) row_failed_ = true;
+    const std::size_t b = static_cast<std::size_t>(row_offset_[row_pair_]), e = next_.size();
+    bool increasing = true;
+    for (std::size_t i = b + 1; i < e && increasing; ++i) increasing = next_[i] > next_[i - 1];
+    if (increasing) return;
+    const std::size_t K = component_names_.size();
+    std::vector<std::size_t> order(e - b);
+    std::iota(order.begin(), order.end(), b);
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t x, std::size_t y) { return next_[x] < next_[y]; });
+    for (std::size_t i = 1; i < order.size(); ++i)
+      if (next_[order[i]] == next_[order[i - 1]]) {
+        row_failed_ = true;  // a duplicate
+        return;
+      }
+    std::vector<int> next;
+    std::vector<Scalar> probability, reward;
+    for (std::size_t i : order) {
+      next.push_back(next_[i]);
+      probability.push_back(probability_[i]);
+      reward.insert(reward.end(), reward_.begin() + static_cast<std::ptrdiff_t>(i * K),
+                    reward_.begin() + static_cast<std::ptrdiff_t>((i + 1) * K));
+    }
+    std::copy(next.begin(), next.end(), next_.begin() + static_cast<std::ptrdiff_t>(b));
+    std::copy(probability.begin(), probability.end(),
+              probability_.begin() + static_cast<std::ptrdiff_t>(b));
+    std::copy(reward.begin(), reward.end(), reward_.begin() + static_cast<std::ptrdiff_t>(b * K));
   }
 
   /// The double nearest the decimal token (from_chars rounds correctly), a normal double or
@@ -532,8 +609,39 @@ class ModelReader {
   int state_of(std::int64_t p) const { return static_cast<int>(p / actions_.count); }
   int action_of(std::int64_t p) const { return static_cast<int>(p % actions_.count); }
 
-  /// Whole-model rules, each reported at the line that breaks it.
+  /// Unavailable pairs declared twice; returns the declarations sorted by pair.
+  std::vector<UnavailableRecord> check_unavailable_declarations() const {
+    std::vector<UnavailableRecord> un = unavailable_;
+    std::sort(un.begin(), un.end(), [](const UnavailableRecord& x, const UnavailableRecord& y) {
+      return x.pair != y.pair ? x.pair < y.pair : x.line < y.line;
+    });
+    const UnavailableRecord* udup = nullptr;
+    int udup_first = 0;
+    for (std::size_t i = 1; i < un.size(); ++i)
+      if (un[i].pair == un[i - 1].pair && (!udup || un[i].line < udup->line)) {
+        udup = &un[i];
+        udup_first = un[i - 1].line;
+      }
+    if (udup)
+      r_.fail(udup->line, "unavailable " + pair_name(state_of(udup->pair), action_of(udup->pair)) +
+                              ": declared twice (first on line " + std::to_string(udup_first) +
+                              ")");
+    return un;
+  }
+
+  /// Whole-model rules, each reported at the line that breaks it. On the double reader's row
+  /// path the rows were checked as they closed, and the builder checks the rest (unavailable
+  /// pairs with entries, coverage): any error sends the file to the exact reader, which names
+  /// it.
   void check_model() {
+    if (rows_mode_) {
+      close_row();
+      if (row_failed_) throw NeedsExactReader{};
+      row_offset_.resize(static_cast<std::size_t>(states_.count * actions_.count) + 1,
+                         next_.size());
+      check_unavailable_declarations();
+      return;
+    }
     // duplicate transitions: report the one whose second occurrence comes first
     std::vector<TransitionRecord> sorted = transitions_;
     std::sort(sorted.begin(), sorted.end(),
@@ -567,21 +675,7 @@ class ModelReader {
                              " -> " + std::to_string(dup->next) +
                              ": duplicate entry (first given on line " + std::to_string(dup_first) +
                              ")");
-    std::vector<UnavailableRecord> un = unavailable_;
-    std::sort(un.begin(), un.end(), [](const UnavailableRecord& x, const UnavailableRecord& y) {
-      return x.pair != y.pair ? x.pair < y.pair : x.line < y.line;
-    });
-    const UnavailableRecord* udup = nullptr;
-    int udup_first = 0;
-    for (std::size_t i = 1; i < un.size(); ++i)
-      if (un[i].pair == un[i - 1].pair && (!udup || un[i].line < udup->line)) {
-        udup = &un[i];
-        udup_first = un[i - 1].line;
-      }
-    if (udup)
-      r_.fail(udup->line, "unavailable " + pair_name(state_of(udup->pair), action_of(udup->pair)) +
-                              ": declared twice (first on line " + std::to_string(udup_first) +
-                              ")");
+    const std::vector<UnavailableRecord> un = check_unavailable_declarations();
     // transitions of a pair declared unavailable
     const TransitionRecord* clash = nullptr;
     int clash_line = 0;
@@ -679,6 +773,11 @@ class ModelReader {
       if (!state_names_.empty()) b.set_state_names(state_names_);
       for (int s : terminal_) b.set_terminal(s);
       for (const auto& u : unavailable_) b.set_unavailable(state_of(u.pair), action_of(u.pair));
+      if (rows_mode_) {
+        b.set_rows(std::move(row_offset_), std::move(next_), std::move(probability_),
+                   std::move(reward_));
+        return b.build();
+      }
       b.reserve(transitions_.size());
       const std::size_t K = component_names_.size();
       for (const auto& t : transitions_)
@@ -707,6 +806,15 @@ class ModelReader {
   // rounded (DecomposedMdp::representation_error)
   std::vector<std::uint64_t> fixed_;
   bool rounded_ = false;
+  // the double reader's row path: the model's CSR arrays (probability_ and reward_ above),
+  // the pair of the row being read and its probability sum in fixed point
+  bool rows_mode_ = false;
+  std::size_t max_entries_ = 0, file_bytes_ = 0;
+  std::vector<std::int64_t> row_offset_;
+  std::vector<int> next_;
+  std::int64_t row_pair_ = -1;
+  Uint128 row_sum_ = 0;
+  bool row_failed_ = false;  // a row whose sum is not 1 or with a duplicate successor
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -1042,22 +1150,45 @@ DecomposedMdp<Rational> read_model_file(const std::string& path) {
   return read_model(f, path);
 }
 
-DecomposedMdp<double> read_model_file_double(const std::string& path, bool* fast) {
+namespace {
+
+/// The file's line count and size: bounds of its transition lines, for the row path's
+/// reservation (so that its arrays are allocated once, at the size they reach).
+std::pair<std::size_t, std::size_t> count_lines(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::vector<char> buffer(std::size_t{1} << 20);
+  std::size_t lines = 1, bytes = 0;
+  while (f) {
+    f.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+    const auto n = static_cast<std::size_t>(f.gcount());
+    lines += static_cast<std::size_t>(std::count(buffer.data(), buffer.data() + n, '\n'));
+    bytes += n;
+  }
+  return {lines, bytes};
+}
+
+}  // namespace
+
+DecomposedMdp<double> read_model_file_double(const std::string& path, DoubleReadPath* taken) {
   require_regular_input(path);
-  {
+  const auto [lines, bytes] = count_lines(path);
+  for (const bool rows : {true, false}) {
     std::ifstream f(path, std::ios::binary);
     if (!f) throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
     try {
-      auto m = ModelReader<double>(f, path).read();
-      if (fast) *fast = true;
+      auto m = ModelReader<double>(f, path, rows, lines, bytes).read();
+      if (taken) *taken = rows ? DoubleReadPath::rows : DoubleReadPath::records;
       return m;
+    } catch (const RowsOutOfOrder&) {
+      continue;  // the record path
     } catch (const NeedsExactReader&) {
     } catch (const InputError&) {
       // the exact reader gives the message (and decides: it may accept what the fast one
       // doubted)
     }
+    break;
   }
-  if (fast) *fast = false;
+  if (taken) *taken = DoubleReadPath::exact;
   return read_model_file(path).convert<double>();
 }
 

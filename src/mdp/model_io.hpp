@@ -31,15 +31,26 @@ struct ModelFileLimits {
 DecomposedMdp<Rational> read_model(std::istream& in, const std::string& source_name);
 /// Reads the file at `path` (SOURCE in messages is `path`).
 DecomposedMdp<Rational> read_model_file(const std::string& path);
+/// Which path read_model_file_double took.
+enum class DoubleReadPath {
+  rows,     ///< one pass straight into the model's CSR arrays (the file's rows in pair order)
+  records,  ///< rows out of pair order: a second pass that keeps a record per transition
+  exact,    ///< the exact reader, then convert<double>()
+};
+
 /// The double model of the file: bitwise `read_model_file(path).convert<double>()` (the same
 /// numbers, CSR, names, representation_error and errors), read without rationals when every
 /// probability is a decimal of at most 19 significant digits and 19 decimal places (its row
 /// sums are then checked exactly in fixed point at scale 10^19), every reward a decimal of at
 /// most 19 significant digits that is a normal double or 0, and the file is valid; otherwise
 /// (fractions, long numbers, any error) the file is read again by the exact reader, which
-/// decides and names any problem. `fast` (optional) says which path was taken.
-/// docs/model-format.md, "Reading into double".
-DecomposedMdp<double> read_model_file_double(const std::string& path, bool* fast = nullptr);
+/// decides and names any problem. When the transitions of each (s,a) are consecutive and the
+/// pairs come in order (canonical files; the successors of a pair may come in any order), the
+/// lines go straight into the model's arrays, which are reserved once from the file's line
+/// count: the read then holds little more than the model itself. `taken` (optional) says which
+/// path was taken. docs/model-format.md, "Reading into double".
+DecomposedMdp<double> read_model_file_double(const std::string& path,
+                                             DoubleReadPath* taken = nullptr);
 
 /// Writes the canonical form. `comment` (may be multi-line) is written as `#` lines right after
 /// the version line, e.g. to record which command generated the file. Throws InputError if a

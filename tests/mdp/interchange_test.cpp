@@ -312,7 +312,7 @@ TEST_CASE("DRN: names that are not tokens are refused, naming them", "[mdp][inte
   // found by fuzz_interchange: a PRISM reward structure named with a vertical tab was written
   // to DRN's whitespace-separated @reward_models line and read back as two components
   // (tests/data/interchange/fuzz_regression_vt_name)
-  for (const std::string bad :
+  for (const std::string& bad :
        {std::string("a\vb"), std::string("a b"), std::string("x\ny"), std::string("\x7f")}) {
     DecomposedMdpBuilder<Rational> b(1, 1, {bad});
     b.set_gamma(Rational(1, 2));

@@ -6,10 +6,12 @@
 #include <rapidcheck/catch.h>
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -63,10 +65,10 @@ Outcome outcome(F&& f) {
   }
 }
 
-void compare_readers(const std::string& path, bool* fast = nullptr) {
+void compare_readers(const std::string& path, DoubleReadPath* taken = nullptr) {
   INFO(path);
   const Outcome slow = outcome([&] { return read_model_file(path).convert<double>(); });
-  const Outcome quick = outcome([&] { return read_model_file_double(path, fast); });
+  const Outcome quick = outcome([&] { return read_model_file_double(path, taken); });
   REQUIRE(slow.error == quick.error);
   REQUIRE(slow.model.has_value() == quick.model.has_value());
   if (slow.model) require_identical(*slow.model, *quick.model);
@@ -97,35 +99,57 @@ TEST_CASE("double reader: the fast path on decimal models, rounded or exact", "[
   const std::string head =
       "qdecomp-model 1\ngamma 0.9\nstates 3 a b end\nactions 2 go stay\ncomponents 2 x y\n"
       "terminal 2\n";
-  bool fast = false;
+  DoubleReadPath taken = DoubleReadPath::exact;
   // 0.9 + 0.03 + 0.07 = 1 exactly as decimals; rewards rounded, negative zero, exponents
   const auto p1 =
       write_temp("rounded", head +
                                 "t 0 0 1 0.9 -0 1e-3\nt 0 0 2 0.03 +2.5 -7E2\nt 0 0 0 0.07 0.1 0\n"
                                 "t 0 1 0 1 1 1\nt 1 0 2 1. .5 3\nt 1 1 2 10e-1 0.0 -0.0\n");
-  compare_readers(p1.string(), &fast);
-  CHECK(fast);
+  compare_readers(p1.string(), &taken);
+  CHECK(taken == DoubleReadPath::rows);  // rows in order, (0, go)'s successors sorted here
   CHECK(read_model_file_double(p1.string()).representation_error() == 0x1p-53);
   // every number dyadic: no rounding, representation error 0 (gamma 1/2 too)
   const auto p2 =
       write_temp("exact",
                  "qdecomp-model 1\ngamma 0.5\nstates 2\nactions 1\ncomponents 1 r\nterminal 1\n"
                  "t 0 0 0 0.25 1.5\nt 0 0 1 0.75 -0.125\n");
-  compare_readers(p2.string(), &fast);
-  CHECK(fast);
+  compare_readers(p2.string(), &taken);
+  CHECK(taken == DoubleReadPath::rows);
   CHECK(read_model_file_double(p2.string()).representation_error() == 0);
   // a fraction, a 20-digit number, a sum off by 1e-19: the exact reader decides
   const auto p3 = write_temp("fraction", head +
                                              "t 0 0 1 1/3 0 0\nt 0 0 2 2/3 0 0\n"
                                              "t 0 1 0 1 1 1\nt 1 0 2 1 0 0\nt 1 1 2 1 0 0\n");
-  compare_readers(p3.string(), &fast);
-  CHECK_FALSE(fast);
+  compare_readers(p3.string(), &taken);
+  CHECK(taken == DoubleReadPath::exact);
   const auto p4 = write_temp("off", head +
                                         "t 0 0 1 0.5 0 0\nt 0 0 2 0.4999999999999999999 0 0\n"
                                         "t 0 1 0 1 1 1\nt 1 0 2 1 0 0\nt 1 1 2 1 0 0\n");
-  compare_readers(p4.string(), &fast);  // refused by both, with the exact reader's message
-  CHECK_FALSE(fast);
-  for (const auto& p : {p1, p2, p3, p4}) fs::remove(p);
+  compare_readers(p4.string(), &taken);  // refused by both, with the exact reader's message
+  CHECK(taken == DoubleReadPath::exact);
+  // the rows of p1 out of pair order: the record path, the same model
+  const auto p5 =
+      write_temp("unordered", head +
+                                  "t 0 1 0 1 1 1\nt 0 0 1 0.9 -0 1e-3\nt 0 0 2 0.03 +2.5 -7E2\n"
+                                  "t 1 0 2 1. .5 3\nt 0 0 0 0.07 0.1 0\nt 1 1 2 10e-1 0.0 -0.0\n");
+  compare_readers(p5.string(), &taken);
+  CHECK(taken == DoubleReadPath::records);
+  require_identical(read_model_file_double(p1.string()), read_model_file_double(p5.string()));
+  // a duplicate successor inside an ordered row, a row summing to 1.03, an unavailable pair
+  // with transitions, a pair without any: the exact reader's verdicts and messages
+  const std::string bad[] = {
+      "t 0 0 1 0.5 0 0\nt 0 0 1 0.5 0 0\nt 0 1 0 1 1 1\nt 1 0 2 1 0 0\nt 1 1 2 1 0 0\n",
+      "t 0 0 1 0.5 0 0\nt 0 0 2 0.53 0 0\nt 0 1 0 1 1 1\nt 1 0 2 1 0 0\nt 1 1 2 1 0 0\n",
+      "unavailable 1 1\nt 0 0 1 1 0 0\nt 0 1 0 1 1 1\nt 1 0 2 1 0 0\nt 1 1 2 1 0 0\n",
+      "t 0 0 1 1 0 0\nt 0 1 0 1 1 1\nt 1 0 2 1 0 0\n",
+      "unavailable 1 1\nt 0 0 1 1 0 0\nt 0 1 0 1 1 1\nt 1 0 2 1 0 0\nunavailable 1 1\n"};
+  for (const auto& text : bad) {
+    const auto p = write_temp("bad", head + text);
+    compare_readers(p.string(), &taken);
+    CHECK(taken == DoubleReadPath::exact);
+    fs::remove(p);
+  }
+  for (const auto& p : {p1, p2, p3, p4, p5}) fs::remove(p);
 }
 
 TEST_CASE("double reader: random decimal models", "[mdp][io][double]") {
@@ -155,14 +179,46 @@ TEST_CASE("double reader: random decimal models", "[mdp][io][double]") {
         o << "t " << s << " " << a << " " << S - 1 << " " << dec(scale - k) << " "
           << *rc::gen::inRange(-1000, 1000) << ".25\n";
       }
-    const auto p = write_temp("rc", o.str());
+    // the transition lines in order, each row's two lines swapped, or all lines shuffled
+    std::string text = o.str();
+    const int order = *rc::gen::inRange(0, 3);
+    std::vector<std::string> lines;
+    {
+      std::istringstream in(text);
+      for (std::string l; std::getline(in, l);) lines.push_back(l);
+    }
+    const auto first_t = static_cast<std::size_t>(
+        std::find_if(lines.begin(), lines.end(),
+                     [](const std::string& l) { return l.rfind("t ", 0) == 0; }) -
+        lines.begin());
+    if (order == 1)
+      for (std::size_t i = first_t; i + 1 < lines.size(); i += 2) std::swap(lines[i], lines[i + 1]);
+    if (order == 2) {
+      std::mt19937 shuffle(*rc::gen::arbitrary<std::uint32_t>());
+      std::shuffle(lines.begin() + static_cast<std::ptrdiff_t>(first_t), lines.end(), shuffle);
+    }
+    text.clear();
+    for (const auto& l : lines) text += l + "\n";
+    // in pair order: every row's lines consecutive and the rows increasing
+    bool in_order = true;
+    std::int64_t last = -1;
+    for (std::size_t i = first_t; i < lines.size(); ++i) {
+      std::istringstream f(lines[i].substr(2));
+      std::int64_t s = 0, a = 0;
+      f >> s >> a;
+      const std::int64_t pair = s * A + a;
+      in_order = in_order && pair >= last;
+      last = pair;
+    }
+    const auto p = write_temp("rc", text);
     const Outcome slow = outcome([&] { return read_model_file(p.string()).convert<double>(); });
-    bool fast = false;
-    const Outcome quick = outcome([&] { return read_model_file_double(p.string(), &fast); });
+    DoubleReadPath taken = DoubleReadPath::exact;
+    const Outcome quick = outcome([&] { return read_model_file_double(p.string(), &taken); });
     fs::remove(p);
     RC_ASSERT(slow.error == quick.error);
     RC_ASSERT(slow.model.has_value());
-    RC_ASSERT(fast);
+    RC_LOG() << text << " taken " << static_cast<int>(taken) << " in_order " << in_order;
+    RC_ASSERT(taken == (in_order ? DoubleReadPath::rows : DoubleReadPath::records));
     require_identical(*slow.model, *quick.model);
   });
 }
