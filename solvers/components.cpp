@@ -4,12 +4,19 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <exception>
+#include <functional>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include "mdp/graph.hpp"
 #include "mdp/transform.hpp"
 #include "solvers/bellman.hpp"
+#include "solvers/parallel.hpp"
 
 namespace qdecomp {
 
@@ -228,11 +235,13 @@ void certify_on_quotient(const DecomposedMdp<double>& mdp, const OptimalOptions&
                "components collapsed");
 }
 
+/// optimal_components' second part: Q*_j from the solved total problem.
 template <class Scalar>
-OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& mdp,
-                                                  const OptimalOptions& opt) {
+OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>& mdp,
+                                                    const OptimalOptions& opt,
+                                                    OptimalValues<Scalar> total) {
   OptimalComponents<Scalar> out;
-  out.total = solve_optimal(mdp, ones<Scalar>(mdp.num_components()), opt);
+  out.total = std::move(total);
   out.certificate = out.total.certificate;
   if (!out.total.certificate.has_values()) return out;
   out.components = evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy),
@@ -264,6 +273,13 @@ OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& m
       require_tolerance(*c, opt.tolerance, kTieAdvice);
   }
   return out;
+}
+
+template <class Scalar>
+OptimalComponents<Scalar> optimal_components_impl(const DecomposedMdp<Scalar>& mdp,
+                                                  const OptimalOptions& opt) {
+  return finish_optimal_components(mdp, opt,
+                                   solve_optimal(mdp, ones<Scalar>(mdp.num_components()), opt));
 }
 
 /// V_j of the exact pi~ (components.hpp, "Ties of pi~"); every Q~_j is certified.
@@ -299,19 +315,26 @@ void certify_selfish_ties(const DecomposedMdp<double>& mdp, SelfishComponents<do
                " (expected visits to them <= " + format_bound(out.visits_bound) + ")");
 }
 
-/// Q~_j and the arbitrated policy pi~ with its ties (selfish_components' first part).
+/// Q~_j: component j's own optimality equation.
 template <class Scalar>
-SelfishComponents<Scalar> selfish_values_impl(const DecomposedMdp<Scalar>& mdp,
-                                              const OptimalOptions& opt) {
+OptimalValues<Scalar> selfish_component(const DecomposedMdp<Scalar>& mdp, const OptimalOptions& opt,
+                                        int j) {
+  OptimalOptions opt_j = opt;
+  if (static_cast<std::size_t>(j) < opt.initial_component_policies.size())
+    opt_j.initial_policy = opt.initial_component_policies[j];
+  return solve_optimal(mdp, unit<Scalar>(mdp.num_components(), j), opt_j);
+}
+
+/// The arbitrated policy pi~ with its ties from the solved Q~_j (selfish_values' second part).
+template <class Scalar>
+SelfishComponents<Scalar> arbitrate_selfish(const DecomposedMdp<Scalar>& mdp,
+                                            std::vector<OptimalValues<Scalar>> selfish) {
   SelfishComponents<Scalar> out;
+  out.selfish = std::move(selfish);
   const int S = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
   bool ok = true;
   for (int j = 0; j < K; ++j) {
-    OptimalOptions opt_j = opt;
-    if (static_cast<std::size_t>(j) < opt.initial_component_policies.size())
-      opt_j.initial_policy = opt.initial_component_policies[j];
-    out.selfish.push_back(solve_optimal(mdp, unit<Scalar>(K, j), opt_j));
-    Certificate c = out.selfish.back().certificate;
+    Certificate c = out.selfish[j].certificate;
     c.message = c.message.empty() ? "" : "component " + mdp.component_names()[j] + ": " + c.message;
     out.certificate = j == 0 ? c : combine(out.certificate, c);
     ok = ok && c.has_values();
@@ -366,13 +389,37 @@ SelfishComponents<Scalar> selfish_values_impl(const DecomposedMdp<Scalar>& mdp,
   return out;
 }
 
+/// Q~_j and the arbitrated policy pi~ with its ties (selfish_components' first part).
+template <class Scalar>
+SelfishComponents<Scalar> selfish_values_impl(const DecomposedMdp<Scalar>& mdp,
+                                              const OptimalOptions& opt) {
+  std::vector<OptimalValues<Scalar>> selfish;
+  for (int j = 0; j < mdp.num_components(); ++j) selfish.push_back(selfish_component(mdp, opt, j));
+  return arbitrate_selfish(mdp, std::move(selfish));
+}
+
+template <class Scalar>
+void evaluate_selfish_policy(const DecomposedMdp<Scalar>& mdp, const OptimalOptions& opt,
+                             SelfishComponents<Scalar>& out);
+template <class Scalar>
+void selfish_loss(const DecomposedMdp<Scalar>& mdp, const OptimalOptions& opt,
+                  SelfishComponents<Scalar>& out, const OptimalValues<Scalar>* optimal_total);
+
 template <class Scalar>
 SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& mdp,
                                                   const OptimalOptions& opt,
                                                   const OptimalValues<Scalar>* optimal_total) {
   SelfishComponents<Scalar> out = selfish_values_impl(mdp, opt);
   if (out.policy.empty()) return out;  // some Q~_j has no values
-  const int S = mdp.num_states(), K = mdp.num_components();
+  evaluate_selfish_policy(mdp, opt, out);
+  selfish_loss(mdp, opt, out, optimal_total);
+  return out;
+}
+
+/// selfish_components' third part: V_j^{pi~} and its tie certificate.
+template <class Scalar>
+void evaluate_selfish_policy(const DecomposedMdp<Scalar>& mdp, const OptimalOptions& opt,
+                             SelfishComponents<Scalar>& out) {
   out.policy_values =
       evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.policy), evaluation_options(opt));
   out.certificate = combine(out.certificate, out.policy_values.certificate);
@@ -388,12 +435,18 @@ SelfishComponents<Scalar> selfish_components_impl(const DecomposedMdp<Scalar>& m
         require_tolerance(*c, opt.tolerance, kTieAdvice);
     }
   }
+}
+
+/// selfish_components' last part: V* (given, or solved) and the loss V* - V^{pi~}.
+template <class Scalar>
+void selfish_loss(const DecomposedMdp<Scalar>& mdp, const OptimalOptions& opt,
+                  SelfishComponents<Scalar>& out, const OptimalValues<Scalar>* optimal_total) {
+  const int S = mdp.num_states(), K = mdp.num_components();
   out.optimal_total = optimal_total ? *optimal_total : solve_optimal(mdp, ones<Scalar>(K), opt);
   if (out.policy_values.certificate.has_values() && out.optimal_total.certificate.has_values()) {
     out.loss.assign(S, Scalar(0));
     for (int s = 0; s < S; ++s) out.loss[s] = out.optimal_total.v[s] - out.policy_values.total_v(s);
   }
-  return out;
 }
 
 }  // namespace
@@ -415,6 +468,78 @@ SelfishComponents<double> selfish_components(const DecomposedMdp<double>& mdp,
                                              const OptimalValues<double>* optimal_total) {
   return selfish_components_impl(mdp, options, optimal_total);
 }
+AllReferences all_references(const DecomposedMdp<double>& mdp, const OptimalOptions& options) {
+  AllReferences r;
+  const int K = mdp.num_components();
+  const int threads = std::min(solver_threads(), K + 1);
+  if (threads <= 1) {
+    r.optimal = optimal_components(mdp, options);
+    r.selfish = selfish_components(mdp, options, &r.optimal.total);
+    return r;
+  }
+  // A queue of tasks; a task may queue the tasks its result makes ready (under the lock, so
+  // that `outstanding` counts them before its own completion is counted).
+  std::mutex m;
+  std::condition_variable changed;
+  std::deque<std::function<void()>> queue;
+  int outstanding = 0;  // queued or running
+  std::exception_ptr failed;
+  auto push = [&](std::function<void()> f) {  // with m held
+    queue.push_back(std::move(f));
+    ++outstanding;
+    changed.notify_one();
+  };
+  std::vector<OptimalValues<double>> selfish(static_cast<std::size_t>(K));
+  int selfish_left = K;
+  {
+    std::lock_guard<std::mutex> lock(m);
+    for (int j = 0; j < K; ++j)
+      push([&, j] {
+        OptimalValues<double> v = selfish_component(mdp, options, j);
+        std::lock_guard<std::mutex> done(m);
+        selfish[static_cast<std::size_t>(j)] = std::move(v);
+        if (--selfish_left == 0)
+          push([&] {
+            r.selfish = arbitrate_selfish(mdp, std::move(selfish));
+            if (!r.selfish.policy.empty()) evaluate_selfish_policy(mdp, options, r.selfish);
+          });
+      });
+    push([&] {
+      OptimalValues<double> total = solve_optimal(mdp, ones<double>(K), options);
+      std::lock_guard<std::mutex> done(m);
+      push([&, t = std::move(total)]() mutable {
+        r.optimal = finish_optimal_components(mdp, options, std::move(t));
+      });
+    });
+  }
+  auto work = [&] {
+    detail::SerialLoopsHere serial;
+    std::unique_lock<std::mutex> lock(m);
+    for (;;) {
+      changed.wait(lock, [&] { return !queue.empty() || outstanding == 0; });
+      if (queue.empty()) return;
+      std::function<void()> task = std::move(queue.front());
+      queue.pop_front();
+      lock.unlock();
+      try {
+        task();
+      } catch (...) {
+        std::lock_guard<std::mutex> l(m);
+        if (!failed) failed = std::current_exception();
+      }
+      lock.lock();
+      if (--outstanding == 0) changed.notify_all();
+    }
+  };
+  std::vector<std::thread> helpers;
+  for (int t = 1; t < threads; ++t) helpers.emplace_back(work);
+  work();
+  for (auto& t : helpers) t.join();
+  if (failed) std::rethrow_exception(failed);
+  if (!r.selfish.policy.empty()) selfish_loss(mdp, options, r.selfish, &r.optimal.total);
+  return r;
+}
+
 SelfishComponents<Rational> selfish_components(const DecomposedMdp<Rational>& mdp,
                                                const OptimalOptions& options,
                                                const OptimalValues<Rational>* optimal_total) {

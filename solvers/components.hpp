@@ -119,6 +119,19 @@ SelfishComponents<Rational> selfish_components(
 SelfishComponents<double> selfish_values(const DecomposedMdp<double>& mdp,
                                          const OptimalOptions& options = {});
 
+/// Both references of a model.
+struct AllReferences {
+  OptimalComponents<double> optimal;
+  SelfishComponents<double> selfish;
+};
+/// Bitwise `optimal = optimal_components(mdp, options)` and `selfish = selfish_components(mdp,
+/// options, &optimal.total)`. With solver_threads() >= 2 the independent solves run side by
+/// side on up to solver_threads() threads: each Q~_j, then the total problem, and, as their
+/// inputs are ready, pi~'s arbitration and evaluation and Q*_j's evaluation. Each is the serial
+/// computation (its solver loops on its own thread: SerialLoopsHere), so nothing depends on
+/// the thread count or on which finishes first (tests/solvers/parallel_test.cpp).
+AllReferences all_references(const DecomposedMdp<double>& mdp, const OptimalOptions& options = {});
+
 /// Combines certificates: first non-converged status, weakest accuracy, largest bound.
 Certificate combine(const Certificate& a, const Certificate& b);
 

@@ -14,6 +14,7 @@ namespace qdecomp {
 namespace {
 
 std::atomic<int> g_threads{1};
+thread_local bool t_serial_loops = false;
 
 /// Worker threads that run one block each of the current loop, then wait for the next.
 class Pool {
@@ -30,7 +31,14 @@ class Pool {
 
   int run(std::int64_t n, int blocks,
           const std::function<void(std::int64_t, std::int64_t, int)>& f) {
-    std::lock_guard<std::mutex> serial(run_mutex_);  // one loop at a time
+    // One loop at a time: a loop started while another runs (solves side by side on threads
+    // of their own, all_references) runs on its caller's thread alone, which gives the same
+    // results (the blocks never change them).
+    std::unique_lock<std::mutex> serial(run_mutex_, std::try_to_lock);
+    if (!serial.owns_lock()) {
+      f(0, n, 0);
+      return 1;
+    }
     while (static_cast<int>(workers_.size()) < blocks - 1) {
       const int index = static_cast<int>(workers_.size()) + 1;
       workers_.emplace_back([this, index] { work(index); });
@@ -111,11 +119,18 @@ int solver_threads() {
 
 namespace detail {
 
+SerialLoopsHere::SerialLoopsHere() : previous_(t_serial_loops) {
+  t_serial_loops = true;
+}
+SerialLoopsHere::~SerialLoopsHere() {
+  t_serial_loops = previous_;
+}
+
 int parallel_blocks(std::int64_t n, std::int64_t min_block,
                     const std::function<void(std::int64_t, std::int64_t, int)>& f) {
   const auto blocks = static_cast<int>(
       std::clamp<std::int64_t>(n / std::max<std::int64_t>(min_block, 1), 1, solver_threads()));
-  if (blocks <= 1) {
+  if (blocks <= 1 || t_serial_loops) {
     f(0, n, 0);
     return 1;
   }

@@ -25,5 +25,19 @@ namespace detail {
 int parallel_blocks(std::int64_t n, std::int64_t min_block,
                     const std::function<void(std::int64_t, std::int64_t, int)>& f);
 
+/// While alive, parallel_blocks on this thread runs every loop on this thread alone (one
+/// block): for threads that each run a whole solve side by side (all_references), where the
+/// pool's workers would only oversubscribe the cores. Results are the same either way.
+class SerialLoopsHere {
+ public:
+  SerialLoopsHere();
+  ~SerialLoopsHere();
+  SerialLoopsHere(const SerialLoopsHere&) = delete;
+  SerialLoopsHere& operator=(const SerialLoopsHere&) = delete;
+
+ private:
+  bool previous_;
+};
+
 }  // namespace detail
 }  // namespace qdecomp

@@ -32,8 +32,11 @@ FisheryReference fishery_reference(const FisheryOptions& world,
   r.model = fishery_model(world, model_options);
   const auto start = std::chrono::steady_clock::now();
   const DecomposedMdp<double>& mdp = r.model.mdp;
-  r.optimal = optimal_components(mdp, solver);
-  r.selfish = selfish_components(mdp, solver, &r.optimal.total);
+  {
+    AllReferences both = all_references(mdp, solver);  // side by side with --threads >= 2
+    r.optimal = std::move(both.optimal);
+    r.selfish = std::move(both.selfish);
+  }
   r.initial_state = r.model.state_of(world.initial_stock);
   // Independent selfish: boat j executes its own coordinate of its selfish maximiser.
   const int S = mdp.num_states(), n = world.boats;

@@ -178,8 +178,11 @@ RacetrackReferences racetrack_references(const RacetrackWorld& world,
   r.stats.nonterminal_states = world.num_nonterminal_states();
   r.stats.pairs = model.num_pairs();
   r.stats.entries = model.num_entries();
-  r.optimal = optimal_components(model, solver);
-  r.selfish = selfish_components(model, solver, &r.optimal.total);
+  {
+    AllReferences both = all_references(model, solver);  // side by side with --threads >= 2
+    r.optimal = std::move(both.optimal);
+    r.selfish = std::move(both.selfish);
+  }
   const ValueContext c = value_context(world);
   if (r.optimal.total.certificate.has_values())
     r.optimal_value = policy_value(world, model, c, r.optimal.total.policy, "pi*", true);

@@ -5,6 +5,7 @@
 
 #include <bit>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "solvers/components.hpp"
@@ -66,4 +67,77 @@ TEST_CASE("solver threads: bitwise the same values, policies and certificates", 
     }
   }
   CHECK_THROWS_AS(set_solver_threads(0), InputError);
+}
+
+namespace {
+
+/// Every number of both references, bitwise, with the policies, ties and certificates' text.
+struct Fingerprint {
+  std::vector<std::vector<std::uint64_t>> numbers;
+  std::vector<std::vector<int>> policies;
+  std::vector<std::string> certificates;
+  bool operator==(const Fingerprint&) const = default;
+};
+
+std::string describe(const Certificate& c) {
+  return std::string(to_string(c.status)) + "|" + to_string(c.accuracy) + "|" +
+         std::to_string(std::bit_cast<std::uint64_t>(c.bound)) + "|" + c.method + "|" + c.message;
+}
+
+Fingerprint fingerprint(const OptimalComponents<double>& o, const SelfishComponents<double>& s) {
+  Fingerprint f;
+  f.numbers = {bits(o.total.q),         bits(o.total.v),          bits(o.components.q),
+               bits(o.components.v),    bits(o.range_lo),         bits(o.range_hi),
+               bits(s.policy_values.q), bits(s.policy_values.v),  bits(s.loss),
+               bits(s.optimal_total.v), bits(o.evaluation_bound), bits(s.tie_gap)};
+  for (const auto& c : s.selfish) f.numbers.push_back(bits(c.q));
+  f.policies = {o.total.policy, s.policy, s.optimal_total.policy};
+  for (const auto& t : s.tied) f.policies.push_back(t);
+  f.certificates = {describe(o.certificate), describe(o.components.certificate),
+                    describe(s.certificate), describe(s.policy_values.certificate), s.tie_rule};
+  for (const auto& c : s.selfish) f.certificates.push_back(describe(c.certificate));
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("all_references: bitwise optimal_components then selfish_components, any threads",
+          "[solvers]") {
+  // discounted (K = 2 and 3) and undiscounted with terminal states (the SSP solvers, pi~ made
+  // proper or improper); 3 threads exceed K + 1 = 3 tasks only for K = 2
+  std::vector<DecomposedMdp<double>> models;
+  for (int k : {2, 3}) {
+    RandomMdpOptions ro;
+    ro.states = 3000;
+    ro.actions = 3;
+    ro.successors = 3;
+    ro.components = k;
+    ro.seed = 11 + k;
+    models.push_back(random_mdp_double(ro));
+  }
+  {
+    RandomMdpOptions ro;
+    ro.states = 2000;
+    ro.actions = 3;
+    ro.successors = 2;
+    ro.components = 2;
+    ro.seed = 5;
+    ro.gamma = Rational(1);
+    ro.terminal_states = 3;
+    models.push_back(random_mdp_double(ro));
+  }
+  for (const auto& mdp : models) {
+    OptimalOptions o;
+    o.tolerance = 1e-8;
+    const auto serial_optimal = optimal_components(mdp, o);
+    const auto serial_selfish = selfish_components(mdp, o, &serial_optimal.total);
+    const Fingerprint want = fingerprint(serial_optimal, serial_selfish);
+    for (int t : {1, 2, 3, 4}) {
+      Threads use(t);
+      for (int repeat = 0; repeat < 2; ++repeat) {  // whichever task finishes first
+        const auto both = all_references(mdp, o);
+        CHECK(fingerprint(both.optimal, both.selfish) == want);
+      }
+    }
+  }
 }
