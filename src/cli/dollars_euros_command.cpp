@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <tuple>
 
 #include "cli/commands.hpp"
 #include "cli/options.hpp"
@@ -135,12 +136,35 @@ void add_table_command(CLI::App& app, Runner& run) {
   cmd->add_option("--threads", learn->threads, "learned columns: threads (output independent)")
       ->transform(decimal_integer(1, kMaxThreads))
       ->capture_default_str();
-  cmd->callback([&run, w, format, output, learn] {
-    run = [w, format, output, learn] {
+  cmd->add_option("--runs-dir", learn->runs_dir,
+                  "learned columns: keep every finished run in DIR/runs/ (run files); a rerun "
+                  "resumes them");
+  auto shard = std::make_shared<std::string>();
+  cmd->add_option("--shard", *shard,
+                  "learned columns: I/N: compute only shard I of N of the runs (run k of each "
+                  "learner belongs to shard k mod N + 1) into --runs-dir, with a shard.txt; then "
+                  "'qdecomp merge OUT DIR...' makes the table");
+  cmd->add_flag("--force", learn->force,
+                "learned columns: recompute run files written with other settings or altered");
+  cmd->callback([&run, w, format, output, learn, shard] {
+    run = [w, format, output, learn, shard] {
       const DollarsEurosOptions o = world_options(*w, true);
+      if (!shard->empty()) {
+        std::tie(learn->shard, learn->shards) = parse_shard(*shard);
+        if (!learn->enabled()) throw InputError("--shard: needs --learn-steps (the runs to split)");
+        learn->validate();
+        const ex::DeLearnRuns runs = ex::de_learned_runs(o, *learn);
+        return finish_shard("table dollars-euros", learn->runs_dir, learn->shard, learn->shards,
+                            static_cast<std::size_t>(runs.computed + runs.resumed), runs.computed,
+                            runs.resumed, false);
+      }
       learn->validate();
       ex::DeTable t = ex::dollars_euros_table(o);
       ex::add_learned_columns(t, *learn);
+      if (learn->enabled() && !learn->runs_dir.empty())
+        std::cerr << "qdecomp table dollars-euros: " << 2 * learn->seeds
+                  << " runs: " << t.learn_computed << " computed, " << t.learn_resumed
+                  << " kept in " << learn->runs_dir << "/runs/\n";
       std::string text;
       if (*format == "csv")
         text = ex::render_csv(t);

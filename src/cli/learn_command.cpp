@@ -8,20 +8,25 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "cli/commands.hpp"
 #include "cli/learn_common.hpp"
 #include "cli/options.hpp"
 #include "cli/output.hpp"
 #include "experiments/format.hpp"
+#include "experiments/learn_runs.hpp"
 #include "experiments/learned_columns.hpp"
 #include "learn/runner.hpp"
+#include "mdp/atomic_file.hpp"
 #include "solvers/parallel.hpp"
 
 namespace qdecomp::cli {
@@ -37,7 +42,30 @@ struct LearnCommandArgs {
   std::vector<std::string> states;
   std::string format = "table";
   std::string output;
+  std::string runs_dir;  ///< --runs-dir: keep the finished runs (resume; shards)
+  std::string shard;     ///< --shard I/N (with --runs-dir)
+  bool force = false;    ///< --force: recompute run files that cannot be resumed
 };
+
+/// Everything besides the run index that determines a run of `learn`: the model (by the hash
+/// of its canonical text), the method, the schedules as given (their exact texts), the episode
+/// limit, the start states, the steps and the root seed. No value holds a space, so that a
+/// refusal names the differing fields (fingerprint_fields).
+std::string learn_settings(const LearnCommandArgs& a, const DecomposedMdp<Rational>& exact,
+                           const LearnerOptions<double>& lo, std::uint64_t root) {
+  std::ostringstream model;
+  write_model(model, exact);
+  std::string starts;
+  for (int s : lo.start_states) starts += (starts.empty() ? "" : ",") + std::to_string(s);
+  return fmt::format(
+      "model_fnv1a64={:016x} states={} actions={} components={}; method={} steps={} "
+      "root_seed={}; step_size={} exploration={} initial_q={} max_episode_steps={} "
+      "truncation_bootstraps={} start_states={}",
+      ex::fnv1a64(model.str()), exact.num_states(), exact.num_actions(), exact.num_components(),
+      method_name(lo.method), a.common.steps, root, a.common.step_size, a.common.exploration,
+      a.common.initial_q, lo.max_episode_steps, lo.truncation_bootstraps ? 1 : 0,
+      starts.empty() ? "all" : starts);
+}
 
 /// Prints "\rqdecomp learn: 42% (...)" to stderr every 200 ms once a run has taken a second,
 /// only when stderr is a terminal; clears the line when done. Never writes to stdout.
@@ -122,6 +150,12 @@ int run_learn(const LearnCommandArgs& args) {
     throw InputError("--seeds: " + std::to_string(args.seeds) + " must be <= 1000000");
   if (!(args.threads >= 1))
     throw InputError("--threads: " + std::to_string(args.threads) + " must be >= 1");
+  int shard = 0, shards = 1;
+  if (!args.shard.empty()) {
+    std::tie(shard, shards) = parse_shard(args.shard);
+    if (args.runs_dir.empty())
+      throw InputError("--shard: needs --runs-dir DIR (the shard's runs are kept there)");
+  }
   const std::uint64_t root = parse_seed(args.seed);
   LearnerOptions<double> lo = learner_options<double>(args.common);
   std::string label;
@@ -138,19 +172,44 @@ int run_learn(const LearnCommandArgs& args) {
   const int runs = static_cast<int>(args.seeds);
   const std::int64_t steps = args.common.steps;
 
-  // The exact references (rational solver for small models, certified double otherwise; the
-  // double solver's sweeps on --threads threads, the same values: solvers/parallel.hpp).
-  set_solver_threads(args.threads);
-  const bool use_exact = mdp.num_states() <= 50;
-  const ex::LearnReference ref =
-      use_exact ? ex::learn_reference(exact, lo.method) : ex::learn_reference(mdp, lo.method);
-
-  std::atomic<std::int64_t> done{0};
-  std::vector<LearnResult<double>> results;
-  {
-    Progress progress(steps * runs, done);
-    results = ex::run_seeds_with_progress(sim, lo, root, runs, steps, args.threads, &done);
+  // The exact references first (rational solver for small models, certified double otherwise;
+  // the double solver's sweeps on --threads threads, the same values: solvers/parallel.hpp);
+  // a shard computes runs only.
+  std::optional<ex::LearnReference> reference;
+  if (args.shard.empty()) {
+    set_solver_threads(args.threads);
+    reference = mdp.num_states() <= 50 ? ex::learn_reference(exact, lo.method)
+                                       : ex::learn_reference(mdp, lo.method);
   }
+  ex::RunFileOptions files;
+  if (!args.runs_dir.empty()) {
+    create_output_directory("--runs-dir", args.runs_dir);
+    files.dir = std::filesystem::path(args.runs_dir) / "runs";
+    files.kind = "qdecomp learn run";
+    files.settings = learn_settings(args, exact, lo, root);
+    files.name = method_name(lo.method);
+    files.shard = shard;
+    files.shards = shards;
+    files.force = args.force;
+    files.say = [](const std::string& m) { std::cerr << "qdecomp learn: " << m << "\n"; };
+  }
+  std::atomic<std::int64_t> done{0};
+  ex::KeptRuns kept;
+  {
+    const std::int64_t planned = (runs - shard + shards - 1) / shards;
+    Progress progress(steps * planned, done);
+    kept = ex::run_seeds_kept(sim, lo, root, runs, steps, args.threads, &done, files);
+  }
+  if (!args.shard.empty())
+    return finish_shard("learn", args.runs_dir, shard, shards,
+                        static_cast<std::size_t>(kept.computed + kept.resumed), kept.computed,
+                        kept.resumed, false);
+  if (!args.runs_dir.empty())
+    std::cerr << "qdecomp learn: " << runs << " runs: " << kept.computed << " computed, "
+              << kept.resumed << " kept in " << files.dir.string() << "/\n";
+  std::vector<LearnResult<double>> results;
+  for (auto& r : kept.runs) results.push_back(std::move(*r));
+  const ex::LearnReference& ref = *reference;
   const ex::LearnSummary sum = ex::summarize_learners(results, ref, sim, states);
   const int K = mdp.num_components(), T = ref.num_tables;
   auto table_name = [&](int t) { return is_local(lo.method) ? mdp.component_names()[t] : "total"; };
@@ -317,6 +376,15 @@ void add_learn_command(CLI::App& app, Runner& run) {
       ->delimiter(',');
   cmd->add_option("--format", a->format, "table | csv | json")->capture_default_str();
   cmd->add_option("-o,--output", a->output, "write to FILE (atomically) instead of stdout");
+  cmd->add_option("--runs-dir", a->runs_dir,
+                  "keep every finished run in DIR/runs/ (run files with a fingerprint and a "
+                  "checksum); a rerun resumes the runs it finds there");
+  cmd->add_option("--shard", a->shard,
+                  "I/N: compute only shard I of N of the runs (run k belongs to shard k mod N + 1) "
+                  "into --runs-dir, with a shard.txt; then 'qdecomp merge OUT DIR...' finishes "
+                  "the run");
+  cmd->add_flag("--force", a->force,
+                "recompute run files in --runs-dir written with other settings or altered");
   cmd->callback([&run, a] { run = [a] { return run_learn(*a); }; });
 }
 

@@ -1,7 +1,7 @@
 // qdecomp merge OUT DIR... (docs/cli.md, docs/scaling.md "Shards"): the shards of a
-// `reproduce racetrack|fishery --shard I/N` run, gathered into OUT and finished by the same
-// command, which resumes every run and writes the references, figures and report: the same files as
-// the command run on one machine (timings.txt apart).
+// `--shard I/N` run (reproduce racetrack|fishery, learn, table dollars-euros, map dollars-euros),
+// gathered into OUT and finished by the same command, which resumes every run and writes the
+// results: the same output as the command run on one machine (timings.txt apart).
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -107,13 +107,25 @@ std::pair<int, int> parse_shard(const std::string& text) {
 
 namespace {
 
+/// The option that names a sharded command's folder of runs: `reproduce`'s --output, and
+/// --runs-dir for `learn`, `table dollars-euros` and `map dollars-euros` (whose --output and
+/// --output-dir name their results, kept as given).
+std::string folder_option(const std::vector<std::string>& args) {
+  return !args.empty() && args[0] == "reproduce" ? "--output" : "--runs-dir";
+}
+/// Whether the command has --threads (the merge's finishing command is given the merge's).
+bool has_threads(const std::vector<std::string>& args) {
+  return args.empty() || args[0] != "map";
+}
+
 std::vector<std::string> command_line_for_merge() {
   // the arguments without those that may differ between the shards and the merge
   std::vector<std::string> out;
   const auto& a = g_command_line;
+  const std::string folder = folder_option(a);
   for (std::size_t i = 0; i < a.size(); ++i) {
     bool dropped = false;
-    for (const char* opt : {"--shard", "--output", "--threads"}) {
+    for (const std::string& opt : {std::string("--shard"), folder, std::string("--threads")}) {
       const std::string o = opt;
       if (a[i] == o) {
         ++i;  // and its value
@@ -131,7 +143,7 @@ std::vector<std::string> command_line_for_merge() {
 }
 
 /// A shard's manifest (DIR/shard.txt): its index, the count, and the command's arguments
-/// without --shard, --output and --threads.
+/// without --shard, its folder option and --threads.
 void write_shard_manifest(const std::string& dir, int shard, int shards) {
   std::string text =
       "qdecomp-shard 1\nshard " + std::to_string(shard) + "/" + std::to_string(shards) + "\n";
@@ -168,8 +180,9 @@ void add_merge_command(CLI::App& app, Runner& run) {
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
       "merge",
-      "Gather the shards of a 'reproduce racetrack|fishery --shard I/N' run (each shard's output "
-      "folder) into OUT and finish it: the same files as the command run on one machine");
+      "Gather the shards of a '--shard I/N' run of reproduce racetrack|fishery, learn, table "
+      "dollars-euros or map dollars-euros (each shard's folder) into OUT and finish it: the same "
+      "output as the command run on one machine");
   cmd->add_option("OUT", a->output, "output folder of the merged run")->required();
   cmd->add_option("DIRS", a->dirs, "the shards' output folders, every shard once")->required();
   cmd->add_option("--threads", a->threads, "threads of the finishing command")
@@ -191,16 +204,22 @@ void add_merge_command(CLI::App& app, Runner& run) {
           throw InputError("shard " + std::to_string(i) + "/" + std::to_string(ms[0].shards) +
                            " is missing");
       const std::vector<std::string>& args = ms[0].args;
-      if (args.size() < 2 || args[0] != "reproduce" ||
-          (args[1] != "racetrack" && args[1] != "fishery"))
+      const bool known = (args.size() >= 2 && args[0] == "reproduce" &&
+                          (args[1] == "racetrack" || args[1] == "fishery")) ||
+                         (!args.empty() && args[0] == "learn") ||
+                         (args.size() >= 2 && (args[0] == "table" || args[0] == "map") &&
+                          args[1] == "dollars-euros");
+      if (!known)
         throw InputError(a->dirs[0] +
-                         "/shard.txt: merge finishes 'reproduce racetrack' or 'reproduce fishery'");
+                         "/shard.txt: merge finishes 'reproduce racetrack', 'reproduce fishery', "
+                         "'learn', 'table dollars-euros' and 'map dollars-euros'");
       create_output_directory("OUT", a->output);
       for (const auto& d : a->dirs)
         copy_runs(std::filesystem::path(d) / "runs", std::filesystem::path(a->output) / "runs");
       // the same command, on OUT: it resumes every run and writes the rest
       std::vector<std::string> argv = args;
-      argv.insert(argv.end(), {"--output", a->output, "--threads", std::to_string(a->threads)});
+      argv.insert(argv.end(), {folder_option(args), a->output});
+      if (has_threads(args)) argv.insert(argv.end(), {"--threads", std::to_string(a->threads)});
       std::cerr << "qdecomp merge: " << ms.size() << " shards into " << a->output
                 << "; finishing with: qdecomp";
       for (const auto& x : argv) std::cerr << " " << x;

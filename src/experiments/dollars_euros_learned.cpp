@@ -1,10 +1,15 @@
 // Learned columns of the dollars-and-euros table: local Q beside Q~_j, local Sarsa beside Q*_j.
 #include <fmt/format.h>
 
+#include <filesystem>
+#include <sstream>
+
 #include "experiments/dollars_euros_table.hpp"
+#include "experiments/learn_runs.hpp"
 #include "experiments/learned_columns.hpp"
 #include "learn/runner.hpp"
 #include "mdp/error.hpp"
+#include "mdp/model_io.hpp"
 
 namespace qdecomp::experiments {
 
@@ -16,6 +21,10 @@ void DeLearnOptions::validate() const {
     throw InputError("--learn-seeds: " + std::to_string(seeds) +
                      " must be >= 2 (a confidence interval needs two runs)");
   if (!(threads >= 1)) throw InputError("--threads: " + std::to_string(threads) + " must be >= 1");
+  if (!(shards >= 1 && shard >= 0 && shard < shards))
+    throw InputError("--shard: " + std::to_string(shard + 1) + "/" + std::to_string(shards));
+  if (shards > 1 && runs_dir.empty())
+    throw InputError("--shard: needs --runs-dir DIR (the shard's runs are kept there)");
 }
 
 LearnerOptions<double> de_learn_options(LearnMethod method) {
@@ -38,19 +47,64 @@ int action_index(const std::string& name) {
 
 }  // namespace
 
+DeLearnRuns de_learned_runs(const DollarsEurosOptions& world, const DeLearnOptions& learn) {
+  learn.validate();
+  const auto exact = dollars_euros_mdp(world);
+  const auto mdp = exact.convert<double>();
+  Simulator<double> sim(mdp);
+  DeLearnRuns out;
+  const LearnMethod methods[] = {LearnMethod::local_q, LearnMethod::local_sarsa};
+  RunFileOptions files_of[2];
+  for (int k = 0; k < 2; ++k) {
+    const LearnMethod m = methods[k];
+    RunFileOptions& files = files_of[k];
+    if (!learn.runs_dir.empty()) {
+      std::ostringstream model;
+      write_model(model, exact);
+      files.dir = std::filesystem::path(learn.runs_dir) / "runs";
+      files.kind = "qdecomp table dollars-euros run";
+      const LearnerOptions<double> lo = de_learn_options(m);
+      files.settings = fmt::format(
+          "model_fnv1a64={:016x}; method={} steps={} root_seed={}; step_size={} exploration={}",
+          fnv1a64(model.str()), method_name(m), learn.steps, learn.root_seed,
+          lo.step_size.describe(), lo.exploration.describe());
+      files.name = method_name(m);
+      files.shard = learn.shard;
+      files.shards = learn.shards;
+      files.force = learn.force;
+      files.prepared = true;  // below, over both learners' files
+    }
+  }
+  if (!learn.runs_dir.empty()) {
+    auto planned = planned_run_files(files_of[0], learn.seeds);
+    for (auto& p : planned_run_files(files_of[1], learn.seeds)) planned.push_back(std::move(p));
+    prepare_run_files(files_of[0].dir, planned, learn.force, {}, "--runs-dir");
+  }
+  for (int k = 0; k < 2; ++k) {
+    const LearnMethod m = methods[k];
+    KeptRuns kept = run_seeds_kept(sim, de_learn_options(m), learn.root_seed, learn.seeds,
+                                   learn.steps, learn.threads, nullptr, files_of[k]);
+    out.computed += kept.computed;
+    out.resumed += kept.resumed;
+    (m == LearnMethod::local_q ? out.local_q : out.local_sarsa) = std::move(kept.runs);
+  }
+  return out;
+}
+
 void add_learned_columns(DeTable& t, const DeLearnOptions& learn) {
   learn.validate();
   if (!learn.enabled()) return;
+  if (learn.shards > 1)
+    throw InputError("add_learned_columns: a shard has no table (qdecomp merge makes it)");
   t.learn = learn;
-  const auto mdp = dollars_euros_mdp(t.options).convert<double>();
-  Simulator<double> sim(mdp);
   const int s0 = kDollarsEurosS0;
+  DeLearnRuns runs = de_learned_runs(t.options, learn);
+  t.learn_computed = runs.computed;
+  t.learn_resumed = runs.resumed;
   for (LearnMethod m : {LearnMethod::local_q, LearnMethod::local_sarsa}) {
-    RunSeedsOptions ro;
-    ro.runs = learn.seeds;
-    ro.steps = learn.steps;
-    ro.threads = learn.threads;
-    const auto res = run_seeds(sim, de_learn_options(m), learn.root_seed, ro);
+    std::vector<LearnResult<double>> res;
+    for (auto& r : m == LearnMethod::local_q ? runs.local_q : runs.local_sarsa)
+      res.push_back(std::move(*r));
     const std::string block = m == LearnMethod::local_q ? "selfish" : "optimal";
     const std::string q_prefix = m == LearnMethod::local_q ? "Q~" : "Q*";
     const std::string policy_row = m == LearnMethod::local_q ? "pi~(s0)" : "pi*(s0)";

@@ -39,10 +39,24 @@ struct DeLearnOptions {
   int seeds = 10;          ///< runs per learner, >= 2 (an interval needs two)
   std::uint64_t root_seed = 1;
   int threads = 1;  ///< >= 1; the numbers do not depend on it
+  /// Keep each finished run in runs_dir/runs/ (experiments/learn_runs.hpp; empty = none); a
+  /// rerun resumes them. With shards > 1 only the runs i with i % shards == shard are computed
+  /// (add_learned_columns then adds nothing: the table is made by `qdecomp merge`).
+  std::string runs_dir;
+  int shard = 0, shards = 1;
+  bool force = false;  ///< recompute run files that cannot be resumed
   bool enabled() const { return steps > 0; }
   /// Throws InputError naming the option (--learn-steps, --learn-seeds, --threads).
   void validate() const;
 };
+
+/// The runs of the learned columns (local Q, then local Sarsa): every run, or only the shard's
+/// (then `computed + resumed` of them), kept in runs_dir when given.
+struct DeLearnRuns {
+  std::vector<std::optional<LearnResult<double>>> local_q, local_sarsa;
+  int computed = 0, resumed = 0;
+};
+DeLearnRuns de_learned_runs(const DollarsEurosOptions& world, const DeLearnOptions& learn);
 
 /// The learners' schedules for the learned columns and the convergence figure: alpha =
 /// n(s,a)^-0.7 (visit_count(1, 0.7)) and epsilon = 100 / (100 + n(s)) (glie(100)), the
@@ -85,8 +99,9 @@ struct DeTable {
   /// Certificates of the four solver runs (exact/double x optimal/selfish), labelled.
   std::vector<std::pair<std::string, Certificate>> certificates;
   bool all_converged = true;
-  std::vector<std::string> internal_errors;  ///< closed != exact etc.: must stay empty
-  std::optional<DeLearnOptions> learn;       ///< set by add_learned_columns
+  std::vector<std::string> internal_errors;   ///< closed != exact etc.: must stay empty
+  std::optional<DeLearnOptions> learn;        ///< set by add_learned_columns
+  int learn_computed = 0, learn_resumed = 0;  ///< runs computed / loaded from run files
   int paper_differences() const;
 };
 

@@ -92,7 +92,8 @@ RunFileCheck check_run_file(const std::string& text, const std::string& fingerpr
 
 void prepare_run_files(const std::filesystem::path& dir,
                        const std::vector<std::pair<std::string, std::string>>& planned, bool force,
-                       const std::function<void(const std::string&)>& say) {
+                       const std::function<void(const std::string&)>& say,
+                       const std::string& folder_option) {
   std::filesystem::create_directories(dir);
   auto tell = [&](const std::string& m) {
     if (say) say(m);
@@ -119,7 +120,7 @@ void prepare_run_files(const std::filesystem::path& dir,
       tell(path.string() + ": " + c.why + ": it will be recomputed");
     else if (c.kind != RunFileCheck::ok)
       throw InputError(path.string() + ": cannot be resumed: " + c.why +
-                       "; delete it, use another --output, or --force to recompute");
+                       "; delete it, use another " + folder_option + ", or --force to recompute");
   }
 }
 

@@ -42,10 +42,12 @@ RunFileCheck check_run_file(const std::string& text, const std::string& fingerpr
 /// named like run files ("*-seed*.csv") that are not among `planned` (file name, fingerprint),
 /// saying so; then, unless `force`, throws an InputError naming the first planned file that
 /// exists but cannot be resumed (other settings, or altered), and announces the unverifiable
-/// ones (they are recomputed).
+/// ones (they are recomputed). `folder_option` names the option that chose `dir`, for the
+/// message.
 void prepare_run_files(const std::filesystem::path& dir,
                        const std::vector<std::pair<std::string, std::string>>& planned, bool force,
-                       const std::function<void(const std::string&)>& say);
+                       const std::function<void(const std::string&)>& say,
+                       const std::string& folder_option = "--output");
 
 /// Shortest text that reads back to the same double ("nan" for NaN), and the inverses
 /// (whole string, nothing else).
