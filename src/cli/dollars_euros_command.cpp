@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <tuple>
 
 #include "cli/commands.hpp"
@@ -198,14 +199,48 @@ void add_map_command(CLI::App& app, Runner& run) {
   cmd->add_option("--output-dir", *dir, "directory for map.csv, map.png, map.svg (created)")
       ->capture_default_str();
   cmd->add_flag("--no-figure", *no_figure, "write map.csv only (no gnuplot needed)");
+  auto runs_dir = std::make_shared<std::string>();
+  auto shard = std::make_shared<std::string>();
+  auto force = std::make_shared<bool>(false);
+  cmd->add_option("--runs-dir", *runs_dir,
+                  "keep every finished grid row in DIR/runs/ (row files); a rerun resumes them");
+  cmd->add_option("--shard", *shard,
+                  "I/N: compute only shard I of N of the grid rows (row k, gamma = k/(N+1), "
+                  "belongs to shard (k-1) mod N + 1) into --runs-dir, with a shard.txt; then "
+                  "'qdecomp merge OUT DIR...' makes the map");
+  cmd->add_flag("--force", *force, "recompute row files written with other settings or altered");
   add_reward_options(cmd, *w);
-  cmd->callback([&run, w, mo, dir, no_figure] {
-    run = [w, mo, dir, no_figure] {
+  cmd->callback([&run, w, mo, dir, no_figure, runs_dir, shard, force] {
+    run = [w, mo, dir, no_figure, runs_dir, shard, force] {
       return run_guarded_tool([&] {
         mo->world = world_options(*w, false);
         mo->validate();
+        ex::MapRunFiles files;
+        if (!shard->empty()) {
+          std::tie(files.shard, files.shards) = parse_shard(*shard);
+          if (runs_dir->empty())
+            throw InputError("--shard: needs --runs-dir DIR (the shard's rows are kept there)");
+        }
+        int computed = 0, resumed = 0;
+        std::optional<ex::DeMap> kept;
+        if (!runs_dir->empty()) {
+          create_output_directory("--runs-dir", *runs_dir);
+          files.dir = std::filesystem::path(*runs_dir) / "runs";
+          files.force = *force;
+          if (!shard->empty()) {
+            ex::dollars_euros_map_kept(*mo, files, &computed, &resumed);
+            return finish_shard("map dollars-euros", *runs_dir, files.shard, files.shards,
+                                static_cast<std::size_t>(computed + resumed), computed, resumed,
+                                false);
+          }
+        }
         if (!*no_figure) ex::find_gnuplot();  // fail before computing if gnuplot is missing
-        const ex::DeMap m = ex::dollars_euros_map(*mo);
+        if (!runs_dir->empty()) {
+          kept = ex::dollars_euros_map_kept(*mo, files, &computed, &resumed);
+          std::cerr << "qdecomp map dollars-euros: " << mo->resolution << " rows: " << computed
+                    << " computed, " << resumed << " kept in " << files.dir.string() << "/\n";
+        }
+        const ex::DeMap m = kept ? std::move(*kept) : ex::dollars_euros_map(*mo);
         namespace fs = std::filesystem;
         std::error_code ec;
         fs::create_directories(*dir, ec);

@@ -2,12 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <fstream>
 #include <sstream>
 
 #include "analytic/dollars_euros_paper.hpp"
 #include "experiments/dollars_euros_table.hpp"
 #include "experiments/format.hpp"
 #include "experiments/gnuplot.hpp"
+#include "experiments/run_file.hpp"
+#include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
 #include "solvers/components.hpp"
 
@@ -67,8 +70,72 @@ void DeMapOptions::validate() const {
   w.validate();
 }
 
-DeMap dollars_euros_map(const DeMapOptions& options) {
-  options.validate();
+namespace {
+
+int cross_check_stride(const DeMapOptions& options) {
+  const int N = options.resolution;
+  return options.cross_check_stride > 0 ? options.cross_check_stride : std::max(1, N / 20);
+}
+
+/// The exact point (i, k) of the grid.
+DeMapPoint grid_point(int N, int i, int k) {
+  DeMapPoint pt;
+  pt.i = i;
+  pt.k = k;
+  pt.epsilon = Rational(i, N - 1);
+  pt.epsilon.canonicalize();
+  pt.gamma = Rational(k, N + 1);
+  pt.gamma.canonicalize();
+  return pt;
+}
+
+}  // namespace
+
+DeMapRow dollars_euros_map_row(const DeMapOptions& options, int k) {
+  const auto& w = options.world;
+  const int N = options.resolution;
+  const int stride = cross_check_stride(options);
+  DeMapRow row;
+  row.k = k;
+  row.points.reserve(static_cast<std::size_t>(N));
+  for (int i = 0; i < N; ++i) {
+    DeMapPoint pt = grid_point(N, i, k);
+    const auto p = params(w, pt.epsilon, pt.gamma);
+    pt.argmax = de::selfish_action_set(p);
+    pt.pi_tilde = pt.argmax.first();
+    pt.cls = classify(pt.argmax);
+    // the closed-form region predicate must agree with the argmax classification
+    if (de::in_noop_region(p) != (pt.cls == SelfishClass::noop))
+      row.internal_errors.push_back(fmt::format(
+          "eps={}, gamma={}: in_noop_region = {} but the closed-form argmax is {}",
+          exact_text(pt.epsilon), exact_text(pt.gamma), de::in_noop_region(p), pt.argmax.str()));
+    const bool check = pt.argmax.size() > 1 || ((i % stride == 0) && (k % stride == 0));
+    if (check) {
+      DollarsEurosOptions o = w;
+      o.epsilon = pt.epsilon;
+      o.gamma = pt.gamma;
+      const auto r = selfish_components(dollars_euros_mdp(o));
+      pt.solver_checked = true;
+      if (r.certificate.status != SolveStatus::converged ||
+          r.certificate.accuracy != Accuracy::exact || r.policy.empty()) {
+        row.internal_errors.push_back(fmt::format("eps={}, gamma={}: exact solver: {}",
+                                                  exact_text(pt.epsilon), exact_text(pt.gamma),
+                                                  certificate_line(r.certificate)));
+      } else {
+        de::ActionSet s;
+        for (int a : r.tied[kDollarsEurosS0]) s.insert(static_cast<Action>(a));
+        if (s != pt.argmax || r.policy[kDollarsEurosS0] != static_cast<int>(pt.pi_tilde))
+          row.internal_errors.push_back(
+              fmt::format("eps={}, gamma={}: closed form argmax {} != exact solver {}",
+                          exact_text(pt.epsilon), exact_text(pt.gamma), pt.argmax.str(), s.str()));
+      }
+    }
+    row.points.push_back(std::move(pt));
+  }
+  return row;
+}
+
+DeMap assemble_map(const DeMapOptions& options, std::vector<DeMapRow> rows) {
   DeMap m;
   m.options = options;
   const DollarsEurosOptions d;
@@ -76,56 +143,121 @@ DeMap dollars_euros_map(const DeMapOptions& options) {
   m.paper_rewards = w.left_dollars == d.left_dollars && w.up_dollars == d.up_dollars &&
                     w.up_euros == d.up_euros && w.right_euros == d.right_euros;
   const int N = options.resolution;
-  const int stride =
-      options.cross_check_stride > 0 ? options.cross_check_stride : std::max(1, N / 20);
+  if (static_cast<int>(rows.size()) != N)
+    throw InputError("assemble_map: " + std::to_string(rows.size()) + " rows for " +
+                     std::to_string(N));
   m.points.reserve(static_cast<std::size_t>(N) * N);
-  for (int k = 1; k <= N; ++k)
-    for (int i = 0; i < N; ++i) {
-      DeMapPoint pt;
-      pt.i = i;
-      pt.k = k;
-      pt.epsilon = Rational(i, N - 1);
-      pt.epsilon.canonicalize();
-      pt.gamma = Rational(k, N + 1);
-      pt.gamma.canonicalize();
-      const auto p = params(w, pt.epsilon, pt.gamma);
-      pt.argmax = de::selfish_action_set(p);
-      pt.pi_tilde = pt.argmax.first();
-      pt.cls = classify(pt.argmax);
+  for (int k = 1; k <= N; ++k) {
+    DeMapRow& row = rows[static_cast<std::size_t>(k - 1)];
+    if (row.k != k || static_cast<int>(row.points.size()) != N)
+      throw InputError("assemble_map: row " + std::to_string(k) + " is not complete");
+    for (auto& pt : row.points) {
       ++m.counts[static_cast<int>(pt.cls)];
       if (analytic::dollars_euros::paper::states_selfish_noop(pt.gamma) &&
           pt.cls != SelfishClass::noop)
         ++m.paper_wrong;
-      // the closed-form region predicate must agree with the argmax classification
-      if (de::in_noop_region(p) != (pt.cls == SelfishClass::noop))
-        m.internal_errors.push_back(fmt::format(
-            "eps={}, gamma={}: in_noop_region = {} but the closed-form argmax is {}",
-            exact_text(pt.epsilon), exact_text(pt.gamma), de::in_noop_region(p), pt.argmax.str()));
-      const bool check = pt.argmax.size() > 1 || ((i % stride == 0) && (k % stride == 0));
-      if (check) {
-        DollarsEurosOptions o = w;
-        o.epsilon = pt.epsilon;
-        o.gamma = pt.gamma;
-        const auto r = selfish_components(dollars_euros_mdp(o));
-        pt.solver_checked = true;
-        ++m.solver_checked;
-        if (r.certificate.status != SolveStatus::converged ||
-            r.certificate.accuracy != Accuracy::exact || r.policy.empty()) {
-          m.internal_errors.push_back(fmt::format("eps={}, gamma={}: exact solver: {}",
-                                                  exact_text(pt.epsilon), exact_text(pt.gamma),
-                                                  certificate_line(r.certificate)));
-        } else {
-          de::ActionSet s;
-          for (int a : r.tied[kDollarsEurosS0]) s.insert(static_cast<Action>(a));
-          if (s != pt.argmax || r.policy[kDollarsEurosS0] != static_cast<int>(pt.pi_tilde))
-            m.internal_errors.push_back(fmt::format(
-                "eps={}, gamma={}: closed form argmax {} != exact solver {}",
-                exact_text(pt.epsilon), exact_text(pt.gamma), pt.argmax.str(), s.str()));
-        }
-      }
+      if (pt.solver_checked) ++m.solver_checked;
       m.points.push_back(std::move(pt));
     }
+    for (auto& e : row.internal_errors) m.internal_errors.push_back(std::move(e));
+  }
   return m;
+}
+
+DeMap dollars_euros_map(const DeMapOptions& options) {
+  options.validate();
+  std::vector<DeMapRow> rows;
+  for (int k = 1; k <= options.resolution; ++k) rows.push_back(dollars_euros_map_row(options, k));
+  return assemble_map(options, std::move(rows));
+}
+
+std::string map_row_fingerprint(const DeMapOptions& o, int k) {
+  return fmt::format(
+      "qdecomp map dollars-euros row v1; k={}; resolution={} cross_check_stride={} "
+      "left_dollars={} up_dollars={} up_euros={} right_euros={}",
+      k, o.resolution, cross_check_stride(o), exact_text(o.world.left_dollars),
+      exact_text(o.world.up_dollars), exact_text(o.world.up_euros),
+      exact_text(o.world.right_euros));
+}
+
+std::string map_row_file_name(int k) {
+  return fmt::format("row-k{:04d}.csv", k);
+}
+
+std::string map_row_text(const DeMapRow& row, const std::string& fingerprint) {
+  std::string out = "# " + fingerprint + "\n";
+  for (const auto& pt : row.points)
+    out += fmt::format("p,{},{},{},{},{}\n", pt.i, pt.argmax.bits, static_cast<int>(pt.pi_tilde),
+                       static_cast<int>(pt.cls), pt.solver_checked ? 1 : 0);
+  for (const auto& e : row.internal_errors) out += "error " + e + "\n";
+  return with_checksum(std::move(out));
+}
+
+std::optional<DeMapRow> parse_map_row(const std::string& text, const std::string& fingerprint,
+                                      const DeMapOptions& options, int k) {
+  const auto body = checked_body(text);
+  if (!body) return std::nullopt;
+  std::istringstream in{std::string(*body)};
+  std::string line;
+  if (!std::getline(in, line) || line != "# " + fingerprint) return std::nullopt;
+  const int N = options.resolution;
+  DeMapRow row;
+  row.k = k;
+  while (std::getline(in, line)) {
+    if (line.rfind("error ", 0) == 0) {
+      row.internal_errors.push_back(line.substr(6));
+      continue;
+    }
+    const std::vector<std::string> f = split_commas(line);
+    int i = 0, bits = 0, pi = 0, cls = 0, checked = 0;
+    if (f.size() != 6 || f[0] != "p" || !parse_int(f[1], i) || !parse_int(f[2], bits) ||
+        !parse_int(f[3], pi) || !parse_int(f[4], cls) || !parse_int(f[5], checked) ||
+        i != static_cast<int>(row.points.size()) || i >= N || bits < 1 || bits > 15 || pi < 0 ||
+        pi > 3 || cls < 0 || cls > 3 || checked < 0 || checked > 1 || !row.internal_errors.empty())
+      return std::nullopt;
+    DeMapPoint pt = grid_point(N, i, k);
+    pt.argmax.bits = static_cast<unsigned>(bits);
+    pt.pi_tilde = static_cast<de::Action>(pi);
+    pt.cls = static_cast<SelfishClass>(cls);
+    pt.solver_checked = checked == 1;
+    row.points.push_back(std::move(pt));
+  }
+  if (static_cast<int>(row.points.size()) != N) return std::nullopt;
+  return row;
+}
+
+std::optional<DeMap> dollars_euros_map_kept(const DeMapOptions& options, const MapRunFiles& files,
+                                            int* computed, int* resumed) {
+  options.validate();
+  if (!(files.shards >= 1 && files.shard >= 0 && files.shard < files.shards))
+    throw InputError("--shard: " + std::to_string(files.shard + 1) + "/" +
+                     std::to_string(files.shards));
+  const int N = options.resolution;
+  std::vector<std::pair<std::string, std::string>> planned;
+  for (int k = 1; k <= N; ++k)  // every row: shards sharing the folder keep each other's
+    planned.emplace_back(map_row_file_name(k), map_row_fingerprint(options, k));
+  prepare_run_files(files.dir, planned, files.force, {}, "--runs-dir");
+  std::vector<DeMapRow> rows;
+  for (int k = 1; k <= N; ++k) {
+    if ((k - 1) % files.shards != files.shard) continue;
+    const auto path = files.dir / map_row_file_name(k);
+    std::optional<DeMapRow> row;
+    if (std::ifstream f(path, std::ios::binary); f) {
+      std::ostringstream ss;
+      ss << f.rdbuf();
+      row = parse_map_row(ss.str(), map_row_fingerprint(options, k), options, k);
+    }
+    if (row) {
+      ++*resumed;
+    } else {
+      row = dollars_euros_map_row(options, k);
+      write_file_atomically(path.string(), map_row_text(*row, map_row_fingerprint(options, k)));
+      ++*computed;
+    }
+    rows.push_back(std::move(*row));
+  }
+  if (files.shards > 1) return std::nullopt;
+  return assemble_map(options, std::move(rows));
 }
 
 std::string map_csv(const DeMap& m) {

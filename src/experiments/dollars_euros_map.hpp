@@ -16,6 +16,8 @@
 /// The figure overlays the paper's stated boundary gamma = 0.5 and the exact boundary
 /// gamma = g(eps) (paper's rewards: 3/(5 - 2 eps)).
 #include <array>
+#include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,6 +60,38 @@ struct DeMap {
 };
 
 DeMap dollars_euros_map(const DeMapOptions& options);
+
+/// One row of the grid (gamma_k, every epsilon_i), with its internal errors: the unit of
+/// `map --runs-dir` and `--shard I/N` (row k belongs to shard (k - 1) mod N + 1).
+struct DeMapRow {
+  int k = 0;
+  std::vector<DeMapPoint> points;            ///< i = 0 .. N-1
+  std::vector<std::string> internal_errors;  ///< in point order
+};
+DeMapRow dollars_euros_map_row(const DeMapOptions& options, int k);
+/// The map from its rows k = 1..N in order: counts, paper_wrong, solver_checked and the
+/// errors, as dollars_euros_map computes them.
+DeMap assemble_map(const DeMapOptions& options, std::vector<DeMapRow> rows);
+
+/// Row files (experiments/run_file.hpp), `row-k<KKKK>.csv`: "# <fingerprint>", one line
+/// "p,<i>,<argmax bits>,<pi~>,<class>,<solver checked>" per point, "error <text>" lines, the
+/// checksum. The fingerprint names the resolution, the cross-check stride and the rewards.
+std::string map_row_fingerprint(const DeMapOptions& options, int k);
+std::string map_row_file_name(int k);
+std::string map_row_text(const DeMapRow& row, const std::string& fingerprint);
+std::optional<DeMapRow> parse_map_row(const std::string& text, const std::string& fingerprint,
+                                      const DeMapOptions& options, int k);
+
+/// Where the rows are kept.
+struct MapRunFiles {
+  std::filesystem::path dir;  ///< the row files' folder (created)
+  int shard = 0, shards = 1;  ///< compute (or load) only the rows of this shard
+  bool force = false;         ///< recompute row files that cannot be resumed
+};
+/// dollars_euros_map, each row loaded from its file when one matches and computed (then
+/// written atomically) otherwise; nullopt when shards > 1 (the rows are written only).
+std::optional<DeMap> dollars_euros_map_kept(const DeMapOptions& options, const MapRunFiles& files,
+                                            int* computed, int* resumed);
 
 /// map.csv: one line per grid point.
 std::string map_csv(const DeMap& map);

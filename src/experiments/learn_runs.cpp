@@ -92,8 +92,7 @@ std::vector<std::pair<std::string, std::string>> planned_run_files(const RunFile
                                                                    int runs) {
   std::vector<std::pair<std::string, std::string>> out;
   for (int i = 0; i < runs; ++i)
-    if (i % files.shards == files.shard)
-      out.emplace_back(learn_run_file_name(files, i), learn_run_fingerprint(files, i));
+    out.emplace_back(learn_run_file_name(files, i), learn_run_fingerprint(files, i));
   return out;
 }
 

@@ -57,7 +57,8 @@ KeptRuns run_seeds_kept(const Simulator<double>& sim, const LearnerOptions<doubl
                         std::uint64_t root_seed, int runs, std::int64_t steps, int threads,
                         std::atomic<std::int64_t>* progress, const RunFileOptions& files);
 
-/// The (file name, fingerprint) of each run of the shard, for prepare_run_files.
+/// The (file name, fingerprint) of every run, for prepare_run_files: of every shard, so that
+/// shards sharing one folder (a shared file system) keep each other's files.
 std::vector<std::pair<std::string, std::string>> planned_run_files(const RunFileOptions& files,
                                                                    int runs);
 
