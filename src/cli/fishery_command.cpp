@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
@@ -20,6 +21,7 @@
 #include "learn/fishery_learner.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
+#include "solvers/parallel.hpp"
 
 namespace qdecomp::cli {
 namespace {
@@ -140,6 +142,11 @@ void add_fishery_command(CLI::App& app, Runner& run) {
       OptimalOptions solver;
       solver.tolerance =
           1e-12 * static_cast<double>(fishery_stock_bound(world)) / (1 - world.gamma);
+      // the references' independent solves on the same threads (all_references; the values do
+      // not depend on it)
+      set_solver_threads(model.threads > 0
+                             ? model.threads
+                             : std::max(1, static_cast<int>(std::thread::hardware_concurrency())));
       const experiments::FisheryReference r = experiments::fishery_reference(world, model, solver);
       std::string text = "# Fishery references (" + a->world +
                          " world, n = " + std::to_string(world.boats) + ")\n\n" +
@@ -355,6 +362,9 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
       catch_interrupts();
       o.experiment.interrupted = [] { return interrupt_requested(); };
       create_output_directory("--output", r->output);
+      // the reference's independent solves side by side too (all_references; the output does
+      // not change)
+      set_solver_threads(o.experiment.threads);
       if (!r->shard.empty()) {
         const auto [shard, shards] = parse_shard(r->shard);
         const auto runs = experiments::fishery_shard(o, r->output, shard, shards);
