@@ -11,13 +11,15 @@
 //   sweep         one Bellman optimality sweep (the solvers' own loop, detail::bellman_max_sweep),
 //                 min and median over --sweeps sweeps, the bytes it streams and the bandwidth
 //   vi            solve_optimal(value_iteration, Jacobi, tolerance 1e-6): time, sweeps, bound
+//   evaluation    evaluate_policy(vi's greedy policy, iterative, 1e-6): time, sweeps, and the
+//                 cost per sweep and per entry of the policy's chain (certificates included)
 //   pi            solve_optimal(policy_iteration, tolerance 1e-6): time, steps, bound, certified
 //   baseline      plain Gauss-Seidel value iteration stopped at ||V_k - V_{k-1}|| < 1e-6 (no
 //                 certificate), its time, sweeps and max |V_baseline - V_certified|
 //   components    optimal_components and selfish_components end to end (policy iteration)
 //   memory        VmHWM (peak resident set) before the STREAM arrays are allocated
 //   stream        STREAM-like copy and triad over three arrays of --stream-mib MiB each
-// Parts can be skipped with --skip sweep|vi|pi|baseline|components|stream.
+// Parts can be skipped with --skip sweep|vi|evaluation|pi|baseline|components|stream.
 #include <fmt/core.h>
 
 #include "solvers/parallel.hpp"
@@ -292,6 +294,45 @@ int main(int argc, char** argv) {
     fmt::print("vi.bound_le_1e-6: {}\n", vi.certificate.bound <= 1e-6 ? "yes" : "NO");
     fmt::print("vi.policy_certified_optimal: {}\nvi.tied_states: {}\n",
                vi.policy_certified_optimal ? "yes" : "no", vi.tied_states().size());
+  }
+  if (want("evaluation") && !vi.policy.empty()) {
+    // Policy evaluation of value iteration's greedy policy by the iterative method (Jacobi at
+    // gamma < 1, as policy iteration's evaluations of large chains): its cost per sweep and per
+    // entry of the policy's chain, against the optimality sweep's per entry of the model.
+    qdecomp::EvaluationOptions eo;
+    eo.method = qdecomp::LinearMethod::iterative;
+    eo.tolerance = 1e-6;
+    const auto pol = qdecomp::Policy<double>::deterministic(mdp, vi.policy);
+    std::int64_t chain = 0;
+    for (int s = 0; s < S; ++s)
+      if (!mdp.is_terminal(s))
+        chain += mdp.row_end(mdp.pair(s, vi.policy[s])) - mdp.row_begin(mdp.pair(s, vi.policy[s]));
+    t0 = Clock::now();
+    const auto ev = qdecomp::evaluate_policy(mdp, pol, eo);
+    const double secs = seconds_since(t0);
+    const long its = std::max<long>(1, ev.certificate.iterations);
+    fmt::print("evaluation.seconds: {:.3f}\nevaluation.sweeps: {}\nevaluation.chain_entries: {}\n",
+               secs, ev.certificate.iterations, chain);
+    fmt::print("evaluation.seconds_per_sweep_with_certificates: {:.5f}\n", secs / its);
+    fmt::print("evaluation.ns_per_chain_entry_per_sweep: {:.2f}\n",
+               secs / its / static_cast<double>(chain) * 1e9);
+    if (sweep_seconds > 0)
+      fmt::print("sweep.ns_per_model_entry: {:.2f}\n",
+                 sweep_seconds / static_cast<double>(mdp.num_entries()) * 1e9);
+    print_certificate("evaluation", ev.certificate);
+    // the marginal cost of a sweep: a second evaluation to a much smaller tolerance, the
+    // difference in time over the difference in sweeps (the fixed costs, reward columns, chain,
+    // final Q from V over every pair, cancel; the certificates checked in between stay)
+    eo.tolerance = 1e-11;
+    t0 = Clock::now();
+    const auto ev2 = qdecomp::evaluate_policy(mdp, pol, eo);
+    const double secs2 = seconds_since(t0);
+    const long more = ev2.certificate.iterations - ev.certificate.iterations;
+    fmt::print("evaluation.tight_seconds: {:.3f}\nevaluation.tight_sweeps: {}\n", secs2,
+               ev2.certificate.iterations);
+    if (more > 0)
+      fmt::print("evaluation.marginal_ns_per_chain_entry_per_sweep: {:.2f}\n",
+                 (secs2 - secs) / static_cast<double>(more) / static_cast<double>(chain) * 1e9);
   }
   if (want("pi")) {
     qdecomp::OptimalOptions opt;

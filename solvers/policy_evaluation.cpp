@@ -214,6 +214,33 @@ double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B,
   if (!gauss_seidel) scratch.resize(X.size());
   std::vector<long double> acc(static_cast<std::size_t>(C));
   const bool ordered = gauss_seidel && !order.empty();
+  if (C == 2) {
+    // One reward column and the all-ones column (every single-component evaluation): the same
+    // operations in the same order as the general loop below, in two scalar accumulators.
+    for (int r = 0; r < n; ++r) {
+      const int i = ordered ? order[r] : r;
+      long double a0 = 0, a1 = 0;
+      for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
+        const double p = chain.prob[e];
+        const double* xk = &X[static_cast<std::size_t>(chain.col[e]) * 2];
+        a0 += p * xk[0];
+        a1 += p * xk[1];
+      }
+      const std::size_t at = static_cast<std::size_t>(i) * 2;
+      const double n0 = static_cast<double>(B[at] + gamma * a0);
+      const double n1 = static_cast<double>(B[at + 1] + gamma * a1);
+      const double d0 = n0 - X[at], d1 = n1 - X[at + 1];
+      change = std::max(change, std::max(std::abs(d0), std::abs(d1)));
+      dmin[0] = std::min(dmin[0], d0);
+      dmax[0] = std::max(dmax[0], d0);
+      dmin[1] = std::min(dmin[1], d1);
+      dmax[1] = std::max(dmax[1], d1);
+      target[at] = n0;
+      target[at + 1] = n1;
+    }
+    if (!gauss_seidel) X.swap(scratch);
+    return change;
+  }
   for (int r = 0; r < n; ++r) {
     const int i = ordered ? order[r] : r;
     for (int c = 0; c < C; ++c) acc[c] = 0;
