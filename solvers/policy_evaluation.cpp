@@ -197,6 +197,45 @@ LuOutcome try_sparse_lu(const ChainRows& chain, double gamma, const std::vector<
   return out;
 }
 
+/// sweep() for a fixed number of columns C (2: one reward column and the all-ones column, every
+/// single-component evaluation; 3: two components and the ones column), its accumulators in
+/// registers: the same operations in the same order as sweep's general loop, so the same
+/// results bitwise.
+template <int C>
+double sweep_columns(const ChainRows& chain, double gamma, const std::vector<double>& B,
+                     std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel,
+                     double* dmin, double* dmax, const std::vector<int>& order) {
+  const int n = static_cast<int>(chain.offset.size()) - 1;
+  double change = 0;
+  for (int c = 0; c < C; ++c) {
+    dmin[c] = kInf;
+    dmax[c] = -kInf;
+  }
+  if (!gauss_seidel) scratch.resize(X.size());
+  std::vector<double>& target = gauss_seidel ? X : scratch;
+  const bool ordered = gauss_seidel && !order.empty();
+  for (int r = 0; r < n; ++r) {
+    const int i = ordered ? order[r] : r;
+    long double acc[C] = {};
+    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
+      const double p = chain.prob[e];
+      const double* xk = &X[static_cast<std::size_t>(chain.col[e]) * C];
+      for (int c = 0; c < C; ++c) acc[c] += p * xk[c];
+    }
+    for (int c = 0; c < C; ++c) {
+      const std::size_t at = static_cast<std::size_t>(i) * C + c;
+      const double nv = static_cast<double>(B[at] + gamma * acc[c]);
+      const double d = nv - X[at];
+      change = std::max(change, std::abs(d));
+      dmin[c] = std::min(dmin[c], d);
+      dmax[c] = std::max(dmax[c], d);
+      target[at] = nv;
+    }
+  }
+  if (!gauss_seidel) X.swap(scratch);
+  return change;
+}
+
 /// One Jacobi (gauss_seidel = false) or Gauss-Seidel sweep of X <- B + gamma P X, all columns.
 /// Returns max |change| over entries; dmin[c], dmax[c] receive the extremes of the signed
 /// change of column c.
@@ -204,6 +243,8 @@ LuOutcome try_sparse_lu(const ChainRows& chain, double gamma, const std::vector<
 double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B, int C,
              std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel, double* dmin,
              double* dmax, const std::vector<int>& order) {
+  if (C == 2) return sweep_columns<2>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
+  if (C == 3) return sweep_columns<3>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
   const int n = static_cast<int>(chain.offset.size()) - 1;
   double change = 0;
   for (int c = 0; c < C; ++c) {
@@ -214,33 +255,6 @@ double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B,
   if (!gauss_seidel) scratch.resize(X.size());
   std::vector<long double> acc(static_cast<std::size_t>(C));
   const bool ordered = gauss_seidel && !order.empty();
-  if (C == 2) {
-    // One reward column and the all-ones column (every single-component evaluation): the same
-    // operations in the same order as the general loop below, in two scalar accumulators.
-    for (int r = 0; r < n; ++r) {
-      const int i = ordered ? order[r] : r;
-      long double a0 = 0, a1 = 0;
-      for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
-        const double p = chain.prob[e];
-        const double* xk = &X[static_cast<std::size_t>(chain.col[e]) * 2];
-        a0 += p * xk[0];
-        a1 += p * xk[1];
-      }
-      const std::size_t at = static_cast<std::size_t>(i) * 2;
-      const double n0 = static_cast<double>(B[at] + gamma * a0);
-      const double n1 = static_cast<double>(B[at + 1] + gamma * a1);
-      const double d0 = n0 - X[at], d1 = n1 - X[at + 1];
-      change = std::max(change, std::max(std::abs(d0), std::abs(d1)));
-      dmin[0] = std::min(dmin[0], d0);
-      dmax[0] = std::max(dmax[0], d0);
-      dmin[1] = std::min(dmin[1], d1);
-      dmax[1] = std::max(dmax[1], d1);
-      target[at] = n0;
-      target[at + 1] = n1;
-    }
-    if (!gauss_seidel) X.swap(scratch);
-    return change;
-  }
   for (int r = 0; r < n; ++r) {
     const int i = ordered ? order[r] : r;
     for (int c = 0; c < C; ++c) acc[c] = 0;
