@@ -64,7 +64,12 @@ bool identical(const qdecomp::DecomposedMdp<double>& a, const qdecomp::Decompose
 
 /// The double reader against the exact reader on the same file.
 void check_double_reader(const std::string& bytes) {
-  static const std::string path = "/tmp/fuzz_model_reader_" + std::to_string(::getpid()) + ".qdm";
+  static const std::string path = [] {  // removed at exit
+    std::atexit([] {
+      std::remove(("/tmp/fuzz_model_reader_" + std::to_string(::getpid()) + ".qdm").c_str());
+    });
+    return "/tmp/fuzz_model_reader_" + std::to_string(::getpid()) + ".qdm";
+  }();
   std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
   std::optional<qdecomp::DecomposedMdp<double>> exact, quick;
   std::string exact_error, quick_error;
