@@ -34,6 +34,7 @@
 #include <fstream>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "solvers/bellman.hpp"
@@ -333,6 +334,24 @@ int main(int argc, char** argv) {
     if (more > 0)
       fmt::print("evaluation.marginal_ns_per_chain_entry_per_sweep: {:.2f}\n",
                  (secs2 - secs) / static_cast<double>(more) / static_cast<double>(chain) * 1e9);
+    // The sweep itself: 400 and then 800 sweeps toward an unreachable tolerance; between them
+    // the certificates (checked every max(8, k/4) sweeps) come only about 3 times, so the
+    // difference over 400 sweeps is the sweep's cost, about 4% of certificates included.
+    auto timed = [&](long sweeps_limit) {
+      qdecomp::EvaluationOptions lo = eo;
+      lo.tolerance = 1e-300;
+      lo.max_iterations = sweeps_limit;
+      const auto t = Clock::now();
+      const auto e = qdecomp::evaluate_policy(mdp, pol, lo);
+      return std::pair<double, long>(seconds_since(t), e.certificate.iterations);
+    };
+    const auto [t400, n400] = timed(400);
+    const auto [t800, n800] = timed(800);
+    if (n800 > n400)
+      fmt::print("evaluation.sweep_ns_per_chain_entry: {:.2f} ({} -> {} sweeps)\n",
+                 (t800 - t400) / static_cast<double>(n800 - n400) / static_cast<double>(chain) *
+                     1e9,
+                 n400, n800);
   }
   if (want("pi")) {
     qdecomp::OptimalOptions opt;

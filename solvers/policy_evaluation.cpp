@@ -243,6 +243,7 @@ double sweep_columns(const ChainRows& chain, double gamma, const std::vector<dou
 double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B, int C,
              std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel, double* dmin,
              double* dmax, const std::vector<int>& order) {
+  if (C == 1) return sweep_columns<1>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
   if (C == 2) return sweep_columns<2>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
   if (C == 3) return sweep_columns<3>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
   const int n = static_cast<int>(chain.offset.size()) - 1;
@@ -318,14 +319,20 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   ones.error.assign(mdp.num_pairs(), 0.0);
   for (std::int64_t p = 0; p < mdp.num_pairs(); ++p)
     if (mdp.row_begin(p) < mdp.row_end(p)) ones.expected[p] = 1.0;
-  const int CT = C + 1;
+  // Rows of the policy that never reach a terminal state (gamma < 1): the tighter MacQueen
+  // bounds apply, and ||A^{-1}||_inf = 1/(1 - gamma) exactly, so the all-ones column would add
+  // nothing to the certificate (its Porteus bound is never above tau times the residual):
+  // it is not iterated (half the work of a one-component sweep), and tau is 1/(1 - gamma).
+  const bool stochastic_chain = gamma < 1 && stochastic_rows(mdp, &policy);
+  const bool with_ones = !stochastic_chain;
+  const int CT = C + (with_ones ? 1 : 0);
   std::vector<double> B(static_cast<std::size_t>(n) * CT, 0.0);
   {
     std::vector<double> b = policy_rewards(mdp, policy, ix, rc);
     for (int i = 0; i < n; ++i) {
       for (int c = 0; c < C; ++c)
         B[static_cast<std::size_t>(i) * CT + c] = b[static_cast<std::size_t>(i) * C + c];
-      B[static_cast<std::size_t>(i) * CT + C] = 1.0;
+      if (with_ones) B[static_cast<std::size_t>(i) * CT + C] = 1.0;
     }
   }
   const ChainRows chain = policy_chain(mdp, policy, ix);
@@ -342,17 +349,18 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   std::vector<double> eq;
   // Certifies the current X; fills per-column certificates and possibly shifts X (Porteus).
   std::vector<ColumnCertificate> cc(C);
-  // Rows of the policy that never reach a terminal state: the tighter MacQueen bounds apply.
-  const bool stochastic_chain = gamma < 1 && stochastic_rows(mdp, &policy);
   double tau_seen = kInf;  // the last bound on ||A^{-1}|| (for the message)
   auto certify = [&](bool apply_shift) -> double {
-    // tau: bound on ||A^{-1}||_inf from the all-ones column.
-    std::vector<double> t = full_vector(C);
-    q_from_v_policy(mdp, ones, 0, t, policy, q, eq);
-    ResidualInterval dt = policy_residual(mdp, policy, q, eq, t);
-    double tmax = 0;
-    for (double x : t) tmax = std::max(tmax, std::abs(x));
-    double tau = dt.max_abs < 1 ? round_up(tmax / (1.0L - dt.max_abs)) : kInf;
+    // tau: bound on ||A^{-1}||_inf from the all-ones column (and 1/(1 - gamma) for gamma < 1).
+    double tau = kInf;
+    if (with_ones) {
+      std::vector<double> t = full_vector(C);
+      q_from_v_policy(mdp, ones, 0, t, policy, q, eq);
+      ResidualInterval dt = policy_residual(mdp, policy, q, eq, t);
+      double tmax = 0;
+      for (double x : t) tmax = std::max(tmax, std::abs(x));
+      tau = dt.max_abs < 1 ? round_up(tmax / (1.0L - dt.max_abs)) : kInf;
+    }
     if (gamma < 1) tau = std::min(tau, round_up(1.0L / (1.0L - gamma_upper(gamma, rep))));
     tau_seen = tau;
     double worst = 0;
