@@ -321,7 +321,8 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
     if (mdp.row_begin(p) < mdp.row_end(p)) ones.expected[p] = 1.0;
   // Rows of the policy that never reach a terminal state (gamma < 1): the tighter MacQueen
   // bounds apply, and ||A^{-1}||_inf = 1/(1 - gamma) exactly, so the all-ones column would add
-  // nothing to the certificate (its Porteus bound is never above tau times the residual):
+  // nothing to the certificate (up to rounding, the Porteus bound used is never above tau
+  // times the residual):
   // it is not iterated (half the work of a one-component sweep), and tau is 1/(1 - gamma).
   const bool stochastic_chain = gamma < 1 && stochastic_rows(mdp, &policy);
   const bool with_ones = !stochastic_chain;
