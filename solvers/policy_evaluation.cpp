@@ -1,5 +1,7 @@
 #include "solvers/policy_evaluation.hpp"
 
+#include "solvers/parallel.hpp"
+
 #include <flint/fmpq.h>
 #include <flint/fmpq_mat.h>
 #include <umfpack.h>
@@ -31,6 +33,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 /// at most kIterateFirstSweeps sweeps, and analysed for LU only if that does not certify.
 constexpr std::int64_t kIterateFirstEntries = std::int64_t{1} << 17;
 constexpr long kIterateFirstSweeps = 64;
+/// Jacobi evaluation sweeps are split into blocks of at least this many rows per thread.
+constexpr std::int64_t kMinParallelRows = 1 << 13;
 
 /// The non-terminal states, numbered 0..n-1.
 struct StateIndex {
@@ -206,34 +210,66 @@ double sweep_columns(const ChainRows& chain, double gamma, const std::vector<dou
                      std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel,
                      double* dmin, double* dmax, const std::vector<int>& order) {
   const int n = static_cast<int>(chain.offset.size()) - 1;
-  double change = 0;
-  for (int c = 0; c < C; ++c) {
-    dmin[c] = kInf;
-    dmax[c] = -kInf;
-  }
   if (!gauss_seidel) scratch.resize(X.size());
   std::vector<double>& target = gauss_seidel ? X : scratch;
   const bool ordered = gauss_seidel && !order.empty();
-  for (int r = 0; r < n; ++r) {
-    const int i = ordered ? order[r] : r;
-    long double acc[C] = {};
-    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
-      const double p = chain.prob[e];
-      const double* xk = &X[static_cast<std::size_t>(chain.col[e]) * C];
-      for (int c = 0; c < C; ++c) acc[c] += p * xk[c];
-    }
+  struct Stats {
+    double change = 0, lo[C], hi[C];
+  };
+  // rows [b, e) of the sweep (positions in `order` for an ordered Gauss-Seidel sweep)
+  auto rows = [&](std::int64_t b, std::int64_t e, Stats& st) {
     for (int c = 0; c < C; ++c) {
-      const std::size_t at = static_cast<std::size_t>(i) * C + c;
-      const double nv = static_cast<double>(B[at] + gamma * acc[c]);
-      const double d = nv - X[at];
-      change = std::max(change, std::abs(d));
-      dmin[c] = std::min(dmin[c], d);
-      dmax[c] = std::max(dmax[c], d);
-      target[at] = nv;
+      st.lo[c] = kInf;
+      st.hi[c] = -kInf;
+    }
+    for (std::int64_t r = b; r < e; ++r) {
+      const int i = ordered ? order[static_cast<std::size_t>(r)] : static_cast<int>(r);
+      long double acc[C] = {};
+      for (auto k = chain.offset[i]; k < chain.offset[i + 1]; ++k) {
+        const double p = chain.prob[k];
+        const double* xk = &X[static_cast<std::size_t>(chain.col[k]) * C];
+        for (int c = 0; c < C; ++c) acc[c] += p * xk[c];
+      }
+      for (int c = 0; c < C; ++c) {
+        const std::size_t at = static_cast<std::size_t>(i) * C + c;
+        const double nv = static_cast<double>(B[at] + gamma * acc[c]);
+        const double d = nv - X[at];
+        st.change = std::max(st.change, std::abs(d));
+        st.lo[c] = std::min(st.lo[c], d);
+        st.hi[c] = std::max(st.hi[c], d);
+        target[at] = nv;
+      }
+    }
+  };
+  Stats all;
+  if (gauss_seidel) {
+    rows(0, n, all);  // each row reads the rows updated before it: one thread
+  } else {
+    // Jacobi: each row from the previous iterate alone, so blocks of rows on threads give the
+    // same values; the statistics are max and min, exact in any order (parallel.hpp)
+    std::vector<Stats> block(static_cast<std::size_t>(solver_threads()));
+    const int used =
+        detail::parallel_blocks(n, kMinParallelRows, [&](std::int64_t b, std::int64_t e, int k) {
+          Stats local;
+          rows(b, e, local);
+          block[static_cast<std::size_t>(k)] = local;
+        });
+    rows(0, 0, all);
+    for (int k = 0; k < used; ++k) {
+      const Stats& st = block[static_cast<std::size_t>(k)];
+      all.change = std::max(all.change, st.change);
+      for (int c = 0; c < C; ++c) {
+        all.lo[c] = std::min(all.lo[c], st.lo[c]);
+        all.hi[c] = std::max(all.hi[c], st.hi[c]);
+      }
     }
   }
+  for (int c = 0; c < C; ++c) {
+    dmin[c] = all.lo[c];
+    dmax[c] = all.hi[c];
+  }
   if (!gauss_seidel) X.swap(scratch);
-  return change;
+  return all.change;
 }
 
 /// One Jacobi (gauss_seidel = false) or Gauss-Seidel sweep of X <- B + gamma P X, all columns.

@@ -141,3 +141,43 @@ TEST_CASE("all_references: bitwise optimal_components then selfish_components, a
     }
   }
 }
+
+TEST_CASE("solver threads: iterative policy evaluation (Jacobi blocks) bitwise the same",
+          "[solvers]") {
+  // without terminal states (no all-ones column: one or two columns) and with them (ones
+  // column), one and two components; 20000 rows are split into blocks of 8192 and more
+  for (int terminals : {0, 5})
+    for (int k : {1, 2}) {
+      RandomMdpOptions ro;
+      ro.states = 20000;
+      ro.actions = 3;
+      ro.successors = 4;
+      ro.components = k;
+      ro.seed = 21 + k;
+      ro.gamma = Rational(97, 100);
+      ro.terminal_states = terminals;
+      const auto mdp = random_mdp_double(ro);
+      std::vector<int> pi(mdp.num_states(), -1);
+      for (int s = 0; s < mdp.num_states(); ++s)
+        if (!mdp.is_terminal(s)) pi[s] = s % 3;
+      const auto policy = Policy<double>::deterministic(mdp, pi);
+      EvaluationOptions eo;
+      eo.method = LinearMethod::iterative;
+      eo.tolerance = 1e-9;
+      std::vector<std::vector<std::uint64_t>> q, v;
+      std::vector<std::uint64_t> bound;
+      for (int t : {1, 2, 3}) {
+        Threads use(t);
+        const auto e = evaluate_policy(mdp, policy, eo);
+        REQUIRE(e.certificate.meets_request());
+        q.push_back(bits(e.q));
+        v.push_back(bits(e.v));
+        bound.push_back(std::bit_cast<std::uint64_t>(e.certificate.bound));
+      }
+      for (std::size_t i = 1; i < q.size(); ++i) {
+        CHECK(q[i] == q[0]);
+        CHECK(v[i] == v[0]);
+        CHECK(bound[i] == bound[0]);
+      }
+    }
+}
