@@ -104,16 +104,19 @@ void q_from_v_policy(const DecomposedMdp<double>& mdp, const RewardColumns& rc, 
                      std::vector<long double>& q, std::vector<double>& eq) {
   q.resize(mdp.num_pairs());
   eq.resize(mdp.num_pairs());
-  for (int s = 0; s < mdp.num_states(); ++s)
-    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
-      const auto p = mdp.pair(s, policy.action[k]);
-      if (mdp.row_begin(p) == mdp.row_end(p)) {
-        q[p] = -std::numeric_limits<long double>::infinity();
-        eq[p] = 0;
-      } else {
-        q_of_pair(mdp, rc, column, v.data(), p, q[p], eq[p]);
+  // each state's pairs on their own: any split into blocks gives the same entries
+  parallel_blocks(mdp.num_states(), kMinParallelBlock, [&](std::int64_t b, std::int64_t e, int) {
+    for (int s = static_cast<int>(b); s < e; ++s)
+      for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
+        const auto p = mdp.pair(s, policy.action[k]);
+        if (mdp.row_begin(p) == mdp.row_end(p)) {
+          q[p] = -std::numeric_limits<long double>::infinity();
+          eq[p] = 0;
+        } else {
+          q_of_pair(mdp, rc, column, v.data(), p, q[p], eq[p]);
+        }
       }
-    }
+  });
 }
 
 namespace {
@@ -309,23 +312,26 @@ ResidualInterval policy_residual(const DecomposedMdp<double>& mdp, const Policy<
   d.lo.assign(S, 0);
   d.hi.assign(S, 0);
   d.active.assign(S, 0);
-  for (int s = 0; s < S; ++s) {
-    if (mdp.is_terminal(s)) continue;
-    d.active[s] = 1;
-    long double t = 0, et = 0, w = 0;
-    for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
-      const auto p = mdp.pair(s, policy.action[k]);
-      t += policy.probability[k] * q[p];
-      et += policy.probability[k] * eq[p];
-      w += policy.probability[k] * std::abs(q[p]);
+  // each state on its own (blocks on threads give the same intervals); finish reduces
+  parallel_blocks(S, kMinParallelBlock, [&](std::int64_t b, std::int64_t e, int) {
+    for (int s = static_cast<int>(b); s < e; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      d.active[s] = 1;
+      long double t = 0, et = 0, w = 0;
+      for (auto k = policy.offset[s]; k < policy.offset[s + 1]; ++k) {
+        const auto p = mdp.pair(s, policy.action[k]);
+        t += policy.probability[k] * q[p];
+        et += policy.probability[k] * eq[p];
+        w += policy.probability[k] * std::abs(q[p]);
+      }
+      const long double diff = t - v[s];
+      // rounding of the weighted sum and of the subtraction, and of the policy's probabilities
+      const long double r = 4 * kUnitLongDouble * (w + std::abs(static_cast<long double>(v[s]))) +
+                            2.0L * policy.representation_error * w;
+      d.lo[s] = diff - et - r;
+      d.hi[s] = diff + et + r;
     }
-    const long double diff = t - v[s];
-    // rounding of the weighted sum and of the subtraction, and of the policy's probabilities
-    const long double r = 4 * kUnitLongDouble * (w + std::abs(static_cast<long double>(v[s]))) +
-                          2.0L * policy.representation_error * w;
-    d.lo[s] = diff - et - r;
-    d.hi[s] = diff + et + r;
-  }
+  });
   finish(d, S);
   return d;
 }
@@ -338,21 +344,24 @@ ResidualInterval optimal_residual(const DecomposedMdp<double>& mdp,
   d.lo.assign(S, 0);
   d.hi.assign(S, 0);
   d.active.assign(S, 0);
-  for (int s = 0; s < S; ++s) {
-    if (mdp.is_terminal(s)) continue;
-    d.active[s] = 1;
-    long double lo = -std::numeric_limits<long double>::infinity(), hi = lo;
-    for (int a = 0; a < A; ++a) {
-      const auto p = mdp.pair(s, a);
-      if (mdp.row_begin(p) == mdp.row_end(p)) continue;
-      lo = std::max(lo, q[p] - eq[p]);
-      hi = std::max(hi, q[p] + eq[p]);
+  // each state on its own (blocks on threads give the same intervals); finish reduces
+  parallel_blocks(S, kMinParallelBlock / std::max(1, A), [&](std::int64_t b, std::int64_t e, int) {
+    for (int s = static_cast<int>(b); s < e; ++s) {
+      if (mdp.is_terminal(s)) continue;
+      d.active[s] = 1;
+      long double lo = -std::numeric_limits<long double>::infinity(), hi = lo;
+      for (int a = 0; a < A; ++a) {
+        const auto p = mdp.pair(s, a);
+        if (mdp.row_begin(p) == mdp.row_end(p)) continue;
+        lo = std::max(lo, q[p] - eq[p]);
+        hi = std::max(hi, q[p] + eq[p]);
+      }
+      const long double r =
+          2 * kUnitLongDouble * (std::abs(hi) + std::abs(static_cast<long double>(v[s])));
+      d.lo[s] = lo - v[s] - r;
+      d.hi[s] = hi - v[s] + r;
     }
-    const long double r =
-        2 * kUnitLongDouble * (std::abs(hi) + std::abs(static_cast<long double>(v[s])));
-    d.lo[s] = lo - v[s] - r;
-    d.hi[s] = hi - v[s] + r;
-  }
+  });
   finish(d, S);
   return d;
 }

@@ -142,14 +142,15 @@ TEST_CASE("all_references: bitwise optimal_components then selfish_components, a
   }
 }
 
-TEST_CASE("solver threads: iterative policy evaluation (Jacobi blocks) bitwise the same",
+TEST_CASE("solver threads: iterative policy evaluation and its certificate bitwise the same",
           "[solvers]") {
   // without terminal states (no all-ones column: one or two columns) and with them (ones
-  // column), one and two components; 20000 rows are split into blocks of 8192 and more
+  // column), one and two components; 40000 rows: the sweep is split into blocks of 8192 rows
+  // and more, and the certificate's per-state passes into blocks of 16384 states and more
   for (int terminals : {0, 5})
     for (int k : {1, 2}) {
       RandomMdpOptions ro;
-      ro.states = 20000;
+      ro.states = 40000;
       ro.actions = 3;
       ro.successors = 4;
       ro.components = k;
