@@ -1,6 +1,7 @@
 #pragma once
 /// \file
-/// Threads for the solvers' elementwise loops (the Jacobi Bellman sweep, Q from V), set once by
+/// Threads for the solvers' elementwise loops (the Jacobi Bellman sweep, Q from V, the Jacobi
+/// policy-evaluation sweep, the certificates' per-state residual passes), set once by
 /// the CLI's `--threads N` (1 by default). Results never depend on the thread count, bitwise:
 /// a loop is split into contiguous blocks, each entry is computed by exactly one thread with
 /// the same operations as in the serial loop, and the only reductions are min and max, which
