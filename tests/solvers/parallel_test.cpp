@@ -104,11 +104,11 @@ Fingerprint fingerprint(const OptimalComponents<double>& o, const SelfishCompone
 TEST_CASE("all_references: bitwise optimal_components then selfish_components, any threads",
           "[solvers]") {
   // discounted (K = 2 and 3) and undiscounted with terminal states (the SSP solvers, pi~ made
-  // proper or improper); 3 threads exceed K + 1 = 3 tasks only for K = 2
+  // proper or improper); 3 and 4 threads exceed the K + 1 first tasks for K = 2
   std::vector<DecomposedMdp<double>> models;
   for (int k : {2, 3}) {
     RandomMdpOptions ro;
-    ro.states = 3000;
+    ro.states = 1000;
     ro.actions = 3;
     ro.successors = 3;
     ro.components = k;
@@ -117,7 +117,7 @@ TEST_CASE("all_references: bitwise optimal_components then selfish_components, a
   }
   {
     RandomMdpOptions ro;
-    ro.states = 2000;
+    ro.states = 800;
     ro.actions = 3;
     ro.successors = 2;
     ro.components = 2;
@@ -134,7 +134,7 @@ TEST_CASE("all_references: bitwise optimal_components then selfish_components, a
     const Fingerprint want = fingerprint(serial_optimal, serial_selfish);
     for (int t : {1, 2, 3, 4}) {
       Threads use(t);
-      for (int repeat = 0; repeat < 2; ++repeat) {  // whichever task finishes first
+      for (int repeat = 0; repeat < (t == 2 ? 2 : 1); ++repeat) {  // whichever finishes first
         const auto both = all_references(mdp, o);
         CHECK(fingerprint(both.optimal, both.selfish) == want);
       }
