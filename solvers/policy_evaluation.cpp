@@ -201,30 +201,38 @@ LuOutcome try_sparse_lu(const ChainRows& chain, double gamma, const std::vector<
   return out;
 }
 
-/// sweep() for a fixed number of columns C (2: one reward column and the all-ones column, every
-/// single-component evaluation; 3: two components and the ones column), its accumulators in
-/// registers: the same operations in the same order as sweep's general loop, so the same
-/// results bitwise.
-template <int C>
+/// One Jacobi (gauss_seidel = false) or Gauss-Seidel sweep of X <- B + gamma P X, all columns.
+/// Returns max |change| over entries; dmin[c], dmax[c] receive the extremes of the signed
+/// change of column c. Gauss-Seidel visits the rows in `order` if it is non-empty (every row
+/// once), on one thread (each row reads the rows updated before it); Jacobi rows are computed
+/// in blocks on the solver threads (each row from the previous iterate alone, so the blocks give
+/// the same values; the statistics are max and min, exact in any order: parallel.hpp).
+/// FixedC > 0 is the number of columns known at compile time (1-3: one or two reward columns
+/// and the all-ones column), so that the accumulators stay in registers; FixedC = 0 takes it
+/// from `columns`. Every variant does the same operations in the same order.
+template <int FixedC>
 double sweep_columns(const ChainRows& chain, double gamma, const std::vector<double>& B,
-                     std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel,
-                     double* dmin, double* dmax, const std::vector<int>& order) {
+                     int columns, std::vector<double>& X, std::vector<double>& scratch,
+                     bool gauss_seidel, double* dmin, double* dmax, const std::vector<int>& order) {
+  const int C = FixedC > 0 ? FixedC : columns;
   const int n = static_cast<int>(chain.offset.size()) - 1;
   if (!gauss_seidel) scratch.resize(X.size());
   std::vector<double>& target = gauss_seidel ? X : scratch;
   const bool ordered = gauss_seidel && !order.empty();
   struct Stats {
-    double change = 0, lo[C], hi[C];
+    double change = 0;
+    std::vector<double> lo, hi;
   };
   // rows [b, e) of the sweep (positions in `order` for an ordered Gauss-Seidel sweep)
   auto rows = [&](std::int64_t b, std::int64_t e, Stats& st) {
-    for (int c = 0; c < C; ++c) {
-      st.lo[c] = kInf;
-      st.hi[c] = -kInf;
-    }
+    st.lo.assign(static_cast<std::size_t>(C), kInf);
+    st.hi.assign(static_cast<std::size_t>(C), -kInf);
+    long double fixed[FixedC > 0 ? FixedC : 1];
+    std::vector<long double> dynamic(FixedC > 0 ? 0 : static_cast<std::size_t>(C));
+    long double* acc = FixedC > 0 ? fixed : dynamic.data();
     for (std::int64_t r = b; r < e; ++r) {
       const int i = ordered ? order[static_cast<std::size_t>(r)] : static_cast<int>(r);
-      long double acc[C] = {};
+      for (int c = 0; c < C; ++c) acc[c] = 0;
       for (auto k = chain.offset[i]; k < chain.offset[i + 1]; ++k) {
         const double p = chain.prob[k];
         const double* xk = &X[static_cast<std::size_t>(chain.col[k]) * C];
@@ -243,16 +251,12 @@ double sweep_columns(const ChainRows& chain, double gamma, const std::vector<dou
   };
   Stats all;
   if (gauss_seidel) {
-    rows(0, n, all);  // each row reads the rows updated before it: one thread
+    rows(0, n, all);
   } else {
-    // Jacobi: each row from the previous iterate alone, so blocks of rows on threads give the
-    // same values; the statistics are max and min, exact in any order (parallel.hpp)
     std::vector<Stats> block(static_cast<std::size_t>(solver_threads()));
     const int used =
         detail::parallel_blocks(n, kMinParallelRows, [&](std::int64_t b, std::int64_t e, int k) {
-          Stats local;
-          rows(b, e, local);
-          block[static_cast<std::size_t>(k)] = local;
+          rows(b, e, block[static_cast<std::size_t>(k)]);
         });
     rows(0, 0, all);
     for (int k = 0; k < used; ++k) {
@@ -272,46 +276,19 @@ double sweep_columns(const ChainRows& chain, double gamma, const std::vector<dou
   return all.change;
 }
 
-/// One Jacobi (gauss_seidel = false) or Gauss-Seidel sweep of X <- B + gamma P X, all columns.
-/// Returns max |change| over entries; dmin[c], dmax[c] receive the extremes of the signed
-/// change of column c.
-/// Gauss-Seidel visits the rows in `order` if it is non-empty (every row once).
 double sweep(const ChainRows& chain, double gamma, const std::vector<double>& B, int C,
              std::vector<double>& X, std::vector<double>& scratch, bool gauss_seidel, double* dmin,
              double* dmax, const std::vector<int>& order) {
-  if (C == 1) return sweep_columns<1>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
-  if (C == 2) return sweep_columns<2>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
-  if (C == 3) return sweep_columns<3>(chain, gamma, B, X, scratch, gauss_seidel, dmin, dmax, order);
-  const int n = static_cast<int>(chain.offset.size()) - 1;
-  double change = 0;
-  for (int c = 0; c < C; ++c) {
-    dmin[c] = kInf;
-    dmax[c] = -kInf;
+  switch (C) {
+    case 1:
+      return sweep_columns<1>(chain, gamma, B, C, X, scratch, gauss_seidel, dmin, dmax, order);
+    case 2:
+      return sweep_columns<2>(chain, gamma, B, C, X, scratch, gauss_seidel, dmin, dmax, order);
+    case 3:
+      return sweep_columns<3>(chain, gamma, B, C, X, scratch, gauss_seidel, dmin, dmax, order);
+    default:
+      return sweep_columns<0>(chain, gamma, B, C, X, scratch, gauss_seidel, dmin, dmax, order);
   }
-  std::vector<double>& target = gauss_seidel ? X : scratch;
-  if (!gauss_seidel) scratch.resize(X.size());
-  std::vector<long double> acc(static_cast<std::size_t>(C));
-  const bool ordered = gauss_seidel && !order.empty();
-  for (int r = 0; r < n; ++r) {
-    const int i = ordered ? order[r] : r;
-    for (int c = 0; c < C; ++c) acc[c] = 0;
-    for (auto e = chain.offset[i]; e < chain.offset[i + 1]; ++e) {
-      const double p = chain.prob[e];
-      const double* xk = &X[static_cast<std::size_t>(chain.col[e]) * C];
-      for (int c = 0; c < C; ++c) acc[c] += p * xk[c];
-    }
-    for (int c = 0; c < C; ++c) {
-      const std::size_t at = static_cast<std::size_t>(i) * C + c;
-      const double nv = static_cast<double>(B[at] + gamma * acc[c]);
-      const double d = nv - X[at];
-      change = std::max(change, std::abs(d));
-      dmin[c] = std::min(dmin[c], d);
-      dmax[c] = std::max(dmax[c], d);
-      target[at] = nv;
-    }
-  }
-  if (!gauss_seidel) X.swap(scratch);
-  return change;
 }
 
 struct ColumnCertificate {
