@@ -348,10 +348,10 @@ int main(int argc, char** argv) {
     const auto [t400, n400] = timed(400);
     const auto [t800, n800] = timed(800);
     if (n800 > n400)
-      fmt::print("evaluation.sweep_ns_per_chain_entry: {:.2f} ({} -> {} sweeps)\n",
-                 (t800 - t400) / static_cast<double>(n800 - n400) / static_cast<double>(chain) *
-                     1e9,
-                 n400, n800);
+      fmt::print(
+          "evaluation.sweep_ns_per_chain_entry: {:.2f} ({} -> {} sweeps)\n",
+          (t800 - t400) / static_cast<double>(n800 - n400) / static_cast<double>(chain) * 1e9, n400,
+          n800);
   }
   if (want("pi")) {
     qdecomp::OptimalOptions opt;

@@ -145,8 +145,9 @@ TEST_CASE("all_references: bitwise optimal_components then selfish_components, a
 TEST_CASE("solver threads: iterative policy evaluation and its certificate bitwise the same",
           "[solvers]") {
   // without terminal states (no all-ones column: one or three columns) and with them (ones
-  // column: two or four columns, the last the general loop), one and three components; 40000 rows: the sweep is split into blocks of 8192 rows
-  // and more, and the certificate's per-state passes into blocks of 16384 states and more
+  // column: two or four columns, the last the general loop), one and three components; 40000 rows:
+  // the sweep is split into blocks of 8192 rows and more, and the certificate's per-state passes
+  // into blocks of 16384 states and more
   for (int terminals : {0, 5})
     for (int k : {1, 3}) {
       RandomMdpOptions ro;
