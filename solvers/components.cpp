@@ -491,6 +491,7 @@ AllReferences all_references(const DecomposedMdp<double>& mdp, const OptimalOpti
   };
   std::vector<OptimalValues<double>> selfish(static_cast<std::size_t>(K));
   int selfish_left = K;
+  OptimalValues<double> total;
   {
     std::lock_guard<std::mutex> lock(m);
     for (int j = 0; j < K; ++j)
@@ -505,11 +506,9 @@ AllReferences all_references(const DecomposedMdp<double>& mdp, const OptimalOpti
           });
       });
     push([&] {
-      OptimalValues<double> total = solve_optimal(mdp, ones<double>(K), options);
+      total = solve_optimal(mdp, ones<double>(K), options);
       std::lock_guard<std::mutex> done(m);
-      push([&, t = std::move(total)]() mutable {
-        r.optimal = finish_optimal_components(mdp, options, std::move(t));
-      });
+      push([&] { r.optimal = finish_optimal_components(mdp, options, std::move(total)); });
     });
   }
   auto work = [&] {

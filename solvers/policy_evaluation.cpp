@@ -222,11 +222,12 @@ double sweep_columns(const ChainRows& chain, double gamma, const std::vector<dou
   struct Stats {
     double change = 0;
     std::vector<double> lo, hi;
+    explicit Stats(int columns)
+        : lo(static_cast<std::size_t>(columns), kInf),
+          hi(static_cast<std::size_t>(columns), -kInf) {}
   };
   // rows [b, e) of the sweep (positions in `order` for an ordered Gauss-Seidel sweep)
   auto rows = [&](std::int64_t b, std::int64_t e, Stats& st) {
-    st.lo.assign(static_cast<std::size_t>(C), kInf);
-    st.hi.assign(static_cast<std::size_t>(C), -kInf);
     long double fixed[FixedC > 0 ? FixedC : 1];
     std::vector<long double> dynamic(FixedC > 0 ? 0 : static_cast<std::size_t>(C));
     long double* acc = FixedC > 0 ? fixed : dynamic.data();
@@ -249,16 +250,15 @@ double sweep_columns(const ChainRows& chain, double gamma, const std::vector<dou
       }
     }
   };
-  Stats all;
+  Stats all(C);
   if (gauss_seidel) {
     rows(0, n, all);
   } else {
-    std::vector<Stats> block(static_cast<std::size_t>(solver_threads()));
+    std::vector<Stats> block(static_cast<std::size_t>(solver_threads()), Stats(C));
     const int used =
         detail::parallel_blocks(n, kMinParallelRows, [&](std::int64_t b, std::int64_t e, int k) {
           rows(b, e, block[static_cast<std::size_t>(k)]);
         });
-    rows(0, 0, all);
     for (int k = 0; k < used; ++k) {
       const Stats& st = block[static_cast<std::size_t>(k)];
       all.change = std::max(all.change, st.change);
@@ -325,20 +325,22 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
   const StateIndex ix = index_states(mdp);
   const int n = static_cast<int>(ix.state.size());
   RewardColumns rc = make_reward_columns(mdp, weights);
-  // Extra column: the all-ones reward, whose value t = A^{-1} 1 bounds ||A^{-1}||.
-  RewardColumns ones;
-  ones.columns = 1;
-  ones.expected.assign(mdp.num_pairs(), 0.0);
-  ones.error.assign(mdp.num_pairs(), 0.0);
-  for (std::int64_t p = 0; p < mdp.num_pairs(); ++p)
-    if (mdp.row_begin(p) < mdp.row_end(p)) ones.expected[p] = 1.0;
-  // Rows of the policy that never reach a terminal state (gamma < 1): the tighter MacQueen
-  // bounds apply, and ||A^{-1}||_inf = 1/(1 - gamma) exactly, so the all-ones column would add
-  // nothing to the certificate (up to rounding, the Porteus bound used is never above tau
-  // times the residual):
-  // it is not iterated (half the work of a one-component sweep), and tau is 1/(1 - gamma).
+  // Extra column: the all-ones reward, whose value t = A^{-1} 1 bounds ||A^{-1}||. Not when no
+  // row of the policy reaches a terminal state (gamma < 1): then the tighter MacQueen bounds
+  // apply and ||A^{-1}||_inf = 1/(1 - gamma) exactly, so the column would add nothing to the
+  // certificate (up to rounding, the Porteus bound used is never above tau times the
+  // residual); it is not iterated (half the work of a one-component sweep), and tau is
+  // 1/(1 - gamma).
   const bool stochastic_chain = gamma < 1 && stochastic_rows(mdp, &policy);
   const bool with_ones = !stochastic_chain;
+  RewardColumns ones;
+  if (with_ones) {
+    ones.columns = 1;
+    ones.expected.assign(mdp.num_pairs(), 0.0);
+    ones.error.assign(mdp.num_pairs(), 0.0);
+    for (std::int64_t p = 0; p < mdp.num_pairs(); ++p)
+      if (mdp.row_begin(p) < mdp.row_end(p)) ones.expected[p] = 1.0;
+  }
   const int CT = C + (with_ones ? 1 : 0);
   std::vector<double> B(static_cast<std::size_t>(n) * CT, 0.0);
   {

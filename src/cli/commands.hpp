@@ -8,6 +8,7 @@
 ///   3  internal error (a bug: e.g. closed form != exact solver), or a missing tool (gnuplot)
 #include <CLI/CLI.hpp>
 
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <utility>
@@ -40,6 +41,26 @@ void add_merge_command(CLI::App& app, Runner& run);         // merge_command.cpp
 void set_command_line(std::vector<std::string> args);
 /// "I/N" with 1 <= I <= N <= 10000, as (I - 1, N); InputError naming --shard otherwise.
 std::pair<int, int> parse_shard(const std::string& text);
+/// `--runs-dir DIR`, `--shard I/N` and `--force` of learn, table dollars-euros and map
+/// dollars-euros (docs/scaling.md, "Shards"): keep the finished runs in DIR/runs/, compute only
+/// one shard of them, recompute files that cannot be resumed.
+struct RunsDirArgs {
+  std::string dir, shard;
+  bool force = false;
+  bool sharded() const { return !shard.empty(); }
+  /// --shard as (I - 1, N), (0, 1) when not given; InputError if it is malformed or given
+  /// without --runs-dir.
+  std::pair<int, int> shard_of() const;
+  /// DIR/runs after creating DIR (InputError naming --runs-dir if it cannot be); empty
+  /// without --runs-dir.
+  std::filesystem::path runs_folder() const;
+};
+/// Adds the three options. `prefix` starts each help text ("learned columns: " or ""), `unit`
+/// names what is kept ("run", "grid row"), `files` its files, `rule` which shard a unit
+/// belongs to, `finish` what the merge then makes.
+void add_runs_dir_options(CLI::App* cmd, RunsDirArgs& a, const std::string& prefix,
+                          const std::string& unit, const std::string& files,
+                          const std::string& rule, const std::string& finish);
 /// The end of a shard run (0-based `shard` of `shards`) that wrote `runs` runs to
 /// output/runs/: exit 130 if interrupted, else the manifest and one line on stdout, exit 0.
 int finish_shard(const std::string& command, const std::string& output, int shard, int shards,

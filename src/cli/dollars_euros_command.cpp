@@ -137,27 +137,22 @@ void add_table_command(CLI::App& app, Runner& run) {
   cmd->add_option("--threads", learn->threads, "learned columns: threads (output independent)")
       ->transform(decimal_integer(1, kMaxThreads))
       ->capture_default_str();
-  cmd->add_option("--runs-dir", learn->runs_dir,
-                  "learned columns: keep every finished run in DIR/runs/ (run files); a rerun "
-                  "resumes them");
-  auto shard = std::make_shared<std::string>();
-  cmd->add_option("--shard", *shard,
-                  "learned columns: I/N: compute only shard I of N of the runs (run k of each "
-                  "learner belongs to shard k mod N + 1) into --runs-dir, with a shard.txt; then "
-                  "'qdecomp merge OUT DIR...' makes the table");
-  cmd->add_flag("--force", learn->force,
-                "learned columns: recompute run files written with other settings or altered");
-  cmd->callback([&run, w, format, output, learn, shard] {
-    run = [w, format, output, learn, shard] {
+  auto runs = std::make_shared<RunsDirArgs>();
+  add_runs_dir_options(cmd, *runs, "learned columns: ", "run", "run files of both learners",
+                       "run k of each learner belongs to shard k mod N + 1", "makes the table");
+  cmd->callback([&run, w, format, output, learn, runs] {
+    run = [w, format, output, learn, runs] {
       const DollarsEurosOptions o = world_options(*w, true);
-      if (!shard->empty()) {
-        std::tie(learn->shard, learn->shards) = parse_shard(*shard);
+      std::tie(learn->shard, learn->shards) = runs->shard_of();
+      learn->runs_dir = runs->dir;
+      learn->force = runs->force;
+      if (runs->sharded()) {
         if (!learn->enabled()) throw InputError("--shard: needs --learn-steps (the runs to split)");
         learn->validate();
-        const ex::DeLearnRuns runs = ex::de_learned_runs(o, *learn);
+        const ex::DeLearnRuns done = ex::de_learned_runs(o, *learn);
         return finish_shard("table dollars-euros", learn->runs_dir, learn->shard, learn->shards,
-                            static_cast<std::size_t>(runs.computed + runs.resumed), runs.computed,
-                            runs.resumed, false);
+                            static_cast<std::size_t>(done.computed + done.resumed), done.computed,
+                            done.resumed, false);
       }
       learn->validate();
       ex::DeTable t = ex::dollars_euros_table(o);
@@ -199,43 +194,30 @@ void add_map_command(CLI::App& app, Runner& run) {
   cmd->add_option("--output-dir", *dir, "directory for map.csv, map.png, map.svg (created)")
       ->capture_default_str();
   cmd->add_flag("--no-figure", *no_figure, "write map.csv only (no gnuplot needed)");
-  auto runs_dir = std::make_shared<std::string>();
-  auto shard = std::make_shared<std::string>();
-  auto force = std::make_shared<bool>(false);
-  cmd->add_option("--runs-dir", *runs_dir,
-                  "keep every finished grid row in DIR/runs/ (row files); a rerun resumes them");
-  cmd->add_option("--shard", *shard,
-                  "I/N: compute only shard I of N of the grid rows (row k, gamma = k/(N+1), "
-                  "belongs to shard (k-1) mod N + 1) into --runs-dir, with a shard.txt; then "
-                  "'qdecomp merge OUT DIR...' makes the map");
-  cmd->add_flag("--force", *force, "recompute row files written with other settings or altered");
+  auto runs = std::make_shared<RunsDirArgs>();
+  add_runs_dir_options(cmd, *runs, "", "grid row", "row files",
+                       "row k, gamma = k/(N+1), belongs to shard (k-1) mod N + 1", "makes the map");
   add_reward_options(cmd, *w);
-  cmd->callback([&run, w, mo, dir, no_figure, runs_dir, shard, force] {
-    run = [w, mo, dir, no_figure, runs_dir, shard, force] {
+  cmd->callback([&run, w, mo, dir, no_figure, runs] {
+    run = [w, mo, dir, no_figure, runs] {
       return run_guarded_tool([&] {
         mo->world = world_options(*w, false);
         mo->validate();
         ex::MapRunFiles files;
-        if (!shard->empty()) {
-          std::tie(files.shard, files.shards) = parse_shard(*shard);
-          if (runs_dir->empty())
-            throw InputError("--shard: needs --runs-dir DIR (the shard's rows are kept there)");
-        }
+        std::tie(files.shard, files.shards) = runs->shard_of();
+        files.force = runs->force;
+        if (!runs->sharded() && !*no_figure)
+          ex::find_gnuplot();  // fail before computing if gnuplot is missing
+        files.dir = runs->runs_folder();
         int computed = 0, resumed = 0;
         std::optional<ex::DeMap> kept;
-        if (!runs_dir->empty()) {
-          create_output_directory("--runs-dir", *runs_dir);
-          files.dir = std::filesystem::path(*runs_dir) / "runs";
-          files.force = *force;
-          if (!shard->empty()) {
-            ex::dollars_euros_map_kept(*mo, files, &computed, &resumed);
-            return finish_shard("map dollars-euros", *runs_dir, files.shard, files.shards,
-                                static_cast<std::size_t>(computed + resumed), computed, resumed,
-                                false);
-          }
+        if (runs->sharded()) {
+          ex::dollars_euros_map_kept(*mo, files, &computed, &resumed);
+          return finish_shard("map dollars-euros", runs->dir, files.shard, files.shards,
+                              static_cast<std::size_t>(computed + resumed), computed, resumed,
+                              false);
         }
-        if (!*no_figure) ex::find_gnuplot();  // fail before computing if gnuplot is missing
-        if (!runs_dir->empty()) {
+        if (!files.dir.empty()) {
           kept = ex::dollars_euros_map_kept(*mo, files, &computed, &resumed);
           std::cerr << "qdecomp map dollars-euros: " << mo->resolution << " rows: " << computed
                     << " computed, " << resumed << " kept in " << files.dir.string() << "/\n";

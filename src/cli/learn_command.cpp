@@ -42,9 +42,7 @@ struct LearnCommandArgs {
   std::vector<std::string> states;
   std::string format = "table";
   std::string output;
-  std::string runs_dir;  ///< --runs-dir: keep the finished runs (resume; shards)
-  std::string shard;     ///< --shard I/N (with --runs-dir)
-  bool force = false;    ///< --force: recompute run files that cannot be resumed
+  RunsDirArgs runs;  ///< --runs-dir, --shard, --force
 };
 
 /// Everything besides the run index that determines a run of `learn`: the model (by the hash
@@ -150,12 +148,7 @@ int run_learn(const LearnCommandArgs& args) {
     throw InputError("--seeds: " + std::to_string(args.seeds) + " must be <= 1000000");
   if (!(args.threads >= 1))
     throw InputError("--threads: " + std::to_string(args.threads) + " must be >= 1");
-  int shard = 0, shards = 1;
-  if (!args.shard.empty()) {
-    std::tie(shard, shards) = parse_shard(args.shard);
-    if (args.runs_dir.empty())
-      throw InputError("--shard: needs --runs-dir DIR (the shard's runs are kept there)");
-  }
+  const auto [shard, shards] = args.runs.shard_of();
   const std::uint64_t root = parse_seed(args.seed);
   LearnerOptions<double> lo = learner_options<double>(args.common);
   std::string label;
@@ -176,21 +169,20 @@ int run_learn(const LearnCommandArgs& args) {
   // the double solver's sweeps on --threads threads, the same values: solvers/parallel.hpp);
   // a shard computes runs only.
   std::optional<ex::LearnReference> reference;
-  if (args.shard.empty()) {
+  if (!args.runs.sharded()) {
     set_solver_threads(args.threads);
     reference = mdp.num_states() <= 50 ? ex::learn_reference(exact, lo.method)
                                        : ex::learn_reference(mdp, lo.method);
   }
   ex::RunFileOptions files;
-  if (!args.runs_dir.empty()) {
-    create_output_directory("--runs-dir", args.runs_dir);
-    files.dir = std::filesystem::path(args.runs_dir) / "runs";
+  files.dir = args.runs.runs_folder();
+  if (!files.dir.empty()) {
     files.kind = "qdecomp learn run";
     files.settings = learn_settings(args, exact, lo, root);
     files.name = method_name(lo.method);
     files.shard = shard;
     files.shards = shards;
-    files.force = args.force;
+    files.force = args.runs.force;
     files.say = [](const std::string& m) { std::cerr << "qdecomp learn: " << m << "\n"; };
   }
   std::atomic<std::int64_t> done{0};
@@ -200,11 +192,11 @@ int run_learn(const LearnCommandArgs& args) {
     Progress progress(steps * planned, done);
     kept = ex::run_seeds_kept(sim, lo, root, runs, steps, args.threads, &done, files);
   }
-  if (!args.shard.empty())
-    return finish_shard("learn", args.runs_dir, shard, shards,
+  if (args.runs.sharded())
+    return finish_shard("learn", args.runs.dir, shard, shards,
                         static_cast<std::size_t>(kept.computed + kept.resumed), kept.computed,
                         kept.resumed, false);
-  if (!args.runs_dir.empty())
+  if (!files.dir.empty())
     std::cerr << "qdecomp learn: " << runs << " runs: " << kept.computed << " computed, "
               << kept.resumed << " kept in " << files.dir.string() << "/\n";
   std::vector<LearnResult<double>> results;
@@ -376,15 +368,9 @@ void add_learn_command(CLI::App& app, Runner& run) {
       ->delimiter(',');
   cmd->add_option("--format", a->format, "table | csv | json")->capture_default_str();
   cmd->add_option("-o,--output", a->output, "write to FILE (atomically) instead of stdout");
-  cmd->add_option("--runs-dir", a->runs_dir,
-                  "keep every finished run in DIR/runs/ (run files with a fingerprint and a "
-                  "checksum); a rerun resumes the runs it finds there");
-  cmd->add_option("--shard", a->shard,
-                  "I/N: compute only shard I of N of the runs (run k belongs to shard k mod N + 1) "
-                  "into --runs-dir, with a shard.txt; then 'qdecomp merge OUT DIR...' finishes "
-                  "the run");
-  cmd->add_flag("--force", a->force,
-                "recompute run files in --runs-dir written with other settings or altered");
+  add_runs_dir_options(
+      cmd, a->runs, "", "run", "run files of the Q tables, visit counts and greedy policy",
+      "run k belongs to shard k mod N + 1; no references, no summary", "finishes the run");
   cmd->callback([&run, a] { run = [a] { return run_learn(*a); }; });
 }
 

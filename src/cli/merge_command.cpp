@@ -105,6 +105,34 @@ std::pair<int, int> parse_shard(const std::string& text) {
   return {i - 1, n};
 }
 
+std::pair<int, int> RunsDirArgs::shard_of() const {
+  if (shard.empty()) return {0, 1};
+  const auto parsed = parse_shard(shard);
+  if (dir.empty())
+    throw InputError("--shard: needs --runs-dir DIR (the shard's runs are kept there)");
+  return parsed;
+}
+
+std::filesystem::path RunsDirArgs::runs_folder() const {
+  if (dir.empty()) return {};
+  create_output_directory("--runs-dir", dir);
+  return std::filesystem::path(dir) / "runs";
+}
+
+void add_runs_dir_options(CLI::App* cmd, RunsDirArgs& a, const std::string& prefix,
+                          const std::string& unit, const std::string& files,
+                          const std::string& rule, const std::string& finish) {
+  cmd->add_option("--runs-dir", a.dir,
+                  prefix + "keep every finished " + unit + " in DIR/runs/ (" + files +
+                      " with a fingerprint and a checksum); a rerun resumes them");
+  cmd->add_option("--shard", a.shard,
+                  prefix + "I/N: compute only shard I of N of the " + unit + "s (" + rule +
+                      ") into --runs-dir, with a shard.txt; then 'qdecomp merge OUT DIR...' " +
+                      finish);
+  cmd->add_flag("--force", a.force,
+                prefix + "recompute " + files + " written with other settings or altered");
+}
+
 namespace {
 
 /// The option that names a sharded command's folder of runs: `reproduce`'s --output, and

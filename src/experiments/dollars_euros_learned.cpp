@@ -55,29 +55,28 @@ DeLearnRuns de_learned_runs(const DollarsEurosOptions& world, const DeLearnOptio
   DeLearnRuns out;
   const LearnMethod methods[] = {LearnMethod::local_q, LearnMethod::local_sarsa};
   RunFileOptions files_of[2];
-  for (int k = 0; k < 2; ++k) {
-    const LearnMethod m = methods[k];
-    RunFileOptions& files = files_of[k];
-    if (!learn.runs_dir.empty()) {
-      std::ostringstream model;
-      write_model(model, exact);
+  if (!learn.runs_dir.empty()) {
+    std::ostringstream model;
+    write_model(model, exact);
+    const std::uint64_t model_hash = fnv1a64(model.str());
+    std::vector<std::pair<std::string, std::string>> planned;  // both learners' files
+    for (int k = 0; k < 2; ++k) {
+      const LearnMethod m = methods[k];
+      RunFileOptions& files = files_of[k];
       files.dir = std::filesystem::path(learn.runs_dir) / "runs";
       files.kind = "qdecomp table dollars-euros run";
       const LearnerOptions<double> lo = de_learn_options(m);
       files.settings = fmt::format(
           "model_fnv1a64={:016x}; method={} steps={} root_seed={}; step_size={} exploration={}",
-          fnv1a64(model.str()), method_name(m), learn.steps, learn.root_seed,
-          lo.step_size.describe(), lo.exploration.describe());
+          model_hash, method_name(m), learn.steps, learn.root_seed, lo.step_size.describe(),
+          lo.exploration.describe());
       files.name = method_name(m);
       files.shard = learn.shard;
       files.shards = learn.shards;
       files.force = learn.force;
       files.prepared = true;  // below, over both learners' files
+      for (auto& p : planned_run_files(files, learn.seeds)) planned.push_back(std::move(p));
     }
-  }
-  if (!learn.runs_dir.empty()) {
-    auto planned = planned_run_files(files_of[0], learn.seeds);
-    for (auto& p : planned_run_files(files_of[1], learn.seeds)) planned.push_back(std::move(p));
     prepare_run_files(files_of[0].dir, planned, learn.force, {}, "--runs-dir");
   }
   for (int k = 0; k < 2; ++k) {

@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <fstream>
 #include <sstream>
 
 #include "analytic/dollars_euros_paper.hpp"
@@ -242,11 +241,8 @@ std::optional<DeMap> dollars_euros_map_kept(const DeMapOptions& options, const M
     if ((k - 1) % files.shards != files.shard) continue;
     const auto path = files.dir / map_row_file_name(k);
     std::optional<DeMapRow> row;
-    if (std::ifstream f(path, std::ios::binary); f) {
-      std::ostringstream ss;
-      ss << f.rdbuf();
-      row = parse_map_row(ss.str(), map_row_fingerprint(options, k), options, k);
-    }
+    if (const auto text = read_run_file(path))
+      row = parse_map_row(*text, map_row_fingerprint(options, k), options, k);
     if (row) {
       ++*resumed;
     } else {

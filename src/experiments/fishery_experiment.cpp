@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <mutex>
 #include <numeric>
 #include <set>
@@ -73,13 +72,6 @@ bool parse_list(const std::string& text, std::vector<double>& out) {
     out.push_back(x);
   }
   return true;
-}
-
-std::string read_file(const std::filesystem::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
 }
 
 const char* kFisheryRunHeader = "episode,train_seasons,value,value_sd,seasons,final_stock";
@@ -279,8 +271,8 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
         const auto path = path_of(job);
         const std::string fp = fp_of(job);
         std::optional<FisheryRun> run;
-        if (std::filesystem::exists(path))
-          run = parse_fishery_run_csv(read_file(path), fp, job.method, job.seed);
+        if (const auto text = read_run_file(path))
+          run = parse_fishery_run_csv(*text, fp, job.method, job.seed);
         if (run) {
           std::lock_guard<std::mutex> lock(mutex);
           ++resumed;

@@ -2,9 +2,9 @@
 
 #include <fmt/format.h>
 
-#include <fstream>
 #include <sstream>
 
+#include "experiments/learned_columns.hpp"
 #include "experiments/run_file.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
@@ -115,11 +115,8 @@ KeptRuns run_seeds_kept(const Simulator<double>& sim, const LearnerOptions<doubl
       prepare_run_files(files.dir, planned_run_files(files, runs), files.force, files.say,
                         "--runs-dir");
     for (int i : planned) {
-      std::ifstream f(files.dir / learn_run_file_name(files, i), std::ios::binary);
-      if (f) {
-        std::ostringstream ss;
-        ss << f.rdbuf();
-        auto r = parse_learn_run(ss.str(), learn_run_fingerprint(files, i));
+      if (const auto text = read_run_file(files.dir / learn_run_file_name(files, i))) {
+        auto r = parse_learn_run(*text, learn_run_fingerprint(files, i));
         // a checksummed file of these settings that does not parse is not one this version
         // wrote: recomputed (prepare_run_files refused the altered ones)
         if (r && r->run == static_cast<std::uint64_t>(i) && r->root_seed == root_seed &&
@@ -136,18 +133,11 @@ KeptRuns run_seeds_kept(const Simulator<double>& sim, const LearnerOptions<doubl
   } else {
     todo = planned;
   }
-  constexpr std::int64_t chunk = 1 << 16;
   run_jobs(todo.size(), threads, [&](std::size_t k, const std::function<bool()>& should_stop) {
     const int i = todo[k];
     Learner<double> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
-    std::int64_t done = 0;
-    while (done < steps && !should_stop()) {
-      const std::int64_t n = std::min(chunk, steps - done);
-      learner.run(n);
-      done += n;
-      if (progress) progress->fetch_add(n);
-    }
-    if (done < steps) return;  // another run failed: this one is not finished
+    // another run failed: this one is not finished, and not kept
+    if (!run_in_chunks(learner, steps, progress, should_stop)) return;
     LearnResult<double> r = learner.result();
     if (keep)
       write_file_atomically((files.dir / learn_run_file_name(files, i)).string(),

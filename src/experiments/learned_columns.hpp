@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstdint>
 #include <exception>
+#include <functional>
 #include <mutex>
 #include <span>
 #include <string>
@@ -133,6 +134,22 @@ LearnSummary summarize_learners(const std::vector<LearnResult<double>>& results,
 /// run_seeds (learn/runner.hpp) in chunks of `chunk` steps, adding the steps done to
 /// *progress (if given) after each chunk, for a progress indicator. Learner::run continues
 /// where it stopped, so the results are bitwise those of run_seeds for every thread count.
+/// Runs `learner` for `steps` transitions in chunks of `chunk`, adding each chunk to *progress
+/// (if given); stops early when should_stop() says so. Returns whether all steps were run.
+template <class Scalar>
+bool run_in_chunks(Learner<Scalar>& learner, std::int64_t steps,
+                   std::atomic<std::int64_t>* progress, const std::function<bool()>& should_stop,
+                   std::int64_t chunk = 1 << 16) {
+  std::int64_t done = 0;
+  while (done < steps && !should_stop()) {
+    const std::int64_t n = std::min(chunk, steps - done);
+    learner.run(n);
+    done += n;
+    if (progress) progress->fetch_add(n);
+  }
+  return done == steps;
+}
+
 template <class Scalar>
 std::vector<LearnResult<Scalar>> run_seeds_with_progress(const Simulator<Scalar>& sim,
                                                          const LearnerOptions<Scalar>& options,
@@ -150,12 +167,7 @@ std::vector<LearnResult<Scalar>> run_seeds_with_progress(const Simulator<Scalar>
   run_jobs(static_cast<std::size_t>(runs), threads,
            [&](std::size_t i, const std::function<bool()>& should_stop) {
              Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
-             for (std::int64_t done = 0; done < steps && !should_stop();) {
-               const std::int64_t n = std::min(chunk, steps - done);
-               learner.run(n);
-               done += n;
-               if (progress) progress->fetch_add(n);
-             }
+             run_in_chunks(learner, steps, progress, should_stop, chunk);
              out[i] = learner.result();
            });
   return out;

@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <set>
@@ -534,12 +533,8 @@ Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<dou
         const std::string fp = p.fingerprint(world, job.method, job.seed);
         const auto path = path_of(job);
         std::optional<RacetrackRun> run;
-        if (std::filesystem::exists(path)) {
-          std::ifstream f(path, std::ios::binary);
-          std::stringstream ss;
-          ss << f.rdbuf();
-          run = parse_racetrack_run_csv(ss.str(), fp, job.method, job.seed);
-        }
+        if (const auto text = read_run_file(path))
+          run = parse_racetrack_run_csv(*text, fp, job.method, job.seed);
         if (run) {
           std::lock_guard<std::mutex> lock(mutex);
           ++resumed;

@@ -90,6 +90,14 @@ RunFileCheck check_run_file(const std::string& text, const std::string& fingerpr
   return {RunFileCheck::altered, "altered: its checksum does not match (edited by hand?)"};
 }
 
+std::optional<std::string> read_run_file(const std::filesystem::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return std::nullopt;
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
 void prepare_run_files(const std::filesystem::path& dir,
                        const std::vector<std::pair<std::string, std::string>>& planned, bool force,
                        const std::function<void(const std::string&)>& say,
@@ -111,11 +119,9 @@ void prepare_run_files(const std::filesystem::path& dir,
   if (force) return;
   for (const auto& [name, fp] : planned) {
     const auto path = dir / name;
-    if (!std::filesystem::exists(path)) continue;
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    const RunFileCheck c = check_run_file(ss.str(), fp);
+    const auto text = read_run_file(path);
+    if (!text) continue;
+    const RunFileCheck c = check_run_file(*text, fp);
     if (c.kind == RunFileCheck::unverifiable)
       tell(path.string() + ": " + c.why + ": it will be recomputed");
     else if (c.kind != RunFileCheck::ok)

@@ -23,6 +23,8 @@ std::uint64_t fnv1a64(std::string_view data);
 std::string with_checksum(std::string body);
 /// The text before the checksum line if the checksum matches, else nullopt.
 std::optional<std::string_view> checked_body(std::string_view text);
+/// The bytes of the run file at `path`, nullopt if there is none (or it cannot be opened).
+std::optional<std::string> read_run_file(const std::filesystem::path& path);
 /// "key=value" fields of a fingerprint, in order.
 std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::string& fp);
 
