@@ -5,7 +5,6 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
@@ -144,9 +143,7 @@ void add_fishery_command(CLI::App& app, Runner& run) {
           1e-12 * static_cast<double>(fishery_stock_bound(world)) / (1 - world.gamma);
       // the references' independent solves on the same threads (all_references; the values do
       // not depend on it)
-      set_solver_threads(model.threads > 0
-                             ? model.threads
-                             : std::max(1, static_cast<int>(std::thread::hardware_concurrency())));
+      set_solver_threads(model.thread_count());
       const experiments::FisheryReference r = experiments::fishery_reference(world, model, solver);
       std::string text = "# Fishery references (" + a->world +
                          " world, n = " + std::to_string(world.boats) + ")\n\n" +

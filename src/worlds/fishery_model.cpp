@@ -125,6 +125,11 @@ const char* to_string(FisheryActionSet a) {
   return "?";
 }
 
+int FisheryModelOptions::thread_count() const {
+  return threads > 0 ? threads
+                     : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
 void FisheryModelOptions::validate(const FisheryOptions& world) const {
   world.validate();
   if (effort_levels < 2 || effort_levels > 1001)
@@ -269,10 +274,7 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
   };
 
   std::vector<std::vector<Row>> all(static_cast<std::size_t>(S));
-  int threads = options.threads > 0
-                    ? options.threads
-                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min(threads, S);
+  const int threads = std::min(options.thread_count(), S);
   std::vector<std::thread> pool;
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
   for (int t = 0; t < threads; ++t)

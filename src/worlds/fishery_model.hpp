@@ -52,6 +52,8 @@ struct FisheryModelOptions {
   bool fourier_two_boat = true;
   long max_rows = 50'000'000;  ///< refuse models with more (state, action) rows
   void validate(const FisheryOptions& world) const;
+  /// `threads`, with 0 resolved to the hardware concurrency (at least 1).
+  int thread_count() const;
 };
 
 struct FisheryModel {
