@@ -1,6 +1,7 @@
 #include "mdp/interchange.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <istream>
 #include <map>
@@ -497,10 +498,8 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       } else if (t == "@model") {
         if (!saw_type) fail("@model before @type");
         if (nr_states < 0) fail("@model before @nr_states");
-        in_model = true;
-        choices.resize(nr_states);
-        state_reward.resize(nr_states);
-        terminal_label.assign(nr_states, 0);
+        in_model = true;  // the per-state arrays grow with the state lines: @nr_states is
+                          // only a claim, and a short file must not reserve 2e9 states
       } else {
         fail("unknown header line '" + t + "'");
       }
@@ -515,8 +514,10 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
              " (ids in order, without gaps)");
       if (id >= nr_states) fail("state " + std::to_string(id) + ": beyond @nr_states");
       state = static_cast<int>(id);
+      choices.emplace_back();
+      terminal_label.push_back(0);
       rest = sp == std::string::npos ? "" : rest.substr(sp);
-      state_reward[state] = bracket(rest, "state reward");
+      state_reward.push_back(bracket(rest, "state reward"));
       for (const auto& label : split_ws(rest)) {
         const std::string l = label.size() >= 2 && label.front() == '"' && label.back() == '"'
                                   ? label.substr(1, label.size() - 2)
@@ -754,6 +755,13 @@ std::string prism_stem(const std::string& tra_path) {
   return tra_path.substr(0, tra_path.size() - 4);
 }
 
+/// The size of the file at `p`, 0 when there is none (or it cannot be read).
+std::uintmax_t file_bytes(const std::string& p) {
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(p, ec);
+  return ec ? 0 : size;
+}
+
 bool file_exists(const std::string& p) {
   std::ifstream f(p);
   return static_cast<bool>(f);
@@ -959,6 +967,15 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
       mdp = w.size() == 3;
       n = index(w[0], 2000000001, "number of states");
       if (n == 0) fail("a model needs at least one state");
+      // Every state needs a line of its own, of at least 2 bytes: a choice's transition in
+      // the .tra, or a 'terminal' label in the .lab. So a claim beyond half the files' bytes
+      // is refused before anything of n entries is allocated (memory stays O(file size)).
+      const std::uintmax_t bytes = file_bytes(tra_path) + file_bytes(stem + ".lab");
+      if (static_cast<std::uintmax_t>(n) > bytes / 2)
+        fail("number of states: " + std::to_string(n) +
+             ", but each state needs a line of its own (a choice in the .tra or a 'terminal' "
+             "label in the .lab) and these files hold " +
+             std::to_string(bytes) + " bytes");
       if (mdp) c = index(w[1], 4000000001LL, "number of choices");
       labels.resize(n);
       continue;
