@@ -1170,17 +1170,19 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     at.reward.clear();
     for (const auto& r : rows) at.reward.insert(at.reward.end(), r.begin(), r.end());
   }
+  // a terminal state has no reward: its state rewards, then its choices' (one pass over each)
+  auto rewarded_terminal = [&](long long s) {
+    throw InputError(tra_path + ": state " + std::to_string(s) +
+                     " is labelled 'terminal' but has a reward");
+  };
   for (long long s = 0; s < n; ++s)
-    if (terminal[s]) {
-      bool zero = true;
-      for (const auto& r : state_reward[s]) zero = zero && r == 0;
-      for (const auto& [key, v] : choice_reward)
-        if (key.first == s)
-          for (const auto& r : v) zero = zero && r == 0;
-      if (!zero)
-        throw InputError(tra_path + ": state " + std::to_string(s) +
-                         " is labelled 'terminal' but has a reward");
-    }
+    if (terminal[s])
+      for (const auto& r : state_reward[s])
+        if (r != 0) rewarded_terminal(s);
+  for (const auto& [key, v] : choice_reward)
+    if (terminal[key.first])
+      for (const auto& r : v)
+        if (r != 0) rewarded_terminal(key.first);
   try {
     return build_array_model(at, options.rows, report);
   } catch (const InputError& e) {
