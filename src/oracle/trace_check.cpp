@@ -192,6 +192,7 @@ TraceCheckResult check_trace(const DecomposedMdp<Rational>& mdp, const std::stri
     ++lineno;
     if (line.empty() || line[0] == '#') continue;
     const auto f = split(line, ' ');
+    if (f.empty()) continue;  // a line of spaces only is blank, as an empty one
     if (f[0] == "snapshot") {
       // "snapshot STEPS t v...": table t in full after STEPS steps (docs/trace-format.md)
       if (f.size() != 3 + entries.size())
