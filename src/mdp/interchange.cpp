@@ -6,6 +6,7 @@
 #include <istream>
 #include <map>
 #include <ostream>
+#include <set>
 #include <sstream>
 
 #include "mdp/atomic_file.hpp"
@@ -429,6 +430,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
   std::vector<std::vector<Choice>> choices;
   std::vector<std::vector<Rational>> state_reward;
   std::vector<char> terminal_label;
+  std::set<std::string> labels_of_state;  ///< the current state's choice labels (duplicates)
   int state = -1;
   auto bracket = [&](std::string& rest, const std::string& field) {
     std::vector<Rational> r;
@@ -515,6 +517,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       if (id >= nr_states) fail("state " + std::to_string(id) + ": beyond @nr_states");
       state = static_cast<int>(id);
       choices.emplace_back();
+      labels_of_state.clear();
       terminal_label.push_back(0);
       rest = sp == std::string::npos ? "" : rest.substr(sp);
       state_reward.push_back(bracket(rest, "state reward"));
@@ -537,9 +540,8 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       rest = sp == std::string::npos ? "" : rest.substr(sp);
       if (c.label.empty() || c.label == "__NOLABEL__")
         c.label = "c" + std::to_string(choices[state].size());
-      for (const auto& other : choices[state])
-        if (other.label == c.label)
-          fail("state " + std::to_string(state) + ": choice '" + c.label + "' appears twice");
+      if (!labels_of_state.insert(c.label).second)
+        fail("state " + std::to_string(state) + ": choice '" + c.label + "' appears twice");
       c.reward = bracket(rest, "action reward");
       if (!trim(rest).empty()) fail("action: unexpected '" + trim(rest) + "'");
       choices[state].push_back(std::move(c));
@@ -552,6 +554,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       Choice c;  // DTMC files may omit the action line
       c.line = line_no;
       c.label = "c0";
+      labels_of_state.insert(c.label);
       choices[state].push_back(std::move(c));
     }
     const long long target = count(t.substr(0, colon), "target state");

@@ -281,6 +281,12 @@ TEST_CASE("DRN and PRISM: bad input names the file, line and field", "[mdp][inte
        "labelled 'terminal' but is not absorbing with zero reward"},
       {"// qdecomp-gamma 1/2\n" + head + "state 0\n\taction go [1]\n\t\t1 : 1\n\taction go [1]\n",
        "x.drn:15: state 0: choice 'go' appears twice"},
+      // a transition before any action line opens choice c0 (DTMC files omit the action line)
+      {"// qdecomp-gamma 1/2\n" + head + "state 0\n\t\t1 : 1\n\taction c0 [1]\n",
+       "x.drn:14: state 0: choice 'c0' appears twice"},
+      {"// qdecomp-gamma 1/2\n" + head + "state 0\n\taction go [1]\n\t\t1 : 1\nstate 1\n" +
+           "\taction go [1]\n\t\t1 : 1\n\taction go [1]\n",
+       "x.drn:18: state 1: choice 'go' appears twice"},
       {"// qdecomp-gamma 1/2\n" + head + "state 0\n\taction go [1]\n\t\t1 : 1\n",
        "@nr_states is 2 but 1 states"},
   };
