@@ -150,6 +150,10 @@ void add_fishery_command(CLI::App& app, Runner& run) {
                          r.summary_markdown();
       emit(a->output, text);
       if (!a->csv.empty()) emit(a->csv, r.policy_csv());
+      // wall-clock times on stderr, so that the outputs are the same on every run
+      std::cerr << "qdecomp fishery reference: model built in "
+                << fmt::format("{:.3f}", r.model.build_seconds) << " s, solved in "
+                << fmt::format("{:.3f}", r.solve_seconds) << " s\n";
       const bool ok = r.optimal.total.certificate.status == SolveStatus::converged &&
                       r.selfish.policy_values.certificate.status != SolveStatus::improper_policy;
       return ok ? 0 : 1;
@@ -210,9 +214,12 @@ void add_fishery_command(CLI::App& app, Runner& run) {
                                               static_cast<double>(k) / (L - 1))});
       const auto r =
           learn::run_fishery_learner(world, l->learner, l->protocol, method, l->seed, {}, probes);
+      // the wall-clock time on stderr, so that the run's text is the same on every run
+      std::cerr << fmt::format("qdecomp fishery learn: {} seed {} in {:.2f} s\n",
+                               method_name(method), l->seed, r->seconds);
       std::string text =
-          fmt::format("# {} seed {}: {:.2f} s, {} training + {} test seasons\n",
-                      method_name(method), l->seed, r->seconds, r->train_seasons, r->test_seasons);
+          fmt::format("# {} seed {}: {} training + {} test seasons\n", method_name(method), l->seed,
+                      r->train_seasons, r->test_seasons);
       text += fmt::format("# greedy decisions {}, {:.1f} objective evaluations each\n",
                           r->checks.decisions,
                           static_cast<double>(r->checks.evaluations) /

@@ -124,7 +124,7 @@ double FisheryReference::horizon_error() const {
   return std::pow(w.gamma, w.max_seasons) * std::max(F, w.boats * w.effort_cost) / (1 - w.gamma);
 }
 
-std::string FisheryReference::summary_markdown(bool timings) const {
+std::string FisheryReference::summary_markdown() const {
   std::ostringstream out;
   const FisheryOptions& w = model.world;
   const int s0 = initial_state;
@@ -166,9 +166,6 @@ std::string FisheryReference::summary_markdown(bool timings) const {
       << (model.options.stock_step == 0 ? ": every integer" : "") << "), "
       << model.mdp.num_actions() << " effort profiles (" << to_string(model.options.actions) << ", "
       << model.options.effort_levels << " levels), " << model.mdp.num_entries() << " transitions"
-      << (timings ? "; built in " + fmt_double(model.build_seconds, 3) + " s, solved in " +
-                        fmt_double(solve_seconds, 3) + " s"
-                  : std::string())
       << ". Law error (total variation, max over rows) " << fmt_double(model.law_error, 3)
       << " of which capped-region approximation " << fmt_double(model.overflow_charge, 3)
       << "; mean-reward error " << fmt_double(model.reward_error, 3)

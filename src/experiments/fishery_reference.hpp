@@ -42,10 +42,10 @@ struct FisheryReference {
 
   /// One line per grid stock: stock, pi*, pi~, independent efforts and the values.
   std::string policy_csv() const;
-  /// The values at f(0) as a Markdown table, with certificates and the model's error terms.
-  /// `timings`: with the build and solve seconds (the `fishery reference` command); the report
-  /// leaves them out of its Markdown (report.hpp, ReportSection::timings).
-  std::string summary_markdown(bool timings = true) const;
+  /// The values at f(0) as a Markdown table, with certificates and the model's error terms:
+  /// the same text on every run (the build and solve seconds are not in it; the report puts
+  /// them in its timings, ReportSection::timings, and `fishery reference` on stderr).
+  std::string summary_markdown() const;
 };
 
 FisheryReference fishery_reference(const FisheryOptions& world,

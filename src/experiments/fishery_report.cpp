@@ -169,7 +169,7 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
      << ", eta = " << g(world.efficiency) << ", zeta = " << g(world.effort_cost)
      << ", gamma = " << g(world.gamma) << ", at most " << world.max_seasons
      << " seasons, the episode ends below " << world.end_below << " fish.\n\n";
-  md << "### Exact references\n\n" << ref.summary_markdown(false) << "\n";
+  md << "### Exact references\n\n" << ref.summary_markdown() << "\n";
   sec.timings.push_back(fmt::format("fishery reference model built in {:.3f} s, solved in {:.3f} s",
                                     ref.model.build_seconds, ref.solve_seconds));
   md << "Monte Carlo in the simulator (the same season law), " << options.monte_carlo_episodes
