@@ -170,6 +170,14 @@ class ActionNames {
   bool fixed_ = false;
 };
 
+/// A model file opened for reading: a regular file (require_regular_input), else InputError.
+std::ifstream open_input(const std::string& path) {
+  require_regular_input(path);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open for reading");
+  return in;
+}
+
 /// The next line (without a trailing CR) and its number; false at the end.
 bool next_line(std::istream& in, std::string& line, int& line_no) {
   if (!std::getline(in, line)) return false;
@@ -709,8 +717,7 @@ DecomposedMdp<Rational> read_model_as(const std::string& path, ModelFormat forma
       return m;
     }
     case ModelFormat::drn: {
-      std::ifstream in(path, std::ios::binary);
-      if (!in) throw InputError(path + ": cannot open for reading");
+      std::ifstream in = open_input(path);
       return read_drn(in, path, options, report);
     }
     case ModelFormat::prism:
@@ -765,9 +772,10 @@ std::uintmax_t file_bytes(const std::string& p) {
   return ec ? 0 : size;
 }
 
+/// Whether something is at `p` (without opening it: a FIFO would block).
 bool file_exists(const std::string& p) {
-  std::ifstream f(p);
-  return static_cast<bool>(f);
+  std::error_code ec;
+  return std::filesystem::exists(p, ec);
 }
 
 }  // namespace
@@ -931,8 +939,7 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
       fail(field + ": '" + t + "' is not an index in [0, " + std::to_string(limit) + ")");
     return *v;
   };
-  std::ifstream in(tra_path, std::ios::binary);
-  if (!in) throw InputError(tra_path + ": cannot open for reading");
+  std::ifstream in = open_input(tra_path);
   ArrayTransitions at;
   std::optional<Rational> file_gamma;
   std::vector<std::string> action_names_comment, component_names_comment;
@@ -1019,7 +1026,7 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
   if (file_exists(stem + ".lab")) {
     source = stem + ".lab";
     line_no = 0;
-    std::ifstream lf(source, std::ios::binary);
+    std::ifstream lf = open_input(source);
     int terminal_index = -1;
     bool first = true;
     while (next_line(lf, line, line_no)) {
@@ -1068,7 +1075,7 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
       if (path.empty()) continue;
       source = path;
       line_no = 0;
-      std::ifstream rf(path, std::ios::binary);
+      std::ifstream rf = open_input(path);
       bool header_seen = false;
       while (next_line(rf, line, line_no)) {
         const auto w = split_ws(line);

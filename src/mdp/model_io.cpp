@@ -1126,9 +1126,6 @@ DecomposedMdp<Rational> read_model(std::istream& in, const std::string& source_n
   return ModelReader<Rational>(in, source_name).read();
 }
 
-namespace {
-/// Input files must be regular files: a FIFO without a writer would block forever, a device
-/// such as /dev/zero never ends.
 void require_regular_input(const std::string& path) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0)
@@ -1141,7 +1138,6 @@ void require_regular_input(const std::string& path) {
                                              : "is not a regular file") +
                      ", not a regular file: give the path of a model file");
 }
-}  // namespace
 
 DecomposedMdp<Rational> read_model_file(const std::string& path) {
   require_regular_input(path);

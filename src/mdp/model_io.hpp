@@ -31,6 +31,10 @@ struct ModelFileLimits {
 DecomposedMdp<Rational> read_model(std::istream& in, const std::string& source_name);
 /// Reads the file at `path` (SOURCE in messages is `path`).
 DecomposedMdp<Rational> read_model_file(const std::string& path);
+/// Input files must be regular files: a FIFO without a writer would block forever, a device
+/// such as /dev/zero never ends, and a file's size bounds what its reader reserves. InputError
+/// naming `path` and what it is otherwise (every model reader calls it before opening).
+void require_regular_input(const std::string& path);
 /// Which path read_model_file_double took.
 enum class DoubleReadPath {
   rows,     ///< one pass straight into the model's CSR arrays (the file's rows in pair order)
