@@ -151,9 +151,9 @@ void add_fishery_command(CLI::App& app, Runner& run) {
       emit(a->output, text);
       if (!a->csv.empty()) emit(a->csv, r.policy_csv());
       // wall-clock times on stderr, so that the outputs are the same on every run
-      std::cerr << "qdecomp fishery reference: model built in "
-                << fmt::format("{:.3f}", r.model.build_seconds) << " s, solved in "
-                << fmt::format("{:.3f}", r.solve_seconds) << " s\n";
+      std::cerr << fmt::format(
+          "qdecomp fishery reference: model built in {:.3f} s, solved in {:.3f} s\n",
+          r.model.build_seconds, r.solve_seconds);
       const bool ok = r.optimal.total.certificate.status == SolveStatus::converged &&
                       r.selfish.policy_values.certificate.status != SolveStatus::improper_policy;
       return ok ? 0 : 1;
