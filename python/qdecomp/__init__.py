@@ -271,9 +271,16 @@ def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy
     return _solve(model, what, bool(exact), float(tolerance), method, policy, matrix)
 
 
+def _count(v, what):
+    """An integer argument: an int (or numpy integer), never a bool or a float such as 2.9."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+        raise InputError(f"{what}: {v!r} is not an integer")
+    return int(v)
+
+
 def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowance=0.0,
           tolerance=-1.0, min_visits=1, min_runs=2, policy=None, method="pi",
-          solver_tolerance=1e-9):
+          solver_tolerance=1e-9, partial=False):
     """Verdicts on learned tables (docs/oracle.md; the same as `qdecomp check`).
 
     tables: shape (runs, K, S, A) (several independent runs, e.g. seeds) or (K, S, A) (one
@@ -284,8 +291,11 @@ def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowanc
     Many runs: each entry passes when the reference lies in its Bonferroni t-interval
     (family-wise false-failure probability alpha under a normal model of the runs) widened by
     `allowance` and the reference's certified bound. One run: within `tolerance` (-1: 1e-2
-    max(1, max |reference|)). Entries with too few usable runs are "unvisited", not failed.
-    Returns a dict: passed, counts, statement, closer_to ("Q~_j" or "Q*_j": which limit the
+    max(1, max |reference|)). Entries with too few usable runs are "unvisited", not judged:
+    then the verdict is "INCOMPLETE" (passed False) unless partial=True ("PASS (partial)");
+    with no judged entry it is "NOTHING JUDGED", never a pass.
+    Returns a dict: passed, verdict, not_judged (None, or the line saying what was not judged),
+    counts, statement, closer_to ("Q~_j" or "Q*_j": which limit the
     means are nearer), per-entry arrays (K, S, A) mean, allowed, reference_values,
     other_values, status, the greedy policy beside pi_star and pi_tilde, and failures (text).
     The references (solved by `method`, "pi" or "vi", to `solver_tolerance`) are kept in the
@@ -296,7 +306,8 @@ def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowanc
     t = np.ascontiguousarray(np.asarray(tables, dtype=np.float64))
     v = None if visits is None else np.ascontiguousarray(np.asarray(visits, dtype=np.float64))
     return _check(model, t, v, against, float(alpha), float(allowance), float(tolerance),
-                  float(min_visits), int(min_runs), policy, method, float(solver_tolerance))
+                  float(min_visits), _count(min_runs, "min_runs"), policy, method,
+                  float(solver_tolerance), bool(partial))
 
 
 def to_arrays(model, exact=False):
@@ -519,18 +530,23 @@ def convert(source, target, *, source_format=None, target_format=None, gamma=Non
 def check_finite(model, tables, method, steps, *, step_size="visit-count:1:0.7",
                  exploration="glie:100", initial_q="0", max_episode_steps=0,
                  truncation_terminal=False, start_states=None, visits=None, seeds=30, seed=1,
-                 threads=1, alpha=1e-3, min_visits=1):
+                 threads=1, alpha=1e-3, min_visits=1, partial=False):
     """Judges a decomposed learner after `steps` steps, before its limit (docs/oracle.md,
     `qdecomp check-finite`): `tables` (runs, K, S, A) of your runs against `seeds` runs of
     qdecomp's own learner with the same settings (the schedules in the CLI's syntax, e.g.
     "constant:1/2", "visit-count:1:0.7", "glie:100"; `start_states` names or indices), entry by
     entry: Welch's two-sample test, Bonferroni over the entries, family-wise false-failure
     probability at most `alpha` when the two laws are the same (and roughly normal per entry).
-    Returns a dict: passed, counts (pass/fail/untested), statement, threshold, and arrays of
-    shape (K, S, A): p, mean_yours, mean_qdecomp, status."""
+    Untested entries make the verdict "INCOMPLETE" unless partial=True.
+    Returns a dict: passed, verdict, not_judged, counts (pass/fail/untested), statement,
+    threshold, and arrays of shape (K, S, A): p, mean_yours, mean_qdecomp, status. The counts
+    have the CLI's ranges (steps <= 10^12, seeds <= 10^6, threads <= 1024). The run holds the
+    GIL released; it checks for Ctrl-C between blocks of runs."""
     t = np.ascontiguousarray(tables, dtype=np.float64)
     v = None if visits is None else np.ascontiguousarray(visits, dtype=np.float64)
-    return _check_finite(model, t, str(method), int(steps), str(step_size), str(exploration),
-                         _exact_text(initial_q, "initial_q"), int(max_episode_steps),
+    return _check_finite(model, t, str(method), _count(steps, "steps"), str(step_size),
+                         str(exploration), _exact_text(initial_q, "initial_q"),
+                         _count(max_episode_steps, "max_episode_steps"),
                          bool(truncation_terminal), [str(x) for x in (start_states or [])], v,
-                         int(seeds), str(seed), int(threads), float(alpha), float(min_visits))
+                         _count(seeds, "seeds"), str(seed), _count(threads, "threads"),
+                         float(alpha), float(min_visits), bool(partial))

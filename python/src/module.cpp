@@ -403,7 +403,7 @@ py::dict check(
     const std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>>& visits,
     const std::string& against, double alpha, double allowance, double tolerance, double min_visits,
     int min_runs, const std::optional<std::vector<int>>& policy, const std::string& method,
-    double solver_tolerance) {
+    double solver_tolerance, bool partial) {
   const auto& m = model.as_double();
   const int K = m.num_components(), S = m.num_states(), A = m.num_actions();
   const oracle::LearnedTables t = learned_tables(tables, visits, m);
@@ -422,6 +422,7 @@ py::dict check(
   o.tolerance = tolerance;
   o.min_visits = min_visits;
   o.min_runs = min_runs;
+  o.partial = partial;
   if (method != "pi" && method != "vi")
     throw InputError("check: method = '" + method + "' (must be 'pi' or 'vi')");
   o.value_iteration = method == "vi";
@@ -455,6 +456,12 @@ py::dict check(
   }
   py::dict d;
   d["passed"] = r.pass();
+  d["verdict"] = oracle::to_string(r.verdict(), r.unvisited, r.partial);
+  {
+    const std::string u = oracle::unjudged_line(r.passed, r.failed, r.unvisited, r.partial,
+                                                "unvisited: too few usable runs or visits");
+    d["not_judged"] = u.empty() ? py::object(py::none()) : py::object(py::str(u));
+  }
   d["reference"] = r.reference_name;
   d["other"] = r.other_name;
   d["runs"] = r.runs;
@@ -519,12 +526,19 @@ py::dict check_finite(
     const std::string& exploration, const std::string& initial_q, std::int64_t max_episode_steps,
     bool truncation_terminal, const std::vector<std::string>& start_states,
     const std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>>& visits,
-    int seeds, const std::string& seed, int threads, double alpha, double min_visits) {
+    std::int64_t seeds, const std::string& seed, std::int64_t threads, double alpha,
+    double min_visits, bool partial) {
   const auto& m = model.as_double();
-  if (steps < 1) throw InputError("check_finite: steps = " + std::to_string(steps) + " (>= 1)");
-  if (seeds < 2) throw InputError("check_finite: seeds = " + std::to_string(seeds) + " (>= 2)");
-  if (threads < 1)
-    throw InputError("check_finite: threads = " + std::to_string(threads) + " (>= 1)");
+  // the CLI's ranges (cli/options.hpp: counts that can finish)
+  if (steps < 1 || steps > cli::kMaxSteps)
+    throw InputError("check_finite: steps = " + std::to_string(steps) + " (in [1, " +
+                     std::to_string(cli::kMaxSteps) + "])");
+  if (seeds < 2 || seeds > cli::kMaxSeeds)
+    throw InputError("check_finite: seeds = " + std::to_string(seeds) + " (in [2, " +
+                     std::to_string(cli::kMaxSeeds) + "])");
+  if (threads < 1 || threads > cli::kMaxThreads)
+    throw InputError("check_finite: threads = " + std::to_string(threads) + " (in [1, " +
+                     std::to_string(cli::kMaxThreads) + "])");
   cli::LearnArgs args;
   args.method = method;
   args.steps = steps;
@@ -544,13 +558,15 @@ py::dict check_finite(
   oracle::CompareOptions co;
   co.alpha = alpha;
   co.min_visits = min_visits;
+  co.partial = partial;
   co.validate();
   const oracle::LearnedTables theirs = learned_tables(tables, visits, m);
   const std::uint64_t root = cli::parse_seed(seed);
   oracle::CompareResult r;
   {
     py::gil_scoped_release release;
-    const auto ours = oracle::own_runs(sim, lo, root, seeds, steps, threads);
+    const auto ours =
+        oracle::own_runs(sim, lo, root, static_cast<int>(seeds), steps, static_cast<int>(threads));
     r = oracle::compare_tables(m, theirs, ours, co);
   }
   const int K = m.num_components(), S = m.num_states(), A = m.num_actions();
@@ -572,6 +588,12 @@ py::dict check_finite(
   };
   py::dict d;
   d["passed"] = r.pass();
+  d["verdict"] = oracle::to_string(r.verdict(), r.untested, r.partial);
+  {
+    const std::string u = oracle::unjudged_line(r.passed, r.failed, r.untested, r.partial,
+                                                "untested: fewer than 2 usable values on a side");
+    d["not_judged"] = u.empty() ? py::object(py::none()) : py::object(py::str(u));
+  }
   d["counts"] = py::dict(py::arg("pass") = r.passed, py::arg("fail") = r.failed,
                          py::arg("untested") = r.untested);
   d["statement"] = r.statement;
@@ -808,14 +830,15 @@ PYBIND11_MODULE(_qdecomp, mod) {
           py::arg("max_episode_steps") = 0, py::arg("truncation_terminal") = false,
           py::arg("start_states") = std::vector<std::string>{}, py::arg("visits") = py::none(),
           py::arg("seeds") = 30, py::arg("seed") = "1", py::arg("threads") = 1,
-          py::arg("alpha") = 1e-3, py::arg("min_visits") = 1.0,
+          py::arg("alpha") = 1e-3, py::arg("min_visits") = 1.0, py::arg("partial") = false,
           "A learner after `steps` steps: your runs' tables (runs, K, S, A) against qdecomp's own "
           "runs of the same learner and settings (Welch per entry, Bonferroni); docs/oracle.md.");
   mod.def("check", &check, py::arg("model"), py::arg("tables"), py::arg("visits") = py::none(),
           py::arg("against") = "selfish", py::arg("alpha") = 1e-3, py::arg("allowance") = 0.0,
           py::arg("tolerance") = -1.0, py::arg("min_visits") = 1.0, py::arg("min_runs") = 2,
           py::arg("policy") = py::none(), py::arg("method") = "pi",
-          py::arg("solver_tolerance") = 1e-9, "Verdicts on learned tables; see docs/oracle.md.");
+          py::arg("solver_tolerance") = 1e-9, py::arg("partial") = false,
+          "Verdicts on learned tables; see docs/oracle.md.");
 
   mod.def(
       "solve",

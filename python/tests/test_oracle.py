@@ -76,12 +76,26 @@ def test_check_arguments_and_single_runs(tutorial):
     ev = qdecomp.solve(model, "evaluate", policy=[1, 0, 0])["evaluate"]["q"]
     tables = np.nan_to_num(ev, nan=0.0)
     assert qdecomp.check(model, tables, "policy", policy=[1, 0, 0])["passed"]
-    # unvisited entries (NaN) are not failed
+    # unvisited entries (NaN) are not failed, but not judged either: the verdict is INCOMPLETE
+    # unless a partial check is asked for, and a check that judged nothing never passes
     partial = tutorial.tables().copy()
     partial[:, 1, 1, :] = np.nan
     p = qdecomp.check(model, partial, "selfish", allowance=0.01)
-    assert p["passed"] and p["counts"]["unvisited"] == 2
+    assert not p["passed"] and p["verdict"] == "INCOMPLETE" and p["counts"]["unvisited"] == 2
+    assert p["not_judged"].startswith("not judged: 2 of 8 entries")
     assert p["status"][1, 1, 0] == "unvisited"
+    p = qdecomp.check(model, partial, "selfish", allowance=0.01, partial=True)
+    assert p["passed"] and p["verdict"] == "PASS (partial)" and p["counts"]["pass"] == 6
+    nothing = np.full_like(partial, np.nan)
+    for part in (False, True):
+        p = qdecomp.check(model, nothing, "selfish", partial=part)
+        assert not p["passed"] and p["verdict"] == "NOTHING JUDGED"
+    # visit counts must be finite integers >= 0 (a NaN or negative count judged nothing)
+    for bad in (-1.0, np.nan, np.inf, 2.5):
+        v = np.full(partial.shape, 50.0)
+        v[0, 0, 0, 0] = bad
+        with pytest.raises(qdecomp.InputError, match="visit count at flat index 0"):
+            qdecomp.check(model, tutorial.tables(), visits=v)
 
 
 def test_cli_check_reads_numpy_files(tutorial, tmp_path):
@@ -153,7 +167,26 @@ def test_cli_check_reads_npz_files(tutorial, tmp_path):
     np.savez(tmp_path / "n.npz", other=good)
     r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "n.npz")],
                        capture_output=True, text=True)
+    assert r.returncode == 2 and "member 'other.npy'" in r.stderr
+    np.savez(tmp_path / "v.npz", visits=np.full(good.shape, 50.0))
+    r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "v.npz")],
+                       capture_output=True, text=True)
     assert r.returncode == 2 and "no array 'tables'" in r.stderr
+    # a bit flipped in a member's data: numpy refuses it ("Bad CRC-32"), so does qdecomp
+    raw = bytearray((tmp_path / "g.npz").read_bytes())
+    at = raw.index(b"\x93NUMPY") + 200
+    raw[at] ^= 0x40
+    (tmp_path / "flip.npz").write_bytes(bytes(raw))
+    r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "flip.npz")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "bad CRC-32" in r.stderr, r.stderr
+    # nothing judged (every value NaN) is no pass, --partial or not
+    np.save(tmp_path / "nan.npy", np.full(good.shape, np.nan))
+    for extra in ([], ["--partial"]):
+        r = subprocess.run([cli, "check", str(qdm), "--tables", str(tmp_path / "nan.npy")] + extra,
+                           capture_output=True, text=True)
+        assert r.returncode == 1 and r.stdout.startswith("not judged: all 8 entries"), r.stdout
+        assert "verdict: NOTHING JUDGED" in r.stdout
 
 
 def test_check_finite_judges_the_tutorial_learner_before_its_limit(tutorial):

@@ -1,6 +1,7 @@
 // qdecomp check (docs/cli.md, docs/oracle.md): verdicts on someone else's learned Q-tables
-// against the exact references of a model (src/oracle/check.hpp). Exit 0 every judged entry
-// passes, 1 some entry fails, 2 bad input.
+// against the exact references of a model (src/oracle/check.hpp). Exit 0 every entry judged and
+// passing (with --partial: every judged entry, at least one), 1 some entry fails or was not
+// judged, 2 bad input.
 #include <fmt/format.h>
 
 #include <memory>
@@ -21,6 +22,7 @@ struct CheckArgs {
   double alpha = 1e-3, allowance = 0, tolerance = -1, min_visits = 1;
   int min_runs = 2;
   int show = 10;
+  bool partial = false;
 };
 
 int run_check(const CheckArgs& args) {
@@ -45,6 +47,7 @@ int run_check(const CheckArgs& args) {
   o.tolerance = args.tolerance;
   o.min_visits = args.min_visits;
   o.min_runs = args.min_runs;
+  o.partial = args.partial;
   if (args.method != "pi" && args.method != "vi")
     throw InputError("--method: '" + args.method + "' (must be pi or vi)");
   o.value_iteration = args.method == "vi";
@@ -74,10 +77,13 @@ int run_check(const CheckArgs& args) {
            std::abs(y->mean - y->reference) - y->half_width;
   });
   if (worst.size() > static_cast<std::size_t>(args.show)) worst.resize(args.show);
-  const std::string verdict = r.pass() ? "PASS" : "FAIL";
+  const std::string verdict = oracle::to_string(r.verdict(), r.unvisited, r.partial);
+  const std::string unjudged = oracle::unjudged_line(r.passed, r.failed, r.unvisited, r.partial,
+                                                     "unvisited: too few usable runs or visits");
   std::string text;
   if (args.format == "table") {
     std::ostringstream os;
+    if (!unjudged.empty()) os << unjudged << "\n";
     os << fmt::format("check {} against {} ({}): {} run{}, {} entries\n", args.tables,
                       r.reference_name, oracle::to_string(r.against), r.runs,
                       r.runs == 1 ? "" : "s", r.entries.size());
@@ -108,7 +114,9 @@ int run_check(const CheckArgs& args) {
         t.rows.push_back({name(*e), std::to_string(e->runs), show(e->mean), show(e->half_width),
                           show(e->reference), fmt::format("{:+.6g}", e->mean - e->reference),
                           show(e->other), oracle::to_string(e->status)});
-      os << "\nlargest deviations beyond the allowed width:\n" << t.render();
+      os << (r.failed > 0 ? "\nlargest deviations beyond the allowed width:\n"
+                          : "\nlargest deviations (each within its allowed width):\n")
+         << t.render();
     }
     os << "\nverdict: " << verdict << "\n";
     text = os.str();
@@ -116,6 +124,8 @@ int run_check(const CheckArgs& args) {
     using nlohmann::json;
     json j;
     j["schema"] = "qdecomp-check 1";
+    j["not_judged"] = unjudged.empty() ? json(nullptr) : json(unjudged);
+    j["partial"] = r.partial;
     j["tables"] = args.tables;
     j["against"] = oracle::to_string(r.against);
     j["reference"] = r.reference_name;
@@ -195,6 +205,9 @@ void add_check_command(CLI::App& app, Runner& run) {
   cmd->add_option("--min-runs", a->min_runs,
                   "many runs: entries with fewer usable runs are reported unvisited (>= 2)")
       ->capture_default_str();
+  cmd->add_flag("--partial", a->partial,
+                "a partial check: unvisited entries do not stop a pass (the verdict says so; "
+                "zero judged entries are never a pass)");
   cmd->add_option("--method", a->method,
                   "the references' solver: pi (policy iteration) or vi (value iteration)")
       ->capture_default_str();

@@ -27,6 +27,7 @@ struct CheckFiniteArgs {
   std::int64_t seeds = 30;
   int threads = 1, show = 10;
   double alpha = 1e-3, min_visits = 1;
+  bool partial = false;
 };
 
 int run_check_finite(const CheckFiniteArgs& args) {
@@ -40,6 +41,7 @@ int run_check_finite(const CheckFiniteArgs& args) {
   oracle::CompareOptions co;
   co.alpha = args.alpha;
   co.min_visits = args.min_visits;
+  co.partial = args.partial;
   co.validate();
   const std::uint64_t root = parse_seed(args.seed);
   std::string label;
@@ -63,10 +65,14 @@ int run_check_finite(const CheckFiniteArgs& args) {
   std::stable_sort(worst.begin(), worst.end(),
                    [](const auto* x, const auto* y) { return x->p_value < y->p_value; });
   if (worst.size() > static_cast<std::size_t>(args.show)) worst.resize(args.show);
-  const std::string verdict = res.pass() ? "PASS" : "FAIL";
+  const std::string verdict = oracle::to_string(res.verdict(), res.untested, res.partial);
+  const std::string unjudged =
+      oracle::unjudged_line(res.passed, res.failed, res.untested, res.partial,
+                            "untested: fewer than 2 usable values on a side");
   std::string text;
   if (args.format == "table") {
     std::ostringstream os;
+    if (!unjudged.empty()) os << unjudged << "\n";
     os << fmt::format(
         "check-finite {} on {}: {} of your runs against {} runs of qdecomp's {} (root seed {}), "
         "{} steps each; schedules: {}\n",
@@ -91,6 +97,8 @@ int run_check_finite(const CheckFiniteArgs& args) {
     using nlohmann::json;
     json j;
     j["schema"] = "qdecomp-check-finite 1";
+    j["not_judged"] = unjudged.empty() ? json(nullptr) : json(unjudged);
+    j["partial"] = res.partial;
     j["tables"] = args.tables;
     j["method"] = method_name(lo.method);
     j["steps"] = args.common.steps;
@@ -150,6 +158,9 @@ void add_check_finite_command(CLI::App& app, Runner& run) {
   cmd->add_option("--min-visits", a->min_visits,
                   "values of (s, a) visited fewer times are not used (where visits are known)")
       ->capture_default_str();
+  cmd->add_flag("--partial", a->partial,
+                "a partial check: untested entries do not stop a pass (the verdict says so; zero "
+                "tested entries are never a pass)");
   cmd->add_option("--show", a->show, "table: how many of the smallest p-values to list")
       ->transform(decimal_integer(0, 1000000))
       ->capture_default_str();

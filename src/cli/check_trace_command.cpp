@@ -1,6 +1,8 @@
 // qdecomp check-trace (docs/cli.md, docs/oracle.md): replays a learner trace in exact rationals
-// and reports the first step and field that differ (src/oracle/trace_check.hpp). Exit 0 every
-// step matches, 1 a mismatch, 2 bad input.
+// and reports the first step and field that differ, or with --keep-going every mismatch
+// (src/oracle/trace_check.hpp). Exit 0 every field of every step matches, 1 a mismatch, 2 bad
+// input.
+#include <cmath>
 #include <iostream>
 #include <memory>
 
@@ -17,6 +19,7 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
   struct Args {
     std::string model, trace, epsilon, gamma;
     double tolerance = 1e-9;
+    bool keep_going = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
@@ -31,6 +34,9 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
   cmd->add_option("--tolerance", a->tolerance,
                   "double traces: |got - expected| <= tolerance (1 + |expected|)")
       ->capture_default_str();
+  cmd->add_flag("--keep-going", a->keep_going,
+                "report every mismatch (the first few of each kind, then counts, and the likely "
+                "causes) instead of stopping at the first");
   cmd->callback([&run, a] {
     run = [a] {
       if (a->model != "dollars-euros" && (!a->epsilon.empty() || !a->gamma.empty()))
@@ -38,10 +44,13 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
       const auto mdp = a->model == "dollars-euros"
                            ? dollars_euros_mdp(dollars_euros_args(a->epsilon, a->gamma))
                            : read_model_file(a->model);
+      if (!(a->tolerance >= 0) || !std::isfinite(a->tolerance))
+        throw InputError("--tolerance: must be finite and >= 0");
       oracle::TraceCheckOptions o;
       o.tolerance = a->tolerance;
+      o.keep_going = a->keep_going;
       const auto r = oracle::check_trace(mdp, oracle::read_text_file(a->trace), a->trace, o);
-      std::cout << "check-trace " << a->trace << ": " << r.message() << "\n"
+      std::cout << "check-trace " << a->trace << ": " << r.report()
                 << "verdict: " << (r.pass ? "PASS" : "FAIL") << "\n";
       return r.pass ? 0 : 1;
     };

@@ -4,9 +4,10 @@
 /// (a .qdm file or the built-in world `dollars-euros` with --epsilon/--gamma), and the
 /// schedule options, parsed exactly and validated up front with the option's name.
 ///
-/// Schedule specs (numbers exact: 0.1, 1/10):
+/// Schedule specs: the one grammar of learn/schedule_text.hpp (numbers exact: 0.1, 1/10), e.g.
 ///   --step-size    constant:V | linear:FROM:TO:OVER[:steps|episodes] | visit-count[:C[:OMEGA]]
 ///   --exploration  constant:V | linear:FROM:TO:OVER[:steps|episodes] | glie[:C]
+/// or the describe() spelling a trace header carries (visit_count(c=1, omega=0.7)).
 #include <CLI/CLI.hpp>
 
 #include <memory>
@@ -16,6 +17,7 @@
 #include "cli/memory.hpp"
 #include "cli/options.hpp"
 #include "learn/learner.hpp"
+#include "learn/schedule_text.hpp"
 #include "mdp/error.hpp"
 #include "mdp/model_io.hpp"
 #include "mdp/rational.hpp"
@@ -96,33 +98,6 @@ inline Rational parse_exact_number(const std::string& option, const std::string&
   return *q;
 }
 
-inline std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
-
-inline std::int64_t parse_count(const std::string& option, const std::string& text) {
-  return static_cast<std::int64_t>(parse_decimal_integer(option, text,
-                                                         std::numeric_limits<std::int64_t>::min(),
-                                                         std::numeric_limits<std::int64_t>::max()));
-}
-
-inline ScheduleUnit parse_unit(const std::string& option, const std::string& text) {
-  if (text == "steps") return ScheduleUnit::steps;
-  if (text == "episodes") return ScheduleUnit::episodes;
-  throw InputError(option + ": unit '" + text + "' (expected steps or episodes)");
-}
-
 template <class Scalar>
 Scalar to_scalar(const Rational& q) {
   if constexpr (ScalarTraits<Scalar>::is_exact)
@@ -131,59 +106,13 @@ Scalar to_scalar(const Rational& q) {
     return to_double_nearest(q);
 }
 
-template <class Scalar>
-StepSize<Scalar> parse_step_size(const std::string& spec) {
-  const std::string opt = "--step-size";
-  const auto f = split(spec, ':');
-  auto num = [&](std::size_t i) { return to_scalar<Scalar>(parse_exact_number(opt, f[i])); };
-  StepSize<Scalar> s;
-  if (f[0] == "constant" && f.size() == 2) {
-    s = StepSize<Scalar>::constant(num(1));
-  } else if (f[0] == "linear" && (f.size() == 4 || f.size() == 5)) {
-    s = StepSize<Scalar>::linear(num(1), num(2), parse_count(opt, f[3]),
-                                 f.size() == 5 ? parse_unit(opt, f[4]) : ScheduleUnit::episodes);
-  } else if (f[0] == "visit-count" && f.size() <= 3) {
-    const Scalar c = f.size() >= 2 ? num(1) : Scalar(1);
-    const double omega = f.size() == 3 ? to_double_nearest(parse_exact_number(opt, f[2])) : 1.0;
-    s = StepSize<Scalar>::visit_count(c, omega);
-  } else {
-    throw InputError(opt + ": '" + spec +
-                     "' is not a step size (constant:V, linear:FROM:TO:OVER[:steps|episodes] or "
-                     "visit-count[:C[:OMEGA]])");
-  }
-  s.validate(opt);
-  return s;
-}
-
-template <class Scalar>
-Exploration<Scalar> parse_exploration(const std::string& spec) {
-  const std::string opt = "--exploration";
-  const auto f = split(spec, ':');
-  auto num = [&](std::size_t i) { return to_scalar<Scalar>(parse_exact_number(opt, f[i])); };
-  Exploration<Scalar> e;
-  if (f[0] == "constant" && f.size() == 2) {
-    e = Exploration<Scalar>::constant(num(1));
-  } else if (f[0] == "linear" && (f.size() == 4 || f.size() == 5)) {
-    e = Exploration<Scalar>::linear(num(1), num(2), parse_count(opt, f[3]),
-                                    f.size() == 5 ? parse_unit(opt, f[4]) : ScheduleUnit::episodes);
-  } else if (f[0] == "glie" && f.size() <= 2) {
-    e = Exploration<Scalar>::glie(f.size() == 2 ? num(1) : Scalar(1));
-  } else {
-    throw InputError(opt + ": '" + spec +
-                     "' is not an exploration schedule (constant:V, "
-                     "linear:FROM:TO:OVER[:steps|episodes] or glie[:C])");
-  }
-  e.validate(opt);
-  return e;
-}
-
 /// The learner options (without start states), validated, each error naming its option.
 template <class Scalar>
 LearnerOptions<Scalar> learner_options(const LearnArgs& a) {
   LearnerOptions<Scalar> o;
   o.method = parse_method(a.method);
-  o.step_size = parse_step_size<Scalar>(a.step_size);
-  o.exploration = parse_exploration<Scalar>(a.exploration);
+  o.step_size = parse_step_size<Scalar>(a.step_size, "--step-size");
+  o.exploration = parse_exploration<Scalar>(a.exploration, "--exploration");
   o.initial_q = to_scalar<Scalar>(parse_exact_number("--initial-q", a.initial_q));
   if (!(a.max_episode_steps >= 0))
     throw InputError("--max-episode-steps: " + std::to_string(a.max_episode_steps) +

@@ -19,6 +19,7 @@
 #include "cli/stream_sink.hpp"
 #include "learn/learner.hpp"
 #include "mdp/atomic_file.hpp"
+#include "oracle/trace_write.hpp"
 
 namespace qdecomp::cli {
 namespace {
@@ -31,46 +32,6 @@ struct TraceArgs {
   std::string output;
   std::int64_t snapshot_every = 0;  ///< full tables after every this many steps; 0: none
 };
-
-/// One trace line (docs/trace-format.md).
-template <class Scalar>
-void append_line(std::string& out, const StepRecord<Scalar>& r) {
-  auto v = [](const Scalar& x) { return ScalarTraits<Scalar>::format(x); };
-  out += fmt::format("{} {} {} {}", r.step, r.episode, r.state, r.action);
-  for (const auto& x : r.rewards) {
-    out += ' ';
-    out += v(x);
-  }
-  out += fmt::format(" {} {}", r.next_state, r.next_action);
-  for (std::size_t t = 0; t < r.q_before.size(); ++t) {
-    out += ' ';
-    out += v(r.q_before[t]);
-    out += ' ';
-    out += v(r.q_after[t]);
-  }
-  out += ' ';
-  out += v(r.alpha);
-  out += fmt::format(" {} {} {}\n", r.explored ? 1 : 0, r.terminal ? 1 : 0, r.truncated ? 1 : 0);
-}
-
-/// The snapshot lines after `done` steps: every table in full (docs/trace-format.md,
-/// "Snapshots").
-template <class Scalar>
-void append_snapshot(std::string& out, const Learner<Scalar>& learner,
-                     const DecomposedMdp<Scalar>& mdp, std::int64_t done) {
-  for (int t = 0; t < learner.num_tables(); ++t) {
-    out += fmt::format("snapshot {} {}", done, t);
-    for (int s = 0; s < mdp.num_states(); ++s) {
-      if (mdp.is_terminal(s)) continue;
-      for (int a = 0; a < mdp.num_actions(); ++a)
-        if (mdp.is_available(s, a)) {
-          out += ' ';
-          out += ScalarTraits<Scalar>::format(learner.Q(t, s, a));
-        }
-    }
-    out += '\n';
-  }
-}
 
 constexpr double kTraceLimitBytes = 10e9;  // 10 GB without --force
 
@@ -98,20 +59,19 @@ int run_trace(const TraceArgs& args, const DecomposedMdp<Rational>& exact,
   o.validate(sim);
   const std::uint64_t seed = parse_seed(args.seed);
   const std::int64_t N = args.common.steps;
-  const int K = mdp.num_components();
-  const int T = is_local(o.method) ? K : 1;
 
   // Size estimate: the mean length of the first min(N, 1000) lines, times N.
   {
     Learner<Scalar> probe(sim, o, seed, 0);
     std::string buf;
     const std::int64_t n = std::min<std::int64_t>(N, 1000);
-    probe.run(n, [&](const StepRecord<Scalar>& r) { append_line(buf, r); });
+    probe.run(n, [&](const StepRecord<Scalar>& r) { oracle::append_trace_line(buf, r); });
     const double per_line = static_cast<double>(buf.size()) / static_cast<double>(n);
     double estimate = per_line * static_cast<double>(N);
     if (args.snapshot_every > 0) {  // the probe's tables, formatted, times the snapshots
       std::string snap;
-      append_snapshot(snap, probe, mdp, N);
+      oracle::append_trace_snapshot(snap, mdp, probe.num_tables(), N,
+                                    [&](int t, int s, int a) { return probe.Q(t, s, a); });
       estimate += static_cast<double>(snap.size()) * static_cast<double>(N / args.snapshot_every);
     }
     if (!args.force) {
@@ -140,41 +100,13 @@ int run_trace(const TraceArgs& args, const DecomposedMdp<Rational>& exact,
   }
 
   StreamSink out(args.output);
-  std::string header = "qdecomp-trace 1";
-  auto field = [&](const std::string& k, const std::string& v) { header += "\t" + k + "=" + v; };
-  field("seed", std::to_string(seed));
-  field("run", "0");
-  field("method", method_name(o.method));
-  field("model", label);
-  field("arithmetic", ScalarTraits<Scalar>::is_exact ? "exact" : "double");
-  field("states", std::to_string(mdp.num_states()));
-  field("actions", std::to_string(mdp.num_actions()));
-  field("components", std::to_string(K));
-  field("tables", std::to_string(T));
-  field("gamma", ScalarTraits<Scalar>::format(mdp.gamma()));
-  field("step_size", o.step_size.describe());
-  field("exploration", o.exploration.describe());
-  field("initial_q", ScalarTraits<Scalar>::format(o.initial_q));
-  field("max_episode_steps", std::to_string(o.max_episode_steps));
-  field("truncation_bootstraps", o.truncation_bootstraps ? "1" : "0");
-  std::string starts;
-  for (int s : o.start_states) starts += (starts.empty() ? "" : ",") + std::to_string(s);
-  field("start_states", starts.empty() ? "default" : starts);
-  field("steps", std::to_string(N));
-  if (args.snapshot_every > 0) field("snapshot_every", std::to_string(args.snapshot_every));
-  header += "\n# step episode s a";
-  for (int j = 0; j < K; ++j) header += " r_" + std::to_string(j);
-  header += " s' a'";
-  for (int t = 0; t < T; ++t)
-    header += " q" + std::to_string(t) + "_before q" + std::to_string(t) + "_after";
-  header += " alpha explored terminal truncated\n";
-  out << header;
+  out << oracle::learner_trace_header(o, mdp, seed, label, N, args.snapshot_every).text();
 
   Learner<Scalar> learner(sim, o, seed, 0);
   std::string buf;  // one line at a time; the sink buffers
   const auto observe = [&](const StepRecord<Scalar>& r) {
     buf.clear();
-    append_line(buf, r);
+    oracle::append_trace_line(buf, r);
     out << buf;
   };
   // in blocks of snapshot_every steps (one run continued is the same run: learner.hpp), each
@@ -186,7 +118,8 @@ int run_trace(const TraceArgs& args, const DecomposedMdp<Rational>& exact,
     done += n;
     if (args.snapshot_every > 0 && n == block) {
       buf.clear();
-      append_snapshot(buf, learner, mdp, done);
+      oracle::append_trace_snapshot(buf, mdp, learner.num_tables(), done,
+                                    [&](int t, int s, int a) { return learner.Q(t, s, a); });
       out << buf;
     }
   }

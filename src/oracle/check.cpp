@@ -5,6 +5,7 @@
 
 #include <sys/stat.h>
 
+#include <fmt/format.h>
 #include <boost/math/distributions/students_t.hpp>
 
 #include <algorithm>
@@ -194,6 +195,43 @@ const char* to_string(CheckTarget t) {
   return "?";
 }
 
+Verdict verdict_of(int passed, int failed, int unjudged, bool partial) {
+  if (failed > 0) return Verdict::fail;
+  if (passed == 0) return Verdict::nothing_judged;
+  if (unjudged > 0 && !partial) return Verdict::incomplete;
+  return Verdict::pass;
+}
+
+std::string to_string(Verdict v, int unjudged, bool partial) {
+  switch (v) {
+    case Verdict::pass:
+      return partial && unjudged > 0 ? "PASS (partial)" : "PASS";
+    case Verdict::fail:
+      return "FAIL";
+    case Verdict::incomplete:
+      return "INCOMPLETE";
+    case Verdict::nothing_judged:
+    default:
+      return "NOTHING JUDGED";
+  }
+}
+
+std::string unjudged_line(int passed, int failed, int unjudged, bool partial,
+                          const std::string& why) {
+  const int total = passed + failed + unjudged;
+  if (passed + failed == 0)
+    return fmt::format(
+        "not judged: all {} entries ({}); no verdict is a pass without a judged "
+        "entry",
+        total, why);
+  if (unjudged == 0) return "";
+  return fmt::format(
+      "not judged: {} of {} entries ({}); {}", unjudged, total, why,
+      partial ? "a partial check: the verdict covers the other " + std::to_string(passed + failed)
+              : std::string("the verdict is INCOMPLETE unless a partial check is "
+                            "asked for (check --partial, Python partial=True)"));
+}
+
 const char* to_string(EntryStatus s) {
   switch (s) {
     case EntryStatus::pass:
@@ -358,6 +396,12 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
       throw InputError(source + ": the visits' shape " +
                        (visits_shape ? text(*visits_shape) : std::string("?")) +
                        " differs from the tables' " + text(shape));
+    for (std::size_t i = 0; i < visits->size(); ++i) {
+      const double n = (*visits)[i];
+      if (!(n >= 0) || !std::isfinite(n) || n != std::floor(n))
+        throw InputError(source + ": visit count at flat index " + std::to_string(i) + " is " +
+                         fmt_double(n) + " (counts are finite integers >= 0)");
+    }
     t.visits = *visits;
   }
   return t;
@@ -383,8 +427,13 @@ LearnedTables read_tables_file(const std::string& path, const std::string& visit
       throw InputError("--visits: not with a .npz file (save the counts in it as 'visits')");
     std::optional<NpyArray> v, n;
     for (auto& [name, member] : read_npz(read_text_file(path), path)) {
-      if (name == "tables.npy") v = read_npy(member, path + ":tables.npy");
-      if (name == "visits.npy") n = read_npy(member, path + ":visits.npy");
+      if (name == "tables.npy")
+        v = read_npy(member, path + ":tables.npy");
+      else if (name == "visits.npy")
+        n = read_npy(member, path + ":visits.npy");
+      else
+        throw InputError(path + ": member '" + abbreviated(name) +
+                         "' (the members are tables and, optionally, visits)");
     }
     if (!v) throw InputError(path + ": no array 'tables' (write numpy.savez(path, tables=Q))");
     return tables_from_arrays(v->shape, std::move(v->data), n ? &n->data : nullptr,
@@ -423,6 +472,7 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   if (tables.value.size() != size || (!tables.visits.empty() && tables.visits.size() != size))
     throw InputError("check: table arrays of the wrong length");
   CheckResult res;
+  res.partial = o.partial;
   res.against = o.against;
   res.reference_name = ref.target_name;
   res.other_name = ref.other_name;

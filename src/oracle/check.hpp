@@ -38,6 +38,19 @@
 
 namespace qdecomp::oracle {
 
+/// The verdict over judged and unjudged entries (docs/oracle.md, "The verdict"), for check and
+/// check-finite alike: PASS when every entry was judged and none failed; FAIL when one failed;
+/// INCOMPLETE when none failed but some were not judged (unvisited, untested): a pass only when
+/// the caller asked for a partial check; NOTHING JUDGED when no entry was judged, never a pass.
+enum class Verdict { pass, fail, incomplete, nothing_judged };
+Verdict verdict_of(int passed, int failed, int unjudged, bool partial);
+/// "PASS", "FAIL", "INCOMPLETE", "NOTHING JUDGED"; a partial pass is "PASS (partial)".
+std::string to_string(Verdict v, int unjudged, bool partial);
+/// The first line of a report when something was not judged, or empty: "not judged: U of M
+/// entries (WHY); ..." saying what the verdict then is.
+std::string unjudged_line(int passed, int failed, int unjudged, bool partial,
+                          const std::string& why);
+
 enum class CheckTarget { selfish, optimal, policy };
 const char* to_string(CheckTarget t);
 
@@ -89,6 +102,9 @@ struct CheckOptions {
   int min_runs = 2;       ///< many runs: fewer usable runs and the entry is `unvisited`
   double solver_tolerance = 1e-9;  ///< certified bound asked of the reference solvers
   bool value_iteration = false;    ///< references by value iteration (default: policy iteration)
+  /// Unvisited entries do not stop a pass (a partial check, said on the verdict's line); without
+  /// it they make the verdict INCOMPLETE. Zero judged entries are never a pass.
+  bool partial = false;
   void validate() const;
 };
 
@@ -127,7 +143,9 @@ struct CheckResult {
   std::vector<int> greedy_agreeing;            ///< runs whose greedy action is the majority
   int greedy_equals_pi_star = 0, greedy_equals_pi_tilde = 0, policy_states = 0;
   std::string statement;  ///< the false-failure statement or the single-run rule
-  bool pass() const { return failed == 0; }
+  bool partial = false;   ///< CheckOptions::partial
+  Verdict verdict() const { return verdict_of(passed, failed, unvisited, partial); }
+  bool pass() const { return verdict() == Verdict::pass; }
 };
 
 /// The references a check needs (the target and the other limit, [(j S + s) A + a], their

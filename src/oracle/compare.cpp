@@ -83,6 +83,7 @@ CompareResult compare_tables(const DecomposedMdp<double>& mdp, const LearnedTabl
     if (t->components != K || t->states != S || t->actions != A || t->runs < 1)
       throw InputError("check-finite: tables of another size than the model's");
   CompareResult res;
+  res.partial = o.partial;
   for (int j = 0; j < K; ++j)
     for (int s = 0; s < S; ++s) {
       if (mdp.is_terminal(s)) continue;

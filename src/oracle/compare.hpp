@@ -26,6 +26,7 @@ namespace qdecomp::oracle {
 struct CompareOptions {
   double alpha = 1e-3;
   double min_visits = 1;
+  bool partial = false;  ///< untested entries do not stop a pass (CheckOptions::partial)
   void validate() const;
 };
 
@@ -42,7 +43,9 @@ struct CompareResult {
   int tested = 0, passed = 0, failed = 0, untested = 0;
   double threshold = 0;  ///< alpha / M
   std::string statement;
-  bool pass() const { return failed == 0; }
+  bool partial = false;
+  Verdict verdict() const { return verdict_of(passed, failed, untested, partial); }
+  bool pass() const { return verdict() == Verdict::pass; }
 };
 
 /// qdecomp's own sample for the comparison: runs 0..runs-1 of root seed `root` of the learner

@@ -1,5 +1,8 @@
 #include "oracle/npy.hpp"
 
+#include <zlib.h>
+
+#include <algorithm>
 #include <cstring>
 #include <limits>
 
@@ -198,7 +201,18 @@ std::vector<std::pair<std::string, std::string>> read_npz(const std::string& byt
     const std::size_t data = at + 30 + nlen + xlen;
     if (csize > bytes.size() - data)
       throw InputError(where + ": member '" + name + "' runs past the end of the file");
-    out.emplace_back(name, bytes.substr(data, static_cast<std::size_t>(csize)));
+    std::string member = bytes.substr(data, static_cast<std::size_t>(csize));
+    // the stored CRC-32 of the data (numpy's own reader refuses a mismatch: "Bad CRC-32")
+    const std::uint32_t stored_crc = u32(at + 14);
+    uLong crc = crc32(0L, Z_NULL, 0);
+    for (std::size_t k = 0; k < member.size(); k += (1u << 30))
+      crc = crc32(crc, reinterpret_cast<const Bytef*>(member.data() + k),
+                  static_cast<uInt>(std::min<std::size_t>(member.size() - k, 1u << 30)));
+    if (static_cast<std::uint32_t>(crc) != stored_crc)
+      throw InputError(where + ": member '" + name + "': bad CRC-32 (the data is corrupt)");
+    for (const auto& [n, bytes_of] : out)
+      if (n == name) throw InputError(where + ": member '" + name + "' appears twice");
+    out.emplace_back(name, std::move(member));
     at = data + static_cast<std::size_t>(csize);
   }
   if (out.empty())

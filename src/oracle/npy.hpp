@@ -23,8 +23,8 @@ NpyArray read_npy(const std::string& bytes, const std::string& source);
 
 /// The members of an uncompressed `.npz` (a zip of `.npy` files, as `numpy.savez` writes it:
 /// stored entries, sizes in the local headers or their zip64 extra field), by name ("a.npy").
-/// Compressed members (`numpy.savez_compressed`) and data descriptors are refused, naming the
-/// member.
+/// Compressed members (`numpy.savez_compressed`), data descriptors, a member whose data does not
+/// match its CRC-32 and a name given twice are refused, naming the member.
 std::vector<std::pair<std::string, std::string>> read_npz(const std::string& bytes,
                                                           const std::string& source);
 

@@ -29,11 +29,12 @@ std::string write(const std::string& name, const std::string& text) {
   return p.string();
 }
 
-/// A local-Q trace header for illusion.qdm, initial values 1.
+/// A local-Q trace header for illusion.qdm, initial values 1, exploration 1/2 (so that a step
+/// may be marked explored).
 const std::string kHeader =
     "qdecomp-trace 1\tseed=1\trun=0\tmethod=local-q\tmodel=illusion.qdm\tarithmetic=exact\t"
     "states=2\tactions=2\tcomponents=2\ttables=2\tgamma=1/2\tstep_size=constant(1/2)\t"
-    "exploration=constant(0)\tinitial_q=1\tmax_episode_steps=0\ttruncation_bootstraps=1\t"
+    "exploration=constant(1/2)\tinitial_q=1\tmax_episode_steps=0\ttruncation_bootstraps=1\t"
     "start_states=default\tsteps=1\n# step episode s a r_0 r_1 s' a' q0_before q0_after "
     "q1_before q1_after alpha explored terminal truncated\n";
 
@@ -68,10 +69,11 @@ TEST_CASE("CLI: check-trace names the first wrong update and why", "[cli][oracle
   CHECK(r.out.find("Sarsa's target") != std::string::npos);
   fs::remove(t);
   // leave into T from initial values 1 with alpha 1/2: q1 = 1 + 1/2 (3 + 0 - 1) = 2; with the
-  // terminal's initial value bootstrapped, 1 + 1/2 (3 + 1/2 - 1) = 9/4
+  // terminal's initial value bootstrapped, 1 + 1/2 (3 + 1/2 - 1) = 9/4 (leave ties with stay
+  // at Q = 1, so the step is an exploration step)
   const auto term =
       run_cli("check-trace '" + kIllusion + "' '" +
-              write("terminal", kHeader + "0 0 0 1 0 3 1 -1 1 1/2 1 9/4 1/2 0 1 0\n") + "'");
+              write("terminal", kHeader + "0 0 0 1 0 3 1 -1 1 1/2 1 9/4 1/2 1 1 0\n") + "'");
   // (q0_after is right: 1 + 1/2 (0 - 1) = 1/2; the first wrong field is q1_after)
   CHECK(term.exit_code == 1);
   CHECK(term.out.find("q1_after = 9/4") != std::string::npos);
@@ -131,7 +133,7 @@ TEST_CASE("CLI: diff-trace finds the first differing step and field", "[cli][ora
   const std::string changed = write("changed", text.substr(0, at) + line + text.substr(end));
   const auto diff = run_cli("diff-trace '" + x.string() + "' '" + changed + "'");
   CHECK(diff.exit_code == 1);
-  CHECK(diff.out.find("line 7: truncated") != std::string::npos);
+  CHECK(diff.out.find("step 4 (line 7): truncated") != std::string::npos);
   CHECK(run_cli("diff-trace '" + x.string() + "' /nonexistent").exit_code == 2);
   for (const auto& p : {x, d, temp("changed")}) fs::remove(p);
 }
@@ -229,5 +231,5 @@ TEST_CASE("CLI: trace --snapshot-every writes full tables that check-trace verif
   const auto e =
       run_cli("check-trace '" + kIllusion + "' '" + write("snapcount", miscounted) + "'");
   CHECK(e.exit_code == 1);
-  CHECK(e.out.find("snapshot steps = 2, expected 1") != std::string::npos);
+  CHECK(e.out.find("snapshot steps and table = 2 0, expected snapshot 1 0") != std::string::npos);
 }
