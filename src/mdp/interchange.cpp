@@ -4,13 +4,16 @@
 #include <filesystem>
 #include <fstream>
 #include <istream>
+#include <limits>
 #include <map>
 #include <ostream>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
+#include "mdp/integer_text.hpp"
 #include "mdp/model_io.hpp"
 #include "mdp/transform.hpp"
 
@@ -137,37 +140,58 @@ std::string trim(std::string s) {
   return s.substr(b, e - b + 1);
 }
 
-/// Action indices of choice labels: with the qdecomp-action-names comment (`names`, the model's
-/// actions in index order), a label is one of the names or "a<index>"; without it, actions are
-/// the labels in order of first appearance (unlabelled choices: "c<k>", k the position).
+/// A decimal integer >= 0 that fits in a long long (the whole text: digits only, the one integer
+/// grammar of mdp/integer_text.hpp without the sign), or nothing.
+std::optional<long long> parse_nonnegative(const std::string& text) {
+  if (text.empty() ||
+      !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return std::nullopt;
+  try {
+    return static_cast<long long>(
+        parse_decimal_integer("", text, 0, std::numeric_limits<long long>::max()));
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+}
+
+/// Action indices of choice labels. With the qdecomp-action-names comment (`names`, the model's
+/// actions in index order) a label is one of the names, or, when the writer labelled choices by
+/// index (`by_index`: the comment '# qdecomp-action-labels index', written when some name is not
+/// an identifier of the format), exactly "a<index>" with the index in canonical decimal (no
+/// leading zero) and nothing else, so that an action named "a1" is never taken for index 1.
+/// Without the comment, actions are the labels in order of first appearance (unlabelled
+/// choices: "c<k>", k the position).
 class ActionNames {
  public:
-  explicit ActionNames(std::vector<std::string> declared) : names_(std::move(declared)) {
+  ActionNames(std::vector<std::string> declared, bool by_index)
+      : names_(std::move(declared)), by_index_(by_index) {
     fixed_ = !names_.empty();
     for (std::size_t a = 0; a < names_.size(); ++a) index_[names_[a]] = static_cast<int>(a);
   }
   /// The index of `label` (already defaulted to "c<k>" when empty), or -1 when it is not a
   /// declared action.
   int of(const std::string& label) {
-    if (const auto it = index_.find(label); it != index_.end()) return it->second;
-    if (fixed_) {
-      if (label.size() > 1 && label[0] == 'a' &&
-          std::all_of(label.begin() + 1, label.end(), [](char c) { return std::isdigit(c); })) {
-        const auto a = std::stoull(label.substr(1));
-        if (a < names_.size()) return static_cast<int>(a);
-      }
-      return -1;
+    if (by_index_) {
+      const std::string digits = label.size() > 1 && label[0] == 'a' ? label.substr(1) : "";
+      const auto a = parse_nonnegative(digits);
+      if (!a || (digits.size() > 1 && digits[0] == '0') ||
+          *a >= static_cast<long long>(names_.size()))
+        return -1;
+      return static_cast<int>(*a);
     }
+    if (const auto it = index_.find(label); it != index_.end()) return it->second;
+    if (fixed_) return -1;
     index_[label] = static_cast<int>(names_.size());
     names_.push_back(label);
     return index_[label];
   }
   const std::vector<std::string>& names() const { return names_; }
+  bool by_index() const { return by_index_; }
 
  private:
   std::vector<std::string> names_;
   std::map<std::string, int> index_;
-  bool fixed_ = false;
+  bool fixed_ = false, by_index_ = false;
 };
 
 /// A model file opened for reading: a regular file (require_regular_input), else InputError.
@@ -184,19 +208,6 @@ bool next_line(std::istream& in, std::string& line, int& line_no) {
   ++line_no;
   if (!line.empty() && line.back() == '\r') line.pop_back();
   return true;
-}
-
-/// A decimal integer >= 0 that fits in a long long (the whole text), or nothing.
-std::optional<long long> parse_nonnegative(const std::string& text) {
-  std::size_t pos = 0;
-  long long v = -1;
-  try {
-    v = std::stoll(text, &pos);
-  } catch (...) {
-    return std::nullopt;
-  }
-  if (text.empty() || pos != text.size() || v < 0) return std::nullopt;
-  return v;
 }
 
 /// The exact number of a field (surrounding spaces ignored); fail(message) when it is not one.
@@ -425,8 +436,9 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
   std::string name;
   std::vector<std::string> state_names, reward_names, action_names;
   std::string total_model;  ///< the writer's sum of the components, dropped
-  long long nr_states = -1;
+  long long nr_states = -1, nr_choices = -1;
   bool saw_type = false, in_model = false;
+  std::set<std::string> headers_seen;  ///< @-headers and qdecomp- comments, each once
   std::string line;
   // the model
   struct Choice {
@@ -460,6 +472,9 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
   while (next_line(in, line, line_no)) {
     if (line.rfind("//", 0) == 0) {
       const auto words = split_ws(line.substr(2));
+      if (!words.empty() && words[0].rfind("qdecomp-", 0) == 0 &&
+          !headers_seen.insert(words[0]).second)
+        fail(words[0] + " is given twice");
       if (!words.empty() && words[0] == "qdecomp-gamma") {
         if (words.size() != 2) fail("qdecomp-gamma: one number expected");
         file_gamma = number(words[1], "qdecomp-gamma");
@@ -477,6 +492,10 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
     const std::string t = trim(line);
     if (t.empty()) continue;
     if (!in_model) {
+      if (t[0] == '@') {
+        const std::string key = t.substr(0, t.find(':'));
+        if (!headers_seen.insert(key).second) fail(key + " is given twice");
+      }
       if (t.rfind("@type:", 0) == 0) {
         const std::string type = trim(t.substr(6));
         if (type != "MDP" && type != "DTMC")
@@ -504,7 +523,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       } else if (t == "@nr_choices") {
         std::string p;
         if (std::getline(in, p)) ++line_no;
-        count(p, "@nr_choices");
+        nr_choices = count(p, "@nr_choices");
       } else if (t == "@model") {
         if (!saw_type) fail("@model before @type");
         if (nr_states < 0) fail("@model before @nr_states");
@@ -569,7 +588,12 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
     if (target >= nr_states) fail("target state " + std::to_string(target) + ": beyond @nr_states");
     const std::string v = trim(t.substr(colon + 1));
     if (!v.empty() && v[0] == '[') fail("probability: intervals are not read");
-    choices[state].back().next.emplace_back(static_cast<int>(target), number(v, "probability"));
+    auto& next = choices[state].back().next;
+    for (const auto& [j, p] : next)
+      if (j == target)
+        fail("target state " + std::to_string(target) + " appears twice in choice '" +
+             choices[state].back().label + "' of state " + std::to_string(state));
+    next.emplace_back(static_cast<int>(target), number(v, "probability"));
   }
   if (!in_model) {
     line_no = std::max(line_no, 1);
@@ -578,6 +602,13 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
   if (state + 1 != nr_states)
     fail("@nr_states is " + std::to_string(nr_states) + " but " + std::to_string(state + 1) +
          " states were given");
+  if (nr_choices >= 0) {
+    long long given = 0;
+    for (const auto& cs : choices) given += static_cast<long long>(cs.size());
+    if (given != nr_choices)
+      fail("@nr_choices is " + std::to_string(nr_choices) + " but " + std::to_string(given) +
+           " choices were given");
+  }
   // components: the declared reward models, and any further bracket entries
   std::size_t K = reward_names.size();
   for (int s = 0; s < nr_states; ++s) {
@@ -617,7 +648,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
                        " names for " + std::to_string(nr_states) + " states");
     at.state_names = state_names;
   }
-  ActionNames actions(action_names);
+  ActionNames actions(action_names, false);
   std::vector<std::vector<int>> action_of(nr_states);
   for (int s = 0; s < nr_states; ++s)
     for (const auto& c : choices[s]) {
@@ -655,6 +686,9 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       const auto& c = choices[s][k];
       line_no = c.line;
       if (c.next.empty()) fail("choice '" + c.label + "' has no transitions");
+      if (std::all_of(c.next.begin(), c.next.end(), [](const auto& x) { return x.second == 0; }))
+        fail("choice '" + c.label + "' of state " + std::to_string(s) +
+             ": its probabilities are all 0 (they must sum to 1)");
       std::vector<Rational> r = c.reward;
       r.resize(K, Rational(0));
       for (std::size_t j = 0; j < K; ++j) r[j] += sr[j];
@@ -808,6 +842,7 @@ void write_prism(const std::string& tra_path, const DecomposedMdp<Rational>& m,
   }
   tra << "# qdecomp-action-names";
   for (const auto& a : m.action_names()) tra << " " << a;
+  if (!labels) tra << "\n# qdecomp-action-labels index";
   tra << "\n# qdecomp-component-names";
   for (const auto& c : m.component_names()) tra << " " << c;
   tra << "\n";
@@ -943,7 +978,8 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
   ArrayTransitions at;
   std::optional<Rational> file_gamma;
   std::vector<std::string> action_names_comment, component_names_comment;
-  std::string total_structure;  ///< the writer's sum of the components, dropped
+  bool labels_by_index = false;  ///< '# qdecomp-action-labels index': choices labelled a<k>
+  std::string total_structure;   ///< the writer's sum of the components, dropped
   std::string line;
   long long n = -1, c = -1;
   bool mdp = true;
@@ -954,6 +990,8 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     Rational p;
   };
   std::vector<Entry> entries;
+  std::set<std::tuple<int, int, int>> targets;  ///< (s, k, next) seen
+  long long declared_transitions = -1;
   while (next_line(in, line, line_no)) {
     const auto w = split_ws(line);
     if (w.empty()) continue;
@@ -964,6 +1002,8 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
           at.name = trim(trim(line.substr(1)).substr(std::string("qdecomp-name").size()));
         if (w[1] == "qdecomp-state-names") at.state_names.assign(w.begin() + 2, w.end());
         if (w[1] == "qdecomp-action-names") action_names_comment.assign(w.begin() + 2, w.end());
+        if (w[1] == "qdecomp-action-labels" && w.size() == 3 && w[2] == "index")
+          labels_by_index = true;
         if (w[1] == "qdecomp-component-names")
           component_names_comment.assign(w.begin() + 2, w.end());
         if (w[1] == "qdecomp-total-reward-structure" && w.size() == 3) total_structure = w[2];
@@ -987,6 +1027,8 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
              "label in the .lab) and these files hold " +
              std::to_string(bytes) + " bytes");
       if (mdp) c = index(w[1], 4000000001LL, "number of choices");
+      declared_transitions =
+          index(w[mdp ? 2 : 1], std::numeric_limits<long long>::max(), "number of transitions");
       labels.resize(n);
       continue;
     }
@@ -1014,20 +1056,46 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     if (ls[e.k] != label)
       fail("choice " + std::to_string(e.k) + " of state " + std::to_string(e.s) +
            " has two action labels ('" + ls[e.k] + "' and '" + label + "')");
+    if (!targets.emplace(e.s, e.k, e.next).second)
+      fail("target " + std::to_string(e.next) + " appears twice in choice " + std::to_string(e.k) +
+           " of state " + std::to_string(e.s));
     entries.push_back(std::move(e));
   }
   if (n < 0) {
     line_no = std::max(line_no, 1);
     fail("no 'states choices transitions' line");
   }
-  (void)c;
-  // labels: init ignored, terminal kept
+  // a choice whose probabilities are all 0 would be dropped as unavailable: refuse it
+  {
+    std::map<std::pair<int, int>, bool> nonzero;
+    for (const auto& e : entries) nonzero[{e.s, e.k}] = nonzero[{e.s, e.k}] || e.p != 0;
+    for (const auto& [key, any] : nonzero)
+      if (!any)
+        throw InputError(tra_path + ": choice " + std::to_string(key.second) + " of state " +
+                         std::to_string(key.first) +
+                         ": its probabilities are all 0 (they must sum to 1)");
+  }
+  // the header's counts are those of the lines
+  {
+    long long choices = 0;
+    for (const auto& ls : labels) choices += static_cast<long long>(ls.size());
+    const std::string header = mdp ? "'states choices transitions'" : "'states transitions'";
+    if (static_cast<long long>(entries.size()) != declared_transitions)
+      throw InputError(tra_path + ": the first line " + header + " says " +
+                       std::to_string(declared_transitions) + " transitions, the file has " +
+                       std::to_string(entries.size()));
+    if (mdp && choices != c)
+      throw InputError(tra_path + ": the first line " + header + " says " + std::to_string(c) +
+                       " choices, the file has " + std::to_string(choices));
+  }
+  // labels: init ignored, terminal kept; each index defined once, every index used defined
   std::vector<char> terminal(n, 0);
   if (file_exists(stem + ".lab")) {
     source = stem + ".lab";
     line_no = 0;
     std::ifstream lf = open_input(source);
     int terminal_index = -1;
+    std::set<long long> defined;
     bool first = true;
     while (next_line(lf, line, line_no)) {
       const auto w = split_ws(line);
@@ -1038,36 +1106,87 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
           const auto eq = def.find('=');
           if (eq == std::string::npos || def.size() < eq + 3 || def[eq + 1] != '"' ||
               def.back() != '"')
-            fail("label definition '" + def + "' is not INDEX=\"NAME\"");
+            fail("label definition '" + abbreviated(def) + "' is not INDEX=\"NAME\"");
+          const long long i = index(def.substr(0, eq), 1000000, "label index");
+          if (!defined.insert(i).second)
+            fail("label index " + std::to_string(i) + " is defined twice");
           if (def.substr(eq + 2, def.size() - eq - 3) == "terminal")
-            terminal_index = static_cast<int>(index(def.substr(0, eq), 1000000, "label index"));
+            terminal_index = static_cast<int>(i);
         }
         continue;
       }
       if (w[0].back() != ':') fail("a state line is 'STATE: LABEL...'");
       const long long s = index(w[0].substr(0, w[0].size() - 1), n, "state");
-      for (std::size_t i = 1; i < w.size(); ++i)
-        if (index(w[i], 1000000, "label") == terminal_index) terminal[s] = 1;
+      for (std::size_t i = 1; i < w.size(); ++i) {
+        const long long l = index(w[i], 1000000, "label");
+        if (!defined.count(l))
+          fail("label " + std::to_string(l) + " is not defined on the first line");
+        if (l == terminal_index) terminal[s] = 1;
+      }
     }
   }
-  // rewards: STEM.trew / STEM.srew, or STEM1.trew, STEM2.trew, ... (and .srew) by index
+  // a state labelled 'terminal' must be absorbing: each of its choices a self-loop of
+  // probability 1 (its rewards are checked to be 0 below), else its transitions would be lost
+  for (const auto& e : entries)
+    if (terminal[e.s] && (e.next != e.s || e.p != 1))
+      throw InputError(stem + ".lab: state " + std::to_string(e.s) +
+                       " is labelled 'terminal' but is not absorbing with zero reward (choice " +
+                       std::to_string(e.k) + " of the .tra goes to state " +
+                       std::to_string(e.next) + " with probability " + format_rational(e.p) + ")");
+  // rewards: STEM.trew / STEM.srew, or STEM1.trew, STEM2.trew, ... (and .srew) by index, never
+  // both forms, without gaps
   std::vector<std::pair<std::string, std::string>> files;  // (srew, trew), either may be ""
   auto pick = [&](const std::string& base) {
     return std::make_pair(file_exists(base + ".srew") ? base + ".srew" : "",
                           file_exists(base + ".trew") ? base + ".trew" : "");
   };
   if (auto one = pick(stem); !one.first.empty() || !one.second.empty()) files.push_back(one);
+  const bool unnumbered = !files.empty();
+  std::size_t numbered = 0;
   for (int r = 1;; ++r) {
     auto f = pick(stem + std::to_string(r));
     if (f.first.empty() && f.second.empty()) break;
     files.push_back(f);
+    ++numbered;
+  }
+  if (unnumbered && numbered > 0)
+    throw InputError(tra_path + ": both " + stem + ".trew/.srew and " + stem +
+                     "1.trew/.srew exist: give one reward structure unnumbered, or several "
+                     "numbered 1, 2, ...");
+  {
+    // a numbered reward file beyond the first gap would be lost silently
+    namespace fs = std::filesystem;
+    const fs::path sp(stem);
+    const fs::path dir = sp.has_parent_path() ? sp.parent_path() : fs::path(".");
+    const std::string base = sp.filename().string();
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string f = it->path().filename().string();
+      for (const char* ext : {".trew", ".srew"}) {
+        const std::string e(ext);
+        if (f.size() <= base.size() + e.size() || f.rfind(base, 0) != 0 ||
+            f.compare(f.size() - e.size(), e.size(), e) != 0)
+          continue;
+        const std::string digits = f.substr(base.size(), f.size() - base.size() - e.size());
+        const auto r = parse_nonnegative(digits);
+        if (r && digits[0] != '0' && *r > static_cast<long long>(numbered))
+          throw InputError(tra_path + ": " + (dir / f).string() + " exists but " + stem +
+                           std::to_string(numbered + 1) +
+                           ".trew/.srew does not: reward structures are numbered 1, 2, ... "
+                           "without gaps");
+      }
+    }
   }
   if (files.empty())
     throw InputError(tra_path + ": no reward files beside it (" + stem + ".trew, or " + stem +
                      "1.trew, " + stem + "2.trew, ...; or .srew): a decomposed model needs them");
   const std::size_t K = files.size();
-  std::map<std::pair<int, int>, std::vector<Rational>> choice_reward;  // (s, k) -> r_j
-  std::vector<std::vector<Rational>> state_reward(n, std::vector<Rational>(K, Rational(0)));
+  // one reward per (state, choice) and structure: PRISM's MDP transition rewards belong to the
+  // choice, given on its successor lines; every line of a choice must give the same value
+  // (a 0 included), on a successor of that choice
+  std::map<std::pair<int, int>, std::vector<std::optional<Rational>>> choice_reward;
+  // state rewards by state, only for the states a line names (memory O(lines), not O(n K))
+  std::map<long long, std::vector<Rational>> state_reward;
   for (std::size_t j = 0; j < K; ++j) {
     std::string name;
     for (int kind = 0; kind < 2; ++kind) {
@@ -1077,6 +1196,7 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
       line_no = 0;
       std::ifstream rf = open_input(path);
       bool header_seen = false;
+      long long declared = -1, lines = 0;
       while (next_line(rf, line, line_no)) {
         const auto w = split_ws(line);
         if (w.empty()) continue;
@@ -1092,33 +1212,63 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
           continue;
         }
         if (!header_seen) {
-          header_seen = true;  // "n m" or "n c m"
+          // .srew "n m"; .trew "n c m" (MDP) or "n m" (DTMC): the state (and choice) counts of
+          // the .tra and the number of lines that follow
+          header_seen = true;
+          const std::size_t want = kind == 0 || !mdp ? 2 : 3;
+          if (w.size() != want)
+            fail(std::string("the first line must be ") +
+                 (want == 2 ? "'states entries'" : "'states choices entries'"));
+          if (index(w[0], std::numeric_limits<long long>::max(), "number of states") != n)
+            fail("number of states " + w[0] + ", the .tra has " + std::to_string(n));
+          if (want == 3 &&
+              index(w[1], std::numeric_limits<long long>::max(), "number of choices") != c)
+            fail("number of choices " + w[1] + ", the .tra has " + std::to_string(c));
+          declared = index(w[want - 1], std::numeric_limits<long long>::max(), "number of entries");
           continue;
         }
+        ++lines;
         if (kind == 0) {
           if (w.size() != 2) fail("a state reward line is 'i r'");
           const long long s = index(w[0], n, "state");
-          state_reward[s][j] += number(w[1], "reward");
-        } else {
-          if (w.size() != 4 && !(w.size() == 3 && !mdp))
-            fail("a transition reward line is 'i k j r'");
-          const long long s = index(w[0], n, "source state");
-          const int k = mdp ? static_cast<int>(index(w[1], 1000000, "choice")) : 0;
-          index(w[mdp ? 2 : 1], n, "target state");
-          const Rational r = number(w[mdp ? 3 : 2], "reward");
-          auto& v = choice_reward[{static_cast<int>(s), k}];
+          auto& v = state_reward[s];
           if (v.empty()) v.assign(K, Rational(0));
-          // PRISM: one reward per choice, repeated on its successor lines
-          if (v[j] != 0 && v[j] != r)
+          v[j] += number(w[1], "reward");
+        } else {
+          if (w.size() != (mdp ? 4u : 3u))
+            fail(mdp ? "an MDP transition reward line is 'i k j r'"
+                     : "a DTMC transition reward line is 'i j r'");
+          const int s = static_cast<int>(index(w[0], n, "source state"));
+          const int k = mdp ? static_cast<int>(index(w[1], 1000000, "choice")) : 0;
+          const int next = static_cast<int>(index(w[mdp ? 2 : 1], n, "target state"));
+          const Rational r = number(w[mdp ? 3 : 2], "reward");
+          if (k >= static_cast<int>(labels[s].size()))
+            fail("state " + std::to_string(s) + " has no choice " + std::to_string(k) +
+                 " in the .tra");
+          if (!targets.count({s, k, next}))
+            fail("state " + std::to_string(next) + " is not a successor of choice " +
+                 std::to_string(k) + " of state " + std::to_string(s) + " in the .tra");
+          auto& v = choice_reward[{s, k}];
+          if (v.empty()) v.assign(K, std::nullopt);
+          if (v[j] && *v[j] != r)
             fail("choice " + std::to_string(k) + " of state " + std::to_string(s) +
-                 " has two rewards (" + format_rational(v[j]) + " and " + format_rational(r) +
-                 "): PRISM's MDP transition rewards belong to the choice");
+                 " has two rewards (" + format_rational(*v[j]) + " and " + format_rational(r) +
+                 "): PRISM's MDP transition rewards belong to the choice, the same on every "
+                 "successor line");
           v[j] = r;
         }
       }
+      if (!header_seen) fail("no first line ('states ... entries')");
+      if (lines != declared)
+        fail("the first line says " + std::to_string(declared) + " entries, the file has " +
+             std::to_string(lines));
     }
     at.components.push_back(name.empty() ? "r" + std::to_string(j + 1) : name);
   }
+  auto state_r = [&](long long s, std::size_t j) {
+    const auto it = state_reward.find(s);
+    return it == state_reward.end() ? Rational(0) : it->second[j];
+  };
   // qdecomp's own files name every structure in a comment (headers hold identifiers only)
   if (!component_names_comment.empty()) {
     const std::size_t named = component_names_comment.size() + (total_structure.empty() ? 0 : 1);
@@ -1137,7 +1287,10 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     throw InputError(tra_path + ": qdecomp-state-names: " + std::to_string(at.state_names.size()) +
                      " names for " + std::to_string(n) + " states");
   // actions: see ActionNames
-  ActionNames actions(action_names_comment);
+  if (labels_by_index && action_names_comment.empty())
+    throw InputError(tra_path +
+                     ": '# qdecomp-action-labels index' without '# qdecomp-action-names'");
+  ActionNames actions(action_names_comment, labels_by_index);
   std::vector<std::vector<int>> action_of(n);
   for (long long s = 0; s < n; ++s) {
     if (terminal[s]) continue;
@@ -1145,8 +1298,10 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
       const std::string l = labels[s][k].empty() ? "c" + std::to_string(k) : labels[s][k];
       const int a = actions.of(l);
       if (a < 0)
-        throw InputError(tra_path + ": state " + std::to_string(s) + ": choice label '" + l +
-                         "' is not one of the qdecomp-action-names");
+        throw InputError(tra_path + ": state " + std::to_string(s) + ": choice label '" +
+                         abbreviated(l) + "' is not " +
+                         (labels_by_index ? "a<index> of one of the qdecomp-action-names"
+                                          : "one of the qdecomp-action-names"));
       if (std::find(action_of[s].begin(), action_of[s].end(), a) != action_of[s].end())
         throw InputError(tra_path + ": state " + std::to_string(s) + " has two choices '" +
                          actions.names()[a] + "'");
@@ -1164,8 +1319,9 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     at.probability.push_back(e.p);
     const auto it = choice_reward.find({e.s, e.k});
     for (std::size_t j = 0; j < K; ++j)
-      at.reward.push_back(state_reward[e.s][j] +
-                          (it == choice_reward.end() ? Rational(0) : it->second[j]));
+      at.reward.push_back(state_r(e.s, j) + (it == choice_reward.end() || !it->second[j]
+                                                 ? Rational(0)
+                                                 : *it->second[j]));
   }
   if (!total_structure.empty()) {
     std::vector<std::vector<Rational>> rows(at.s.size());
@@ -1185,14 +1341,14 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     throw InputError(tra_path + ": state " + std::to_string(s) +
                      " is labelled 'terminal' but has a reward");
   };
-  for (long long s = 0; s < n; ++s)
-    if (terminal[s])
-      for (const auto& r : state_reward[s])
-        if (r != 0) rewarded_terminal(s);
+  for (const auto& [st, v] : state_reward)
+    if (terminal[st])
+      for (const auto& r : v)
+        if (r != 0) rewarded_terminal(st);
   for (const auto& [key, v] : choice_reward)
     if (terminal[key.first])
       for (const auto& r : v)
-        if (r != 0) rewarded_terminal(key.first);
+        if (r && *r != 0) rewarded_terminal(key.first);
   try {
     return build_array_model(at, options.rows, report);
   } catch (const InputError& e) {

@@ -179,6 +179,29 @@ TEST_CASE("PRISM: a decimal model round-trips, names and terminal states kept",
   fs::remove_all(dir);
 }
 
+TEST_CASE("PRISM: actions named a<k> keep their place when choices are labelled by index",
+          "[mdp][interchange]") {
+  // issue 25: 'b-c' is not a PRISM identifier, so the choices are labelled a0, a1 by index;
+  // the action *named* a1 is index 0 and must not be taken for index 1
+  const fs::path dir = temp_dir() / "prism_ak";
+  fs::create_directories(dir);
+  for (const bool both : {false, true}) {
+    INFO("both actions available: " << both);
+    std::istringstream in(std::string("qdecomp-model 1\ngamma 1/2\nstates 2\nactions 2 a1 b-c\n"
+                                      "components 1 r\nterminal 1\n") +
+                          (both ? "t 0 0 1 1 3\n" : "unavailable 0 0\n") + "t 0 1 1 1 2\n");
+    const auto m = read_model(in, "ak.qdm");
+    const std::string tra = (dir / (both ? "both.tra" : "one.tra")).string();
+    write_prism(tra, m);
+    const auto back = read_prism(tra);
+    std::ostringstream a, b;
+    write_model(a, back);
+    write_model(b, m);
+    CHECK(a.str() == b.str());
+  }
+  fs::remove_all(dir);
+}
+
 TEST_CASE("DRN: the total reward model is written for Storm and checked on reading",
           "[mdp][interchange]") {
   const auto m =
