@@ -15,10 +15,12 @@ row's largest probability and says so in model.conversion_report.
 
 from fractions import Fraction
 import numbers
+import os
 
 import numpy as np
 
-from ._qdecomp import InputError, Model, read_model
+from ._qdecomp import InputError, Model
+from ._qdecomp import read_model as _read_model
 from ._qdecomp import solve as _solve
 from ._qdecomp import _build
 from ._qdecomp import check as _check
@@ -28,6 +30,16 @@ from ._qdecomp import check_trace as _check_trace
 __all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve", "check",
            "to_arrays", "to_gym", "save_npz", "load_npz", "check_trace", "save_gym_json",
            "load_gym_json", "convert", "check_finite"]
+
+
+def read_model(path, format=None, gamma=None, snap=False, snap_tolerance=1e-9):
+    """Reads a model exactly: .qdm, Storm's .drn or PRISM's .tra (by the extension or
+    `format`: "qdm", "drn" or "prism"); `gamma` (exact text or number) is required for DRN and
+    PRISM files without qdecomp's gamma comment. `path` is a str or os.PathLike."""
+    return _read_model(os.fspath(path), format=format,
+                       gamma=None if gamma is None else _exact_text(gamma, "gamma"),
+                       snap=_flag(snap, "snap"),
+                       snap_tolerance=_positive_tolerance(snap_tolerance, "snap_tolerance"))
 
 
 def _exact_text(v, what):
@@ -46,6 +58,51 @@ def _exact_text(v, what):
     if isinstance(v, str):
         return v
     raise InputError(f"{what}: {v!r} is not a number (float, int, Fraction or str)")
+
+
+def _flag(v, what):
+    """A bool (Python or numpy) and nothing else: "False", 2 or None are not flags."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    raise InputError(f"{what}: {v!r} is not a bool (True or False)")
+
+
+def _index(v, what, n):
+    """An integer index in [0, n): an int or numpy integer, never a bool or a float."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral) \
+            or not 0 <= int(v) < n:
+        raise InputError(f"{what}: {v!r} is not an index in [0, {n})")
+    return int(v)
+
+
+def _actions(policy):
+    """One action per state: integers (-1 at terminal states), never bools or floats (1.9)."""
+    out = []
+    for i, x in enumerate(np.asarray(policy).reshape(-1).tolist()):
+        if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < -1:
+            raise InputError(f"policy[{i}]: {x!r} is not an action index (or -1 at a terminal "
+                             "state)")
+        out.append(int(x))
+    return out
+
+
+def _key(k, what):
+    """A dictionary key naming a state or action: an int (not a bool), or a str of ASCII
+    digits ("0", "12"; not "1_0", " 1" or other scripts' digits, which int() would take)."""
+    if isinstance(k, (bool, np.bool_)):
+        raise InputError(f"{what}: key {k!r} is a bool, not an index")
+    if isinstance(k, numbers.Integral):
+        return int(k)
+    if isinstance(k, str) and k.isascii() and k.isdigit():
+        return int(k)
+    raise InputError(f"{what}: key {k!r} is not an index (an int, or a string of digits 0-9)")
+
+
+def _positive_tolerance(v, what):
+    f = float(v)
+    if not (f >= 0) or not np.isfinite(f):
+        raise InputError(f"{what}: {v!r} must be finite and >= 0")
+    return f
 
 
 def _numbers(values, what):
@@ -74,11 +131,14 @@ def _terminal_flags(terminal, S):
         if t.shape != (S,):
             raise InputError(f"terminal: shape {t.shape}, expected ({S},) flags or a list of states")
         return [bool(x) for x in t]
+    if t.ndim == 1 and S > 1 and t.size == S and t.dtype.kind in "iu" and \
+            set(np.unique(t).tolist()) <= {0, 1}:
+        raise InputError(f"terminal: {S} integers 0/1 could be flags or state indices; give "
+                         "flags as booleans (dtype bool) or the terminal states as a list of "
+                         "indices of another length")
     flags = [False] * S
-    for i, s in enumerate(np.asarray(terminal).reshape(-1)):
-        if not isinstance(s, numbers.Integral) or not 0 <= int(s) < S:
-            raise InputError(f"terminal[{i}]: {s!r} is not a state in [0, {S})")
-        flags[int(s)] = True
+    for i, s in enumerate(t.reshape(-1).tolist() if t.dtype.kind in "iu" else t.reshape(-1)):
+        flags[_index(s, f"terminal[{i}]", S)] = True
     return flags
 
 
@@ -156,6 +216,11 @@ def from_arrays(P, R, gamma, *, components=None, terminal=None, actions=None, st
         if P.ndim != 3 or P.shape[1] != P.shape[2]:
             raise InputError(f"P: shape {P.shape}; expected (A, S, S) or a list of CSR triples")
         A, S = P.shape[0], P.shape[1]
+        if P.dtype == object or P.dtype.kind not in "iuf":
+            for i, x in enumerate(P.reshape(-1)):
+                _exact_text(x, f"P[flat index {i}]")  # None, str or bool is not a number
+            if P.dtype.kind not in "iufO":
+                raise InputError(f"P: arrays of dtype {P.dtype} are not numbers")
         a_idx, s, nxt = (np.asarray(x, dtype=np.int64) for x in np.nonzero(P))
         prob = P[a_idx, s, nxt]
     if np.any((nxt < 0) | (nxt >= S)):
@@ -173,8 +238,8 @@ def from_arrays(P, R, gamma, *, components=None, terminal=None, actions=None, st
     return _build(S, A, _component_names(components, K), _gamma_text(gamma), s, a_idx, nxt,
                   _numbers(prob, "P"), _numbers(rewards, "R"), _terminal_flags(terminal, S),
                   name, [str(x) for x in states] if states is not None else [],
-                  [str(x) for x in actions] if actions is not None else [], bool(snap),
-                  float(snap_tolerance))
+                  [str(x) for x in actions] if actions is not None else [],
+                  _flag(snap, "snap"), _positive_tolerance(snap_tolerance, "snap_tolerance"))
 
 
 def from_gym(P, gamma, *, components=None, num_actions=None, name="", actions=None,
@@ -189,12 +254,13 @@ def from_gym(P, gamma, *, components=None, num_actions=None, name="", actions=No
     """
     def items(d, what):
         if isinstance(d, dict):
-            out = []
+            out, seen = [], {}
             for k, v in d.items():
-                try:
-                    out.append((int(k), v))
-                except (TypeError, ValueError):
-                    raise InputError(f"{what}: key {k!r} is not an integer") from None
+                i = _key(k, what)
+                if i in seen:
+                    raise InputError(f"{what}: keys {seen[i]!r} and {k!r} name the same index {i}")
+                seen[i] = k
+                out.append((i, v))
             return out
         return list(enumerate(d))
 
@@ -217,15 +283,13 @@ def from_gym(P, gamma, *, components=None, num_actions=None, name="", actions=No
                 if len(e) != 4:
                     raise InputError(f"{where}: expected (prob, next_state, reward, terminated)")
                 p, nxt, r, done = e
-                if not isinstance(nxt, numbers.Integral) or not 0 <= int(nxt) < S:
-                    raise InputError(f"{where}: next state {nxt!r} is not in [0, {S})")
-                nxt = int(nxt)
+                nxt = _index(nxt, f"{where}: next state", S)
                 r = list(r) if isinstance(r, (list, tuple, np.ndarray)) else [r]
                 if K is None:
                     K = len(r)
                 elif len(r) != K:
                     raise InputError(f"{where}: {len(r)} reward components, earlier entries had {K}")
-                done = bool(done)
+                done = _flag(done, f"{where}: terminated")
                 if reached_terminal.setdefault(nxt, done) != done:
                     raise InputError(f"{where}: state {nxt} is reached both with terminated="
                                      f"{not done} and terminated={done}")
@@ -243,8 +307,8 @@ def from_gym(P, gamma, *, components=None, num_actions=None, name="", actions=No
                   np.asarray(ss, dtype=np.int64), np.asarray(aa, dtype=np.int64),
                   np.asarray(nn, dtype=np.int64), pp, rr, terminal, name,
                   [str(x) for x in states] if states is not None else [],
-                  [str(x) for x in actions] if actions is not None else [], bool(snap),
-                  float(snap_tolerance))
+                  [str(x) for x in actions] if actions is not None else [],
+                  _flag(snap, "snap"), _positive_tolerance(snap_tolerance, "snap_tolerance"))
 
 
 def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy=None):
@@ -262,13 +326,16 @@ def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy
     """
     matrix = None
     if policy is not None:
+        if what not in ("evaluate", "all"):
+            raise InputError(f"policy: given with what={what!r}, which does not use it "
+                             "(what='evaluate' or 'all')")
         p = np.asarray(policy)
         if p.ndim == 2:  # pi(a|s), S x A
             matrix = np.asarray(p, dtype=np.float64).tolist()
             policy = None
         else:
-            policy = [int(x) for x in p.reshape(-1)]
-    return _solve(model, what, bool(exact), float(tolerance), method, policy, matrix)
+            policy = _actions(p)
+    return _solve(model, what, _flag(exact, "exact"), float(tolerance), method, policy, matrix)
 
 
 def _count(v, what):
@@ -302,7 +369,7 @@ def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowanc
     model, so that checking more tables of the same model does not solve again.
     """
     if policy is not None:
-        policy = [int(x) for x in np.asarray(policy).reshape(-1)]
+        policy = _actions(policy)
     t = np.ascontiguousarray(np.asarray(tables, dtype=np.float64))
     v = None if visits is None else np.ascontiguousarray(np.asarray(visits, dtype=np.float64))
     return _check(model, t, v, against, float(alpha), float(allowance), float(tolerance),
@@ -407,7 +474,12 @@ def _write_atomically(path, write, binary=False):
 
 def load_npz(path):
     """A model from save_npz's file (the exact numbers if present, else the floats)."""
-    z = np.load(path, allow_pickle=False)
+    import zipfile
+    try:
+        z = np.load(os.fspath(path), allow_pickle=False)
+        z.files  # noqa: B018 (np.load is lazy for .npz; a bad zip shows here or on reading)
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
+        raise InputError(f"{path}: not a qdecomp .npz file ({e})") from None
     need = ["s", "a", "next", "p", "r", "terminal", "gamma", "components", "num_states",
             "num_actions"]
     for k in need:
@@ -429,11 +501,17 @@ def check_trace(model, trace, *, tolerance=1e-9):
     """Replays a learner trace (docs/trace-format.md; `trace` is its text, or a path) in exact
     rationals, as `qdecomp check-trace`: a dict with passed, steps, and for the first mismatch
     step, line, field, got, expected, why and a one-line message."""
-    import os
-    if isinstance(trace, (str, os.PathLike)) and "\n" not in str(trace) and os.path.exists(trace):
-        with open(trace) as f:
-            trace = f.read()
-    return _check_trace(model, str(trace), float(tolerance))
+    if isinstance(trace, os.PathLike) or (isinstance(trace, str) and "\n" not in trace
+                                          and not trace.startswith("qdecomp-trace")):
+        try:
+            with open(os.fspath(trace), encoding="utf-8", newline="") as f:
+                trace = f.read()
+        except OSError as e:
+            raise InputError(f"{trace}: cannot open the trace ({e.strerror}); pass the trace's "
+                             "text (which holds a line end) or an existing path") from None
+    if not isinstance(trace, str):
+        raise InputError(f"trace: {type(trace).__name__} is neither a trace's text nor a path")
+    return _check_trace(model, trace, float(tolerance))
 
 
 GYM_JSON_FORMAT = "qdecomp-gym-json"
