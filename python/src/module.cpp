@@ -475,8 +475,12 @@ py::dict check(
   d["inside_other"] = r.inside_other;
   d["reference_bound"] = r.reference_bound;
   d["tolerance"] = r.tolerance;
-  // per entry arrays of shape (K, S, A): status ("pass", "fail", "unvisited", "" if not judged)
-  const auto n = static_cast<std::size_t>(K) * S * A;
+  d["global"] = r.global;
+  d["permutation"] = r.permutation;
+  // per entry arrays of shape (T, S, A), T = K (or 1 for a global learner's table): status
+  // ("pass", "fail", "unvisited", "" if not judged)
+  const int T = r.global ? 1 : K;
+  const auto n = static_cast<std::size_t>(T) * S * A;
   std::vector<double> mean(n, std::numeric_limits<double>::quiet_NaN()),
       allowed = mean, reference = mean, other = mean;
   py::list status;
@@ -489,7 +493,7 @@ py::dict check(
     other[i] = e.other;
     st[i] = oracle::to_string(e.status);
   }
-  const std::vector<py::ssize_t> shape{K, S, A};
+  const std::vector<py::ssize_t> shape{T, S, A};
   d["mean"] = to_array(mean, shape);
   d["allowed"] = to_array(allowed, shape);
   d["reference_values"] = to_array(reference, shape);
@@ -549,9 +553,6 @@ py::dict check_finite(
   args.truncation_terminal = truncation_terminal;
   args.start_states = start_states;
   LearnerOptions<double> lo = cli::learner_options<double>(args);
-  if (!is_local(lo.method))
-    throw InputError("check_finite: method '" + method +
-                     "' (decomposed learners only: local-q, local-sarsa)");
   cli::set_start_states(lo, args, m);
   Simulator<double> sim(m);
   lo.validate(sim);
@@ -569,7 +570,8 @@ py::dict check_finite(
         oracle::own_runs(sim, lo, root, static_cast<int>(seeds), steps, static_cast<int>(threads));
     r = oracle::compare_tables(m, theirs, ours, co);
   }
-  const int K = m.num_components(), S = m.num_states(), A = m.num_actions();
+  const int K = is_local(lo.method) ? m.num_components() : 1;  // tables per run
+  const int S = m.num_states(), A = m.num_actions();
   const auto n = static_cast<std::size_t>(K) * S * A;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> p(n, nan), mean_yours(n, nan), mean_ours(n, nan);

@@ -63,8 +63,11 @@ int run_check(const CheckArgs& args) {
   const auto tables = oracle::read_tables_file(args.tables, args.visits, mdp);
   const auto r = oracle::check_tables(mdp, tables, o, policy ? &*policy : nullptr);
 
+  const auto component = [&](int j) {
+    return r.global ? std::string("total") : mdp.component_names()[j];
+  };
   auto name = [&](const oracle::CheckEntry& e) {
-    return fmt::format("({}, {}, {})", mdp.component_names()[e.component], mdp.state_label(e.state),
+    return fmt::format("({}, {}, {})", component(e.component), mdp.state_label(e.state),
                        mdp.action_label(e.action));
   };
   auto act = [&](int a) { return a >= 0 ? mdp.action_label(a) : std::string("-"); };
@@ -99,9 +102,23 @@ int run_check(const CheckArgs& args) {
     if (r.against == oracle::CheckTarget::selfish && r.closer_to == r.other_name)
       os << "note: these tables look like Q*_j, not Q~_j: a local Q-learner whose target is the "
             "next action's value (Sarsa's) instead of max_a' Q_j(s', a') learns Q*_j\n";
-    if (r.against == oracle::CheckTarget::optimal && r.closer_to == r.other_name)
+    if (r.against == oracle::CheckTarget::optimal && !r.global && r.closer_to == r.other_name)
       os << "note: these tables look like Q~_j, not Q*_j: a local Sarsa learner whose target is "
             "max_a' Q_j(s', a') (Q-learning's) learns the selfish Q~_j\n";
+    if (r.global && r.closer_to == r.other_name)
+      os << "note: this one table looks like sum_j Q~_j, not Q*: the sum of local Q-learners' "
+            "tables, not a global learner's\n";
+    if (!r.permutation.empty()) {
+      std::string map;
+      for (std::size_t j = 0; j < r.permutation.size(); ++j)
+        if (r.permutation[j] != static_cast<int>(j))
+          map += (map.empty() ? "" : ", ") + mdp.component_names()[j] + " holds " +
+                 mdp.component_names()[r.permutation[j]];
+      os << fmt::format(
+          "note: the components look permuted ({}): root-mean-square distance {} to {} with "
+          "the components so permuted; check which reward each table is fed\n",
+          map, show(r.rms_permuted), r.reference_name);
+    }
     os << fmt::format(
         "greedy policy (argmax_a sum_j Q_j, majority over runs): = pi* at {} of {} "
         "states, = pi~ at {} of {}\n",
@@ -124,6 +141,8 @@ int run_check(const CheckArgs& args) {
     using nlohmann::json;
     json j;
     j["schema"] = "qdecomp-check 1";
+    j["global"] = r.global;
+    j["permutation"] = r.permutation;
     j["not_judged"] = unjudged.empty() ? json(nullptr) : json(unjudged);
     j["partial"] = r.partial;
     j["tables"] = args.tables;
@@ -144,7 +163,7 @@ int run_check(const CheckArgs& args) {
     j["inside_other"] = r.inside_other;
     json entries = json::array();
     for (const auto& e : r.entries)
-      entries.push_back({{"component", mdp.component_names()[e.component]},
+      entries.push_back({{"component", component(e.component)},
                          {"state", mdp.state_label(e.state)},
                          {"action", mdp.action_label(e.action)},
                          {"state_index", e.state},

@@ -36,8 +36,6 @@ int run_check_finite(const CheckFiniteArgs& args) {
   if (!(args.common.steps >= 1))
     throw InputError("--steps: the steps of your runs must be given (>= 1)");
   LearnerOptions<double> lo = learner_options<double>(args.common);
-  if (!is_local(lo.method))
-    throw InputError("--method: check-finite judges decomposed learners (local-q, local-sarsa)");
   oracle::CompareOptions co;
   co.alpha = args.alpha;
   co.min_visits = args.min_visits;
@@ -55,8 +53,12 @@ int run_check_finite(const CheckFiniteArgs& args) {
   const oracle::LearnedTables ours = oracle::own_runs(sim, lo, root, static_cast<int>(args.seeds),
                                                       args.common.steps, args.threads);
   const auto res = oracle::compare_tables(mdp, theirs, ours, co);
+  const bool global = !is_local(lo.method);
+  const auto component = [&](int j) {
+    return global ? std::string("total") : mdp.component_names()[j];
+  };
   auto name = [&](const oracle::CompareEntry& e) {
-    return fmt::format("({}, {}, {})", mdp.component_names()[e.component], mdp.state_label(e.state),
+    return fmt::format("({}, {}, {})", component(e.component), mdp.state_label(e.state),
                        mdp.action_label(e.action));
   };
   std::vector<const oracle::CompareEntry*> worst;
@@ -110,7 +112,7 @@ int run_check_finite(const CheckFiniteArgs& args) {
     j["counts"] = {{"pass", res.passed}, {"fail", res.failed}, {"untested", res.untested}};
     json entries = json::array();
     for (const auto& e : res.entries)
-      entries.push_back({{"component", mdp.component_names()[e.component]},
+      entries.push_back({{"component", component(e.component)},
                          {"state", mdp.state_label(e.state)},
                          {"action", mdp.action_label(e.action)},
                          {"n_yours", e.n_theirs},

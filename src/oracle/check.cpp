@@ -95,6 +95,9 @@ double parse_number(const std::string& text, const std::string& where, const cha
   while (b < e && *b == ' ') ++b;
   while (e > b && e[-1] == ' ') --e;
   const auto r = std::from_chars(b, e, v);
+  if (b != e && r.ec == std::errc::result_out_of_range && r.ptr == e)
+    throw InputError(where + ": " + what + " '" + abbreviated(text) +
+                     "' is beyond the range of double (its magnitude under- or overflows)");
   if (b == e || r.ec != std::errc() || r.ptr != e)
     throw InputError(where + ": " + what + " '" + abbreviated(text) + "' is not a number");
   return v;
@@ -279,8 +282,14 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
   };
   std::vector<Row> rows;
   std::size_t width = 0;
+  // a table of one component named 'total' (when no component has that name): a global
+  // learner's table, T = 1
+  const bool total_free = std::find(mdp.component_names().begin(), mdp.component_names().end(),
+                                    "total") == mdp.component_names().end();
+  int total_rows = 0, component_rows = 0;
   while (std::getline(in, line)) {
     ++lineno;
+    if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 BOM
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     const std::string where = source + ":" + std::to_string(lineno);
@@ -319,8 +328,13 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
       if (t.empty() || r.ec != std::errc() || r.ptr != t.data() + t.size())
         throw InputError(where + ": run '" + abbreviated(t) + "' is not an integer");
     }
+    const bool total = total_free && f[col[1]] == "total";
+    (total ? total_rows : component_rows) += 1;
+    if (total_rows > 0 && component_rows > 0)
+      throw InputError(where + ": component '" + abbreviated(f[col[1]]) + "': the table mixes " +
+                       "'total' (a global learner's one table) with the model's components");
     Row row{run,
-            comp.find(f[col[1]], where, "component"),
+            total ? 0 : comp.find(f[col[1]], where, "component"),
             state.find(f[col[2]], where, "state"),
             action.find(f[col[3]], where, "action"),
             parse_number(f[col[4]], where, "value"),
@@ -341,19 +355,26 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
   for (auto& [k, v] : run_index) v = n++;
   LearnedTables t;
   t.runs = n;
-  t.components = K;
+  t.components = total_rows > 0 ? 1 : K;
   t.states = S;
   t.actions = A;
-  const std::size_t size = static_cast<std::size_t>(n) * K * S * A;
+  const std::size_t size = static_cast<std::size_t>(n) * t.components * S * A;
+  if (size > kMaxTableEntries)
+    throw InputError(source + ": " + std::to_string(n) + " runs x " + std::to_string(t.components) +
+                     " tables x " + std::to_string(S) + " states x " + std::to_string(A) +
+                     " actions = " + std::to_string(size) + " entries, beyond the " +
+                     std::to_string(kMaxTableEntries) + " that check holds (about " +
+                     std::to_string(size * 20 / (1u << 30)) + " GiB): judge fewer runs at once");
   t.value.assign(size, kNaN);
   if (col[5] >= 0) t.visits.assign(size, kNaN);
   std::vector<int> first_line(size, 0);
   for (const auto& r : rows) {
     const std::size_t i =
-        ((static_cast<std::size_t>(run_index[r.run]) * K + r.j) * S + r.s) * A + r.a;
+        ((static_cast<std::size_t>(run_index[r.run]) * t.components + r.j) * S + r.s) * A + r.a;
     if (first_line[i] != 0)
       throw InputError(source + ":" + std::to_string(r.line) + ": entry (run " +
-                       std::to_string(r.run) + ", component " + mdp.component_names()[r.j] +
+                       std::to_string(r.run) + ", component " +
+                       (t.components == K ? mdp.component_names()[r.j] : std::string("total")) +
                        ", state " + mdp.state_label(r.s) + ", action " + mdp.action_label(r.a) +
                        ") repeats line " + std::to_string(first_line[i]));
     first_line[i] = r.line;
@@ -374,12 +395,14 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
     return t + (sh.size() == 1 ? ",)" : ")");
   };
   const bool one = shape.size() == 3;
-  if (!(shape.size() == 3 || shape.size() == 4) || shape[shape.size() - 3] != K ||
+  const std::int64_t T = shape.size() >= 3 ? shape[shape.size() - 3] : -1;
+  if (!(shape.size() == 3 || shape.size() == 4) || (T != K && T != 1) ||
       shape[shape.size() - 2] != S || shape[shape.size() - 1] != A)
     throw InputError(source + ": shape " + text(shape) + "; expected (runs, " + std::to_string(K) +
                      ", " + std::to_string(S) + ", " + std::to_string(A) + ") or (" +
                      std::to_string(K) + ", " + std::to_string(S) + ", " + std::to_string(A) +
-                     ") for the model's components, states and actions");
+                     ") for the model's components, states and actions (or 1 in place of " +
+                     std::to_string(K) + ": a global learner's one table)");
   for (std::size_t i = 0; i < values.size(); ++i)
     if (std::isinf(values[i]))
       throw InputError(source + ": value at flat index " + std::to_string(i) +
@@ -387,7 +410,7 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
   LearnedTables t;
   t.runs = one ? 1 : static_cast<int>(shape[0]);
   if (t.runs < 1) throw InputError(source + ": no runs (shape " + text(shape) + ")");
-  t.components = static_cast<int>(K);
+  t.components = static_cast<int>(T);
   t.states = static_cast<int>(S);
   t.actions = static_cast<int>(A);
   t.value = std::move(values);
@@ -461,19 +484,29 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   if (ref.against != o.against || ref.solver_tolerance != o.solver_tolerance ||
       ref.value_iteration != o.value_iteration)
     throw InputError("check: the references were computed for other options");
-  const int K = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
-  if (tables.components != K || tables.states != S || tables.actions != A)
+  const int MK = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
+  if ((tables.components != MK && tables.components != 1) || tables.states != S ||
+      tables.actions != A)
     throw InputError("check: tables of " + std::to_string(tables.components) + " components x " +
                      std::to_string(tables.states) + " states x " + std::to_string(tables.actions) +
-                     " actions for a model of " + std::to_string(K) + " x " + std::to_string(S) +
+                     " actions for a model of " + std::to_string(MK) + " x " + std::to_string(S) +
                      " x " + std::to_string(A));
   if (tables.runs < 1) throw InputError("check: no runs");
+  // a global learner's one table: judged against the references summed over the components
+  const bool global = tables.components == 1 && MK > 1;
+  if (global && o.against == CheckTarget::selfish)
+    throw InputError(
+        "check: one table of the total (a global learner) converges to Q* = sum_j Q*_j, for "
+        "global Q-learning and global Sarsa alike: judge it against optimal (the selfish Q~_j "
+        "are the limits of local Q-learners' component tables)");
+  const int K = tables.components;
   const std::size_t size = static_cast<std::size_t>(tables.runs) * K * S * A;
   if (tables.value.size() != size || (!tables.visits.empty() && tables.visits.size() != size))
     throw InputError("check: table arrays of the wrong length");
   CheckResult res;
   res.partial = o.partial;
   res.against = o.against;
+  res.global = global;
   res.reference_name = ref.target_name;
   res.other_name = ref.other_name;
   res.runs = tables.runs;
@@ -483,8 +516,31 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   res.pi_star = ref.pi_star;
   res.pi_tilde = ref.pi_tilde;
   const std::size_t SA = static_cast<std::size_t>(S) * A;
-  if (ref.target.size() != SA * K || ref.other.size() != SA * K)
+  if (ref.target.size() != SA * MK || ref.other.size() != SA * MK)
     throw InputError("check: the references are of another model");
+  // the references of the tables: per component, or (global) summed, with the bounds summed
+  std::vector<double> target = ref.target, other = ref.other;
+  double target_bound = ref.target_bound, other_bound = ref.other_bound;
+  if (global) {
+    target.assign(SA, 0.0);
+    other.assign(SA, 0.0);
+    for (int j = 0; j < MK; ++j)
+      for (std::size_t i = 0; i < SA; ++i) {
+        target[i] += ref.target[j * SA + i];
+        other[i] += ref.other[j * SA + i];
+      }
+    target_bound *= MK;
+    other_bound *= MK;
+    auto summed = [](const std::string& name) {
+      if (name == "Q*_j") return std::string("Q*");
+      if (name == "Q_j^pi") return std::string("Q^pi");
+      return "sum_j " + name;
+    };
+    res.reference_name = summed(ref.target_name);
+    res.other_name = summed(ref.other_name);
+    res.reference_bound = target_bound;
+    res.other_bound = other_bound;
+  }
   auto usable = [&](int r, int j, int s, int a) {
     const std::size_t i = ((static_cast<std::size_t>(r) * K + j) * S + s) * A + a;
     if (!std::isfinite(tables.value[i])) return false;
@@ -501,8 +557,8 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
         e.component = j;
         e.state = s;
         e.action = a;
-        e.reference = ref.target[j * SA + s * A + a];
-        e.other = ref.other[j * SA + s * A + a];
+        e.reference = target[j * SA + s * A + a];
+        e.other = other[j * SA + s * A + a];
         max_ref = std::max(max_ref, std::abs(e.reference));
         double sum = 0;
         for (int r = 0; r < tables.runs; ++r)
@@ -537,11 +593,11 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
         fmt_double(o.allowance) +
         " + the reference's certified bound; M = " + std::to_string(judged) +
         " entries judged, alpha = " + fmt_double(o.alpha) +
-        ": if the runs were independent and each entry normal with mean " + ref.target_name +
+        ": if the runs were independent and each entry normal with mean " + res.reference_name +
         ", the probability that any entry fails is at most " + fmt_double(o.alpha) +
         " (Bonferroni)";
   } else if (!res.many_runs) {
-    res.statement = "one run: an entry passes when |value - " + ref.target_name +
+    res.statement = "one run: an entry passes when |value - " + res.reference_name +
                     "| <= " + fmt_double(res.tolerance) +
                     (o.tolerance >= 0 ? "" : " (automatic: 1e-2 max(1, max |reference|))") +
                     " + the reference's certified bound; no statistical statement";
@@ -551,7 +607,7 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   std::map<int, double> t_by_runs;  // the quantile depends on the entry only through n
   for (auto& e : res.entries) {
     // only entries where the two limits differ beyond their bounds tell them apart
-    if (e.runs > 0 && std::abs(e.reference - e.other) > ref.target_bound + ref.other_bound) {
+    if (e.runs > 0 && std::abs(e.reference - e.other) > target_bound + other_bound) {
       ss_ref += std::pow(e.mean - e.reference, 2);
       ss_other += std::pow(e.mean - e.other, 2);
       ++with_mean;
@@ -574,8 +630,8 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
     const double allow = e.half_width + (res.many_runs ? o.allowance : 0.0);
     const double dev = std::abs(e.mean - e.reference);
     res.max_deviation = std::max(res.max_deviation, dev);
-    e.status = dev <= allow + ref.target_bound ? EntryStatus::pass : EntryStatus::fail;
-    e.inside_other = std::abs(e.mean - e.other) <= allow + ref.other_bound;
+    e.status = dev <= allow + target_bound ? EntryStatus::pass : EntryStatus::fail;
+    e.inside_other = std::abs(e.mean - e.other) <= allow + other_bound;
     (e.status == EntryStatus::pass ? res.passed : res.failed) += 1;
     res.inside_other += e.inside_other;
   }
@@ -585,9 +641,38 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
   }
   res.distinguishing = with_mean;
   res.closer_to = with_mean == 0                      ? "either (the two limits agree here)"
-                  : res.rms_reference < res.rms_other ? ref.target_name
-                  : res.rms_other < res.rms_reference ? ref.other_name
+                  : res.rms_reference < res.rms_other ? res.reference_name
+                  : res.rms_other < res.rms_reference ? res.other_name
                                                       : "equally close";
+  // swapped components: the permutation of the references' components that the means fit best
+  if (!global && K >= 2 && K <= 6 && res.failed > 0) {
+    std::vector<int> perm(static_cast<std::size_t>(K));
+    for (int j = 0; j < K; ++j) perm[j] = j;
+    auto rms_of = [&](const std::vector<int>& p) {
+      double ss = 0;
+      int n = 0;
+      for (const auto& e : res.entries)
+        if (e.runs > 0) {
+          ss += std::pow(e.mean - target[p[e.component] * SA + e.state * A + e.action], 2);
+          ++n;
+        }
+      return n > 0 ? std::sqrt(ss / n) : 0.0;
+    };
+    const double identity = rms_of(perm);
+    double best = identity;
+    std::vector<int> best_perm = perm;
+    while (std::next_permutation(perm.begin(), perm.end())) {
+      const double r = rms_of(perm);
+      if (r < best) {
+        best = r;
+        best_perm = perm;
+      }
+    }
+    if (best < identity / 2) {
+      res.permutation = best_perm;
+      res.rms_permuted = best;
+    }
+  }
   // greedy policies
   res.greedy.assign(S, -1);
   res.greedy_agreeing.assign(S, 0);

@@ -30,6 +30,7 @@
 /// Per run and non-terminal state, argmax_a sum_j Q_j(s, a) over the available actions whose values
 /// are finite (lowest index on ties); the majority over runs (lowest index on ties) is compared
 /// with pi* and pi~.
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -54,7 +55,13 @@ std::string unjudged_line(int passed, int failed, int unjudged, bool partial,
 enum class CheckTarget { selfish, optimal, policy };
 const char* to_string(CheckTarget t);
 
-/// Tables of R runs: value[((r K + j) S + s) A + a]; NaN where a run gives no value.
+/// The most entries (runs x tables x states x actions) the readers hold: beyond, the tables
+/// are refused with the size before anything is allocated (about 20 bytes per entry).
+inline constexpr std::size_t kMaxTableEntries = std::size_t{1} << 27;
+
+/// Tables of R runs: value[((r T + t) S + s) A + a]; NaN where a run gives no value. T is the
+/// model's K for a decomposed learner (t = j), or 1 for a global learner's one table of the
+/// total (Q(s, a), whose limit is Q* = sum_j Q*_j for global Q-learning and global Sarsa).
 struct LearnedTables {
   int runs = 0, components = 0, states = 0, actions = 0;
   std::vector<double> value;
@@ -68,16 +75,18 @@ struct LearnedTables {
 };
 
 /// Reads the CSV form: a header naming the columns run, component, state, action, value and
-/// optionally visits (any order; `#` lines are comments), one line per (run, component, state,
-/// action). component, state and action are names of the model or indices; run is any integer
-/// (runs are numbered in increasing order). InputError "SOURCE:LINE: field ..." on any problem,
-/// including a repeated entry.
+/// optionally visits (any order; `#` lines are comments; a UTF-8 byte-order mark is skipped),
+/// one line per (run, component, state, action). component, state and action are names of the
+/// model or indices; component `total` on every line (when no component has that name) is a
+/// global learner's one table; run is any integer (runs are numbered in increasing order).
+/// InputError "SOURCE:LINE: field ..." on any problem, including a repeated entry.
 LearnedTables read_tables_csv(const std::string& text, const std::string& source,
                               const DecomposedMdp<double>& mdp);
 
-/// The same from arrays (e.g. `.npy` files, npy.hpp): `values` of shape (R, K, S, A) or
-/// (K, S, A) (one run) in C order, NaN where a run has no value; `visits` (optional) of the
-/// same shape. InputError naming `source` for other shapes or infinite values.
+/// The same from arrays (e.g. `.npy` files, npy.hpp): `values` of shape (R, T, S, A) or
+/// (T, S, A) (one run) in C order, T = K or 1 (global), NaN where a run has no value; `visits`
+/// (optional) of the same shape, finite integers >= 0. InputError naming `source` for other
+/// shapes, infinite values or bad counts.
 LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::vector<double> values,
                                  const std::vector<double>* visits,
                                  const std::vector<std::int64_t>* visits_shape,
@@ -122,6 +131,10 @@ struct CheckEntry {
 
 struct CheckResult {
   CheckTarget against = CheckTarget::selfish;
+  /// One table of the total (a global learner) on a model of K > 1 components: the entries are
+  /// (0, s, a) against the summed references, Q* = sum_j Q*_j (or Q^pi), the other limit
+  /// sum_j Q~_j (what summed local Q-learners report).
+  bool global = false;
   std::string reference_name, other_name;  ///< "Q~_j", "Q*_j", "Q_j^pi"
   int runs = 0;
   bool many_runs = false;
@@ -139,6 +152,11 @@ struct CheckResult {
   double max_deviation = 0;
   /// reference_name, other_name, "equally close", or "either (the two limits agree here)"
   std::string closer_to;
+  /// When the means fit the references with their components permuted far better (root-mean-
+  /// square distance under half the unpermuted one, K <= 6, some entry failing): table j looks
+  /// like the reference's component permutation[j] (swapped components); else empty.
+  std::vector<int> permutation;
+  double rms_permuted = 0;
   std::vector<int> greedy, pi_star, pi_tilde;  ///< per state (-1 terminal / none)
   std::vector<int> greedy_agreeing;            ///< runs whose greedy action is the majority
   int greedy_equals_pi_star = 0, greedy_equals_pi_tilde = 0, policy_states = 0;

@@ -17,7 +17,7 @@ LearnedTables own_runs(const Simulator<double>& sim, const LearnerOptions<double
       experiments::run_seeds_with_progress(sim, options, root, runs, steps, threads, &done);
   LearnedTables ours;
   ours.runs = static_cast<int>(results.size());
-  ours.components = sim.num_components();
+  ours.components = is_local(options.method) ? sim.num_components() : 1;  // T tables
   ours.states = sim.num_states();
   ours.actions = sim.num_actions();
   ours.value.resize(static_cast<std::size_t>(ours.runs) * ours.components * ours.states *
@@ -78,9 +78,16 @@ Sample sample(const LearnedTables& t, int j, int s, int a, double min_visits) {
 CompareResult compare_tables(const DecomposedMdp<double>& mdp, const LearnedTables& theirs,
                              const LearnedTables& ours, const CompareOptions& o) {
   o.validate();
-  const int K = mdp.num_components(), S = mdp.num_states(), A = mdp.num_actions();
+  const int S = mdp.num_states(), A = mdp.num_actions();
+  const int K = ours.components;  // T: the model's K, or 1 for a global learner
+  if (theirs.components != ours.components)
+    throw InputError("check-finite: your tables have " + std::to_string(theirs.components) +
+                     " table(s) per run, the method has " + std::to_string(ours.components) +
+                     (ours.components == 1 ? " (a global learner: one table of the total)"
+                                           : " (one per component)"));
   for (const LearnedTables* t : {&theirs, &ours})
-    if (t->components != K || t->states != S || t->actions != A || t->runs < 1)
+    if (t->states != S || t->actions != A || t->runs < 1 ||
+        (t->components != mdp.num_components() && t->components != 1))
       throw InputError("check-finite: tables of another size than the model's");
   CompareResult res;
   res.partial = o.partial;

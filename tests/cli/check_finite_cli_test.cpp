@@ -35,20 +35,44 @@ std::string their_tables(LearnMethod method, const std::string& name) {
   ro.runs = 20;
   ro.steps = 2000;
   const auto res = run_seeds(sim, o, 77, ro);
+  const bool global = !is_local(method);  // one table of the total: component "total"
   const fs::path p = fs::temp_directory_path() /
                      ("qdecomp_checkfinite_" + std::to_string(::getpid()) + "_" + name + ".csv");
   std::ofstream f(p);
   f.precision(17);
   f << "run,component,state,action,value,visits\n";
   for (int r = 0; r < 20; ++r)
-    for (int j = 0; j < 2; ++j)
+    for (int j = 0; j < (global ? 1 : 2); ++j)
       for (int a = 0; a < 4; ++a)
-        f << r << "," << j << ",0," << a << "," << res[r].Q(j, 0, a) << ","
-          << res[r].visits[static_cast<std::size_t>(a)] << "\n";
+        f << r << "," << (global ? std::string("total") : std::to_string(j)) << ",0," << a << ","
+          << res[r].Q(j, 0, a) << "," << res[r].visits[static_cast<std::size_t>(a)] << "\n";
   return p.string();
 }
 
 }  // namespace
+
+TEST_CASE("CLI: check-finite judges global learners' one table", "[cli][oracle]") {
+  // the same false-failure argument as below (alpha = 1e-9, independent seeds 77 and 1)
+  const std::string q = their_tables(LearnMethod::global_q, "gq");
+  const std::string common =
+      " --steps 2000 --seeds 20 --alpha 1e-9 --step-size visit-count:1:0.7 --exploration glie:100";
+  const auto same =
+      run_cli("check-finite dollars-euros --method global-q --tables '" + q + "'" + common);
+  CHECK(same.exit_code == 0);
+  CHECK(same.out.find("4 pass, 0 fail, 0 untested") != std::string::npos);
+  CHECK(same.out.find("(total, s0, Left)") != std::string::npos);
+  const std::string s = their_tables(LearnMethod::global_sarsa, "gs");
+  const auto other =
+      run_cli("check-finite dollars-euros --method global-q --tables '" + s + "'" + common);
+  CHECK(other.exit_code == 1);
+  const auto local =
+      run_cli("check-finite dollars-euros --method local-q --tables '" + q + "'" + common);
+  CHECK(local.exit_code == 2);
+  CHECK(local.err.find("your tables have 1 table(s) per run, the method has 2") !=
+        std::string::npos);
+  fs::remove(q);
+  fs::remove(s);
+}
 
 TEST_CASE("CLI: check-finite passes the same learner and fails another", "[cli][oracle]") {
   const std::string q = their_tables(LearnMethod::local_q, "q");
@@ -68,7 +92,7 @@ TEST_CASE("CLI: check-finite passes the same learner and fails another", "[cli][
   const auto g =
       run_cli("check-finite dollars-euros --method global-q --steps 10 --tables '" + q + "'");
   CHECK(g.exit_code == 2);
-  CHECK(g.err.find("decomposed learners") != std::string::npos);
+  CHECK(g.err.find("your tables have 2 table(s) per run, the method has 1") != std::string::npos);
   const auto n =
       run_cli("check-finite dollars-euros --method local-q --steps 10 --tables /nonexistent.csv");
   CHECK(n.exit_code == 2);

@@ -181,3 +181,78 @@ TEST_CASE("check: with one component the two limits agree and neither is named",
   CHECK(res.distinguishing == 0);
   CHECK(res.closer_to == "either (the two limits agree here)");
 }
+
+TEST_CASE("check: a global learner's one table against Q* = sum_j Q*_j", "[oracle]") {
+  // illusion: Q*(s0) = (1 + 3/2, 0 + 3) = (5/2, 3); sum_j Q~_j(s0) = (2 + 3/2, 0 + 3) = (7/2, 3)
+  const auto m = illusion();
+  auto one_table = [](double stay, double leave) {
+    const double offsets[5] = {0.1, -0.1, 0.05, -0.05, 0};
+    LearnedTables t;
+    t.runs = 5;
+    t.components = 1;
+    t.states = 2;
+    t.actions = 2;
+    t.value.assign(5 * 4, std::nan(""));
+    for (int r = 0; r < 5; ++r) {
+      t.at(r, 0, 0, 0) = stay + offsets[r];
+      t.at(r, 0, 0, 1) = leave + offsets[r];
+    }
+    return t;
+  };
+  CheckOptions o;
+  o.against = CheckTarget::optimal;
+  const CheckResult r = check_tables(m, one_table(2.5, 3), o);
+  CHECK(r.global);
+  CHECK(r.entries.size() == 2);
+  CHECK(r.pass());
+  CHECK(r.reference_name == "Q*");
+  CHECK(r.other_name == "sum_j Q~_j");
+  CHECK(r.entries[0].reference == 2.5);
+  CHECK(r.greedy[0] == 1);  // leave = pi*
+  // summed selfish components (a local Q-learner's tables added up) fail, and are named
+  const CheckResult s = check_tables(m, one_table(3.5, 3), o);
+  CHECK_FALSE(s.pass());
+  CHECK(s.closer_to == "sum_j Q~_j");
+  // the selfish target has no global counterpart
+  o.against = CheckTarget::selfish;
+  CHECK_THROWS_WITH(check_tables(m, one_table(2.5, 3), o), Catch::Contains("against optimal"));
+  // the array and CSV readers take one table
+  const auto arrays =
+      tables_from_arrays({5, 1, 2, 2}, one_table(2.5, 3).value, nullptr, nullptr, m, "t.npy");
+  CHECK(arrays.components == 1);
+  const auto csv = read_tables_csv(
+      "run,component,state,action,value\n0,total,s0,stay,2.5\n"
+      "0,total,s0,leave,3\n",
+      "t.csv", m);
+  CHECK(csv.components == 1);
+  CHECK_THROWS_WITH(read_tables_csv("run,component,state,action,value\n0,total,s0,stay,2.5\n"
+                                    "0,first,s0,leave,3\n",
+                                    "t.csv", m),
+                    Catch::Contains("mixes 'total'"));
+}
+
+TEST_CASE("check: swapped components are named", "[oracle]") {
+  // table 0 fed the second reward and table 1 the first: the tables hold Q~_second, Q~_first
+  const auto m = illusion();
+  const double swapped[2][2] = {{1.5, 3}, {2, 0}};
+  const CheckResult r = check_tables(m, tables_around(swapped), {});
+  CHECK_FALSE(r.pass());
+  REQUIRE(r.permutation.size() == 2);
+  CHECK(r.permutation[0] == 1);
+  CHECK(r.permutation[1] == 0);
+  CHECK(r.rms_permuted < 1e-12);
+  // a correct learner's tables give no such note
+  CHECK(check_tables(m, tables_around(kTilde), {}).permutation.empty());
+}
+
+TEST_CASE("check: verdicts over unjudged entries", "[oracle]") {
+  CHECK(verdict_of(4, 0, 0, false) == Verdict::pass);
+  CHECK(verdict_of(3, 1, 0, false) == Verdict::fail);
+  CHECK(verdict_of(3, 0, 1, false) == Verdict::incomplete);
+  CHECK(verdict_of(3, 0, 1, true) == Verdict::pass);
+  CHECK(verdict_of(0, 0, 4, true) == Verdict::nothing_judged);
+  CHECK(verdict_of(0, 0, 0, false) == Verdict::nothing_judged);
+  CHECK(to_string(Verdict::pass, 1, true) == "PASS (partial)");
+  CHECK(unjudged_line(3, 0, 1, false, "why").find("not judged: 1 of 4 entries (why)") == 0);
+  CHECK(unjudged_line(4, 0, 0, false, "why").empty());
+}
