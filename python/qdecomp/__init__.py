@@ -26,10 +26,12 @@ from ._qdecomp import _build
 from ._qdecomp import check as _check
 from ._qdecomp import check_finite as _check_finite
 from ._qdecomp import check_trace as _check_trace
+from ._qdecomp import _TraceChecker, _describe_schedule
 
 __all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve", "check",
            "to_arrays", "to_gym", "save_npz", "load_npz", "check_trace", "save_gym_json",
-           "load_gym_json", "convert", "check_finite"]
+           "load_gym_json", "convert", "check_finite", "TraceWriter", "TraceChecker",
+           "TraceMismatch"]
 
 
 def read_model(path, format=None, gamma=None, snap=False, snap_tolerance=1e-9):
@@ -497,10 +499,12 @@ def load_npz(path):
                   names("states"), names("actions"), False, 1e-9)
 
 
-def check_trace(model, trace, *, tolerance=1e-9):
+def check_trace(model, trace, *, tolerance=1e-9, keep_going=False):
     """Replays a learner trace (docs/trace-format.md; `trace` is its text, or a path) in exact
     rationals, as `qdecomp check-trace`: a dict with passed, steps, and for the first mismatch
-    step, line, field, got, expected, why and a one-line message."""
+    step, line, field, got, expected, why and a one-line message; with keep_going=True every
+    mismatch is counted: mismatches, kinds {kind: count}, causes {likely bug: count}, examples
+    (the first three of each kind, as dicts) and report (the lines check-trace prints)."""
     if isinstance(trace, os.PathLike) or (isinstance(trace, str) and "\n" not in trace
                                           and not trace.startswith("qdecomp-trace")):
         try:
@@ -511,7 +515,164 @@ def check_trace(model, trace, *, tolerance=1e-9):
                              "text (which holds a line end) or an existing path") from None
     if not isinstance(trace, str):
         raise InputError(f"trace: {type(trace).__name__} is neither a trace's text nor a path")
-    return _check_trace(model, trace, float(tolerance))
+    return _check_trace(model, trace, float(tolerance), _flag(keep_going, "keep_going"))
+
+
+_METHODS = ("local-q", "local-sarsa", "global-q", "global-sarsa")
+
+
+class TraceMismatch(AssertionError):
+    """A step of your learner differs from the method's (TraceChecker). `result` is the
+    check-trace verdict (a dict, as check_trace returns); str() is its message."""
+
+    def __init__(self, result):
+        super().__init__(result["message"])
+        self.result = result
+
+
+class TraceWriter:
+    """Writes your learner's run as a golden trace (docs/trace-format.md), one `step(...)` per
+    transition, for `qdecomp check-trace` or check_trace():
+
+        w = qdecomp.TraceWriter(model, "local-q", step_size="visit-count:1:0.7",
+                                exploration="glie:100", initial_q=1)
+        ... w.step(s, a, r, s2, a2, q_before, q_after, alpha, explored, terminal, truncated)
+        w.save("my.trace")    # or check_trace(model, w.text())
+
+    method: local-q, local-sarsa, global-q or global-sarsa; step_size and exploration in the
+    schedule grammar (docs/learners.md: "visit-count:1:0.7", "constant:1/2", "glie:100", ...);
+    arithmetic "double" (numbers written as Python's shortest repr) or "exact" (Fractions or
+    ints, written p/q). r: the K rewards of the transition (the model's components, for global
+    learners too); q_before and q_after: each table's Q(s, a) before and after the update (K
+    values for local learners, 1 for global ones); a2: the action chosen at s2, or -1 when none
+    is (terminal s2; Q-learning at a truncation; Sarsa at a truncation that does not
+    bootstrap). Step and episode numbers are counted for you. ties="any" if your arbitrator
+    breaks ties otherwise than by the lowest index."""
+
+    def __init__(self, model, method, *, step_size, exploration, initial_q=0,
+                 arithmetic="double", max_episode_steps=0, truncation_bootstraps=True,
+                 start_states=None, seed=0, run=0, ties=None, label="model"):
+        if method not in _METHODS:
+            raise InputError(f"method: {method!r} (one of {', '.join(_METHODS)})")
+        if arithmetic not in ("double", "exact"):
+            raise InputError(f"arithmetic: {arithmetic!r} (double or exact)")
+        if ties not in (None, "lowest-index", "any"):
+            raise InputError(f"ties: {ties!r} (lowest-index or any)")
+        self.model, self.method, self.exact = model, method, arithmetic == "exact"
+        self.K = model.num_components
+        self.T = self.K if method.startswith("local") else 1
+        exact = self.exact
+        self._fmt = self._exact_number if exact else self._double_number
+        starts = "default" if not start_states else ",".join(
+            str(_index(x, f"start_states[{i}]", model.num_states))
+            for i, x in enumerate(start_states))
+        fields = [("seed", str(_count(seed, "seed"))), ("run", str(_count(run, "run"))),
+                  ("method", method), ("model", str(label)), ("arithmetic", arithmetic),
+                  ("states", str(model.num_states)), ("actions", str(model.num_actions)),
+                  ("components", str(self.K)), ("tables", str(self.T)),
+                  ("gamma", self._fmt(model.gamma if exact else float(model.gamma))),
+                  ("step_size", _describe_schedule("step_size", str(step_size), exact)),
+                  ("exploration", _describe_schedule("exploration", str(exploration), exact)),
+                  ("initial_q", self._fmt(initial_q)),
+                  ("max_episode_steps", str(_count(max_episode_steps, "max_episode_steps"))),
+                  ("truncation_bootstraps", "1" if _flag(truncation_bootstraps,
+                                                          "truncation_bootstraps") else "0"),
+                  ("start_states", starts)]
+        self._fields = fields
+        self._ties = ties
+        self._lines = []
+        self._step = 0
+        self._episode = 0
+        cols = ["step", "episode", "s", "a"] + [f"r_{j}" for j in range(self.K)] + ["s'", "a'"]
+        for t in range(self.T):
+            cols += [f"q{t}_before", f"q{t}_after"]
+        self._columns = "# " + " ".join(cols + ["alpha", "explored", "terminal", "truncated"])
+
+    @staticmethod
+    def _double_number(x):
+        if isinstance(x, (bool, np.bool_)):
+            raise InputError(f"{x!r} is a bool, not a number")
+        f = float(x)
+        if not np.isfinite(f):
+            raise InputError(f"{f!r}: trace numbers are finite")
+        return repr(f)
+
+    @staticmethod
+    def _exact_number(x):
+        if isinstance(x, (bool, np.bool_)):
+            raise InputError(f"{x!r} is a bool, not a number")
+        if isinstance(x, numbers.Integral):
+            return str(int(x))
+        if isinstance(x, Fraction):
+            return str(x.numerator) if x.denominator == 1 else f"{x.numerator}/{x.denominator}"
+        if isinstance(x, float):
+            raise InputError(f"{x!r}: an exact trace holds Fractions or ints, not floats")
+        return _exact_text(x, "number")
+
+    def header(self, steps):
+        """The header line (without its line end) for a trace of `steps` steps."""
+        fields = self._fields + [("steps", str(steps))]
+        if self._ties:
+            fields.append(("ties", self._ties))
+        return "qdecomp-trace 1\t" + "\t".join(f"{k}={v}" for k, v in fields)
+
+    def line(self, s, a, r, s2, a2, q_before, q_after, alpha, explored, terminal, truncated):
+        """The step line of one transition (numbered), and the numbering moved on."""
+        r, qb, qa = list(np.ravel(r)), list(np.ravel(q_before)), list(np.ravel(q_after))
+        if len(r) != self.K:
+            raise InputError(f"step {self._step}: {len(r)} rewards, the model has {self.K}")
+        if len(qb) != self.T or len(qa) != self.T:
+            raise InputError(f"step {self._step}: {len(qb)} before and {len(qa)} after values, "
+                             f"the method has {self.T} table(s)")
+        f = self._fmt
+        fields = [str(self._step), str(self._episode), str(int(s)), str(int(a))]
+        fields += [f(x) for x in r] + [str(int(s2)), str(int(a2))]
+        for b, c in zip(qb, qa):
+            fields += [f(b), f(c)]
+        fields += [f(alpha), "1" if explored else "0", "1" if terminal else "0",
+                   "1" if truncated else "0"]
+        self._step += 1
+        if terminal or truncated:
+            self._episode += 1
+        return " ".join(fields)
+
+    def step(self, s, a, r, s2, a2, q_before, q_after, alpha, explored, terminal, truncated):
+        """Records one transition (arguments as in the class comment)."""
+        self._lines.append(self.line(s, a, r, s2, a2, q_before, q_after, alpha, explored,
+                                     terminal, truncated))
+
+    def text(self):
+        """The whole trace so far, as check-trace reads it."""
+        return "\n".join([self.header(len(self._lines)), self._columns] + self._lines) + "\n"
+
+    def save(self, path):
+        """Writes text() to `path` atomically."""
+        _write_atomically(os.fspath(path), lambda f: f.write(self.text()))
+
+
+class TraceChecker(TraceWriter):
+    """check-trace in process, fed step by step: the same arguments as TraceWriter, and
+    `step(...)` raises TraceMismatch at the first step that differs from the method (every
+    field checked as check-trace does), so that a learner can be checked while it runs, with no
+    file. finish() runs the end checks (the exploration count) and returns the verdict."""
+
+    def __init__(self, model, method, *, tolerance=1e-9, **kw):
+        super().__init__(model, method, **kw)
+        self._checker = _TraceChecker(model, self.header(0), float(tolerance), False)
+        self._checker.feed(self._columns)
+
+    def step(self, s, a, r, s2, a2, q_before, q_after, alpha, explored, terminal, truncated):
+        line = self.line(s, a, r, s2, a2, q_before, q_after, alpha, explored, terminal,
+                         truncated)
+        if not self._checker.feed(line):
+            raise TraceMismatch(self._checker.result())
+
+    def finish(self):
+        """The verdict after the end checks; raises TraceMismatch if one fails."""
+        r = self._checker.finish(self._step)
+        if not r["passed"]:
+            raise TraceMismatch(r)
+        return r
 
 
 GYM_JSON_FORMAT = "qdecomp-gym-json"

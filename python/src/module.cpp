@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "cli/learn_common.hpp"
+#include "learn/schedule_text.hpp"
 #include "mdp/array_model.hpp"
 #include "mdp/interchange.hpp"
 #include "mdp/model_io.hpp"
@@ -519,6 +520,56 @@ py::dict check(
   return d;
 }
 
+/// A TraceChecker with the model it replays on (kept alive while the checker lives).
+struct TraceCheckerHandle {
+  std::shared_ptr<Model> model;
+  oracle::TraceChecker checker;
+};
+
+/// check-trace's verdict as a dict: passed, steps, the first mismatch (step, line, field, got,
+/// expected, why), message, report, mismatches, kinds, causes, examples and what was checked.
+py::dict trace_result(const oracle::TraceCheckResult& r) {
+  py::dict d;
+  d["passed"] = r.pass;
+  d["steps"] = r.steps;
+  d["snapshots"] = r.snapshots;
+  d["step"] = r.step;
+  d["line"] = r.line;
+  d["field"] = r.field;
+  d["got"] = r.got;
+  d["expected"] = r.expected;
+  d["why"] = r.why;
+  d["message"] = r.message();
+  d["report"] = r.report();
+  d["mismatches"] = r.mismatches;
+  py::dict kinds, causes;
+  for (const auto& [k, n] : r.kinds) kinds[py::str(k)] = n;
+  for (const auto& [c, n] : r.causes) causes[py::str(c)] = n;
+  d["kinds"] = kinds;
+  d["causes"] = causes;
+  py::list examples;
+  for (const auto& e : r.examples) {
+    py::dict x;
+    x["step"] = e.step;
+    x["line"] = e.line;
+    x["kind"] = e.kind;
+    x["field"] = e.field;
+    x["got"] = e.got;
+    x["expected"] = e.expected;
+    x["why"] = e.why;
+    x["cause"] = e.cause;
+    x["message"] = e.message();
+    examples.append(x);
+  }
+  d["examples"] = examples;
+  d["greedy_checked"] = r.greedy_checked;
+  d["decisions"] = r.decisions;
+  d["explored"] = r.explored;
+  d["exploration_expected"] = r.exploration_expected;
+  d["exploration_allowed"] = r.exploration_allowed;
+  return d;
+}
+
 }  // namespace
 
 /// check_finite (docs/oracle.md): the user's runs' tables after `steps` steps against qdecomp's
@@ -802,29 +853,61 @@ PYBIND11_MODULE(_qdecomp, mod) {
 
   mod.def(
       "check_trace",
-      [](const Model& m, const std::string& text, double tolerance) {
+      [](const Model& m, const std::string& text, double tolerance, bool keep_going) {
         oracle::TraceCheckOptions o;
         o.tolerance = tolerance;
+        o.keep_going = keep_going;
         const auto& exact = m.exact_model();
         oracle::TraceCheckResult r;
         {
           py::gil_scoped_release release;
           r = oracle::check_trace(exact, text, "trace", o);
         }
-        py::dict d;
-        d["passed"] = r.pass;
-        d["steps"] = r.steps;
-        d["step"] = r.step;
-        d["line"] = r.line;
-        d["field"] = r.field;
-        d["got"] = r.got;
-        d["expected"] = r.expected;
-        d["why"] = r.why;
-        d["message"] = r.message();
-        return d;
+        return trace_result(r);
       },
       py::arg("model"), py::arg("trace"), py::arg("tolerance") = 1e-9,
+      py::arg("keep_going") = false,
       "Replays a trace (its text, docs/trace-format.md) exactly; see `qdecomp check-trace`.");
+
+  py::class_<TraceCheckerHandle>(mod, "_TraceChecker")
+      .def(py::init([](std::shared_ptr<Model> m, const std::string& header, double tolerance,
+                       bool keep_going) {
+             oracle::TraceCheckOptions o;
+             o.tolerance = tolerance;
+             o.keep_going = keep_going;
+             const auto& exact = m->exact_model();
+             return std::make_unique<TraceCheckerHandle>(
+                 TraceCheckerHandle{m, oracle::TraceChecker(exact, header, "trace", o)});
+           }),
+           py::arg("model"), py::arg("header"), py::arg("tolerance") = 1e-9,
+           py::arg("keep_going") = false)
+      .def(
+          "feed",
+          [](TraceCheckerHandle& h, const std::string& line) { return h.checker.feed(line); },
+          "One line after the header; False once the replay has stopped at a mismatch.")
+      .def(
+          "result", [](const TraceCheckerHandle& h) { return trace_result(h.checker.result()); },
+          "The verdict so far (without the end checks).")
+      .def(
+          "finish",
+          [](TraceCheckerHandle& h, std::int64_t declared_steps) {
+            return trace_result(h.checker.finish(declared_steps));
+          },
+          py::arg("declared_steps") = -1, "The end checks and the verdict.");
+
+  mod.def(
+      "_describe_schedule",
+      [](const std::string& kind, const std::string& text, bool exact) {
+        if (kind == "step_size")
+          return exact ? parse_step_size<Rational>(text, "step_size").describe()
+                       : parse_step_size<double>(text, "step_size").describe();
+        if (kind == "exploration")
+          return exact ? parse_exploration<Rational>(text, "exploration").describe()
+                       : parse_exploration<double>(text, "exploration").describe();
+        throw InputError("schedule kind '" + kind + "' (step_size or exploration)");
+      },
+      py::arg("kind"), py::arg("text"), py::arg("exact"),
+      "The trace-header spelling of a schedule (docs/learners.md, \"Schedule grammar\").");
 
   mod.def("check_finite", &check_finite, py::arg("model"), py::arg("tables"), py::arg("method"),
           py::arg("steps"), py::arg("step_size") = "visit-count:1:0.7",

@@ -382,10 +382,26 @@ struct TraceChecker::Impl {
       if (mdp.is_available(s, a) && (exact ? sum[a] == *m : close(sum[a], *m))) out.push_back(a);
     return out;
   }
-  /// The greedy actions accepted: the lowest-index maximiser, or (ties=any, double) all.
-  std::vector<int> accepted(const std::vector<int>& max) const {
-    if (exact && !ties_any && !max.empty()) return {max.front()};
-    return max;
+  /// The greedy actions accepted at s: the lowest-index maximiser (exact traces; double traces
+  /// with at most 2 tables, whose sums fl(Q_0 + Q_1) every learner forms alike: the first
+  /// action with the largest double sum), or (ties=any, or double with 3 or more tables, whose
+  /// sums depend on the order of the additions) every maximiser in `max`.
+  std::vector<int> accepted(int s, const std::vector<int>& max) {
+    if (ties_any || max.empty()) return max;
+    if (exact) return {max.front()};
+    if (T > 2) return max;
+    int best = -1;
+    double best_sum = 0;
+    for (int a = 0; a < A; ++a) {
+      if (!mdp.is_available(s, a)) continue;
+      double sum = 0;
+      for (int t = 0; t < T; ++t) sum += to_double_nearest(Q(t, s, a));
+      if (best < 0 || sum > best_sum) {
+        best = a;
+        best_sum = sum;
+      }
+    }
+    return {best};
   }
   Decision decide(int s, std::int64_t step) {
     Decision d;
@@ -394,7 +410,7 @@ struct TraceChecker::Impl {
     d.eps = exploration.at(d.n, episode, step);
     d.eps_per_step = to_double_nearest(exploration.at(all_decisions++, episode, step));
     d.ties = maximisers(s);
-    d.greedy = accepted(d.ties);
+    d.greedy = accepted(s, d.ties);
     return d;
   }
   static std::string list(const std::vector<int>& v) {
@@ -434,7 +450,7 @@ struct TraceChecker::Impl {
           "; your action is greedy with the tables after the previous step's update: Sarsa "
           "chooses a' at s' before updating Q(s, a)";
       cause = "Sarsa's a' chosen after the update";
-    } else if (exact && !ties_any) {
+    } else if (!ties_any && (exact || T <= 2)) {
       if (std::find(d.ties.begin(), d.ties.end(), a) != d.ties.end()) {
         why +=
             "; your action ties with it: break ties by the lowest index, or write ties=any "
@@ -659,12 +675,12 @@ struct TraceChecker::Impl {
     for (int t = 0; t < T; ++t) {
       if (!check_update(step, t, s, a, sn, an, before[t], after[t],
                         local ? r : std::vector<Rational>{}, local ? r[t] : total_r, alpha,
-                        bootstrap, terminal, have_next))
+                        bootstrap, terminal, have_next, truncated))
         return false;
       Q(t, s, a) = after[t];
     }
     if (!q_learning && have_next)
-      next.other = accepted(maximisers(sn));               // after the update: the hint
+      next.other = accepted(sn, maximisers(sn));           // after the update: the hint
     if (q_learning && have_next) next = decide(sn, step);  // Q-learning: after the update
     pending = next;
     continues = !terminal && !truncated;
@@ -735,7 +751,7 @@ struct TraceChecker::Impl {
   bool check_update(std::int64_t step, int t, int s, int a, int sn, int an, const Rational& before,
                     const Rational& after, const std::vector<Rational>& rewards,
                     const Rational& reward, const Rational& alpha, bool bootstrap, bool terminal,
-                    bool have_next) {
+                    bool have_next, bool truncated_step) {
     const std::string name = "q" + std::to_string(t);
     if (!close(before, Q(t, s, a)) &&
         !mismatch(step, "update", name + "_before", show(before), show(Q(t, s, a)),
@@ -787,6 +803,16 @@ struct TraceChecker::Impl {
             terminal ? "the terminal target scaled by gamma" : "the target scaled by gamma");
     explain(Rational(updated(y) + alpha * (y - updated(y))),
             "your value is the update applied twice", "an update applied twice");
+    if (truncated_step && bootstrap)
+      explain(updated(reward),
+              "your value bootstraps with 0 at this truncation; the header says "
+              "truncation_bootstraps=1: a time limit is not a terminal state",
+              "a truncation treated as terminal");
+    if (truncated_step && !bootstrap && !terminal && sn_ok)
+      explain(updated(reward + gamma * q_boot),
+              "your value bootstraps through s' at this truncation; the header says "
+              "truncation_bootstraps=0",
+              "a truncation that bootstraps");
     if (!rewards.empty())
       for (int j = 0; j < static_cast<int>(rewards.size()); ++j)
         if (j != t) {
@@ -799,7 +825,8 @@ struct TraceChecker::Impl {
     return mismatch(step, "update", name + "_after", show(after), show(expected), why, cause);
   }
 
-  TraceCheckResult finish() {
+  TraceCheckResult finish(std::int64_t declared) {
+    if (declared >= 0) declared_steps = declared;
     if (finished) return res;
     finished = true;
     lineno = 0;
@@ -855,8 +882,8 @@ TraceChecker& TraceChecker::operator=(TraceChecker&&) noexcept = default;
 bool TraceChecker::feed(const std::string& line) {
   return impl_->feed(line);
 }
-TraceCheckResult TraceChecker::finish() {
-  return impl_->finish();
+TraceCheckResult TraceChecker::finish(std::int64_t declared_steps) {
+  return impl_->finish(declared_steps);
 }
 const TraceCheckResult& TraceChecker::result() const {
   return impl_->res;

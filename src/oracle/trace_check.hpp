@@ -26,8 +26,10 @@
 ///              sum_t Q_t(s, .) over the available actions, with the tables as they were when
 ///              it was made (the episode's first action: before this step's update; Sarsa's
 ///              a': before the update of the step that chose it; Q-learning's a': after it),
-///              the lowest index among exact ties (header `ties=any`: any maximiser; double
-///              traces: any action within the tolerance of the maximum); explored = 1 where
+///              the lowest index among ties (header `ties=any`: any maximiser); in double
+///              traces the sums are formed in double, fl(Q_0 + Q_1) with 2 tables (the same in
+///              any order), and with 3 or more any action within the tolerance of the maximum
+///              is accepted (the rounding then depends on the order); explored = 1 where
 ///              epsilon is 0, or explored = 0 where epsilon is 1, is a mismatch;
 ///   alpha      the header's step-size schedule at this update (visit counts n(s, a) include
 ///              this update; linear schedules count the episodes or steps completed before it);
@@ -134,8 +136,9 @@ class TraceChecker {
   /// without keep_going); later lines are then ignored.
   bool feed(const std::string& line);
   /// The end checks (step count, a missing last snapshot, the exploration test) and the
-  /// verdict. Call once, after the last line.
-  TraceCheckResult finish();
+  /// verdict. Call once, after the last line. `declared_steps` >= 0 replaces the header's
+  /// `steps` (an in-process checker that learns the count only at the end).
+  TraceCheckResult finish(std::int64_t declared_steps = -1);
   /// The verdict so far (without the end checks).
   const TraceCheckResult& result() const;
 
