@@ -212,5 +212,7 @@ def test_check_finite_judges_the_tutorial_learner_before_its_limit(tutorial):
     # the settings are checked as the CLI checks them
     with pytest.raises(qdecomp.InputError, match="--step-size"):
         qdecomp.check_finite(model, good, "local-q", 300, step_size="sometimes")
-    with pytest.raises(qdecomp.InputError, match="decomposed learners"):
+    # a global learner has one table per run: K tables are refused, naming both counts
+    with pytest.raises(qdecomp.InputError, match="your tables have 2 table.s. per run, the "
+                                                 "method has 1"):
         qdecomp.check_finite(model, good, "global-q", 300)
