@@ -118,3 +118,25 @@ def test_the_table_routes_name_the_target_and_swapped_components():
     swapped = qdecomp.check(MODEL, tables("local-q", "swapped"), "selfish", alpha=1e-6,
                             allowance=0.05)
     assert not swapped["passed"] and swapped["permutation"] == [1, 0]
+
+
+def test_the_users_example_judges_in_three_routes():
+    """examples/judge_my_learner.py (about 20 lines of a user's own code): the correct learner
+    passes the trace, the tables and the finite-time check; the Sarsa-target mutant fails all
+    three, and the trace and the tables name the bug."""
+    import subprocess
+    import sys
+    script = os.path.join(ROOT, "examples", "judge_my_learner.py")
+    env = dict(os.environ)
+    good = subprocess.run([sys.executable, script], capture_output=True, text=True, env=env)
+    assert good.returncode == 0, good.stderr
+    lines = good.stdout.splitlines()
+    assert lines[0].startswith("trace: replayed 2000 steps (local-q, double): every transition")
+    assert any(x.startswith("tables: PASS") and "closer to Q~_j" in x for x in lines)
+    assert any(x.startswith("finite: PASS") for x in lines)
+    bad = subprocess.run([sys.executable, script, "sarsa-target"], capture_output=True,
+                         text=True, env=env)
+    assert bad.returncode == 0, bad.stderr
+    assert "Sarsa's target in a Q-learner" in bad.stdout
+    assert "tables: FAIL" in bad.stdout and "closer to Q*_j" in bad.stdout
+    assert "finite: FAIL" in bad.stdout
