@@ -139,7 +139,7 @@ def run(method, steps, seed, bug=None, initial_q=5.0, glie_c=100.0, trace=None, 
         state_updates[s] += 1
         n = {"alpha-off-by-one": updates[s, a] + 1, "alpha-per-state": state_updates[s],
              "alpha-per-step": step + 1}.get(bug, updates[s, a])
-        alpha = 1.0 / n ** OMEGA
+        alpha = 1.0 / float(n) ** OMEGA  # C pow (numpy int64 ** float differs in the last bit)
         before = Q[:, s, a].copy()
         tables_before = Q.copy() if bug == "sarsa-a-after-update" else None
         for t in range(T):

@@ -499,12 +499,14 @@ def load_npz(path):
                   names("states"), names("actions"), False, 1e-9)
 
 
-def check_trace(model, trace, *, tolerance=1e-9, keep_going=False):
+def check_trace(model, trace, *, tolerance=1e-9, keep_going=False, bitwise=False):
     """Replays a learner trace (docs/trace-format.md; `trace` is its text, or a path) in exact
     rationals, as `qdecomp check-trace`: a dict with passed, steps, and for the first mismatch
     step, line, field, got, expected, why and a one-line message; with keep_going=True every
     mismatch is counted: mismatches, kinds {kind: count}, causes {likely bug: count}, examples
-    (the first three of each kind, as dicts) and report (the lines check-trace prints)."""
+    (the first three of each kind, as dicts) and report (the lines check-trace prints).
+    bitwise=True: a double trace's values must be the IEEE doubles of the documented update
+    x + alpha ((r + gamma next) - x), bit for bit (docs/trace-format.md)."""
     if isinstance(trace, os.PathLike) or (isinstance(trace, str) and "\n" not in trace
                                           and not trace.startswith("qdecomp-trace")):
         try:
@@ -515,7 +517,8 @@ def check_trace(model, trace, *, tolerance=1e-9, keep_going=False):
                              "text (which holds a line end) or an existing path") from None
     if not isinstance(trace, str):
         raise InputError(f"trace: {type(trace).__name__} is neither a trace's text nor a path")
-    return _check_trace(model, trace, float(tolerance), _flag(keep_going, "keep_going"))
+    return _check_trace(model, trace, float(tolerance), _flag(keep_going, "keep_going"),
+                        _flag(bitwise, "bitwise"))
 
 
 _METHODS = ("local-q", "local-sarsa", "global-q", "global-sarsa")
@@ -654,11 +657,13 @@ class TraceChecker(TraceWriter):
     """check-trace in process, fed step by step: the same arguments as TraceWriter, and
     `step(...)` raises TraceMismatch at the first step that differs from the method (every
     field checked as check-trace does), so that a learner can be checked while it runs, with no
-    file. finish() runs the end checks (the exploration count) and returns the verdict."""
+    file. finish() runs the end checks (the exploration count) and returns the verdict.
+    bitwise=True as for check_trace."""
 
-    def __init__(self, model, method, *, tolerance=1e-9, **kw):
+    def __init__(self, model, method, *, tolerance=1e-9, bitwise=False, **kw):
         super().__init__(model, method, **kw)
-        self._checker = _TraceChecker(model, self.header(0), float(tolerance), False)
+        self._checker = _TraceChecker(model, self.header(0), float(tolerance), False,
+                                      _flag(bitwise, "bitwise"))
         self._checker.feed(self._columns)
 
     def step(self, s, a, r, s2, a2, q_before, q_after, alpha, explored, terminal, truncated):

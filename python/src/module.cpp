@@ -853,10 +853,11 @@ PYBIND11_MODULE(_qdecomp, mod) {
 
   mod.def(
       "check_trace",
-      [](const Model& m, const std::string& text, double tolerance, bool keep_going) {
+      [](const Model& m, const std::string& text, double tolerance, bool keep_going, bool bitwise) {
         oracle::TraceCheckOptions o;
         o.tolerance = tolerance;
         o.keep_going = keep_going;
+        o.bitwise = bitwise;
         const auto& exact = m.exact_model();
         oracle::TraceCheckResult r;
         {
@@ -866,21 +867,22 @@ PYBIND11_MODULE(_qdecomp, mod) {
         return trace_result(r);
       },
       py::arg("model"), py::arg("trace"), py::arg("tolerance") = 1e-9,
-      py::arg("keep_going") = false,
+      py::arg("keep_going") = false, py::arg("bitwise") = false,
       "Replays a trace (its text, docs/trace-format.md) exactly; see `qdecomp check-trace`.");
 
   py::class_<TraceCheckerHandle>(mod, "_TraceChecker")
       .def(py::init([](std::shared_ptr<Model> m, const std::string& header, double tolerance,
-                       bool keep_going) {
+                       bool keep_going, bool bitwise) {
              oracle::TraceCheckOptions o;
              o.tolerance = tolerance;
              o.keep_going = keep_going;
+             o.bitwise = bitwise;
              const auto& exact = m->exact_model();
              return std::make_unique<TraceCheckerHandle>(
                  TraceCheckerHandle{m, oracle::TraceChecker(exact, header, "trace", o)});
            }),
            py::arg("model"), py::arg("header"), py::arg("tolerance") = 1e-9,
-           py::arg("keep_going") = false)
+           py::arg("keep_going") = false, py::arg("bitwise") = false)
       .def(
           "feed",
           [](TraceCheckerHandle& h, const std::string& line) { return h.checker.feed(line); },

@@ -140,3 +140,28 @@ def test_the_users_example_judges_in_three_routes():
     assert "Sarsa's target in a Q-learner" in bad.stdout
     assert "tables: FAIL" in bad.stdout and "closer to Q*_j" in bad.stdout
     assert "finite: FAIL" in bad.stdout
+
+
+def test_the_numpy_learner_replays_bit_for_bit():
+    """The numpy learner forms x + alpha ((r + gamma next) - x) as the docs write it, so its
+    double trace passes the bitwise check; a learner that forms (1 - alpha) x + alpha y does not
+    (its values agree within the tolerance, not bit for bit)."""
+    for method in ("local-q", "local-sarsa", "global-q", "global-sarsa"):
+        r = qdecomp.check_trace(MODEL, traced(method).text(), bitwise=True)
+        assert r["passed"], r["report"]
+    w = traced("local-q")
+    lines = w.text().splitlines()
+    for i in range(2, len(lines)):
+        f = lines[i].split(" ")
+        before, alpha = float(f[8]), float(f[12])
+        after = float(f[9])
+        y = (after - before) / alpha + before if alpha != 0 else before
+        other = (1 - alpha) * before + alpha * y
+        if other != after:
+            f[9] = repr(other)
+            lines[i] = " ".join(f)
+            break
+    text = "\n".join(lines) + "\n"
+    assert qdecomp.check_trace(MODEL, text)["passed"]
+    r = qdecomp.check_trace(MODEL, text, bitwise=True)
+    assert not r["passed"] and r["field"] == "q0_after"

@@ -20,6 +20,7 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
     std::string model, trace, epsilon, gamma;
     double tolerance = 1e-9;
     bool keep_going = false;
+    bool bitwise = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
@@ -37,6 +38,9 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
   cmd->add_flag("--keep-going", a->keep_going,
                 "report every mismatch (the first few of each kind, then counts, and the likely "
                 "causes) instead of stopping at the first");
+  cmd->add_flag("--bitwise", a->bitwise,
+                "double traces: every value must be the IEEE double of the documented update, "
+                "bit for bit (docs/trace-format.md, \"Bitwise double traces\")");
   cmd->callback([&run, a] {
     run = [a] {
       if (a->model != "dollars-euros" && (!a->epsilon.empty() || !a->gamma.empty()))
@@ -49,6 +53,7 @@ void add_check_trace_command(CLI::App& app, Runner& run) {
       oracle::TraceCheckOptions o;
       o.tolerance = a->tolerance;
       o.keep_going = a->keep_going;
+      o.bitwise = a->bitwise;
       const auto r = oracle::check_trace(mdp, oracle::read_text_file(a->trace), a->trace, o);
       std::cout << "check-trace " << a->trace << ": " << r.report()
                 << "verdict: " << (r.pass ? "PASS" : "FAIL") << "\n";

@@ -99,6 +99,7 @@ std::string TraceCheckResult::message() const {
   if (pass) {
     std::string m =
         "replayed " + std::to_string(steps) + " steps (" + method + ", " + arithmetic +
+        (bitwise ? ", bit for bit" : "") +
         "): every transition, reward, action and update matches" +
         (snapshots > 0 ? ", and the " + std::to_string(snapshots) + " full-table snapshots"
                        : std::string());
@@ -172,6 +173,7 @@ struct TraceChecker::Impl {
 
   Impl(const DecomposedMdp<Rational>& m, std::string src, const TraceCheckOptions& opt)
       : mdp(m), source(std::move(src)), o(opt) {}
+  void set_bitwise() { res.bitwise = o.bitwise && !exact; }
 
   [[noreturn]] void fail(const std::string& m) const {
     throw InputError(source + ":" + std::to_string(lineno) + ": " + m);
@@ -203,6 +205,32 @@ struct TraceChecker::Impl {
     return std::abs(g - w) <= o.tolerance * (1 + std::abs(w));
   }
   Rational& Q(int t, int s, int a) { return q[(static_cast<std::size_t>(t) * S + s) * A + a]; }
+  /// A stored value against the replayed one: within the tolerance, or (bitwise) the same double.
+  bool same(const Rational& got, const Rational& want) const {
+    if (o.bitwise && !exact) return to_double_nearest(got) == to_double_nearest(want);
+    return close(got, want);
+  }
+  /// alpha as a double learner computes it (StepSize<double>::at, operation by operation).
+  double double_alpha(std::int64_t n, std::int64_t step) const {
+    const auto d = [](const Rational& x) { return to_double_nearest(x); };
+    switch (step_size.kind) {
+      case StepSize<Rational>::Kind::constant:
+        return d(step_size.value);
+      case StepSize<Rational>::Kind::linear: {
+        const std::int64_t t = step_size.unit == ScheduleUnit::episodes ? episode : step;
+        if (t >= step_size.over) return d(step_size.to);
+        return d(step_size.from) +
+               (d(step_size.to) - d(step_size.from)) *
+                   (static_cast<double>(t) / static_cast<double>(step_size.over));
+      }
+      case StepSize<Rational>::Kind::visit_count:
+      default: {
+        const double nd = static_cast<double>(n);
+        return step_size.omega == 1.0 ? d(step_size.c) / nd
+                                      : d(step_size.c) / std::pow(nd, step_size.omega);
+      }
+    }
+  }
 
   /// Records a mismatch; false when the replay must stop here.
   bool mismatch(std::int64_t step, const std::string& kind, const std::string& field,
@@ -499,7 +527,7 @@ struct TraceChecker::Impl {
     for (std::size_t i = 0; i < entries.size(); ++i) {
       const auto [s, a] = entries[i];
       const Rational v = number(f[3 + i], "snapshot value");
-      if (!close(v, Q(t, s, a))) {
+      if (!same(v, Q(t, s, a))) {
         if (!mismatch(step, "snapshot",
                       "snapshot q" + std::to_string(t) + "(" + std::to_string(s) + ", " +
                           std::to_string(a) + ")",
@@ -671,11 +699,16 @@ struct TraceChecker::Impl {
     }
     // each table
     Rational total_r(0);
-    for (const auto& x : r) total_r += x;
+    double total_d = 0;  // the total as a double learner sums it (j = 0..K-1, from 0)
+    for (const auto& x : r) {
+      total_r += x;
+      total_d += to_double_nearest(x);
+    }
     for (int t = 0; t < T; ++t) {
       if (!check_update(step, t, s, a, sn, an, before[t], after[t],
-                        local ? r : std::vector<Rational>{}, local ? r[t] : total_r, alpha,
-                        bootstrap, terminal, have_next, truncated))
+                        local ? r : std::vector<Rational>{}, local ? r[t] : total_r,
+                        local ? to_double_nearest(r[t]) : total_d, alpha, bootstrap, terminal,
+                        have_next, truncated))
         return false;
       Q(t, s, a) = after[t];
     }
@@ -702,7 +735,11 @@ struct TraceChecker::Impl {
       return sched.at(count, episodes, steps);
     };
     const Rational want = at(n, episode, step, step_size);
-    if (close(alpha, want)) return true;
+    if (o.bitwise && !exact) {
+      if (to_double_nearest(alpha) == double_alpha(n, step)) return true;
+    } else if (close(alpha, want)) {
+      return true;
+    }
     // which count or unit the value matches
     std::string cause, hint;
     auto matches = [&](const Rational& v) { return close(alpha, v); };
@@ -750,10 +787,10 @@ struct TraceChecker::Impl {
 
   bool check_update(std::int64_t step, int t, int s, int a, int sn, int an, const Rational& before,
                     const Rational& after, const std::vector<Rational>& rewards,
-                    const Rational& reward, const Rational& alpha, bool bootstrap, bool terminal,
-                    bool have_next, bool truncated_step) {
+                    const Rational& reward, double reward_d, const Rational& alpha, bool bootstrap,
+                    bool terminal, bool have_next, bool truncated_step) {
     const std::string name = "q" + std::to_string(t);
-    if (!close(before, Q(t, s, a)) &&
+    if (!same(before, Q(t, s, a)) &&
         !mismatch(step, "update", name + "_before", show(before), show(Q(t, s, a)),
                   "the replayed value after the earlier steps (initial " + show(init_t) + ")"))
       return false;
@@ -764,7 +801,25 @@ struct TraceChecker::Impl {
     const Rational own = q_learning ? q_boot : sarsa_boot;
     const Rational y = reward + (bootstrap ? Rational(gamma * own) : Rational(0));
     const Rational expected = updated(y);
-    if (close(after, expected)) return true;
+    if (o.bitwise && !exact) {
+      // the documented update in IEEE double, operation by operation:
+      // x + alpha ((r + gamma boot) - x), or x + alpha (r - x) without a bootstrap
+      const double x = to_double_nearest(before), al = to_double_nearest(alpha);
+      const double target =
+          bootstrap ? reward_d + to_double_nearest(gamma) * to_double_nearest(own) : reward_d;
+      const double want = x + al * (target - x);
+      const double got = to_double_nearest(after);
+      if (got == want) return true;
+      if (close(after, expected))
+        return mismatch(step, "update", name + "_after", show(after),
+                        ScalarTraits<double>::format(want),
+                        "bitwise: the value is the update up to rounding, but not the IEEE "
+                        "double of before + alpha ((r + gamma next) - before) computed in this "
+                        "order",
+                        "the update's operations in another order");
+    } else if (close(after, expected)) {
+      return true;
+    }
     std::string why, cause;
     auto explain = [&](const Rational& candidate, const std::string& w, const std::string& c) {
       if (cause.empty() && close(after, candidate)) {
@@ -875,6 +930,7 @@ TraceChecker::TraceChecker(const DecomposedMdp<Rational>& mdp, const std::string
   if (!(o.exploration_risk > 0 && o.exploration_risk < 1))
     throw InputError("exploration_risk: must be in (0, 1)");
   impl_->read_header(header);
+  impl_->set_bitwise();
 }
 TraceChecker::~TraceChecker() = default;
 TraceChecker::TraceChecker(TraceChecker&&) noexcept = default;

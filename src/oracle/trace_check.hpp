@@ -84,6 +84,12 @@ struct TraceCheckOptions {
   int examples_per_kind = 3;  ///< with keep_going: the mismatches kept of each kind
   /// False-failure probability of the exploration count test (in (0, 1)).
   double exploration_risk = 1e-9;
+  /// Double traces: each `after` must be the IEEE double of the documented update computed
+  /// in its order, fl(x + fl(alpha fl(fl(r + fl(gamma boot)) - x))) (r of a global table summed
+  /// j = 0..K-1 in double), bit for bit, instead of within `tolerance`: the strength of an exact
+  /// trace at the size of a double one, for a learner that implements the update in this form
+  /// (qdecomp's learners do).
+  bool bitwise = false;
 };
 
 struct TraceMismatch {
@@ -116,6 +122,7 @@ struct TraceCheckResult {
   std::int64_t greedy_checked = 0, decisions = 0, explored = 0;
   double exploration_expected = 0, exploration_allowed = 0;
   std::string method, arithmetic;
+  bool bitwise = false;         ///< a double trace checked bit for bit (TraceCheckOptions)
   std::string message() const;  ///< one line
   std::string report() const;   ///< the lines to print: the message, then (keep_going) the
                                 ///< kinds with their examples and the likely causes

@@ -481,3 +481,38 @@ TEST_CASE("diff-trace: comments, header keys and lengths on both sides", "[oracl
   CHECK(dd.step == 7);
   CHECK(dd.message().find("step 7") != std::string::npos);
 }
+
+TEST_CASE("trace check: bitwise double traces", "[oracle][trace]") {
+  // qdecomp's double learner computes x + alpha ((r + gamma boot) - x) in this order, so its
+  // double traces replay bit for bit, under every schedule kind and for the four learners
+  const auto mdp = hint_model();
+  const auto d = mdp.convert<double>();
+  TraceCheckOptions bitwise;
+  bitwise.bitwise = true;
+  const LearnMethod methods[] = {LearnMethod::local_q, LearnMethod::local_sarsa,
+                                 LearnMethod::global_q, LearnMethod::global_sarsa};
+  for (LearnMethod m : methods)
+    for (const char* alpha : {"visit-count:1:0.7", "visit-count:1/3", "linear:1:0.1:77:steps",
+                              "linear:0.9:0.2:7", "constant:0.3"}) {
+      INFO(method_name(m) << " " << alpha);
+      auto o = options<double>(m, alpha, "glie:10", "1.5");
+      o.max_episode_steps = 5;
+      const std::string t = learner_trace(d, o, 3, "m.qdm", 600, 50);
+      const auto r = check_trace(mdp, t, "t", bitwise);
+      CHECK(r.pass);
+      INFO(r.message());
+    }
+  // one value moved by one unit in the last place: within the tolerance, not bitwise
+  const std::string t =
+      learner_trace(d, options<double>(LearnMethod::local_q, "visit-count:1:0.7", "glie:10", "1.5"),
+                    3, "m.qdm", 50);
+  auto l = lines_of(t);
+  auto f = fields(l[12]);
+  const double x = std::stod(f[9]);
+  f[9] = ScalarTraits<double>::format(std::nextafter(x, 1e300));
+  l[12] = unfields(f);
+  CHECK(check(mdp, join(l)).pass);
+  const auto r = check_trace(mdp, join(l), "t", bitwise);
+  CHECK_FALSE(r.pass);
+  CHECK(r.field == "q0_after");
+}
