@@ -42,27 +42,46 @@ void add_generate_command(CLI::App& app, Runner& run) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--gamma", *gamma, "discount in (0, 1], exact (e.g. 0.99 or 99/100)")
       ->capture_default_str();
-  cmd->add_option("--terminals", o->terminal_states, "the last this many states are terminal")
-      ->transform(decimal_integer(0, std::numeric_limits<int>::max()))
-      ->capture_default_str();
+  auto* terminals =
+      cmd->add_option("--terminals", o->terminal_states,
+                      "the last this many states are terminal (default 0; with --oracle-grade 1)")
+          ->transform(decimal_integer(0, std::numeric_limits<int>::max()));
+  auto* unavailable =
+      cmd->add_option("--unavailable-every", o->unavailable_every,
+                      "the last action is unavailable at the non-terminal states N-1, 2N-1, ... "
+                      "(default 0: none; with --oracle-grade 3)")
+          ->transform(decimal_integer(0, std::numeric_limits<int>::max()));
   cmd->add_option("-o,--output", *output, "model file to write (atomically); default stdout");
   auto grade = std::make_shared<oracle::OracleGradeOptions>();
   auto oracle_grade = std::make_shared<bool>(false);
   cmd->add_flag("--oracle-grade", *oracle_grade,
                 "search the seeds from --seed for a model on which checking a learner has power "
                 "(pi~ != pi*, Q~_j far from Q*_j, every state reachable; docs/oracle.md)");
-  cmd->add_option("--min-differing-states", grade->min_differing_states,
-                  "--oracle-grade: states where pi~ != pi* (proven)")
-      ->capture_default_str();
-  cmd->add_option("--min-gap", grade->min_gap_fraction,
-                  "--oracle-grade: max |Q~_j - Q*_j| at least this times r_max / (1 - gamma)")
-      ->capture_default_str();
-  cmd->add_option("--attempts", grade->max_attempts, "--oracle-grade: seeds to try")
-      ->capture_default_str();
+  auto* differing = cmd->add_option("--min-differing-states", grade->min_differing_states,
+                                    "--oracle-grade: states where pi~ != pi* (proven)")
+                        ->capture_default_str();
+  auto* gap =
+      cmd->add_option("--min-gap", grade->min_gap_fraction,
+                      "--oracle-grade: max |Q~_j - Q*_j| at least this times r_max / (1 - gamma)")
+          ->capture_default_str();
+  auto* attempts =
+      cmd->add_option("--attempts", grade->max_attempts, "--oracle-grade: seeds to try")
+          ->capture_default_str();
   auto memory_limit = std::make_shared<double>(kDefaultMemoryLimitGiB);
   add_memory_limit_option(cmd, *memory_limit);
-  cmd->callback([&run, o, gamma, output, memory_limit, grade, oracle_grade] {
-    run = [o, gamma, output, memory_limit, grade, oracle_grade] {
+  cmd->callback([&run, o, gamma, output, memory_limit, grade, oracle_grade, terminals, unavailable,
+                 differing, gap, attempts] {
+    // --oracle-grade models exercise terminal states and unavailable actions unless told not
+    // to: the bugs of terminal values and of maxima over unavailable actions show only there
+    if (*oracle_grade) {
+      if (terminals->count() == 0) o->terminal_states = 1;
+      if (unavailable->count() == 0 && o->actions >= 2) o->unavailable_every = 3;
+    }
+    std::string misplaced;  // a search option without the search (refused, not ignored)
+    for (const CLI::Option* opt : {differing, gap, attempts})
+      if (opt->count() > 0 && !*oracle_grade && misplaced.empty()) misplaced = opt->get_name();
+    run = [o, gamma, output, memory_limit, grade, oracle_grade, misplaced] {
+      if (!misplaced.empty()) throw InputError(misplaced + ": only with --oracle-grade");
       std::string why;
       auto g = parse_rational(*gamma, &why);
       if (!g) throw InputError("--gamma: " + why);
@@ -92,6 +111,8 @@ void add_generate_command(CLI::App& app, Runner& run) {
           "--gamma {} --terminals {}",
           o->states, o->actions, o->successors, o->components, *oracle_grade ? found.seed : o->seed,
           format_rational(o->gamma), o->terminal_states);
+      if (o->unavailable_every > 0)
+        comment += fmt::format(" --unavailable-every {}", o->unavailable_every);
       if (*oracle_grade)
         comment += fmt::format(
             "\n(found by --oracle-grade --min-differing-states {} --min-gap {} from seed {})\n{}",

@@ -67,7 +67,8 @@ std::vector<std::string> component_names(int K) {
 std::string model_name(const RandomMdpOptions& o) {
   return "random(S=" + std::to_string(o.states) + ",A=" + std::to_string(o.actions) +
          ",k=" + std::to_string(o.successors) + ",K=" + std::to_string(o.components) +
-         ",seed=" + std::to_string(o.seed) + ")";
+         ",seed=" + std::to_string(o.seed) +
+         (o.unavailable_every > 0 ? ",u=" + std::to_string(o.unavailable_every) : "") + ")";
 }
 
 /// Shared driver: Emit(builder, row, s, a) adds the row's transitions; Finish(builder) runs
@@ -86,7 +87,11 @@ DecomposedMdp<Scalar> generate(const RandomMdpOptions& o, const Scalar& gamma, E
   for (int s = 0; s < first_terminal; ++s)
     for (int a = 0; a < o.actions; ++a) {
       row.draw(g, o);
-      emit(b, row, s, a);
+      if (o.unavailable_every > 0 && a == o.actions - 1 &&
+          s % o.unavailable_every == o.unavailable_every - 1)
+        b.set_unavailable(s, a);  // drawn all the same: the other rows do not change
+      else
+        emit(b, row, s, a);
     }
   finish(b);
   return b.build();
@@ -113,6 +118,10 @@ void RandomMdpOptions::validate() const {
     bad("reward_max", "must be in [0, 1000000], got " + std::to_string(reward_max));
   if (reward_denominator < 1)
     bad("reward_denominator", "must be >= 1, got " + std::to_string(reward_denominator));
+  if (unavailable_every < 0)
+    bad("unavailable_every", "must be >= 0, got " + std::to_string(unavailable_every));
+  if (unavailable_every > 0 && actions < 2)
+    bad("unavailable_every", "needs at least 2 actions (one stays available)");
   const double entries = static_cast<double>(states - terminal_states) * actions * successors;
   if (entries * components > 4e9)
     bad("states", "model too large: " + std::to_string(entries) + " transitions x " +

@@ -34,6 +34,10 @@ struct RandomMdpOptions {
       1000;  ///< integer weights in [1, weight_max]; weight_max >= 1, * successors <= 2^53
   int reward_max = 100;          ///< reward numerators in [-reward_max, reward_max]; 0 <= . <= 10^6
   int reward_denominator = 100;  ///< >= 1
+  /// n > 0: the last action is unavailable at the non-terminal states n - 1, 2n - 1, ...
+  /// (actions >= 2). Its row is drawn all the same and dropped, so the other rows are those of
+  /// the model without it. 0: every action available everywhere.
+  int unavailable_every = 0;
 
   /// Throws InputError naming the first bad field, e.g. "RandomMdpOptions.successors: ...".
   void validate() const;

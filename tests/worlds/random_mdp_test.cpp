@@ -278,3 +278,34 @@ TEST_CASE("random_mdp speed at 100000 x 9 x 6", "[.][perf]") {
   WARN("double path " << std::chrono::duration<double>(t1 - t0).count() << " s, rational path "
                       << std::chrono::duration<double>(t2 - t1).count() << " s");
 }
+
+TEST_CASE("random_mdp: unavailable_every drops the last action's rows, nothing else", "[worlds]") {
+  RandomMdpOptions o = small_options(7);
+  const auto full = random_mdp(o);
+  o.unavailable_every = 3;
+  const auto some = random_mdp(o);
+  CHECK(some.name() == "random(S=40,A=3,k=4,K=3,seed=7,u=3)");
+  const int first_terminal = o.states - o.terminal_states;
+  for (int s = 0; s < o.states; ++s)
+    for (int a = 0; a < o.actions; ++a) {
+      if (s >= first_terminal) continue;
+      const bool dropped = a == 2 && s % 3 == 2;
+      INFO("s " << s << " a " << a);
+      REQUIRE(some.is_available(s, a) == !dropped);
+      if (dropped) continue;
+      // every other row is the row of the model without unavailable actions
+      const auto p = full.pair(s, a), q = some.pair(s, a);
+      REQUIRE(full.row_end(p) - full.row_begin(p) == some.row_end(q) - some.row_begin(q));
+      for (auto e = full.row_begin(p), f = some.row_begin(q); e < full.row_end(p); ++e, ++f) {
+        CHECK(full.next_state(e) == some.next_state(f));
+        CHECK(full.probability(e) == some.probability(f));
+        for (int j = 0; j < o.components; ++j) CHECK(full.reward(e, j) == some.reward(f, j));
+      }
+    }
+  require_same_model(random_mdp(o).convert<double>(), random_mdp_double(o));
+  o.actions = 1;
+  CHECK_THROWS_WITH(random_mdp(o), Catch::Contains("unavailable_every: needs at least 2 actions"));
+  o.actions = 3;
+  o.unavailable_every = -1;
+  CHECK_THROWS_WITH(random_mdp(o), Catch::Contains("unavailable_every: must be >= 0"));
+}
