@@ -478,6 +478,7 @@ py::dict check(
   d["tolerance"] = r.tolerance;
   d["global"] = r.global;
   d["permutation"] = r.permutation;
+  d["suggested_initial_q"] = r.suggested_initial_q;
   // per entry arrays of shape (T, S, A), T = K (or 1 for a global learner's table): status
   // ("pass", "fail", "unvisited", "" if not judged)
   const int T = r.global ? 1 : K;

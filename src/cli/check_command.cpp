@@ -123,6 +123,12 @@ int run_check(const CheckArgs& args) {
         "greedy policy (argmax_a sum_j Q_j, majority over runs): = pi* at {} of {} "
         "states, = pi~ at {} of {}\n",
         r.greedy_equals_pi_star, r.policy_states, r.greedy_equals_pi_tilde, r.policy_states);
+    if (r.suggested_initial_q > 0)
+      os << fmt::format(
+          "note: learn from initial Q = {} (above every reference here; a global table from K "
+          "times it) when you test: from 0, a learner that forgets to zero terminal values or "
+          "maximises over unavailable actions can pass\n",
+          show(r.suggested_initial_q));
     if (!worst.empty()) {
       Table t;
       t.header = {"entry (j, s, a)", "runs",       "mean",       "+- interval",
@@ -142,6 +148,7 @@ int run_check(const CheckArgs& args) {
     json j;
     j["schema"] = "qdecomp-check 1";
     j["global"] = r.global;
+    j["suggested_initial_q"] = r.suggested_initial_q;
     j["permutation"] = r.permutation;
     j["not_judged"] = unjudged.empty() ? json(nullptr) : json(unjudged);
     j["partial"] = r.partial;

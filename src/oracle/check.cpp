@@ -644,6 +644,18 @@ CheckResult check_tables(const DecomposedMdp<double>& mdp, const LearnedTables& 
                   : res.rms_reference < res.rms_other ? res.reference_name
                   : res.rms_other < res.rms_reference ? res.other_name
                                                       : "equally close";
+  // an initial value that exposes terminal and unavailable-action bugs on this model
+  {
+    bool hides = false;
+    for (int s = 0; s < S && !hides; ++s)
+      for (int a = 0; a < A && !hides; ++a) hides = mdp.is_terminal(s) || !mdp.is_available(s, a);
+    double top = 0;
+    for (const auto& e : res.entries)
+      top = std::max({top, std::abs(e.reference), std::abs(e.other)});
+    if (hides)
+      res.suggested_initial_q =
+          std::floor((top + std::max(target_bound, other_bound)) / (global ? MK : 1)) + 1;
+  }
   // swapped components: the permutation of the references' components that the means fit best
   if (!global && K >= 2 && K <= 6 && res.failed > 0) {
     std::vector<int> perm(static_cast<std::size_t>(K));

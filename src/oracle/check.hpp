@@ -162,6 +162,10 @@ struct CheckResult {
   int greedy_equals_pi_star = 0, greedy_equals_pi_tilde = 0, policy_states = 0;
   std::string statement;  ///< the false-failure statement or the single-run rule
   bool partial = false;   ///< CheckOptions::partial
+  /// On a model with terminal states or unavailable actions: an initial value above every
+  /// reference (floor(max |reference| + bound) + 1, per table) from which a learner's terminal
+  /// and unavailable-action bugs show; 0 when the model has neither.
+  double suggested_initial_q = 0;
   Verdict verdict() const { return verdict_of(passed, failed, unvisited, partial); }
   bool pass() const { return verdict() == Verdict::pass; }
 };

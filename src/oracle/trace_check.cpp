@@ -118,6 +118,7 @@ std::string TraceCheckResult::message() const {
 
 std::string TraceCheckResult::report() const {
   std::string out = message() + "\n";
+  if (!advice.empty()) out += "note: " + advice + "\n";
   if (pass || stopped || mismatches <= 1) return out;
   out += "mismatches by kind:\n";
   for (const auto& [kind, n] : kinds) {
@@ -174,6 +175,46 @@ struct TraceChecker::Impl {
   Impl(const DecomposedMdp<Rational>& m, std::string src, const TraceCheckOptions& opt)
       : mdp(m), source(std::move(src)), o(opt) {}
   void set_bitwise() { res.bitwise = o.bitwise && !exact; }
+  /// res.advice: an initial value that exposes terminal-value and unavailable-action bugs
+  void set_advice() {
+    bool terminal = false, unavailable = false;
+    for (int s = 0; s < S; ++s) {
+      if (mdp.is_terminal(s)) {
+        terminal = true;
+        continue;
+      }
+      for (int a = 0; a < A; ++a) unavailable = unavailable || !mdp.is_available(s, a);
+    }
+    if (!terminal && !unavailable) return;
+    // |Q_t| <= max |r_t| / (1 - gamma) for every table and policy (gamma < 1)
+    Rational rmax(0);
+    for (std::int64_t e = 0; e < mdp.num_entries(); ++e) {
+      Rational total(0);
+      for (int j = 0; j < K; ++j) {
+        const Rational& r = mdp.reward(e, j);
+        total += r;
+        if (local) rmax = std::max(rmax, Rational(abs(r)));
+      }
+      if (!local) rmax = std::max(rmax, Rational(abs(total)));
+    }
+    const std::string what = std::string(terminal ? "terminal values that are not zeroed" : "") +
+                             (terminal && unavailable ? " and " : "") +
+                             (unavailable ? "maxima over unavailable actions" : "");
+    if (mdp.gamma() < 1) {
+      const Rational bound = rmax / (1 - mdp.gamma());
+      if (init_t > bound) return;
+      // the header's initial_q is per subagent: a global table starts at K times it
+      const Rational per = local ? bound : Rational(bound / K);
+      const mpz_class above = per.get_num() / per.get_den() + 1;
+      res.advice = "initial_q = " + show(init_t / (local ? 1 : K)) + " may hide " + what +
+                   " on this model: every |Q| of a table is at most " + show(bound) +
+                   " here; test again with initial_q = " + above.get_str() + " (a table then " +
+                   "starts above every value it can reach)";
+    } else if (init_t == 0) {
+      res.advice = "initial_q = 0 hides " + what +
+                   "; test again with a non-zero initial_q above every |Q| of the model";
+    }
+  }
 
   [[noreturn]] void fail(const std::string& m) const {
     throw InputError(source + ":" + std::to_string(lineno) + ": " + m);
@@ -931,6 +972,7 @@ TraceChecker::TraceChecker(const DecomposedMdp<Rational>& mdp, const std::string
     throw InputError("exploration_risk: must be in (0, 1)");
   impl_->read_header(header);
   impl_->set_bitwise();
+  impl_->set_advice();
 }
 TraceChecker::~TraceChecker() = default;
 TraceChecker::TraceChecker(TraceChecker&&) noexcept = default;

@@ -122,7 +122,12 @@ struct TraceCheckResult {
   std::int64_t greedy_checked = 0, decisions = 0, explored = 0;
   double exploration_expected = 0, exploration_allowed = 0;
   std::string method, arithmetic;
-  bool bitwise = false;         ///< a double trace checked bit for bit (TraceCheckOptions)
+  bool bitwise = false;  ///< a double trace checked bit for bit (TraceCheckOptions)
+  /// When the header's initial_q could hide bugs on this model (it has terminal states or
+  /// unavailable actions, and initial_q is not above every |Q| it can reach): a note naming a
+  /// value that exposes them (above max |r| / (1 - gamma)); else empty. Not part of the
+  /// verdict.
+  std::string advice;
   std::string message() const;  ///< one line
   std::string report() const;   ///< the lines to print: the message, then (keep_going) the
                                 ///< kinds with their examples and the likely causes

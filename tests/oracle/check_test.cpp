@@ -56,7 +56,9 @@ TEST_CASE("check: tables around Q~_j pass against selfish and are closer to Q~_j
   CHECK(r.closer_to == "Q~_j");
   CHECK(r.pi_tilde[0] == 0);  // stay
   CHECK(r.pi_star[0] == 1);   // leave
-  CHECK(r.greedy[0] == 0);    // sums (3.5, 3): stay in every run
+  // T is terminal: an initial value above every reference (max 3) exposes terminal bugs
+  CHECK(r.suggested_initial_q == 4);
+  CHECK(r.greedy[0] == 0);  // sums (3.5, 3): stay in every run
   CHECK(r.greedy_agreeing[0] == 5);
   // against optimal the first component's "stay" entry (2 vs 1) fails: the half-width is
   // t_4(1 - 1e-3/8) * 0.079 / sqrt(5), about 0.4 < 1

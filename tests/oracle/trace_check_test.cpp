@@ -516,3 +516,31 @@ TEST_CASE("trace check: bitwise double traces", "[oracle][trace]") {
   CHECK_FALSE(r.pass);
   CHECK(r.field == "q0_after");
 }
+
+TEST_CASE("trace check: the advice on initial values that hide bugs", "[oracle][trace]") {
+  // the hint model: terminal T and an unavailable action; |r_j| <= 3, gamma 1/2, so every
+  // |Q_j| <= 3 / (1 - 1/2) = 6: initial values up to 6 may hide the bugs, 7 does not
+  const auto mdp = hint_model();
+  for (const char* init : {"0", "5", "6"}) {
+    INFO(init);
+    const auto r = check(
+        mdp, exact_trace(
+                 mdp, options<Rational>(LearnMethod::local_q, "constant:1/2", "glie:2", init), 20));
+    CHECK(r.pass);
+    CHECK(r.advice.find("test again with initial_q = 7") != std::string::npos);
+    CHECK(r.report().find("note: initial_q = ") != std::string::npos);
+  }
+  CHECK(check(mdp,
+              exact_trace(
+                  mdp, options<Rational>(LearnMethod::local_q, "constant:1/2", "glie:2", "7"), 20))
+            .advice.empty());
+  // a model with neither terminal states nor unavailable actions: no advice
+  std::istringstream in(
+      "qdecomp-model 1\ngamma 1/2\nstates 1\nactions 1\ncomponents 1 r\n"
+      "t 0 0 0 1 1\n");
+  const auto loop = read_model(in, "loop.qdm");
+  CHECK(
+      check(loop, exact_trace(
+                      loop, options<Rational>(LearnMethod::local_q, "constant:1/2", "glie:2"), 10))
+          .advice.empty());
+}
