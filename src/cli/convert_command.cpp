@@ -22,7 +22,10 @@ void add_convert_command(CLI::App& app, Runner& run) {
       "Convert a model between .qdm, Storm's DRN (.drn) and PRISM's explicit files (.tra with "
       ".lab/.sta/.trew beside it), exactly (docs/formats.md)");
   cmd->add_option("IN", o->input, "model to read (.qdm, .drn, or PRISM .tra)")->required();
-  cmd->add_option("OUT", o->output, "model to write (atomically; .qdm, .drn or .tra)")->required();
+  cmd->add_option("OUT", o->output,
+                  "model to write (atomically; .qdm, .drn or .tra; '-': standard output, with "
+                  "--to qdm or drn)")
+      ->required();
   cmd->add_option("--from", o->from, "format of IN: qdm | drn | prism (default: its extension)");
   cmd->add_option("--to", o->to, "format of OUT: qdm | drn | prism (default: its extension)");
   cmd->add_option("--gamma", o->gamma,
@@ -44,8 +47,14 @@ void add_convert_command(CLI::App& app, Runner& run) {
     run = [o] {
       const ModelFormat from =
           o->from.empty() ? model_format_of(o->input, "IN") : parse_model_format(o->from, "--from");
+      const bool to_stdout = o->output == "-";
+      if (to_stdout && o->to.empty())
+        throw InputError("OUT: '-' is standard output: name its format with --to qdm or --to drn");
       const ModelFormat to =
           o->to.empty() ? model_format_of(o->output, "OUT") : parse_model_format(o->to, "--to");
+      if (to_stdout && to == ModelFormat::prism)
+        throw InputError(
+            "OUT: '-' is standard output, and PRISM's format is several files: name a .tra file");
       InterchangeReadOptions ro;
       ro.rows.snap = o->snap;
       ro.rows.snap_tolerance = o->snap_tolerance;
@@ -61,8 +70,12 @@ void add_convert_command(CLI::App& app, Runner& run) {
                         " (one action 'pi' per state; its values are V_j^pi)");
       }
       if (o->discount_as_sink) mdp = discount_as_sink(mdp, &notes);
-      write_model_as(o->output, mdp, to,
-                     std::string("qdecomp convert ") + to_string(from) + " " + o->input, &notes);
+      const std::string comment =
+          std::string("qdecomp convert ") + to_string(from) + " " + o->input;
+      if (to_stdout)
+        std::cout << model_text_as(mdp, to, comment, &notes) << std::flush;
+      else
+        write_model_as(o->output, mdp, to, comment, &notes);
       for (const auto& n : notes) std::cerr << "note: " << n << "\n";
       return 0;
     };

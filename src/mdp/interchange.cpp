@@ -265,14 +265,17 @@ DecomposedMdp<Rational> discount_as_sink(const DecomposedMdp<Rational>& m,
                      " written as probability 1 - gamma to a new terminal state (the last); the "
                      "model is undiscounted (gamma 1) with the same values");
   const int S = m.num_states(), A = m.num_actions();
-  std::vector<std::string> names;
-  for (int s = 0; s < S; ++s) names.push_back(m.state_label(s));
-  std::string sink = "discount_sink";
-  while (std::find(names.begin(), names.end(), sink) != names.end()) sink += "_";
-  names.push_back(sink);
   DecomposedMdpBuilder<Rational> b(S + 1, A, m.component_names());
   b.set_name(m.name()).set_gamma(Rational(1)).set_action_names(m.action_names());
-  b.set_state_names(names);
+  if (!m.state_names().empty()) {
+    // named states: the sink gets a name of its own; unnamed ones stay unnamed (their labels
+    // "0", "1", ... are not names a .qdm file can hold)
+    std::vector<std::string> names = m.state_names();
+    std::string sink = "discount_sink";
+    while (std::find(names.begin(), names.end(), sink) != names.end()) sink += "_";
+    names.push_back(sink);
+    b.set_state_names(names);
+  }
   b.set_terminal(S);
   const Rational& g = m.gamma();
   for (int s = 0; s < S; ++s) {
@@ -760,19 +763,34 @@ DecomposedMdp<Rational> read_model_as(const std::string& path, ModelFormat forma
   throw InputError("unknown model format");
 }
 
+std::string model_text_as(const DecomposedMdp<Rational>& mdp, ModelFormat format,
+                          const std::string& comment, std::vector<std::string>* notes) {
+  std::ostringstream o;
+  switch (format) {
+    case ModelFormat::qdm:
+      write_model(o, mdp, comment);
+      break;
+    case ModelFormat::drn:
+      if (!comment.empty()) o << "// " << comment << "\n";
+      write_drn(o, mdp, notes);
+      break;
+    case ModelFormat::prism:
+      throw InputError(
+          "PRISM's explicit format is several files (.tra, .lab, .trew): it cannot be written "
+          "to a stream; name a .tra file");
+  }
+  return o.str();
+}
+
 void write_model_as(const std::string& path, const DecomposedMdp<Rational>& mdp, ModelFormat format,
                     const std::string& comment, std::vector<std::string>* notes) {
   switch (format) {
     case ModelFormat::qdm:
       write_model_file(path, mdp, comment);
       return;
-    case ModelFormat::drn: {
-      std::ostringstream o;
-      if (!comment.empty()) o << "// " << comment << "\n";
-      write_drn(o, mdp, notes);
-      write_file_atomically(path, o.str());
+    case ModelFormat::drn:
+      write_file_atomically(path, model_text_as(mdp, format, comment, notes));
       return;
-    }
     case ModelFormat::prism:
       write_prism(path, mdp, notes);
       return;

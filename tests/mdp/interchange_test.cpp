@@ -248,6 +248,13 @@ TEST_CASE("discount_as_sink: gamma 1, the same values on the original states",
     RC_ASSERT(sink.num_states() == m.num_states() + 1);
     RC_ASSERT(sink.is_terminal(m.num_states()));
     RC_ASSERT(references(sink, m.num_states()) == references(m, m.num_states()));
+    // and the sink model reads back from its .qdm file (unnamed states stay unnamed: their
+    // labels 0, 1, ... are no names a .qdm can hold; issue 25, item 18)
+    std::ostringstream text;
+    write_model(text, sink);
+    std::istringstream in(text.str());
+    const auto back = read_model(in, "sink.qdm");
+    RC_ASSERT(references(back, m.num_states()) == references(m, m.num_states()));
   });
 }
 
