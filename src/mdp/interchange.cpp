@@ -1314,7 +1314,16 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     if (terminal[s]) continue;
     for (std::size_t k = 0; k < labels[s].size(); ++k) {
       const std::string l = labels[s][k].empty() ? "c" + std::to_string(k) : labels[s][k];
-      const int a = actions.of(l);
+      int a = actions.of(l);
+      // PRISM allows one label on several choices of a state: without qdecomp's action names,
+      // the second is action 'l~2', the third 'l~3', ... ('~' is in no PRISM identifier, so
+      // these names meet no label; the writer labels such a model's choices by index, so the
+      // round trip keeps them)
+      if (action_names_comment.empty())
+        for (int copy = 2;
+             a >= 0 && std::find(action_of[s].begin(), action_of[s].end(), a) != action_of[s].end();
+             ++copy)
+          a = actions.of(l + "~" + std::to_string(copy));
       if (a < 0)
         throw InputError(tra_path + ": state " + std::to_string(s) + ": choice label '" +
                          abbreviated(l) + "' is not " +

@@ -202,6 +202,29 @@ TEST_CASE("PRISM: actions named a<k> keep their place when choices are labelled 
   fs::remove_all(dir);
 }
 
+TEST_CASE("PRISM: two choices with one label in a state are two actions", "[mdp][interchange]") {
+  // issue 25, item 19: state 0 has choices 'a' (to 1, reward 5) and 'a' (stay); gamma 1/2.
+  // Q*(0, a) = 5, Q*(0, a~2) = 0 + 1/2 * 5 = 5/2
+  const fs::path dir = temp_dir() / "prism_twice";
+  fs::create_directories(dir);
+  write_file(dir / "m.tra", "# qdecomp-gamma 1/2\n2 3 3\n0 0 1 1 a\n0 1 0 1 a\n1 0 1 1\n");
+  write_file(dir / "m.trew", "2 3 1\n0 0 1 5\n");
+  write_file(dir / "m.lab", "0=\"init\" 1=\"terminal\"\n0: 0\n1: 1\n");
+  const auto m = read_prism((dir / "m.tra").string());
+  REQUIRE(m.action_names() == std::vector<std::string>{"a", "a~2"});
+  const auto o = optimal_components(m);
+  CHECK(o.total.Q(0, 0) == 5);
+  CHECK(o.total.Q(0, 1) == Rational(5, 2));
+  // the round trip through PRISM keeps both (labelled by index, as '~' is no identifier)
+  write_prism((dir / "back.tra").string(), m);
+  const auto back = read_prism((dir / "back.tra").string());
+  std::ostringstream a, b;
+  write_model(a, back);
+  write_model(b, m);
+  CHECK(a.str() == b.str());
+  fs::remove_all(dir);
+}
+
 TEST_CASE("DRN: the total reward model is written for Storm and checked on reading",
           "[mdp][interchange]") {
   const auto m =
