@@ -41,6 +41,9 @@ void add_merge_command(CLI::App& app, Runner& run);         // merge_command.cpp
 void set_command_line(std::vector<std::string> args);
 /// "I/N" with 1 <= I <= N <= 10000, as (I - 1, N); InputError naming --shard otherwise.
 std::pair<int, int> parse_shard(const std::string& text);
+/// A CLI11 check of --shard's text by parse_shard (so that '--shard ""' is refused, not taken
+/// as no shard).
+CLI::Validator shard_spec();
 /// `--runs-dir DIR`, `--shard I/N` and `--force` of learn, table dollars-euros and map
 /// dollars-euros (docs/scaling.md, "Shards"): keep the finished runs in DIR/runs/, compute only
 /// one shard of them, recompute files that cannot be resumed.

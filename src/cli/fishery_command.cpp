@@ -309,7 +309,8 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
   cmd->add_option("--shard", r->shard,
                   "I/N: compute only shard I of N of the runs (run k, in (method, seed) order, "
                   "belongs to shard k mod N + 1) into --output, with a shard.txt; then 'qdecomp "
-                  "merge OUT DIR...' finishes the run");
+                  "merge OUT DIR...' finishes the run")
+      ->check(shard_spec());
   cmd->add_option("--monte-carlo", r->report.monte_carlo_episodes,
                   "episodes per reference policy in the Monte-Carlo check")
       ->transform(decimal_integer(2, 100'000'000))

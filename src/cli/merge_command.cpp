@@ -13,20 +13,22 @@
 #include <sstream>
 
 #include "cli/commands.hpp"
+#include "experiments/run_file.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
+#include "mdp/integer_text.hpp"
+#include "mdp/model_io.hpp"
+#include "mdp/rational.hpp"
 
 namespace qdecomp::cli {
 namespace {
 
 std::vector<std::string> g_command_line;
 
+/// The one input check (a FIFO, a device or a link to one is refused; run files and manifests
+/// are at most kMaxRunFileBytes).
 std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) throw InputError(p.string() + ": cannot open for reading");
-  std::ostringstream o;
-  o << in.rdbuf();
-  return o.str();
+  return read_regular_file(p.string(), experiments::kMaxRunFileBytes);
 }
 
 struct Manifest {
@@ -47,12 +49,18 @@ Manifest read_manifest(const std::filesystem::path& dir) {
   };
   while (std::getline(in, line)) {
     ++no;
+    if (!line.empty() && line.back() == '\r')
+      fail("the line ends in a carriage return (CRLF line ends): shard.txt lines end in LF only");
     if (no == 1) {
       if (line != "qdecomp-shard 1") fail("first line must be 'qdecomp-shard 1'");
     } else if (line.rfind("shard ", 0) == 0) {
-      if (std::sscanf(line.c_str() + 6, "%d/%d", &m.shard, &m.shards) != 2 || m.shards < 1 ||
-          m.shard < 1 || m.shard > m.shards)
-        fail("'" + line + "' is not 'shard I/N'");
+      try {
+        const auto [i, n] = parse_shard(line.substr(6));  // the whole rest: '2/2garbage' fails
+        m.shard = i + 1;
+        m.shards = n;
+      } catch (const InputError&) {
+        fail("'" + abbreviated(line) + "' is not 'shard I/N'");
+      }
     } else if (line.rfind("arg ", 0) == 0) {
       m.args.push_back(line.substr(4));
     } else {
@@ -66,10 +74,14 @@ Manifest read_manifest(const std::filesystem::path& dir) {
 
 /// Copies every file of from/ into to/ (same names); a file already in to/ must be identical.
 void copy_runs(const std::filesystem::path& from, const std::filesystem::path& to) {
-  if (!std::filesystem::exists(from)) return;
+  if (!std::filesystem::is_directory(from))
+    throw InputError(from.string() +
+                     ": missing (a shard keeps its runs there; was the folder moved or cleaned?)");
   std::filesystem::create_directories(to);
   for (const auto& f : std::filesystem::directory_iterator(from)) {
-    if (!f.is_regular_file()) continue;
+    if (f.is_directory()) continue;
+    // every other entry is read through the one input check: a FIFO or a link to a device is
+    // refused, not copied or read for ever
     const auto target = to / f.path().filename();
     const std::string content = slurp(f.path());
     if (std::filesystem::exists(target)) {
@@ -88,21 +100,41 @@ void set_command_line(std::vector<std::string> args) {
   g_command_line = std::move(args);
 }
 
-/// "I/N" with 1 <= I <= N <= 10000, as (I - 1, N).
+/// "I/N" with 1 <= I <= N <= 10000, as (I - 1, N); I and N in the one decimal-integer grammar
+/// (digits only: '+1/3', ' 1/3', '1/+3' and '' are refused).
 std::pair<int, int> parse_shard(const std::string& text) {
   const auto slash = text.find('/');
-  int i = 0, n = 0;
-  try {
-    std::size_t p1 = 0, p2 = 0;
-    i = std::stoi(text.substr(0, slash), &p1);
-    n = std::stoi(text.substr(slash + 1), &p2);
-    if (slash == std::string::npos || p1 != slash || p2 != text.size() - slash - 1) n = 0;
-  } catch (...) {
-    n = 0;
+  long long i = 0, n = 0;
+  const auto digits = [](const std::string& t) {
+    return !t.empty() &&
+           std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  if (slash != std::string::npos && digits(text.substr(0, slash)) &&
+      digits(text.substr(slash + 1))) {
+    try {
+      i = static_cast<long long>(parse_decimal_integer("--shard", text.substr(0, slash), 0, 10000));
+      n = static_cast<long long>(
+          parse_decimal_integer("--shard", text.substr(slash + 1), 0, 10000));
+    } catch (const InputError&) {
+      n = 0;
+    }
   }
   if (n < 1 || n > 10000 || i < 1 || i > n)
-    throw InputError("--shard: '" + text + "' is not I/N with 1 <= I <= N <= 10000");
-  return {i - 1, n};
+    throw InputError("--shard: '" + abbreviated(text) + "' is not I/N with 1 <= I <= N <= 10000");
+  return {static_cast<int>(i - 1), static_cast<int>(n)};
+}
+
+CLI::Validator shard_spec() {
+  return CLI::Validator(
+      [](std::string& text) {
+        try {
+          (void)parse_shard(text);
+          return std::string();
+        } catch (const InputError& e) {
+          return std::string(e.what()).substr(std::string("--shard: ").size());
+        }
+      },
+      "I/N", "shard");
 }
 
 std::pair<int, int> RunsDirArgs::shard_of() const {
@@ -128,7 +160,8 @@ void add_runs_dir_options(CLI::App* cmd, RunsDirArgs& a, const std::string& pref
   cmd->add_option("--shard", a.shard,
                   prefix + "I/N: compute only shard I of N of the " + unit + "s (" + rule +
                       ") into --runs-dir, with a shard.txt; then 'qdecomp merge OUT DIR...' " +
-                      finish);
+                      finish)
+      ->check(shard_spec());
   cmd->add_flag("--force", a.force,
                 prefix + "recompute " + files + " written with other settings or altered");
 }

@@ -135,7 +135,8 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
   cmd->add_option("--shard", a->shard,
                   "I/N: compute only shard I of N of the runs (run k, in (method, seed) order, "
                   "belongs to shard k mod N + 1) into --output, with a shard.txt; then 'qdecomp "
-                  "merge OUT DIR...' finishes the run");
+                  "merge OUT DIR...' finishes the run")
+      ->check(shard_spec());
   cmd->callback([&run, a] {
     run = [a] {
       experiments::RacetrackReportOptions o = make_options(*a);  // exit 2 before any work

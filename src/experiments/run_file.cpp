@@ -1,5 +1,7 @@
 #include "experiments/run_file.hpp"
 
+#include "mdp/model_io.hpp"
+
 #include <fmt/format.h>
 
 #include <atomic>
@@ -91,11 +93,11 @@ RunFileCheck check_run_file(const std::string& text, const std::string& fingerpr
 }
 
 std::optional<std::string> read_run_file(const std::filesystem::path& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return std::nullopt;
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec) && !std::filesystem::is_symlink(path, ec))
+    return std::nullopt;
+  // the one input check: a FIFO, a device or a link to one is refused, never read for ever
+  return read_regular_file(path.string(), kMaxRunFileBytes);
 }
 
 void prepare_run_files(const std::filesystem::path& dir,
@@ -110,9 +112,16 @@ void prepare_run_files(const std::filesystem::path& dir,
   for (const auto& [name, fp] : planned) names.insert(name);
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
-    if (!e.is_regular_file() || name.size() < 12 || name.substr(name.size() - 4) != ".csv" ||
-        name.find("-seed") == std::string::npos || names.count(name))
+    if (!e.is_regular_file() || e.is_symlink() || name.size() < 12 ||
+        name.substr(name.size() - 4) != ".csv" || name.find("-seed") == std::string::npos ||
+        names.count(name))
       continue;
+    // only a run file qdecomp wrote (its checksum holds) is removed: never a file of the user's
+    const auto text = read_run_file(e.path());
+    if (!text || !checked_body(*text)) {
+      tell("left " + e.path().string() + " (named like a run file, but not one qdecomp wrote)");
+      continue;
+    }
     std::filesystem::remove(e.path());
     tell("removed " + e.path().string() + " (not a run of these settings)");
   }

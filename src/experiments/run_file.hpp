@@ -23,7 +23,10 @@ std::uint64_t fnv1a64(std::string_view data);
 std::string with_checksum(std::string body);
 /// The text before the checksum line if the checksum matches, else nullopt.
 std::optional<std::string_view> checked_body(std::string_view text);
-/// The bytes of the run file at `path`, nullopt if there is none (or it cannot be opened).
+/// The most bytes a run file may hold (the largest, a racetrack run's, is a few MB).
+inline constexpr std::uintmax_t kMaxRunFileBytes = std::uintmax_t{1} << 30;
+/// The bytes of the run file at `path`, nullopt if there is none; InputError if it is not a
+/// regular file (a FIFO, a device, a link to one) or larger than kMaxRunFileBytes.
 std::optional<std::string> read_run_file(const std::filesystem::path& path);
 /// "key=value" fields of a fingerprint, in order.
 std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::string& fp);
@@ -40,12 +43,12 @@ struct RunFileCheck {
 };
 RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint);
 
-/// Before any work on the run files of one experiment in `dir` (created): removes the files
-/// named like run files ("*-seed*.csv") that are not among `planned` (file name, fingerprint),
-/// saying so; then, unless `force`, throws an InputError naming the first planned file that
-/// exists but cannot be resumed (other settings, or altered), and announces the unverifiable
-/// ones (they are recomputed). `folder_option` names the option that chose `dir`, for the
-/// message.
+/// Before any work on the run files of one experiment in `dir` (created): removes the run
+/// files qdecomp wrote (named "*-seed*.csv", checksum holding) that are not among `planned`
+/// (file name, fingerprint), saying so, and leaves any other file, saying so; then, unless `force`,
+/// throws an InputError naming the first planned file that exists but cannot be resumed (other
+/// settings, or altered), and announces the unverifiable ones (they are recomputed).
+/// `folder_option` names the option that chose `dir`, for the message.
 void prepare_run_files(const std::filesystem::path& dir,
                        const std::vector<std::pair<std::string, std::string>>& planned, bool force,
                        const std::function<void(const std::string&)>& say,

@@ -1139,6 +1139,44 @@ void require_regular_input(const std::string& path) {
                      ", not a regular file: give the path of a model file");
 }
 
+std::string read_regular_file(const std::string& path, std::uintmax_t max_bytes) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st;
+  if (::fstat(fd, &st) != 0)
+    throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode))
+    throw InputError(path + ": " +
+                     (S_ISDIR(st.st_mode)    ? "is a directory"
+                      : S_ISCHR(st.st_mode)  ? "is a character device"
+                      : S_ISFIFO(st.st_mode) ? "is a FIFO"
+                                             : "is not a regular file") +
+                     ", not a regular file");
+  if (static_cast<std::uintmax_t>(st.st_size) > max_bytes)
+    throw InputError(path + ": " + std::to_string(st.st_size) + " bytes, beyond the " +
+                     std::to_string(max_bytes) + " this input may hold");
+  std::string out;
+  out.reserve(static_cast<std::size_t>(st.st_size));
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw InputError(path + ": cannot read: " + std::strerror(errno));
+    }
+    if (n == 0) break;
+    out.append(buf, static_cast<std::size_t>(n));
+    if (out.size() > max_bytes)  // it grew while being read
+      throw InputError(path + ": more than the " + std::to_string(max_bytes) +
+                       " bytes this input may hold");
+  }
+  return out;
+}
+
 DecomposedMdp<Rational> read_model_file(const std::string& path) {
   require_regular_input(path);
   std::ifstream f(path, std::ios::binary);

@@ -8,6 +8,7 @@
 /// exactly the model the file denotes; a double model is `read_model(...).convert<double>()`.
 /// Every reading error is an InputError whose message starts with `SOURCE:LINE: ` and names the
 /// field. Writers emit the canonical form, so write(read(x)) == x for canonical files.
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 
@@ -35,6 +36,12 @@ DecomposedMdp<Rational> read_model_file(const std::string& path);
 /// such as /dev/zero never ends, and a file's size bounds what its reader reserves. InputError
 /// naming `path` and what it is otherwise (every model reader calls it before opening).
 void require_regular_input(const std::string& path);
+/// The bytes of the input file `path`, read by the one check every reader uses: opened without
+/// blocking (a FIFO without a writer never stops a reader), refused unless it is a regular file
+/// (a symbolic link is followed: one to /dev/zero is a character device), and refused when it
+/// holds more than `max_bytes` (before anything is read). InputError naming `path` and why.
+std::string read_regular_file(const std::string& path,
+                              std::uintmax_t max_bytes = std::uintmax_t{1} << 34);
 /// Which path read_model_file_double took.
 enum class DoubleReadPath {
   rows,     ///< one pass straight into the model's CSR arrays (the file's rows in pair order)

@@ -21,6 +21,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "mdp/model_io.hpp"
 #include "oracle/npy.hpp"
 #include "solvers/components.hpp"
 #include "solvers/policy_evaluation.hpp"
@@ -431,15 +432,7 @@ LearnedTables tables_from_arrays(const std::vector<std::int64_t>& shape, std::ve
 }
 
 std::string read_text_file(const std::string& path) {
-  struct stat st;
-  if (::stat(path.c_str(), &st) != 0)
-    throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
-  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open for reading");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return read_regular_file(path);
 }
 
 LearnedTables read_tables_file(const std::string& path, const std::string& visits_path,
