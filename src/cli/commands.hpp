@@ -7,6 +7,7 @@
 ///   2  bad input: arguments, model or policy file (one line on stderr naming file, line, field)
 ///   3  internal error (a bug: e.g. closed form != exact solver), or a missing tool (gnuplot)
 #include <CLI/CLI.hpp>
+#include "cli/options.hpp"
 
 #include <filesystem>
 #include <functional>
@@ -87,6 +88,7 @@ inline void add_all_commands(CLI::App& app, Runner& run) {
   add_diff_trace_command(app, run);
   add_convert_command(app, run);
   add_merge_command(app, run);
+  harden_real_options(app);
 }
 
 }  // namespace qdecomp::cli

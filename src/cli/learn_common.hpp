@@ -113,7 +113,16 @@ LearnerOptions<Scalar> learner_options(const LearnArgs& a) {
   o.method = parse_method(a.method);
   o.step_size = parse_step_size<Scalar>(a.step_size, "--step-size");
   o.exploration = parse_exploration<Scalar>(a.exploration, "--exploration");
-  o.initial_q = to_scalar<Scalar>(parse_exact_number("--initial-q", a.initial_q));
+  {
+    const Rational q = parse_exact_number("--initial-q", a.initial_q);
+    if constexpr (!ScalarTraits<Scalar>::is_exact) {
+      const std::string problem = double_conversion_problem(q);
+      if (!problem.empty() && problem.rfind("underflows to a subnormal", 0) != 0)
+        throw InputError("--initial-q: '" + a.initial_q + "' " + problem +
+                         " (the double learner would start elsewhere)");
+    }
+    o.initial_q = to_scalar<Scalar>(q);
+  }
   if (!(a.max_episode_steps >= 0))
     throw InputError("--max-episode-steps: " + std::to_string(a.max_episode_steps) +
                      " must be >= 0 (0 = no limit)");
@@ -172,16 +181,19 @@ template <class Scalar>
 int find_state(const DecomposedMdp<Scalar>& mdp, const std::string& option, const std::string& n) {
   for (int s = 0; s < mdp.num_states(); ++s)
     if (mdp.state_label(s) == n) return s;
-  std::size_t pos = 0;
-  int idx = -1;
-  try {
-    idx = std::stoi(n, &pos);
-  } catch (...) {
-    pos = 0;
+  // an index: digits only (the one integer grammar; '+0', ' 0' and '0x1' are no indices)
+  const bool digits =
+      !n.empty() && std::all_of(n.begin(), n.end(), [](char c) { return c >= '0' && c <= '9'; });
+  long long idx = -1;
+  if (digits) {
+    try {
+      idx = static_cast<long long>(parse_decimal_integer(option, n, 0, mdp.num_states() - 1));
+    } catch (const InputError&) {
+      idx = -1;
+    }
   }
-  if (pos != n.size() || n.empty() || idx < 0 || idx >= mdp.num_states())
-    throw InputError(option + ": no state '" + n + "' in the model");
-  return idx;
+  if (idx < 0) throw InputError(option + ": no state '" + n + "' in the model");
+  return static_cast<int>(idx);
 }
 
 /// Sets o.start_states from --start-states and checks them against the model.

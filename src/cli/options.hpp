@@ -15,6 +15,8 @@
 
 #include "mdp/error.hpp"
 #include "mdp/integer_text.hpp"
+#include "mdp/rational.hpp"
+#include "mdp/scalar.hpp"
 
 namespace qdecomp::cli {
 
@@ -49,6 +51,35 @@ inline CLI::Validator decimal_integer(Int128 min, Int128 max) {
         }
       },
       "INT", "decimal integer");
+}
+
+/// A CLI11 transform for a real-valued option: its text must be an exact number of the model
+/// file's grammar (a decimal or p/q: no hexadecimal, no spaces, no inf or nan; mdp/rational.hpp)
+/// whose double does not overflow or underflow (1e-400 is refused, not read as 0); CLI11 then
+/// converts the shortest decimal of that double, exactly.
+inline CLI::Validator decimal_real() {
+  return CLI::Validator(
+      [](std::string& text) {
+        std::string why;
+        const auto q = parse_rational(text, &why);
+        const std::string shown = text.size() > 40 ? text.substr(0, 40) + "..." : text;
+        if (!q) return "'" + shown + "' is not a decimal number (" + why + ")";
+        const std::string problem = double_conversion_problem(*q);
+        if (!problem.empty() && problem.rfind("underflows to a subnormal", 0) != 0)
+          return "'" + shown + "' " + problem;
+        text = ScalarTraits<double>::format(to_double_nearest(*q));
+        return std::string();
+      },
+      "", "decimal number");
+}
+
+/// Every real-valued option of `app` and its subcommands (CLI11's type FLOAT) gets
+/// decimal_real(): one reader for the lexical kind "number" on the command line.
+inline void harden_real_options(CLI::App& app) {
+  for (CLI::Option* opt : app.get_options())
+    if (opt->get_type_name().rfind("FLOAT", 0) == 0) opt->transform(decimal_real());
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    harden_real_options(*sub);
 }
 
 /// The range of an integer type, for decimal_integer.

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "cli/commands.hpp"
+#include "cli/learn_common.hpp"
 #include "cli/memory.hpp"
 #include "cli/options.hpp"
 #include "cli/output.hpp"
@@ -100,18 +101,7 @@ std::vector<int> selected_states(const DecomposedMdp<Scalar>& mdp,
     int found = -1;
     for (int s = 0; s < mdp.num_states() && found < 0; ++s)
       if (mdp.state_label(s) == n) found = s;
-    if (found < 0) {
-      std::size_t pos = 0;
-      int idx = -1;
-      try {
-        idx = std::stoi(n, &pos);
-      } catch (...) {
-        pos = 0;
-      }
-      if (pos != n.size() || idx < 0 || idx >= mdp.num_states())
-        throw InputError("--states: no state '" + n + "' in the model");
-      found = idx;
-    }
+    if (found < 0) found = find_state(mdp, "--states", n);
     out.push_back(found);
   }
   return out;
@@ -265,13 +255,15 @@ void add_solve_command(CLI::App& app, Runner& run) {
                   "table | csv | json (schema qdecomp-solve 1) | npz (numpy arrays; needs -o)")
       ->check(CLI::IsMember({"table", "csv", "json", "npz"}))
       ->capture_default_str();
-  cmd->add_option("--method", o->method,
-                  "auto (value iteration, then policy iteration if its certificate misses the "
-                  "request) | pi (policy iteration) | vi (value iteration); double only")
-      ->check(CLI::IsMember({"auto", "pi", "vi"}))
-      ->capture_default_str();
-  cmd->add_option("--tolerance", o->tolerance, "target certified bound (absolute), double only")
-      ->capture_default_str();
+  auto* method = cmd->add_option("--method", o->method,
+                                 "auto (value iteration, then policy iteration if its certificate "
+                                 "misses the request) | pi (policy iteration) | vi (value "
+                                 "iteration); double only")
+                     ->check(CLI::IsMember({"auto", "pi", "vi"}))
+                     ->capture_default_str();
+  auto* tolerance =
+      cmd->add_option("--tolerance", o->tolerance, "target certified bound (absolute), double only")
+          ->capture_default_str();
   cmd->add_option("--states", o->states,
                   "states to show (indices or names); default all (tables: first 20 if > 50)")
       ->delimiter(',');
@@ -289,8 +281,16 @@ void add_solve_command(CLI::App& app, Runner& run) {
   cmd->add_flag("--timings", o->timings,
                 "print the wall-clock seconds of each phase (read, convert, solve, write: "
                 "formatting and writing the output) to stderr");
-  cmd->callback([&run, o] {
-    run = [o] {
+  cmd->callback([&run, o, method, tolerance] {
+    // options of the double solvers are refused with --exact, not ignored
+    std::string unused;
+    for (const CLI::Option* opt : {method, tolerance})
+      if (o->exact && opt->count() > 0 && unused.empty()) unused = opt->get_name();
+    run = [o, unused] {
+      if (!unused.empty())
+        throw InputError(unused +
+                         ": not with --exact (exact solves have no method or "
+                         "tolerance to choose: every value is exact)");
       if (o->what == "evaluate" && o->policy.empty())
         throw InputError("--what evaluate needs --policy FILE");
       if (o->what != "evaluate" && !o->policy.empty())
