@@ -123,7 +123,7 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
   cmd->add_option("--exact-every", a->exact_every,
                   "exact evaluation of the greedy policy every N training episodes (a multiple "
                   "of --test-every; 0 = only at the end)")
-      ->transform(decimal_integer(1, kMaxEpisodes))
+      ->transform(decimal_integer(0, kMaxEpisodes))
       ->capture_default_str();
   add_racetrack_world_options(cmd, a->world);
   cmd->add_flag("--no-references", a->no_references, "skip the exact references");
