@@ -39,7 +39,25 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "qdecomp: error: " << e.what() << " (run 'qdecomp --help')\n";
+    // the command that was being parsed, for a message that names what it takes
+    const CLI::App* deepest = &app;
+    std::string path = "qdecomp";
+    for (;;) {
+      const auto parsed = deepest->get_subcommands();
+      if (parsed.empty()) break;
+      deepest = parsed.front();
+      path += " " + deepest->get_name();
+    }
+    const std::string what = e.what();
+    if (what.find("A subcommand is required") != std::string::npos) {
+      std::string names;
+      for (const auto* sub : deepest->get_subcommands([](const CLI::App*) { return true; }))
+        names += (names.empty() ? "" : ", ") + sub->get_name();
+      std::cerr << "qdecomp: error: " << path << ": a subcommand is required (" << names
+                << ") (run '" << path << " --help')\n";
+      return 2;
+    }
+    std::cerr << "qdecomp: error: " << what << " (run '" << path << " --help')\n";
     return 2;
   }
   qdecomp::install_temporary_cleanup();

@@ -216,7 +216,7 @@ Rational exact_field(const std::string& text, const std::string& field, Fail fai
   std::string why;
   const std::string t = trim(text);
   const auto q = parse_rational(t, &why);
-  if (!q) fail(field + ": '" + t + "' is not an exact number (" + why + ")");
+  if (!q) fail(field + ": '" + abbreviated(t) + "' is not an exact number (" + why + ")");
   return *q;
 }
 }  // namespace
@@ -252,7 +252,7 @@ Rational parse_discount(const std::string& text, const std::string& option) {
   std::string why;
   const auto g = parse_rational(text, &why);
   if (!g || *g <= 0 || *g > 1)
-    throw InputError(option + ": '" + text + "' is not an exact number in (0, 1]" +
+    throw InputError(option + ": '" + abbreviated(text) + "' is not an exact number in (0, 1]" +
                      (why.empty() ? "" : " (" + why + ")"));
   return *g;
 }
@@ -432,7 +432,8 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
   auto count = [&](const std::string& text, const std::string& field) {
     const std::string t = trim(text);
     const auto v = parse_nonnegative(t);
-    if (!v || *v > 2000000000) fail(field + ": '" + t + "' is not a count in [0, 2e9]");
+    if (!v || *v > 2000000000)
+      fail(field + ": '" + abbreviated(t) + "' is not a count in [0, 2e9]");
     return *v;
   };
   std::optional<Rational> file_gamma;
@@ -502,12 +503,12 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       if (t.rfind("@type:", 0) == 0) {
         const std::string type = trim(t.substr(6));
         if (type != "MDP" && type != "DTMC")
-          fail("@type: '" + type + "' is not read (MDP or DTMC only)");
+          fail("@type: '" + abbreviated(type) + "' is not read (MDP or DTMC only)");
         saw_type = true;
       } else if (t == "@value_type:" || t.rfind("@value_type:", 0) == 0) {
         const std::string v = trim(t.substr(12));
         if (v != "double" && v != "rational" && v != "exact")
-          fail("@value_type: '" + v + "' is not read (double or rational)");
+          fail("@value_type: '" + abbreviated(v) + "' is not read (double or rational)");
       } else if (t == "@parameters") {
         std::string p;
         if (std::getline(in, p)) ++line_no;
@@ -533,7 +534,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
         in_model = true;  // the per-state arrays grow with the state lines: @nr_states is
                           // only a claim, and a short file must not reserve 2e9 states
       } else {
-        fail("unknown header line '" + t + "'");
+        fail("unknown header line '" + abbreviated(t) + "'");
       }
       continue;
     }
@@ -559,7 +560,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       }
       continue;
     }
-    if (state < 0) fail("'" + t + "' before the first state");
+    if (state < 0) fail("'" + abbreviated(t) + "' before the first state");
     if (t.rfind("action ", 0) == 0 || t == "action") {
       std::string rest = t.size() > 7 ? t.substr(7) : "";
       rest = trim(rest);
@@ -571,15 +572,16 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       if (c.label.empty() || c.label == "__NOLABEL__")
         c.label = "c" + std::to_string(choices[state].size());
       if (!labels_of_state.insert(c.label).second)
-        fail("state " + std::to_string(state) + ": choice '" + c.label + "' appears twice");
+        fail("state " + std::to_string(state) + ": choice '" + abbreviated(c.label) +
+             "' appears twice");
       c.reward = bracket(rest, "action reward");
-      if (!trim(rest).empty()) fail("action: unexpected '" + trim(rest) + "'");
+      if (!trim(rest).empty()) fail("action: unexpected '" + abbreviated(trim(rest)) + "'");
       choices[state].push_back(std::move(c));
       continue;
     }
     // a transition "target : value"
     const auto colon = t.find(':');
-    if (colon == std::string::npos) fail("'" + t + "' is not 'target : probability'");
+    if (colon == std::string::npos) fail("'" + abbreviated(t) + "' is not 'target : probability'");
     if (choices[state].empty()) {
       Choice c;  // DTMC files may omit the action line
       c.line = line_no;
@@ -656,9 +658,16 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
   for (int s = 0; s < nr_states; ++s)
     for (const auto& c : choices[s]) {
       if (terminal_label[s]) continue;
-      const int a = actions.of(c.label);
+      // Storm labels choices by number ("action 0", "action 1"): without qdecomp's action
+      // names such a label is the action "a0", "a1", ..., since a name that reads as a number
+      // would be mistaken for an action index (in check's tables) and no .qdm holds it
+      const bool numeric =
+          !c.label.empty() &&
+          std::all_of(c.label.begin(), c.label.end(), [](char x) { return x >= '0' && x <= '9'; });
+      const int a = actions.of(numeric && action_names.empty() ? "a" + c.label : c.label);
       line_no = c.line;
-      if (a < 0) fail("choice '" + c.label + "' is not one of the qdecomp-action-names");
+      if (a < 0)
+        fail("choice '" + abbreviated(c.label) + "' is not one of the qdecomp-action-names");
       if (std::find(action_of[s].begin(), action_of[s].end(), a) != action_of[s].end())
         fail("state " + std::to_string(s) + ": two choices are action '" + actions.names()[a] +
              "'");
@@ -688,7 +697,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
     for (std::size_t k = 0; k < choices[s].size(); ++k) {
       const auto& c = choices[s][k];
       line_no = c.line;
-      if (c.next.empty()) fail("choice '" + c.label + "' has no transitions");
+      if (c.next.empty()) fail("choice '" + abbreviated(c.label) + "' has no transitions");
       if (std::all_of(c.next.begin(), c.next.end(), [](const auto& x) { return x.second == 0; }))
         fail("choice '" + c.label + "' of state " + std::to_string(s) +
              ": its probabilities are all 0 (they must sum to 1)");
@@ -719,7 +728,8 @@ ModelFormat parse_model_format(const std::string& name, const std::string& optio
   if (name == "qdm") return ModelFormat::qdm;
   if (name == "drn") return ModelFormat::drn;
   if (name == "prism") return ModelFormat::prism;
-  throw InputError(option + ": unknown model format '" + name + "' (qdm, drn or prism)");
+  throw InputError(option + ": unknown model format '" + abbreviated(name) +
+                   "' (qdm, drn or prism)");
 }
 
 ModelFormat model_format_of(const std::string& path, const std::string& option) {
@@ -989,7 +999,8 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
   auto index = [&](const std::string& t, long long limit, const std::string& field) {
     const auto v = parse_nonnegative(t);
     if (!v || *v >= limit)
-      fail(field + ": '" + t + "' is not an index in [0, " + std::to_string(limit) + ")");
+      fail(field + ": '" + abbreviated(t) + "' is not an index in [0, " + std::to_string(limit) +
+           ")");
     return *v;
   };
   std::ifstream in = open_input(tra_path);
@@ -1073,7 +1084,8 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     if (e.k == static_cast<int>(ls.size())) ls.push_back(label);
     if (ls[e.k] != label)
       fail("choice " + std::to_string(e.k) + " of state " + std::to_string(e.s) +
-           " has two action labels ('" + ls[e.k] + "' and '" + label + "')");
+           " has two action labels ('" + abbreviated(ls[e.k]) + "' and '" + abbreviated(label) +
+           "')");
     if (!targets.emplace(e.s, e.k, e.next).second)
       fail("target " + std::to_string(e.next) + " appears twice in choice " + std::to_string(e.k) +
            " of state " + std::to_string(e.s));

@@ -42,9 +42,9 @@ std::optional<Rational> parse_rational(std::string_view text, std::string* why) 
   if (auto slash = body.find('/'); slash != std::string_view::npos) {
     std::string_view num = body.substr(0, slash), den = body.substr(slash + 1);
     if (!all_digits(num) || !all_digits(den))
-      return fail(why, "fraction must be digits/digits, got '" + std::string(text) + "'");
+      return fail(why, "fraction must be digits/digits, got '" + abbreviated(text) + "'");
     mpz_class n(std::string(num), 10), d(std::string(den), 10);
-    if (d == 0) return fail(why, "zero denominator in '" + std::string(text) + "'");
+    if (d == 0) return fail(why, "zero denominator in '" + abbreviated(text) + "'");
     Rational q(n, d);
     q.canonicalize();
     if (negative) q = -q;
@@ -56,7 +56,7 @@ std::optional<Rational> parse_rational(std::string_view text, std::string* why) 
     mantissa = body.substr(0, e);
     exponent = body.substr(e + 1);
     if (exponent.empty())
-      return fail(why, "exponent without digits in '" + std::string(text) + "'");
+      return fail(why, "exponent without digits in '" + abbreviated(text) + "'");
   }
   std::string_view int_part = mantissa, frac_part;
   if (auto dot = mantissa.find('.'); dot != std::string_view::npos) {
@@ -64,10 +64,10 @@ std::optional<Rational> parse_rational(std::string_view text, std::string* why) 
     frac_part = mantissa.substr(dot + 1);
   }
   if (int_part.empty() && frac_part.empty())
-    return fail(why, "not a number: '" + std::string(text) + "'");
+    return fail(why, "not a number: '" + abbreviated(text) + "'");
   if ((!int_part.empty() && !all_digits(int_part)) ||
       (!frac_part.empty() && !all_digits(frac_part)))
-    return fail(why, "not a number: '" + std::string(text) + "'");
+    return fail(why, "not a number: '" + abbreviated(text) + "'");
   long exp10 = 0;
   if (!exponent.empty()) {
     bool eneg = false;
@@ -77,13 +77,13 @@ std::optional<Rational> parse_rational(std::string_view text, std::string* why) 
       ed.remove_prefix(1);
     }
     if (!all_digits(ed) || ed.size() > 6)
-      return fail(why, "bad exponent in '" + std::string(text) + "'");
+      return fail(why, "bad exponent in '" + abbreviated(text) + "'");
     exp10 = std::stol(std::string(ed));
     if (eneg) exp10 = -exp10;
   }
   exp10 -= static_cast<long>(frac_part.size());
   if (exp10 > kMaxExponent || exp10 < -kMaxExponent - 1000)
-    return fail(why, "exponent out of range in '" + std::string(text) + "'");
+    return fail(why, "exponent out of range in '" + abbreviated(text) + "'");
   std::string digits = std::string(int_part) + std::string(frac_part);
   mpz_class n(digits.empty() ? "0" : digits, 10);
   mpz_class p;

@@ -60,7 +60,7 @@ TEST_CASE("CLI: every malformed file of the catalogue exits 2 with its message",
 TEST_CASE("CLI: bad invocations exit 2 with a message naming the problem", "[cli]") {
   const std::string model = "'" + data_path("models/chain_terminal.qdm") + "'";
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"", "A subcommand is required"},
+      {"", "qdecomp: a subcommand is required (validate, solve"},
       {"frobnicate", "frobnicate"},
       {"validate", "MODEL is required"},
       {"validate /nonexistent/model.qdm", "/nonexistent/model.qdm: cannot open"},
@@ -78,7 +78,7 @@ TEST_CASE("CLI: bad invocations exit 2 with a message naming the problem", "[cli
       {"solve " + model + " --what evaluate --policy /nonexistent.qdp",
        "/nonexistent.qdp: cannot open"},
       {"solve " + model + " -o /nonexistent-dir/out.txt", "/nonexistent-dir/out.txt"},
-      {"generate", "A subcommand is required"},
+      {"generate", "qdecomp generate: a subcommand is required (random)"},
       {"generate random", "--states is required"},
       {"generate random --states 0 --actions 2 --successors 1 --components 1 --seed 1", "states"},
       {"generate random --states 5 --actions 0 --successors 1 --components 1 --seed 1", "actions"},

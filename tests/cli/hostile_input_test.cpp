@@ -140,5 +140,26 @@ TEST_CASE("CLI: a 10-million-digit number is abbreviated in messages", "[cli][ho
   CHECK(r.err.find(":7: transition (s=0, a=0) -> 1: reward of component 'r'") != std::string::npos);
   CHECK(r.err.find("underflows double") != std::string::npos);
   CHECK(r.err.find("characters)") != std::string::npos);
+  // the same in a DRN probability and a PRISM reward, and in the number reader's own reason
+  // (issue 25, item 17: a million-digit DRN probability gave a 2 MB line)
+  {
+    std::ofstream f(dir / "digits.drn", std::ios::binary);
+    f << "// qdecomp-gamma 1/2\n@type: MDP\n@parameters\n\n@reward_models\nr\n@nr_states\n1\n"
+      << "@nr_choices\n1\n@model\nstate 0\n\taction go [1]\n\t\t0 : 0."
+      << std::string(1'000'000, '3') << "x\n";
+  }
+  {
+    std::ofstream(dir / "digits.tra", std::ios::binary) << "# qdecomp-gamma 1/2\n1 1 1\n0 0 0 1\n";
+    std::ofstream(dir / "digits.trew", std::ios::binary)
+        << "1 1 1\n0 0 0 " << std::string(1'000'000, '7') << "e\n";
+  }
+  for (const char* f : {"digits.drn", "digits.tra"}) {
+    INFO(f);
+    const auto c =
+        run_cli("convert '" + (dir / f).string() + "' '" + (dir / "x.qdm").string() + "'");
+    CHECK(c.exit_code == 2);
+    CHECK(c.err.size() < 1000);
+    CHECK(c.err.find("characters)") != std::string::npos);
+  }
   fs::remove_all(dir);
 }

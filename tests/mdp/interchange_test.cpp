@@ -427,3 +427,18 @@ TEST_CASE("read_model_as: --gamma replaces a .qdm's own discount, nothing else",
   expected.replace(expected.find("gamma 1/2"), 9, "gamma 1/3");
   CHECK(a.str() == expected);
 }
+
+TEST_CASE("DRN: Storm's numeric choice labels become actions a0, a1, ...", "[mdp][interchange]") {
+  // issue 25, item 17: 'action 0', 'action 1' as Storm writes them were read as actions named
+  // "0" and "1", which no .qdm can hold (and which read as indices in check's tables)
+  std::istringstream in(
+      "// qdecomp-gamma 1/2\n@type: MDP\n@parameters\n\n@reward_models\nr\n@nr_states\n2\n"
+      "@nr_choices\n3\n@model\nstate 0\n\taction 0 [1]\n\t\t1 : 1\n\taction 1 [2]\n\t\t0 : 1\n"
+      "state 1 terminal\n\taction 0 [0]\n\t\t1 : 1\n");
+  const auto m = read_drn(in, "storm.drn");
+  CHECK(m.action_names() == std::vector<std::string>{"a0", "a1"});
+  std::ostringstream out;
+  write_model(out, m);  // writable as .qdm
+  std::istringstream back(out.str());
+  CHECK(references(read_model(back, "m.qdm"), 2) == references(m, 2));
+}
