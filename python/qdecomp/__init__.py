@@ -379,17 +379,35 @@ def check(model, tables, against="selfish", *, visits=None, alpha=1e-3, allowanc
                   float(solver_tolerance), bool(partial))
 
 
-def to_arrays(model, exact=False):
+def to_arrays(model, exact=False, dense=False):
     """The model as arrays: P as A CSR triples (data, indices, indptr) of S x S matrices, R as
     A arrays of shape (nnz_a, K) aligned with them (per transition), and gamma, terminal,
-    names; `from_arrays(**to_arrays(m, exact=True))` gives the same model. exact=False:
-    float64 (the nearest doubles), which read back as their shortest decimals: the same model
-    when its numbers are short decimals, otherwise from_arrays refuses the rows (or snaps them
-    with snap=True: then a model within the snap tolerance).
+    names; `from_arrays(**to_arrays(m, exact=True))` gives the same model. dense=True: P of
+    shape (A, S, S) and R of shape (S, A, S, K), the layout of from_arrays' examples (zeros
+    where there is no transition; for small models). exact=False: float64 (the nearest
+    doubles), which read back as their shortest decimals: the same model when its numbers are
+    short decimals, otherwise from_arrays refuses the rows (or snaps them with snap=True: then
+    a model within the snap tolerance).
     """
     t = model._transitions(exact)
     S, A = model.num_states, model.num_actions
     s, a, nxt = t["s"], t["a"], t["next"]
+    if _flag(dense, "dense"):
+        K = model.num_components
+        dtype = object if exact else np.float64
+        Pd = np.zeros((A, S, S), dtype=dtype)
+        Rd = np.zeros((S, A, S, K), dtype=dtype)
+        if exact:
+            Pd[...] = Fraction(0)
+            Rd[...] = Fraction(0)
+        for i in range(len(s)):
+            Pd[a[i], s[i], nxt[i]] = Fraction(t["p"][i]) if exact else t["p"][i]
+            for j in range(K):
+                x = t["r"][i][j]
+                Rd[s[i], a[i], nxt[i], j] = Fraction(x) if exact else x
+        return dict(P=Pd, R=Rd, gamma=model.gamma, terminal=np.asarray(model.terminal),
+                    components=model.components, actions=model.actions,
+                    states=_state_names(model), name=model.name)
     if exact:
         p = np.array([Fraction(x) for x in t["p"]], dtype=object)
         r = np.array([[Fraction(x) for x in row] for row in t["r"]], dtype=object).reshape(

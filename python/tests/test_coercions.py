@@ -111,3 +111,17 @@ def test_check_finite_counts_are_integers_within_the_cli_ranges():
         steps = args.pop("steps")
         with pytest.raises(qdecomp.InputError, match=pattern):
             qdecomp.check_finite(m, tables, "local-q", steps, **args)
+
+
+def test_to_arrays_dense_is_from_arrays_layout():
+    """to_arrays(dense=True) gives P (A, S, S) and R (S, A, S, K), the layout of from_arrays'
+    examples (issue 22, item 9), and reads back to the same model, exact and double."""
+    m = qdecomp.read_model(ILLUSION)
+    for exact in (False, True):
+        d = qdecomp.to_arrays(m, exact=exact, dense=True)
+        assert d["P"].shape == (2, 2, 2) and d["R"].shape == (2, 2, 2, 2)
+        assert d["P"][1, 0, 1] == 1 and list(d["R"][0, 1, 1]) == [0, 3]
+        back = qdecomp.from_arrays(**d)
+        a = qdecomp.solve(back, "optimal", exact=True)["optimal"]["q"]
+        b = qdecomp.solve(m, "optimal", exact=True)["optimal"]["q"]
+        assert repr(a.tolist()) == repr(b.tolist())

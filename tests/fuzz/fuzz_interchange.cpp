@@ -1,6 +1,7 @@
 // libFuzzer target for the readers of other tools' formats (src/mdp/interchange.hpp): the bytes
-// are a DRN file, or, when they hold a line "=====", a PRISM model whose .tra is the part before
-// it and whose .trew is the part after (written to a per-process temporary folder). A model
+// are a DRN file, or, when they hold a line "=====", a PRISM model whose parts, separated by
+// such lines, are its .tra, .trew, .lab and .srew (the last two optional; written to a
+// per-process temporary folder, emptied first). A model
 // that is accepted is written back as DRN and read again, which must succeed with the same
 // sizes. The only accepted failure is InputError; any other exception, crash, sanitizer report
 // or hang is a bug.
@@ -45,9 +46,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     static const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                              ("qdecomp_fuzz_prism_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);  // no file of an earlier input may be read with this one
     std::filesystem::create_directories(dir);
-    std::ofstream(dir / "m.tra", std::ios::binary) << bytes.substr(0, cut);
-    std::ofstream(dir / "m.trew", std::ios::binary) << bytes.substr(cut + 7);
+    const char* names[] = {"m.tra", "m.trew", "m.lab", "m.srew"};
+    std::size_t from = 0;
+    for (int k = 0; k < 4 && from <= bytes.size(); ++k) {
+      const auto to = bytes.find("\n=====\n", from);
+      std::ofstream(dir / names[k], std::ios::binary)
+          << bytes.substr(from, to == std::string::npos ? std::string::npos : to - from);
+      if (to == std::string::npos) break;
+      from = to + 7;
+    }
     round_trip(qdecomp::read_prism((dir / "m.tra").string(), o));
   } catch (const qdecomp::InputError&) {
   }
