@@ -6,6 +6,8 @@
 #include <istream>
 #include <limits>
 #include <map>
+#include <memory>
+#include <optional>
 #include <ostream>
 #include <set>
 #include <sstream>
@@ -138,6 +140,19 @@ std::string trim(std::string s) {
   if (b == std::string::npos) return "";
   const auto e = s.find_last_not_of(" \t\r");
   return s.substr(b, e - b + 1);
+}
+
+/// FNV-1a 64 of a file's bytes, as 16 hex digits: the PRISM set's fingerprint of each file.
+std::string file_fingerprint(std::string_view bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001b3ULL;
+  }
+  static const char* hex = "0123456789abcdef";
+  std::string out(16, '0');
+  for (int i = 15; i >= 0; --i, h >>= 4) out[i] = hex[h & 15];
+  return out;
 }
 
 /// A decimal integer >= 0 that fits in a long long (the whole text: digits only, the one integer
@@ -967,8 +982,12 @@ void write_prism(const std::string& tra_path, const DecomposedMdp<Rational>& m,
     throw InputError(tra_path + ": " + stale[0] +
                      " exists and would be read as a reward structure of this model: remove it "
                      "or write elsewhere");
-  write_file_atomically(stem + ".tra", tra.str());
-  write_file_atomically(stem + ".lab", lab.str());
+  // The files are one set: the .tra names every other file's fingerprint, and is published
+  // last, so that a write that fails part way (a full disk) leaves a folder the reader refuses
+  // (new .lab and .trew with an old .tra, or the reverse) instead of a third model. Every
+  // temporary is written before the first rename.
+  std::vector<std::pair<std::string, std::string>> others;  // (path, content)
+  others.emplace_back(stem + ".lab", lab.str());
   for (int j = 0; j < files; ++j) {
     std::ostringstream o;
     const std::string& c = j < K ? m.component_names()[j] : total;
@@ -980,8 +999,21 @@ void write_prism(const std::string& tra_path, const DecomposedMdp<Rational>& m,
     o << "# Transition rewards\n"
       << S << " " << choices << " " << nonzero[j] << "\n"
       << body[j].str();
-    write_file_atomically(stem + (files == 1 ? "" : std::to_string(j + 1)) + ".trew", o.str());
+    others.emplace_back(stem + (files == 1 ? "" : std::to_string(j + 1)) + ".trew", o.str());
   }
+  std::string set_line = "# qdecomp-files";
+  for (const auto& [path, content] : others) set_line += " " + file_fingerprint(content);
+  const std::string tra_text = tra.str();
+  const auto header_end = tra_text.find('\n') + 1;  // after the first comment line
+  std::vector<std::unique_ptr<AtomicFile>> pending;
+  for (const auto& [path, content] : others) {
+    pending.push_back(std::make_unique<AtomicFile>(path));
+    pending.back()->write(content);
+  }
+  pending.push_back(std::make_unique<AtomicFile>(stem + ".tra"));
+  pending.back()->write(tra_text.substr(0, header_end) + set_line + "\n" +
+                        tra_text.substr(header_end));
+  for (auto& f : pending) f->commit();
 }
 
 DecomposedMdp<Rational> read_prism(const std::string& tra_path,
@@ -1008,7 +1040,9 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
   std::optional<Rational> file_gamma;
   std::vector<std::string> action_names_comment, component_names_comment;
   bool labels_by_index = false;  ///< '# qdecomp-action-labels index': choices labelled a<k>
-  std::string total_structure;   ///< the writer's sum of the components, dropped
+  /// '# qdecomp-files': the fingerprints of the .lab and reward files written with this .tra
+  std::optional<std::vector<std::string>> set_fingerprints;
+  std::string total_structure;  ///< the writer's sum of the components, dropped
   std::string line;
   long long n = -1, c = -1;
   bool mdp = true;
@@ -1036,6 +1070,10 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
         if (w[1] == "qdecomp-component-names")
           component_names_comment.assign(w.begin() + 2, w.end());
         if (w[1] == "qdecomp-total-reward-structure" && w.size() == 3) total_structure = w[2];
+        if (w[1] == "qdecomp-files") {
+          if (set_fingerprints) fail("qdecomp-files is given twice");
+          set_fingerprints.emplace(w.begin() + 2, w.end());
+        }
       }
       continue;
     }
@@ -1210,6 +1248,27 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
   if (files.empty())
     throw InputError(tra_path + ": no reward files beside it (" + stem + ".trew, or " + stem +
                      "1.trew, " + stem + "2.trew, ...; or .srew): a decomposed model needs them");
+  if (set_fingerprints) {
+    // written by qdecomp as one set: the .lab and every .trew must be the ones of this .tra
+    std::vector<std::string> paths{stem + ".lab"};
+    for (const auto& f : files) {
+      if (!f.first.empty())
+        throw InputError(f.first + ": a state reward file beside a .tra that qdecomp wrote " +
+                         "without one (left from another model?)");
+      paths.push_back(f.second);
+    }
+    const auto& want = *set_fingerprints;
+    if (want.size() != paths.size())
+      throw InputError(tra_path + ": written with " + std::to_string(want.size() - 1) +
+                       " reward file(s), " + std::to_string(paths.size() - 1) +
+                       " are beside it: the files are not one set (a partial write, or files "
+                       "of another model)");
+    for (std::size_t i = 0; i < paths.size(); ++i)
+      if (!file_exists(paths[i]) || file_fingerprint(read_regular_file(paths[i])) != want[i])
+        throw InputError(paths[i] + ": not the file written with " + tra_path +
+                         " (its fingerprint differs: a partial write, or a file of another "
+                         "model); convert again");
+  }
   const std::size_t K = files.size();
   // one reward per (state, choice) and structure: PRISM's MDP transition rewards belong to the
   // choice, given on its successor lines; every line of a choice must give the same value

@@ -18,6 +18,7 @@
 #include "solvers/components.hpp"
 #include "solvers/policy_evaluation.hpp"
 #include "support/random_models.hpp"
+#include "support/run_cli.hpp"
 
 using namespace qdecomp;
 using qdecomp::testing::gen_model;
@@ -199,6 +200,34 @@ TEST_CASE("PRISM: actions named a<k> keep their place when choices are labelled 
     write_model(b, m);
     CHECK(a.str() == b.str());
   }
+  fs::remove_all(dir);
+}
+
+TEST_CASE("PRISM: the files are one set; a partial write is refused, not read as a third model",
+          "[mdp][interchange]") {
+  // issue 25, item 10: write model A, then model B with other rewards over it; a failure after
+  // B's reward files but before its .tra (simulated: A's .tra put back) left a folder that read
+  // as a third model. The .tra names every file's fingerprint and is published last.
+  const fs::path dir = temp_dir() / "prism_set";
+  fs::create_directories(dir);
+  const auto a =
+      read_model_file(std::string(QDECOMP_TEST_DATA_DIR) + "/../../examples/illusion.qdm");
+  std::istringstream in(
+      "qdecomp-model 1\nname illusion\ngamma 1/2\nstates 2 s0 T\nactions 2 stay leave\n"
+      "components 2 first second\nterminal 1\nt 0 0 0 1 2 0\nt 0 1 1 1 0 7\n");
+  const auto b = read_model(in, "b.qdm");
+  const std::string tra = (dir / "m.tra").string();
+  write_prism(tra, a);
+  const std::string tra_a = qdecomp::testing::slurp(dir / "m.tra");
+  CHECK(references(read_prism(tra), 2) == references(a, 2));
+  write_prism(tra, b);
+  CHECK(references(read_prism(tra), 2) == references(b, 2));
+  write_file(dir / "m.tra", tra_a);  // B's .lab and .trew, A's .tra
+  CHECK_THROWS_WITH(read_prism(tra), Catch::Contains("not the file written with"));
+  // a .trew edited by hand is named too
+  write_prism(tra, a);
+  std::ofstream(dir / "m1.trew", std::ios::app) << "\n";
+  CHECK_THROWS_WITH(read_prism(tra), Catch::Contains("m1.trew: not the file written with"));
   fs::remove_all(dir);
 }
 
