@@ -26,6 +26,13 @@ struct CheckArgs {
 };
 
 int run_check(const CheckArgs& args) {
+  refuse_overlapping_files(
+      {{"MODEL", args.model},
+       {"--tables", args.tables},
+       {"--visits", args.visits},
+       {"--against",
+        args.against.rfind("policy:", 0) == 0 ? args.against.substr(7) : std::string()}},
+      {{"-o", args.output}});
   if (args.format != "table" && args.format != "json")
     throw InputError("--format: unknown format '" + args.format + "' (table or json)");
   if (args.show < 0) throw InputError("--show: must be >= 0");

@@ -31,6 +31,9 @@ struct CheckFiniteArgs {
 };
 
 int run_check_finite(const CheckFiniteArgs& args) {
+  refuse_overlapping_files(
+      {{"MODEL", args.common.model}, {"--tables", args.tables}, {"--visits", args.visits}},
+      {{"-o", args.output}});
   if (args.format != "table" && args.format != "json")
     throw InputError("--format: unknown format '" + args.format + "' (table or json)");
   if (!(args.common.steps >= 1))

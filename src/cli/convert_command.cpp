@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "cli/commands.hpp"
+#include "cli/output.hpp"
 #include "mdp/interchange.hpp"
 #include "mdp/model_io.hpp"
 
@@ -47,6 +48,7 @@ void add_convert_command(CLI::App& app, Runner& run) {
     run = [o] {
       const ModelFormat from =
           o->from.empty() ? model_format_of(o->input, "IN") : parse_model_format(o->from, "--from");
+      refuse_overlapping_files({{"IN", o->input}, {"--policy", o->policy}}, {{"OUT", o->output}});
       const bool to_stdout = o->output == "-";
       if (to_stdout && o->to.empty())
         throw InputError("OUT: '-' is standard output: name its format with --to qdm or --to drn");

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <sstream>
 
 #include "experiments/format.hpp"
 #include "mdp/atomic_file.hpp"
+#include "mdp/error.hpp"
 
 namespace qdecomp::cli {
 
@@ -68,6 +70,31 @@ std::string describe(const Certificate& c) {
   }
   if (!c.message.empty()) d += "\n    note: " + c.message;
   return d;
+}
+
+namespace {
+bool same_file(const std::string& a, const std::string& b) {
+  namespace fs = std::filesystem;
+  std::error_code ea, eb;
+  if (fs::exists(a, ea) && fs::exists(b, eb)) return fs::equivalent(a, b, ea);
+  return fs::weakly_canonical(fs::absolute(a), ea) == fs::weakly_canonical(fs::absolute(b), eb);
+}
+}  // namespace
+
+void refuse_overlapping_files(const std::vector<NamedFile>& inputs,
+                              const std::vector<NamedFile>& outputs) {
+  const auto skip = [](const NamedFile& f) { return f.path.empty() || f.path == "-"; };
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    if (skip(outputs[i])) continue;
+    for (const auto& in : inputs)
+      if (!skip(in) && same_file(outputs[i].path, in.path))
+        throw InputError(outputs[i].option + ": '" + outputs[i].path + "' is the " + in.option +
+                         " (an output never replaces an input: write elsewhere)");
+    for (std::size_t k = 0; k < i; ++k)
+      if (!skip(outputs[k]) && same_file(outputs[i].path, outputs[k].path))
+        throw InputError(outputs[i].option + " and " + outputs[k].option + " name the same file '" +
+                         outputs[i].path + "' (one would replace the other)");
+  }
 }
 
 void emit(const std::string& path, const std::string& content) {

@@ -47,4 +47,16 @@ std::string describe(const Certificate& c);  ///< one line for tables
 /// Writes `content` to `path` atomically, or to stdout when path is empty or "-".
 void emit(const std::string& path, const std::string& content);
 
+/// A file a command reads or writes, with the option (or argument) that names it.
+struct NamedFile {
+  std::string option, path;
+};
+/// Refuses, before any work, an output that is one of the inputs or another output (the same
+/// file: equivalent when both exist, else the same absolute path after resolving what exists),
+/// so that `-o m.qdm` never replaces the model being solved and `-o x --save-pi-star x` never
+/// replaces one result with another. Empty paths and "-" (stdout) are skipped. InputError
+/// naming both options.
+void refuse_overlapping_files(const std::vector<NamedFile>& inputs,
+                              const std::vector<NamedFile>& outputs);
+
 }  // namespace qdecomp::cli

@@ -291,6 +291,10 @@ void add_solve_command(CLI::App& app, Runner& run) {
         throw InputError(unused +
                          ": not with --exact (exact solves have no method or "
                          "tolerance to choose: every value is exact)");
+      refuse_overlapping_files({{"MODEL", o->model}, {"--policy", o->policy}},
+                               {{"-o", o->output},
+                                {"--save-pi-star", o->save_pi_star},
+                                {"--save-pi-tilde", o->save_pi_tilde}});
       if (o->what == "evaluate" && o->policy.empty())
         throw InputError("--what evaluate needs --policy FILE");
       if (o->what != "evaluate" && !o->policy.empty())

@@ -16,6 +16,7 @@
 #include "cli/commands.hpp"
 #include "cli/learn_common.hpp"
 #include "cli/options.hpp"
+#include "cli/output.hpp"
 #include "cli/stream_sink.hpp"
 #include "learn/learner.hpp"
 #include "mdp/atomic_file.hpp"
@@ -128,6 +129,7 @@ int run_trace(const TraceArgs& args, const DecomposedMdp<Rational>& exact,
 }
 
 int trace(const TraceArgs& a) {
+  refuse_overlapping_files({{"MODEL", a.common.model}}, {{"-o", a.output}});
   if (!(a.common.steps >= 1))
     throw InputError("--steps: " + std::to_string(a.common.steps) + " must be >= 1");
   parse_method(a.common.method);
