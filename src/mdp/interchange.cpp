@@ -217,10 +217,14 @@ std::ifstream open_input(const std::string& path) {
   return in;
 }
 
-/// The next line (without a trailing CR) and its number; false at the end.
-bool next_line(std::istream& in, std::string& line, int& line_no) {
+/// The next line (without a trailing CR) and its number; false at the end. A line longer than
+/// the .qdm reader's limit (ModelFileLimits::max_line_bytes, 16 MiB) is refused, as there.
+bool next_line(std::istream& in, std::string& line, int& line_no, const std::string& source) {
   if (!std::getline(in, line)) return false;
   ++line_no;
+  if (line.size() > ModelFileLimits::max_line_bytes)
+    throw InputError(source + ":" + std::to_string(line_no) + ": longer than " +
+                     std::to_string(ModelFileLimits::max_line_bytes) + " bytes");
   if (!line.empty() && line.back() == '\r') line.pop_back();
   return true;
 }
@@ -488,7 +492,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
     }
     return r;
   };
-  while (next_line(in, line, line_no)) {
+  while (next_line(in, line, line_no, source)) {
     if (line.rfind("//", 0) == 0) {
       const auto words = split_ws(line.substr(2));
       if (!words.empty() && words[0].rfind("qdecomp-", 0) == 0 &&
@@ -1055,7 +1059,7 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
   std::vector<Entry> entries;
   std::set<std::tuple<int, int, int>> targets;  ///< (s, k, next) seen
   long long declared_transitions = -1;
-  while (next_line(in, line, line_no)) {
+  while (next_line(in, line, line_no, source)) {
     const auto w = split_ws(line);
     if (w.empty()) continue;
     if (w[0][0] == '#') {
@@ -1165,7 +1169,7 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
     int terminal_index = -1;
     std::set<long long> defined;
     bool first = true;
-    while (next_line(lf, line, line_no)) {
+    while (next_line(lf, line, line_no, source)) {
       const auto w = split_ws(line);
       if (w.empty() || w[0][0] == '#') continue;
       if (first) {
@@ -1286,7 +1290,7 @@ DecomposedMdp<Rational> read_prism(const std::string& tra_path,
       std::ifstream rf = open_input(path);
       bool header_seen = false;
       long long declared = -1, lines = 0;
-      while (next_line(rf, line, line_no)) {
+      while (next_line(rf, line, line_no, source)) {
         const auto w = split_ws(line);
         if (w.empty()) continue;
         if (w[0][0] == '#') {

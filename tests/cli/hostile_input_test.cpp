@@ -58,6 +58,11 @@ TEST_CASE("CLI: the hostile-input catalogue", "[cli][hostile]") {
   {
     std::ofstream f(shared / "long.qdm", std::ios::binary);
     f << "qdecomp-model 1\n#" << std::string(std::size_t{17} << 20, 'x') << "\n";
+    // the same line in a DRN and a PRISM .tra (issue 25, item 15: they read it)
+    std::ofstream(shared / "long.drn", std::ios::binary)
+        << "// qdecomp-gamma 1/2\n//" << std::string(std::size_t{17} << 20, 'x') << "\n";
+    std::ofstream(shared / "long.tra", std::ios::binary)
+        << "#" << std::string(std::size_t{17} << 20, 'x') << "\n";
   }
   int n = 0;
   for (const auto& c : cases) {
