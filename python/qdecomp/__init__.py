@@ -34,11 +34,21 @@ __all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solv
            "TraceMismatch"]
 
 
+def _path(path, what="path"):
+    """A file path: str or os.PathLike, without NUL (which the system would cut the name at)."""
+    p = os.fspath(path)
+    if isinstance(p, bytes):
+        p = os.fsdecode(p)
+    if "\0" in p:
+        raise InputError(f"{what}: {p!r} holds a NUL character, which no file name can")
+    return p
+
+
 def read_model(path, format=None, gamma=None, snap=False, snap_tolerance=1e-9):
     """Reads a model exactly: .qdm, Storm's .drn or PRISM's .tra (by the extension or
     `format`: "qdm", "drn" or "prism"); `gamma` (exact text or number) is required for DRN and
     PRISM files without qdecomp's gamma comment. `path` is a str or os.PathLike."""
-    return _read_model(os.fspath(path), format=format,
+    return _read_model(_path(path), format=format,
                        gamma=None if gamma is None else _exact_text(gamma, "gamma"),
                        snap=_flag(snap, "snap"),
                        snap_tolerance=_positive_tolerance(snap_tolerance, "snap_tolerance"))
@@ -496,7 +506,7 @@ def load_npz(path):
     """A model from save_npz's file (the exact numbers if present, else the floats)."""
     import zipfile
     try:
-        z = np.load(os.fspath(path), allow_pickle=False)
+        z = np.load(_path(path), allow_pickle=False)
         z.files  # noqa: B018 (np.load is lazy for .npz; a bad zip shows here or on reading)
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
         raise InputError(f"{path}: not a qdecomp .npz file ({e})") from None
@@ -505,7 +515,13 @@ def load_npz(path):
     for k in need:
         if k not in z.files:
             raise InputError(f"{path}: no array '{k}' (expected the layout of qdecomp.save_npz)")
-    S, A = int(z["num_states"]), int(z["num_actions"])
+    sizes = {}
+    for k in ("num_states", "num_actions"):
+        v = z[k]
+        if v.ndim != 0 or v.dtype.kind not in "iu" or not 1 <= int(v) < 2**31:
+            raise InputError(f"{path}: {k} {v!r} is not a count in [1, 2^31)")
+        sizes[k] = int(v)
+    S, A = sizes["num_states"], sizes["num_actions"]
     comps = [str(c) for c in z["components"]]
     exact = "p_exact" in z.files and "r_exact" in z.files
     p = [str(x) for x in z["p_exact"]] if exact else z["p"]

@@ -125,3 +125,15 @@ def test_to_arrays_dense_is_from_arrays_layout():
         a = qdecomp.solve(back, "optimal", exact=True)["optimal"]["q"]
         b = qdecomp.solve(m, "optimal", exact=True)["optimal"]["q"]
         assert repr(a.tolist()) == repr(b.tolist())
+
+
+def test_paths_with_nul_and_npz_sizes(tmp_path):
+    with pytest.raises(qdecomp.InputError, match="NUL character"):
+        qdecomp.read_model("examples/illu\0sion.qdm")
+    m = qdecomp.read_model(ILLUSION)
+    qdecomp.save_npz(m, tmp_path / "m.npz")
+    z = dict(np.load(tmp_path / "m.npz"))
+    z["num_states"] = np.array(2**40)
+    np.savez(tmp_path / "huge.npz", **z)
+    with pytest.raises(qdecomp.InputError, match=r"num_states .* is not a count in \[1, 2\^31\)"):
+        qdecomp.load_npz(tmp_path / "huge.npz")
