@@ -58,6 +58,23 @@ ReportResult write_report(const ReproduceOptions& options) {
   } else {
     src = default_source_dir();
   }
+  // While the report is written the folder is marked incomplete, and an earlier report.md is
+  // removed first: an interrupted run leaves the marker and no report.md describing files of
+  // another run beside this one's (a --quick report.md beside a full run's map.csv)
+  const fs::path marker = dir / "INCOMPLETE";
+  write_file_atomically(marker.string(),
+                        "qdecomp reproduce is writing this folder (or was interrupted): its files "
+                        "may mix this run's with an earlier one's until this file is gone; run "
+                        "the command again to finish it\n");
+  {
+    const fs::path old = dir / "report.md";
+    std::ifstream in(old, std::ios::binary);
+    std::string first;
+    if (in && std::getline(in, first) && first == "# qdecomp reproduction report") {
+      in.close();
+      fs::remove(old, ec);
+    }
+  }
   ReportContext ctx(dir, options.quick, src);
   ctx.force = options.force;
   ctx.output_arg = options.output;
@@ -116,6 +133,7 @@ ReportResult write_report(const ReproduceOptions& options) {
   md << "- `report.md` (this file, written last)\n";
   ctx.write("report.md", md.str());
   result.files = ctx.files();
+  fs::remove(marker, ec);  // complete: every file is this run's
   return result;
 }
 

@@ -114,3 +114,25 @@ TEST_CASE("CLI: shards and manifests are read strictly", "[cli]") {
   CHECK(gone.err.find("s2/runs: missing") != std::string::npos);
   fs::remove_all(d);
 }
+
+TEST_CASE("CLI: an interrupted reproduce leaves a folder marked incomplete, no stale report.md",
+          "[cli]") {
+  // issue 25, item 11: a full run interrupted over a --quick report left the quick report.md
+  // beside the full run's map.csv and figures
+  const fs::path d = fresh("reproduce");
+  const std::string out = "'" + (d / "report").string() + "'";
+  REQUIRE(run_shell(kCli + " reproduce --quick --output " + out).exit_code == 0);
+  CHECK(fs::exists(d / "report" / "report.md"));
+  CHECK_FALSE(fs::exists(d / "report" / "INCOMPLETE"));
+  // the full run is interrupted after 3 seconds (it takes minutes)
+  const auto cut = run_shell("timeout -s INT 3 '" + std::string(QDECOMP_CLI_PATH) +
+                             "' reproduce --output " + out);
+  CHECK(cut.exit_code != 0);
+  CHECK(fs::exists(d / "report" / "INCOMPLETE"));
+  CHECK_FALSE(fs::exists(d / "report" / "report.md"));
+  // finishing (here: the quick report again) removes the mark
+  REQUIRE(run_shell(kCli + " reproduce --quick --output " + out).exit_code == 0);
+  CHECK(fs::exists(d / "report" / "report.md"));
+  CHECK_FALSE(fs::exists(d / "report" / "INCOMPLETE"));
+  fs::remove_all(d);
+}
