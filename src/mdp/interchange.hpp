@@ -1,30 +1,32 @@
 #pragma once
 /// \file
 /// Other tools' model formats, read and written exactly (docs/formats.md): Storm's explicit DRN
-/// (`@type: MDP`, one reward model per component) and PRISM's explicit files (`.tra`, `.lab`,
-/// `.sta`, one `.trew` per component). `qdecomp convert IN OUT` and the Python module use them.
+/// (`@type: MDP`, one reward model per component, plus `total` when K > 1) and PRISM's explicit
+/// files (`.tra`, `.lab`, one `.trew` per component, plus the `total` structure when K > 1).
+/// `qdecomp convert IN OUT` and the Python module use them.
 ///
 /// What the formats cannot hold, and what is done about it (each is also said in the notes the
 /// writers return, which the CLI prints):
-/// - the discount: neither format has one. It is written in a comment (`// qdecomp-gamma 9/10`
-///   in DRN, `# qdecomp-gamma 9/10` in PRISM's .tra header comment is not allowed, so it goes
-///   in the .lab-adjacent `.qdecomp` file, see write_prism), read back by qdecomp; the model
-///   checkers ignore it. `discount_as_sink` turns a discounted model into an undiscounted one
-///   with the same values on every original state, which the checkers' total-reward
-///   properties then compute (docs/formats.md, "Checking the numbers in Storm and PRISM").
+/// - the discount: neither format has one. It is kept in a comment, `// qdecomp-gamma 9/10` in
+///   DRN and `# qdecomp-gamma 9/10` in the PRISM .tra, read back by qdecomp; the model checkers
+///   ignore it. `discount_as_sink` turns a discounted model into an undiscounted one with the
+///   same values on every original state, which the checkers' total-reward properties then
+///   compute (docs/formats.md, "Checking the numbers in Storm and PRISM").
 /// - terminal states: written as absorbing states (one self-loop, zero reward) labelled
-///   `terminal`; read back as terminal states.
-/// - per-transition rewards (DRN only: its rewards belong to the state or the choice): written
-///   as the expected reward of the choice, sum_{s'} P(s'|s,a) r_j(s,a,s'). Every value qdecomp
-///   computes depends on the rewards only through these expectations, so the references are
-///   unchanged; a learner that samples rewards from the file sees less noise.
-/// - names: DRN and PRISM choices carry action labels (kept); state names are kept in comments
-///   (DRN) or the `.sta` file (PRISM).
+///   `terminal`; read back as terminal states (a `terminal` state that is not absorbing with
+///   zero reward is refused).
+/// - per-transition rewards (both formats' rewards belong to the state or the choice): written
+///   as the expected reward of the choice, sum_{s'} P(s'|s,a) r_j(s,a,s'). Every discounted
+///   value qdecomp computes depends on the rewards only through these expectations, so the
+///   references are unchanged; a learner that samples rewards from the file sees less noise.
+/// - names: choices carry the action names as labels (PRISM: only when every name is an
+///   identifier, else a0, a1, ... by index with `# qdecomp-action-labels index`); the action,
+///   state, component and model names are kept in `qdecomp-...` comments.
 /// Numbers are exact: a rational is written as its exact decimal when it has one (denominator
-/// 2^a 5^b) and as "p/q" otherwise (Storm reads both; PRISM reads decimals only, so a model
-/// with other fractions is refused by write_prism unless `approximate` is set, which writes
-/// 17 significant digits and says so). Reading, every number is parsed exactly; rows must sum
-/// to exactly 1 unless snapping is asked for (array_model.hpp's rule).
+/// 2^a 5^b) and as "p/q" otherwise (Storm reads both; PRISM's default engines read decimals
+/// only, so write_prism refuses other fractions, naming DRN). Reading, every number is parsed
+/// exactly; rows must sum to exactly 1 unless snapping is asked for (array_model.hpp's rule).
+/// A PRISM model is written as one set of files, checked on reading (`# qdecomp-files`).
 #include <iosfwd>
 #include <optional>
 #include <string>
