@@ -7,6 +7,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
+#include <chrono>
 #include <limits>
 #include <map>
 #include <memory>
@@ -14,6 +16,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -615,12 +618,40 @@ py::dict check_finite(
   co.validate();
   const oracle::LearnedTables theirs = learned_tables(tables, visits, m);
   const std::uint64_t root = cli::parse_seed(seed);
+  // qdecomp's runs on a worker thread, the GIL released; this thread polls for Ctrl-C (Python
+  // handles signals on the main thread only) and cancels the runs when one arrives
   oracle::CompareResult r;
   {
-    py::gil_scoped_release release;
-    const auto ours =
-        oracle::own_runs(sim, lo, root, static_cast<int>(seeds), steps, static_cast<int>(threads));
-    r = oracle::compare_tables(m, theirs, ours, co);
+    std::atomic<bool> cancel{false}, finished{false};
+    std::exception_ptr error;
+    std::thread worker([&] {
+      try {
+        const auto ours = oracle::own_runs(sim, lo, root, static_cast<int>(seeds), steps,
+                                           static_cast<int>(threads), &cancel);
+        r = oracle::compare_tables(m, theirs, ours, co);
+      } catch (...) {
+        error = std::current_exception();
+      }
+      finished = true;
+    });
+    for (;;) {
+      {
+        py::gil_scoped_release release;
+        for (int i = 0; i < 20 && !finished; ++i)
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      if (finished) break;
+      if (PyErr_CheckSignals() != 0) {
+        cancel = true;
+        {
+          py::gil_scoped_release release;
+          worker.join();
+        }
+        throw py::error_already_set();
+      }
+    }
+    worker.join();
+    if (error) std::rethrow_exception(error);
   }
   const int K = is_local(lo.method) ? m.num_components() : 1;  // tables per run
   const int S = m.num_states(), A = m.num_actions();

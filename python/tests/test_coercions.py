@@ -137,3 +137,31 @@ def test_paths_with_nul_and_npz_sizes(tmp_path):
     np.savez(tmp_path / "huge.npz", **z)
     with pytest.raises(qdecomp.InputError, match=r"num_states .* is not a count in \[1, 2\^31\)"):
         qdecomp.load_npz(tmp_path / "huge.npz")
+
+
+def test_check_finite_stops_on_ctrl_c(tmp_path):
+    """check_finite releases the GIL while qdecomp's runs learn, and still stops at Ctrl-C:
+    issue 25 found it running on 15 s after SIGINT. A run of 10^10 steps is interrupted after
+    2 s and must end (KeyboardInterrupt) within 10 s more."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    script = tmp_path / "long.py"
+    script.write_text(
+        "import numpy as np, qdecomp\n"
+        f"m = qdecomp.read_model({ILLUSION!r})\n"
+        "print('started', flush=True)\n"
+        "try:\n"
+        "    qdecomp.check_finite(m, np.zeros((3, 2, 2, 2)), 'local-q', 10**10, seeds=2)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True)\n")
+    p = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True,
+                         env=dict(os.environ))
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(2)
+    p.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    out, _ = p.communicate(timeout=60)
+    assert time.monotonic() - t0 < 10
+    assert "interrupted" in out

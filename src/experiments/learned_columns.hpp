@@ -150,13 +150,13 @@ bool run_in_chunks(Learner<Scalar>& learner, std::int64_t steps,
   return done == steps;
 }
 
+/// `cancel` (optional): when it becomes true the runs stop at their next chunk (the results
+/// are then incomplete: the caller discards them).
 template <class Scalar>
-std::vector<LearnResult<Scalar>> run_seeds_with_progress(const Simulator<Scalar>& sim,
-                                                         const LearnerOptions<Scalar>& options,
-                                                         std::uint64_t root_seed, int runs,
-                                                         std::int64_t steps, int threads,
-                                                         std::atomic<std::int64_t>* progress,
-                                                         std::int64_t chunk = 1 << 16) {
+std::vector<LearnResult<Scalar>> run_seeds_with_progress(
+    const Simulator<Scalar>& sim, const LearnerOptions<Scalar>& options, std::uint64_t root_seed,
+    int runs, std::int64_t steps, int threads, std::atomic<std::int64_t>* progress,
+    std::int64_t chunk = 1 << 16, const std::atomic<bool>* cancel = nullptr) {
   RunSeedsOptions ro;
   ro.runs = runs;
   ro.steps = steps;
@@ -164,12 +164,14 @@ std::vector<LearnResult<Scalar>> run_seeds_with_progress(const Simulator<Scalar>
   ro.validate();
   options.validate(sim);
   std::vector<LearnResult<Scalar>> out(static_cast<std::size_t>(runs));
-  run_jobs(static_cast<std::size_t>(runs), threads,
-           [&](std::size_t i, const std::function<bool()>& should_stop) {
-             Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
-             run_in_chunks(learner, steps, progress, should_stop, chunk);
-             out[i] = learner.result();
-           });
+  run_jobs(
+      static_cast<std::size_t>(runs), threads,
+      [&](std::size_t i, const std::function<bool()>& should_stop) {
+        Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
+        run_in_chunks(learner, steps, progress, should_stop, chunk);
+        out[i] = learner.result();
+      },
+      [cancel] { return cancel && cancel->load(); });
   return out;
 }
 

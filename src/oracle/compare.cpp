@@ -11,10 +11,12 @@
 namespace qdecomp::oracle {
 
 LearnedTables own_runs(const Simulator<double>& sim, const LearnerOptions<double>& options,
-                       std::uint64_t root, int runs, std::int64_t steps, int threads) {
+                       std::uint64_t root, int runs, std::int64_t steps, int threads,
+                       const std::atomic<bool>* cancel) {
   std::atomic<std::int64_t> done{0};
-  const auto results =
-      experiments::run_seeds_with_progress(sim, options, root, runs, steps, threads, &done);
+  const auto results = experiments::run_seeds_with_progress(sim, options, root, runs, steps,
+                                                            threads, &done, 1 << 16, cancel);
+  if (cancel && cancel->load()) throw Interrupted();
   LearnedTables ours;
   ours.runs = static_cast<int>(results.size());
   ours.components = is_local(options.method) ? sim.num_components() : 1;  // T tables

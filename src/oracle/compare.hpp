@@ -14,6 +14,8 @@
 /// the same law and each entry is roughly normal, the probability that any entry fails is at
 /// most alpha (Welch's test is approximate for small, skewed samples: say so when quoting).
 /// Entries with too few usable values on either side are `untested`.
+#include <atomic>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -51,8 +53,15 @@ struct CompareResult {
 /// qdecomp's own sample for the comparison: runs 0..runs-1 of root seed `root` of the learner
 /// `options` (docs/random.md), `steps` steps each, as tables with their visit counts. The result
 /// does not depend on `threads`.
+/// `cancel` (optional): set it to stop the runs early (Ctrl-C in Python); the function then
+/// throws Interrupted instead of returning partial tables.
 LearnedTables own_runs(const Simulator<double>& sim, const LearnerOptions<double>& options,
-                       std::uint64_t root, int runs, std::int64_t steps, int threads);
+                       std::uint64_t root, int runs, std::int64_t steps, int threads,
+                       const std::atomic<bool>* cancel = nullptr);
+/// own_runs stopped by its cancel flag.
+struct Interrupted : std::runtime_error {
+  Interrupted() : std::runtime_error("interrupted") {}
+};
 
 /// `theirs` and `ours` have the model's sizes (any numbers of runs).
 CompareResult compare_tables(const DecomposedMdp<double>& mdp, const LearnedTables& theirs,
