@@ -51,6 +51,10 @@ int run_check_finite(const CheckFiniteArgs& args) {
   set_start_states(lo, args.common, mdp);
   Simulator<double> sim(mdp);
   lo.validate(sim);
+  check_memory("check-finite",
+               estimate_learn(exact, is_local(lo.method) ? mdp.num_components() : 1, args.seeds),
+               args.common.memory_limit_gib);
+  note_learning_time("check-finite", sim, lo, args.common.steps, args.seeds, args.threads);
   oracle::LearnedTables theirs = oracle::read_tables_file(args.tables, args.visits, mdp);
   // qdecomp's runs with the same settings
   const oracle::LearnedTables ours = oracle::own_runs(sim, lo, root, static_cast<int>(args.seeds),

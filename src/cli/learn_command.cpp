@@ -160,6 +160,7 @@ int run_learn(const LearnCommandArgs& args) {
   set_start_states(lo, args.common, mdp);
   Simulator<double> sim(mdp);
   lo.validate(sim);
+  note_learning_time("learn", sim, lo, args.common.steps, args.seeds, args.threads);
   std::string note;
   const std::vector<int> states = pick_states(mdp, args.states, format, &note);
   const int runs = static_cast<int>(args.seeds);

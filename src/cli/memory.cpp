@@ -1,5 +1,11 @@
 #include "cli/memory.hpp"
 
+#include <algorithm>
+
+#include <iostream>
+
+#include <chrono>
+
 #include <fmt/format.h>
 
 #include <cmath>
@@ -86,6 +92,27 @@ MemoryEstimate estimate_generate(std::int64_t states, std::int64_t actions, std:
   // the model, the builder's pending copy, and the text (about 8 bytes per number)
   const double b = 2 * model_bytes(z, kRationalBytes) + z.entries * (1 + z.components) * 8;
   return {b, describe(z)};
+}
+
+double note_learning_time(const std::string& command, const Simulator<double>& sim,
+                          const LearnerOptions<double>& options, std::int64_t steps,
+                          std::int64_t runs, int threads) {
+  const std::int64_t probe = std::min<std::int64_t>(steps, 1 << 16);
+  Learner<double> learner(sim, options, 0, 0);
+  const auto start = std::chrono::steady_clock::now();
+  learner.run(probe);
+  const double secs = std::max(
+      1e-6, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  const double rate = static_cast<double>(probe) / secs;  // steps per second, one thread
+  const double parallel =
+      static_cast<double>(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, runs)));
+  const double total = static_cast<double>(steps) * static_cast<double>(runs) / (rate * parallel);
+  if (total > 600)
+    std::cerr << fmt::format(
+        "note: {}: about {:.3g} hours ({} steps x {} run(s) at about {:.3g} steps/s per thread, "
+        "measured on the first {} steps, {} thread(s)); Ctrl-C stops it\n",
+        command, total / 3600, steps, runs, rate, probe, static_cast<int>(parallel));
+  return total;
 }
 
 void check_memory(const std::string& command, const MemoryEstimate& e, double limit_gib) {

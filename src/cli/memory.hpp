@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <string>
 
+#include "learn/learner.hpp"
+#include "learn/simulator.hpp"
 #include "mdp/decomposed_mdp.hpp"
 
 namespace qdecomp::cli {
@@ -35,6 +37,14 @@ MemoryEstimate estimate_learn(const DecomposedMdp<Rational>& m, int tables, std:
 /// `generate random`: the exact model being built and its text.
 MemoryEstimate estimate_generate(std::int64_t states, std::int64_t actions, std::int64_t successors,
                                  std::int64_t components);
+
+/// The time `runs` learners of `steps` steps each take on `threads` threads, from a probe: the
+/// first min(steps, 2^16) steps of run 0 of `options` on `sim`, timed. When it is over 10
+/// minutes, a note on stderr says so before the work starts (the command runs on: the counts
+/// are within its documented range; Ctrl-C stops it). Returns the estimate in seconds.
+double note_learning_time(const std::string& command, const Simulator<double>& sim,
+                          const LearnerOptions<double>& options, std::int64_t steps,
+                          std::int64_t runs, int threads);
 
 /// Throws an InputError naming `command`, the estimate and the limit if bytes > limit.
 void check_memory(const std::string& command, const MemoryEstimate& e, double limit_gib);
