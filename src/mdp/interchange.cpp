@@ -475,6 +475,20 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
   std::vector<char> terminal_label;
   std::set<std::string> labels_of_state;  ///< the current state's choice labels (duplicates)
   int state = -1;
+  // the current state's unlabelled choices (__NOLABEL__, none, or a DTMC's missing action line)
+  // are c<k>, k their position, or c<k>~ (more tildes as needed) when the state has a choice
+  // labelled c<k> itself: an unlabelled choice never collides with a labelled one
+  auto name_unlabelled = [&] {
+    if (state < 0) return;
+    for (std::size_t k = 0; k < choices[state].size(); ++k) {
+      auto& c = choices[state][k];
+      if (!c.label.empty()) continue;
+      std::string name = "c" + std::to_string(k);
+      while (labels_of_state.count(name)) name += "~";
+      labels_of_state.insert(name);
+      c.label = name;
+    }
+  };
   auto bracket = [&](std::string& rest, const std::string& field) {
     std::vector<Rational> r;
     rest = trim(rest);
@@ -558,6 +572,7 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       continue;
     }
     if (t.rfind("state ", 0) == 0) {
+      name_unlabelled();
       std::string rest = t.substr(6);
       const auto sp = rest.find_first_of(" \t");
       const long long id = count(rest.substr(0, sp), "state id");
@@ -589,8 +604,8 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
       c.label = rest.substr(0, sp);
       rest = sp == std::string::npos ? "" : rest.substr(sp);
       if (c.label.empty() || c.label == "__NOLABEL__")
-        c.label = "c" + std::to_string(choices[state].size());
-      if (!labels_of_state.insert(c.label).second)
+        c.label.clear();  // named when the state's choices are complete (name_unlabelled)
+      else if (!labels_of_state.insert(c.label).second)
         fail("state " + std::to_string(state) + ": choice '" + abbreviated(c.label) +
              "' appears twice");
       c.reward = bracket(rest, "action reward");
@@ -602,10 +617,8 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
     const auto colon = t.find(':');
     if (colon == std::string::npos) fail("'" + abbreviated(t) + "' is not 'target : probability'");
     if (choices[state].empty()) {
-      Choice c;  // DTMC files may omit the action line
+      Choice c;  // DTMC files may omit the action line: an unlabelled choice
       c.line = line_no;
-      c.label = "c0";
-      labels_of_state.insert(c.label);
       choices[state].push_back(std::move(c));
     }
     const long long target = count(t.substr(0, colon), "target state");
@@ -615,10 +628,14 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
     auto& next = choices[state].back().next;
     for (const auto& [j, p] : next)
       if (j == target)
-        fail("target state " + std::to_string(target) + " appears twice in choice '" +
-             choices[state].back().label + "' of state " + std::to_string(state));
+        fail("target state " + std::to_string(target) + " appears twice in choice " +
+             (choices[state].back().label.empty()
+                  ? std::to_string(choices[state].size() - 1) + " (unlabelled)"
+                  : "'" + abbreviated(choices[state].back().label) + "'") +
+             " of state " + std::to_string(state));
     next.emplace_back(static_cast<int>(target), number(v, "probability"));
   }
+  name_unlabelled();
   if (!in_model) {
     line_no = std::max(line_no, 1);
     fail("no @model section");

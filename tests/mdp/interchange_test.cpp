@@ -363,9 +363,8 @@ TEST_CASE("DRN and PRISM: bad input names the file, line and field", "[mdp][inte
        "labelled 'terminal' but is not absorbing with zero reward"},
       {"// qdecomp-gamma 1/2\n" + head + "state 0\n\taction go [1]\n\t\t1 : 1\n\taction go [1]\n",
        "x.drn:15: state 0: choice 'go' appears twice"},
-      // a transition before any action line opens choice c0 (DTMC files omit the action line)
-      {"// qdecomp-gamma 1/2\n" + head + "state 0\n\t\t1 : 1\n\taction c0 [1]\n",
-       "x.drn:14: state 0: choice 'c0' appears twice"},
+      // (a transition before any action line opens an unlabelled choice, as DTMC files omit
+      // the action line: beside an 'action c0' it is c0~, no duplicate; tested below)
       {"// qdecomp-gamma 1/2\n" + head + "state 0\n\taction go [1]\n\t\t1 : 1\nstate 1\n" +
            "\taction go [1]\n\t\t1 : 1\n\taction go [1]\n",
        "x.drn:18: state 1: choice 'go' appears twice"},
@@ -470,4 +469,19 @@ TEST_CASE("DRN: Storm's numeric choice labels become actions a0, a1, ...", "[mdp
   write_model(out, m);  // writable as .qdm
   std::istringstream back(out.str());
   CHECK(references(read_model(back, "m.qdm"), 2) == references(m, 2));
+}
+
+TEST_CASE("DRN: an unlabelled choice beside one labelled c0 is its own action",
+          "[mdp][interchange]") {
+  // issue 25, item 17: __NOLABEL__ (position 0, so c0) next to 'action c0' was refused as a
+  // duplicate; the unlabelled one is now c0~ (state 0: c0~ stays, c0 leaves; gamma 1/2)
+  std::istringstream in(
+      "// qdecomp-gamma 1/2\n@type: MDP\n@parameters\n\n@reward_models\nr\n@nr_states\n2\n"
+      "@nr_choices\n3\n@model\nstate 0\n\taction __NOLABEL__ [1]\n\t\t0 : 1\n\taction c0 "
+      "[3]\n\t\t1 : 1\nstate 1 terminal\n\taction __NOLABEL__ [0]\n\t\t1 : 1\n");
+  const auto m = read_drn(in, "nolabel.drn");
+  CHECK(m.action_names() == std::vector<std::string>{"c0~", "c0"});
+  const auto o = optimal_components(m);
+  CHECK(o.total.Q(0, 1) == 3);               // c0: 3 into the terminal state
+  CHECK(o.total.Q(0, 0) == Rational(5, 2));  // c0~: 1 + 1/2 * 3
 }
