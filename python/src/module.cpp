@@ -401,6 +401,14 @@ oracle::LearnedTables learned_tables(
       visits ? &counts : nullptr, visits ? &counts_shape : nullptr, m, "tables");
 }
 
+/// The verdict keys of check's and check_finite's dicts: verdict and not_judged.
+void set_verdict(py::dict& d, int passed, int failed, int unjudged, bool partial, oracle::Verdict v,
+                 const std::string& why) {
+  d["verdict"] = oracle::to_string(v, unjudged, partial);
+  const std::string u = oracle::unjudged_line(passed, failed, unjudged, partial, why);
+  d["not_judged"] = u.empty() ? py::object(py::none()) : py::object(py::str(u));
+}
+
 py::dict check(
     const Model& model,
     const py::array_t<double, py::array::c_style | py::array::forcecast>& tables,
@@ -460,12 +468,8 @@ py::dict check(
   }
   py::dict d;
   d["passed"] = r.pass();
-  d["verdict"] = oracle::to_string(r.verdict(), r.unvisited, r.partial);
-  {
-    const std::string u = oracle::unjudged_line(r.passed, r.failed, r.unvisited, r.partial,
-                                                "unvisited: too few usable runs or visits");
-    d["not_judged"] = u.empty() ? py::object(py::none()) : py::object(py::str(u));
-  }
+  set_verdict(d, r.passed, r.failed, r.unvisited, r.partial, r.verdict(),
+              "unvisited: too few usable runs or visits");
   d["reference"] = r.reference_name;
   d["other"] = r.other_name;
   d["runs"] = r.runs;
@@ -673,12 +677,8 @@ py::dict check_finite(
   };
   py::dict d;
   d["passed"] = r.pass();
-  d["verdict"] = oracle::to_string(r.verdict(), r.untested, r.partial);
-  {
-    const std::string u = oracle::unjudged_line(r.passed, r.failed, r.untested, r.partial,
-                                                "untested: fewer than 2 usable values on a side");
-    d["not_judged"] = u.empty() ? py::object(py::none()) : py::object(py::str(u));
-  }
+  set_verdict(d, r.passed, r.failed, r.untested, r.partial, r.verdict(),
+              "untested: fewer than 2 usable values on a side");
   d["counts"] = py::dict(py::arg("pass") = r.passed, py::arg("fail") = r.failed,
                          py::arg("untested") = r.untested);
   d["statement"] = r.statement;

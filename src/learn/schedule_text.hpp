@@ -37,49 +37,41 @@ extern const char* const kExplorationGrammar;
 StepSize<Rational> parse_step_size_exact(std::string_view text, const std::string& what);
 Exploration<Rational> parse_exploration_exact(std::string_view text, const std::string& what);
 
-/// The schedule in `Scalar` (double: each number rounded to nearest), validated; InputError
-/// naming `what` (an option, a header key) on any other text or an out-of-domain value.
-template <class Scalar>
-StepSize<Scalar> parse_step_size(std::string_view text, const std::string& what) {
-  const StepSize<Rational> q = parse_step_size_exact(text, what);
+namespace detail {
+/// The rational schedule `q` in Scalar (double: each number rounded to nearest), validated.
+template <class Out, class In>
+Out schedule_in(const In& q, const std::string& what) {
+  using Scalar = decltype(Out{}.value);
   auto cv = [](const Rational& x) {
     if constexpr (ScalarTraits<Scalar>::is_exact)
       return x;
     else
       return to_double_nearest(x);
   };
-  StepSize<Scalar> s;
-  s.kind = static_cast<typename StepSize<Scalar>::Kind>(q.kind);
+  Out s;
+  s.kind = static_cast<typename Out::Kind>(q.kind);
   s.value = cv(q.value);
   s.from = cv(q.from);
   s.to = cv(q.to);
   s.over = q.over;
   s.unit = q.unit;
   s.c = cv(q.c);
-  s.omega = q.omega;
+  if constexpr (requires { s.omega; }) s.omega = q.omega;
   s.validate(what);
   return s;
+}
+}  // namespace detail
+
+/// The schedule in `Scalar` (double: each number rounded to nearest), validated; InputError
+/// naming `what` (an option, a header key) on any other text or an out-of-domain value.
+template <class Scalar>
+StepSize<Scalar> parse_step_size(std::string_view text, const std::string& what) {
+  return detail::schedule_in<StepSize<Scalar>>(parse_step_size_exact(text, what), what);
 }
 
 template <class Scalar>
 Exploration<Scalar> parse_exploration(std::string_view text, const std::string& what) {
-  const Exploration<Rational> q = parse_exploration_exact(text, what);
-  auto cv = [](const Rational& x) {
-    if constexpr (ScalarTraits<Scalar>::is_exact)
-      return x;
-    else
-      return to_double_nearest(x);
-  };
-  Exploration<Scalar> e;
-  e.kind = static_cast<typename Exploration<Scalar>::Kind>(q.kind);
-  e.value = cv(q.value);
-  e.from = cv(q.from);
-  e.to = cv(q.to);
-  e.over = q.over;
-  e.unit = q.unit;
-  e.c = cv(q.c);
-  e.validate(what);
-  return e;
+  return detail::schedule_in<Exploration<Scalar>>(parse_exploration_exact(text, what), what);
 }
 
 }  // namespace qdecomp

@@ -1126,16 +1126,22 @@ DecomposedMdp<Rational> read_model(std::istream& in, const std::string& source_n
   return ModelReader<Rational>(in, source_name).read();
 }
 
+namespace {
+/// What a file that is not a regular one is, for the message ("is a FIFO").
+const char* file_kind(mode_t mode) {
+  return S_ISDIR(mode)    ? "is a directory"
+         : S_ISCHR(mode)  ? "is a character device"
+         : S_ISFIFO(mode) ? "is a FIFO"
+                          : "is not a regular file";
+}
+}  // namespace
+
 void require_regular_input(const std::string& path) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0)
     throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
   if (!S_ISREG(st.st_mode))
-    throw InputError(path + ": " +
-                     (S_ISDIR(st.st_mode)    ? "is a directory"
-                      : S_ISCHR(st.st_mode)  ? "is a character device"
-                      : S_ISFIFO(st.st_mode) ? "is a FIFO"
-                                             : "is not a regular file") +
+    throw InputError(path + ": " + file_kind(st.st_mode) +
                      ", not a regular file: give the path of a model file");
 }
 
@@ -1150,12 +1156,7 @@ std::string read_regular_file(const std::string& path, std::uintmax_t max_bytes)
   if (::fstat(fd, &st) != 0)
     throw InputError(path + ": cannot open for reading: " + std::strerror(errno));
   if (!S_ISREG(st.st_mode))
-    throw InputError(path + ": " +
-                     (S_ISDIR(st.st_mode)    ? "is a directory"
-                      : S_ISCHR(st.st_mode)  ? "is a character device"
-                      : S_ISFIFO(st.st_mode) ? "is a FIFO"
-                                             : "is not a regular file") +
-                     ", not a regular file");
+    throw InputError(path + ": " + file_kind(st.st_mode) + ", not a regular file");
   if (static_cast<std::uintmax_t>(st.st_size) > max_bytes)
     throw InputError(path + ": " + std::to_string(st.st_size) + " bytes, beyond the " +
                      std::to_string(max_bytes) + " this input may hold");
