@@ -1,5 +1,6 @@
 // qdecomp table dollars-euros / qdecomp map dollars-euros (docs/cli.md).
 #include <fmt/format.h>
+#include <chrono>
 
 #include <filesystem>
 #include <iostream>
@@ -203,6 +204,19 @@ void add_map_command(CLI::App& app, Runner& run) {
       return run_guarded_tool([&] {
         mo->world = world_options(*w, false);
         mo->validate();
+        if (mo->resolution > 101) {
+          // a large map is announced: its time from one timed row (of N), before the work
+          const auto start = std::chrono::steady_clock::now();
+          (void)ex::dollars_euros_map_row(*mo, 1);
+          const double row =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          const double total = row * mo->resolution;
+          if (total > 600)
+            std::cerr << fmt::format(
+                "note: map dollars-euros: about {:.3g} hours ({} rows of {} cells, one row "
+                "measured: {:.3g} s); --runs-dir keeps finished rows, --shard splits them\n",
+                total / 3600, mo->resolution, mo->resolution, row);
+        }
         ex::MapRunFiles files;
         std::tie(files.shard, files.shards) = runs->shard_of();
         files.force = runs->force;

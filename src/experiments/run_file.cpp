@@ -68,6 +68,10 @@ std::vector<std::pair<std::string, std::string>> fingerprint_fields(const std::s
 }
 
 RunFileCheck check_run_file(const std::string& text, const std::string& fingerprint) {
+  if (text.find("\r\n") != std::string::npos)
+    return {RunFileCheck::altered,
+            "altered: CRLF line ends (copied or edited as text on Windows?); run files end "
+            "lines in LF only"};
   const std::size_t nl = text.find('\n');
   const std::string first = text.substr(0, nl);
   if (first != "# " + fingerprint) {

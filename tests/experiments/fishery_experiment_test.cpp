@@ -98,6 +98,11 @@ TEST_CASE("fishery experiment: run files round trip and refuse other settings",
   std::string edited = csv;
   edited[edited.find("\n1") + 1] = '2';  // a digit of the first checkpoint row
   CHECK(check_run_file(edited, fp).kind == RunFileCheck::altered);
+  std::string crlf;  // the same file with CRLF line ends is named as such
+  for (char c : csv) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  const RunFileCheck crlf_check = check_run_file(crlf, fp);
+  CHECK(crlf_check.kind == RunFileCheck::altered);
+  CHECK_THAT(crlf_check.why, Catch::Contains("CRLF"));
   fs::remove_all(o.run_dir);
 }
 
