@@ -17,6 +17,7 @@
 
 #include "bench_support.hpp"
 #include "learn/learner.hpp"
+#include "learn/racetrack_simulator.hpp"
 #include "worlds/racetrack.hpp"
 
 int main(int argc, char** argv) {

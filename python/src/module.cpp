@@ -20,7 +20,8 @@
 #include <tuple>
 #include <vector>
 
-#include "cli/learn_common.hpp"
+#include "learn/learner_spec.hpp"
+#include "learn/limits.hpp"
 #include "learn/schedule_text.hpp"
 #include "mdp/array_model.hpp"
 #include "mdp/interchange.hpp"
@@ -593,26 +594,26 @@ py::dict check_finite(
     double min_visits, bool partial) {
   const auto& m = model.as_double();
   // the CLI's ranges (cli/options.hpp: counts that can finish)
-  if (steps < 1 || steps > cli::kMaxSteps)
+  if (steps < 1 || steps > kMaxSteps)
     throw InputError("check_finite: steps = " + std::to_string(steps) + " (in [1, " +
-                     std::to_string(cli::kMaxSteps) + "])");
-  if (seeds < 2 || seeds > cli::kMaxSeeds)
+                     std::to_string(kMaxSteps) + "])");
+  if (seeds < 2 || seeds > kMaxSeeds)
     throw InputError("check_finite: seeds = " + std::to_string(seeds) + " (in [2, " +
-                     std::to_string(cli::kMaxSeeds) + "])");
-  if (threads < 1 || threads > cli::kMaxThreads)
+                     std::to_string(kMaxSeeds) + "])");
+  if (threads < 1 || threads > kMaxThreads)
     throw InputError("check_finite: threads = " + std::to_string(threads) + " (in [1, " +
-                     std::to_string(cli::kMaxThreads) + "])");
-  cli::LearnArgs args;
+                     std::to_string(kMaxThreads) + "])");
+  LearnerSpec args;
+  args.names = SettingNames::python;
   args.method = method;
-  args.steps = steps;
   args.step_size = step_size;
   args.exploration = exploration;
   args.initial_q = initial_q;
   args.max_episode_steps = max_episode_steps;
   args.truncation_terminal = truncation_terminal;
   args.start_states = start_states;
-  LearnerOptions<double> lo = cli::learner_options<double>(args);
-  cli::set_start_states(lo, args, m);
+  LearnerOptions<double> lo = learner_options<double>(args);
+  set_start_states(lo, args, m);
   Simulator<double> sim(m);
   lo.validate(sim);
   oracle::CompareOptions co;
@@ -621,7 +622,7 @@ py::dict check_finite(
   co.partial = partial;
   co.validate();
   const oracle::LearnedTables theirs = learned_tables(tables, visits, m);
-  const std::uint64_t root = cli::parse_seed(seed);
+  const std::uint64_t root = parse_seed(seed, "seed");
   // qdecomp's runs on a worker thread, the GIL released; this thread polls for Ctrl-C (Python
   // handles signals on the main thread only) and cancels the runs when one arrives
   oracle::CompareResult r;
@@ -685,7 +686,7 @@ py::dict check_finite(
   d["threshold"] = r.threshold;
   d["your_runs"] = theirs.runs;
   d["qdecomp_runs"] = seeds;
-  d["settings"] = cli::describe_options(lo);
+  d["settings"] = describe_options(lo);
   d["p"] = array(p);
   d["mean_yours"] = array(mean_yours);
   d["mean_qdecomp"] = array(mean_ours);

@@ -209,9 +209,13 @@ def test_check_finite_judges_the_tutorial_learner_before_its_limit(tutorial):
         bad = np.stack([tutorial.learn(seed, steps=300, bug=bug) for seed in range(20)])
         r = qdecomp.check_finite(model, bad, "local-q", 300, **settings)
         assert not r["passed"] and r["counts"]["fail"] >= 1, bug
-    # the settings are checked as the CLI checks them
-    with pytest.raises(qdecomp.InputError, match="--step-size"):
+    # the settings are checked as the CLI checks them, named as Python spells them
+    with pytest.raises(qdecomp.InputError, match="^step_size: "):
         qdecomp.check_finite(model, good, "local-q", 300, step_size="sometimes")
+    with pytest.raises(qdecomp.InputError, match="^initial_q: "):
+        qdecomp.check_finite(model, good, "local-q", 300, initial_q="1e-400")
+    with pytest.raises(qdecomp.InputError, match="^start_states: no state 'nowhere'"):
+        qdecomp.check_finite(model, good, "local-q", 300, start_states=["nowhere"])
     # a global learner has one table per run: K tables are refused, naming both counts
     with pytest.raises(qdecomp.InputError, match="your tables have 2 table.s. per run, the "
                                                  "method has 1"):

@@ -110,22 +110,6 @@ class Progress {
   bool stop_ = false;
 };
 
-std::vector<int> pick_states(const DecomposedMdp<double>& mdp,
-                             const std::vector<std::string>& names, Format f, std::string* note) {
-  std::vector<int> out;
-  if (names.empty()) {
-    const int limit = f == Format::table && mdp.num_states() > 50 ? 20 : mdp.num_states();
-    for (int s = 0; s < limit; ++s) out.push_back(s);
-    if (limit < mdp.num_states())
-      *note =
-          fmt::format("(showing the first {} of {} states; use --states or --format csv for more)",
-                      limit, mdp.num_states());
-    return out;
-  }
-  for (const auto& n : names) out.push_back(find_state(mdp, "--states", n));
-  return out;
-}
-
 Format parse_format(const std::string& f) {
   if (f == "table") return Format::table;
   if (f == "csv") return Format::csv;
@@ -162,7 +146,7 @@ int run_learn(const LearnCommandArgs& args) {
   lo.validate(sim);
   note_learning_time("learn", sim, lo, args.common.steps, args.seeds, args.threads);
   std::string note;
-  const std::vector<int> states = pick_states(mdp, args.states, format, &note);
+  const std::vector<int> states = select_states(mdp, args.states, format, &note);
   const int runs = static_cast<int>(args.seeds);
   const std::int64_t steps = args.common.steps;
 

@@ -16,8 +16,7 @@
 
 #include "cli/memory.hpp"
 #include "cli/options.hpp"
-#include "learn/learner.hpp"
-#include "learn/schedule_text.hpp"
+#include "learn/learner_spec.hpp"
 #include "mdp/error.hpp"
 #include "mdp/model_io.hpp"
 #include "mdp/rational.hpp"
@@ -25,20 +24,14 @@
 
 namespace qdecomp::cli {
 
-/// The options common to learn and trace, as typed.
-struct LearnArgs {
+/// The options common to learn and trace, as typed: the learner's settings
+/// (learn/learner_spec.hpp) and the model's.
+struct LearnArgs : LearnerSpec {
   std::string model;
-  std::string method;
   std::int64_t steps = 0;
   std::string epsilon, gamma;  ///< dollars-euros only; empty = the world's default
-  std::string step_size;       ///< spec; default set by the command
-  std::string exploration;     ///< spec
-  std::string initial_q = "0";
-  std::int64_t max_episode_steps = 0;
-  bool truncation_terminal = false;
-  int components = 0;  ///< expected number of components (0 = do not check)
+  int components = 0;          ///< expected number of components (0 = do not check)
   double memory_limit_gib = kDefaultMemoryLimitGiB;  ///< --memory-limit
-  std::vector<std::string> start_states;  ///< names or indices; empty = every non-terminal
 };
 
 inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_default,
@@ -79,57 +72,6 @@ inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_
       ->transform(decimal_integer_of<int>())
       ->capture_default_str();
   add_memory_limit_option(cmd, a.memory_limit_gib);
-}
-
-/// --seed: a decimal integer in [0, 2^64 - 1] (options.hpp: no sign, no prefix, no trailing
-/// characters).
-inline std::uint64_t parse_seed(const std::string& text, const std::string& option = "--seed") {
-  return static_cast<std::uint64_t>(
-      parse_decimal_integer(option, text, 0, std::numeric_limits<std::uint64_t>::max()));
-}
-
-inline Rational parse_exact_number(const std::string& option, const std::string& text) {
-  std::string why;
-  auto q = parse_rational(text, &why);
-  if (!q)
-    throw InputError(option + ": '" + text + "' is not an exact number (" + why +
-                     "); write e.g. 1/10 or 0.1");
-  q->canonicalize();
-  return *q;
-}
-
-template <class Scalar>
-Scalar to_scalar(const Rational& q) {
-  if constexpr (ScalarTraits<Scalar>::is_exact)
-    return q;
-  else
-    return to_double_nearest(q);
-}
-
-/// The learner options (without start states), validated, each error naming its option.
-template <class Scalar>
-LearnerOptions<Scalar> learner_options(const LearnArgs& a) {
-  LearnerOptions<Scalar> o;
-  o.method = parse_method(a.method);
-  o.step_size = parse_step_size<Scalar>(a.step_size, "--step-size");
-  o.exploration = parse_exploration<Scalar>(a.exploration, "--exploration");
-  {
-    const Rational q = parse_exact_number("--initial-q", a.initial_q);
-    if constexpr (!ScalarTraits<Scalar>::is_exact) {
-      const std::string problem = double_conversion_problem(q);
-      if (!problem.empty() && problem.rfind("underflows to a subnormal", 0) != 0)
-        throw InputError("--initial-q: '" + a.initial_q + "' " + problem +
-                         " (the double learner would start elsewhere)");
-    }
-    o.initial_q = to_scalar<Scalar>(q);
-  }
-  if (!(a.max_episode_steps >= 0))
-    throw InputError("--max-episode-steps: " + std::to_string(a.max_episode_steps) +
-                     " must be >= 0 (0 = no limit)");
-  o.max_episode_steps = a.max_episode_steps;
-  o.truncation_bootstraps = !a.truncation_terminal;
-  o.validate();
-  return o;
 }
 
 /// dollars-euros at (--epsilon, --gamma) (empty text: the default), checked.
@@ -174,47 +116,6 @@ inline DecomposedMdp<Rational> load_learn_model(const LearnArgs& a, std::string*
                      std::to_string(m.num_components()) + " reward components, not " +
                      std::to_string(a.components));
   return m;
-}
-
-/// A state by name or index (for --states and --start-states).
-template <class Scalar>
-int find_state(const DecomposedMdp<Scalar>& mdp, const std::string& option, const std::string& n) {
-  for (int s = 0; s < mdp.num_states(); ++s)
-    if (mdp.state_label(s) == n) return s;
-  // an index: digits only (the one integer grammar; '+0', ' 0' and '0x1' are no indices)
-  const bool digits =
-      !n.empty() && std::all_of(n.begin(), n.end(), [](char c) { return c >= '0' && c <= '9'; });
-  long long idx = -1;
-  if (digits) {
-    try {
-      idx = static_cast<long long>(parse_decimal_integer(option, n, 0, mdp.num_states() - 1));
-    } catch (const InputError&) {
-      idx = -1;
-    }
-  }
-  if (idx < 0) throw InputError(option + ": no state '" + n + "' in the model");
-  return static_cast<int>(idx);
-}
-
-/// Sets o.start_states from --start-states and checks them against the model.
-template <class Scalar>
-void set_start_states(LearnerOptions<Scalar>& o, const LearnArgs& a,
-                      const DecomposedMdp<Scalar>& mdp) {
-  o.start_states.clear();
-  for (const auto& n : a.start_states) {
-    const int s = find_state(mdp, "--start-states", n);
-    if (mdp.is_terminal(s)) throw InputError("--start-states: state '" + n + "' is terminal");
-    o.start_states.push_back(s);
-  }
-}
-
-/// One-line description of the options, for headers.
-template <class Scalar>
-std::string describe_options(const LearnerOptions<Scalar>& o) {
-  return "step_size=" + o.step_size.describe() + " exploration=" + o.exploration.describe() +
-         " initial_q=" + ScalarTraits<Scalar>::format(o.initial_q) +
-         " max_episode_steps=" + std::to_string(o.max_episode_steps) +
-         " truncation_bootstraps=" + (o.truncation_bootstraps ? "1" : "0");
 }
 
 }  // namespace qdecomp::cli

@@ -13,6 +13,7 @@
 #include <limits>
 #include <string>
 
+#include "learn/limits.hpp"
 #include "mdp/error.hpp"
 #include "mdp/integer_text.hpp"
 #include "mdp/rational.hpp"
@@ -23,12 +24,6 @@ namespace qdecomp::cli {
 using qdecomp::Int128;
 using qdecomp::parse_decimal_integer;
 using qdecomp::UInt128;
-
-/// Upper limits of counts, chosen so that a run within them can finish (docs/cli.md).
-inline constexpr std::int64_t kMaxSteps = 1'000'000'000'000;  ///< transitions per run (1e12)
-inline constexpr std::int64_t kMaxSeeds = 1'000'000;          ///< runs of one experiment
-inline constexpr std::int64_t kMaxThreads = 1024;
-inline constexpr std::int64_t kMaxEpisodes = 100'000'000;  ///< training episodes per run
 
 /// A CLI11 transform for an integer option: decimal only, in [min, max]; passes the canonical
 /// decimal text (no leading zeros) on to CLI11's conversion.

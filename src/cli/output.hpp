@@ -7,7 +7,11 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
+
+#include "mdp/decomposed_mdp.hpp"
 #include "mdp/scalar.hpp"
+#include "mdp/state_text.hpp"
 #include "solvers/certificate.hpp"
 
 namespace qdecomp::cli {
@@ -31,6 +35,26 @@ inline std::string show_with_decimal(double x) {
 
 /// A shortest-round-trip decimal for bounds ("0", "2.2e-16", "inf").
 std::string show_bound(double x);
+
+/// The states a command shows: those named by --states (labels or indices), in the order
+/// given; else every state, or in the table format of a model of more than 50 states the first
+/// 20, with a note saying so in *note.
+template <class Scalar>
+std::vector<int> select_states(const DecomposedMdp<Scalar>& mdp,
+                               const std::vector<std::string>& names, Format f, std::string* note) {
+  std::vector<int> out;
+  if (names.empty()) {
+    const int limit = f == Format::table && mdp.num_states() > 50 ? 20 : mdp.num_states();
+    for (int s = 0; s < limit; ++s) out.push_back(s);
+    if (limit < mdp.num_states())
+      *note =
+          fmt::format("(showing the first {} of {} states; use --states or --format csv for more)",
+                      limit, mdp.num_states());
+    return out;
+  }
+  for (const auto& n : names) out.push_back(find_state(mdp, "--states", n));
+  return out;
+}
 
 struct Table {
   std::vector<std::string> header;

@@ -84,30 +84,6 @@ Format parse_format(const std::string& f) {
 }
 
 template <class Scalar>
-std::vector<int> selected_states(const DecomposedMdp<Scalar>& mdp,
-                                 const std::vector<std::string>& names, Format f,
-                                 std::string* note) {
-  std::vector<int> out;
-  if (names.empty()) {
-    const int limit = f == Format::table && mdp.num_states() > 50 ? 20 : mdp.num_states();
-    for (int s = 0; s < limit; ++s) out.push_back(s);
-    if (limit < mdp.num_states())
-      *note =
-          fmt::format("(showing the first {} of {} states; use --states or --format csv for more)",
-                      limit, mdp.num_states());
-    return out;
-  }
-  for (const auto& n : names) {
-    int found = -1;
-    for (int s = 0; s < mdp.num_states() && found < 0; ++s)
-      if (mdp.state_label(s) == n) found = s;
-    if (found < 0) found = find_state(mdp, "--states", n);
-    out.push_back(found);
-  }
-  return out;
-}
-
-template <class Scalar>
 int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* exact_mdp,
               const SolveOptions& o, PhaseTimes& times) {
   const Format f = parse_format(o.format);
@@ -129,7 +105,7 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* e
                 (c.message.empty() ? "" : "; " + c.message);
   };
   std::string note;
-  const std::vector<int> states = selected_states(mdp, o.states, f, &note);
+  const std::vector<int> states = select_states(mdp, o.states, f, &note);
   bool all_ok = true;
   auto ok = [&](const Certificate& c) {
     // exit 0 only when every reported value meets its requested accuracy (docs/solvers.md; the

@@ -17,6 +17,7 @@
 
 #include "approx/rbf.hpp"
 #include "experiments/learned_columns.hpp"
+#include "learn/runner.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
 #include "random/rng.hpp"

@@ -6,6 +6,7 @@
 
 #include "experiments/learned_columns.hpp"
 #include "experiments/run_file.hpp"
+#include "learn/runner.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
 

@@ -131,48 +131,4 @@ LearnSummary summarize_learners(const std::vector<LearnResult<double>>& results,
                                 const LearnReference& ref, const Simulator<double>& sim,
                                 const std::vector<int>& states);
 
-/// run_seeds (learn/runner.hpp) in chunks of `chunk` steps, adding the steps done to
-/// *progress (if given) after each chunk, for a progress indicator. Learner::run continues
-/// where it stopped, so the results are bitwise those of run_seeds for every thread count.
-/// Runs `learner` for `steps` transitions in chunks of `chunk`, adding each chunk to *progress
-/// (if given); stops early when should_stop() says so. Returns whether all steps were run.
-template <class Scalar>
-bool run_in_chunks(Learner<Scalar>& learner, std::int64_t steps,
-                   std::atomic<std::int64_t>* progress, const std::function<bool()>& should_stop,
-                   std::int64_t chunk = 1 << 16) {
-  std::int64_t done = 0;
-  while (done < steps && !should_stop()) {
-    const std::int64_t n = std::min(chunk, steps - done);
-    learner.run(n);
-    done += n;
-    if (progress) progress->fetch_add(n);
-  }
-  return done == steps;
-}
-
-/// `cancel` (optional): when it becomes true the runs stop at their next chunk (the results
-/// are then incomplete: the caller discards them).
-template <class Scalar>
-std::vector<LearnResult<Scalar>> run_seeds_with_progress(
-    const Simulator<Scalar>& sim, const LearnerOptions<Scalar>& options, std::uint64_t root_seed,
-    int runs, std::int64_t steps, int threads, std::atomic<std::int64_t>* progress,
-    std::int64_t chunk = 1 << 16, const std::atomic<bool>* cancel = nullptr) {
-  RunSeedsOptions ro;
-  ro.runs = runs;
-  ro.steps = steps;
-  ro.threads = threads;
-  ro.validate();
-  options.validate(sim);
-  std::vector<LearnResult<Scalar>> out(static_cast<std::size_t>(runs));
-  run_jobs(
-      static_cast<std::size_t>(runs), threads,
-      [&](std::size_t i, const std::function<bool()>& should_stop) {
-        Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
-        run_in_chunks(learner, steps, progress, should_stop, chunk);
-        out[i] = learner.result();
-      },
-      [cancel] { return cancel && cancel->load(); });
-  return out;
-}
-
 }  // namespace qdecomp::experiments

@@ -17,6 +17,7 @@
 #include "experiments/gnuplot.hpp"
 #include "experiments/learned_columns.hpp"
 #include "experiments/run_file.hpp"
+#include "learn/runner.hpp"
 #include "mdp/atomic_file.hpp"
 #include "mdp/error.hpp"
 #include "mdp/graph.hpp"

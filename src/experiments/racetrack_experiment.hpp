@@ -36,6 +36,7 @@
 
 #include "experiments/run_file.hpp"
 #include "learn/learner.hpp"
+#include "learn/racetrack_simulator.hpp"
 #include "learn/simulator.hpp"
 #include "mdp/decomposed_mdp.hpp"
 #include "solvers/components.hpp"

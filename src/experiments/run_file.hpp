@@ -63,12 +63,4 @@ bool parse_int(const std::string& t, int& x);
 /// Splits one CSV line at commas (no quoting: run files hold numbers and names only).
 std::vector<std::string> split_commas(const std::string& line);
 
-/// Calls job(i, should_stop) for i = 0..count-1 on min(threads, count) threads, handing out
-/// indices in order. should_stop() is true once stop() returned true or some job threw (a
-/// long job polls it to give up early); no further jobs are handed out then. The first
-/// exception is rethrown after every thread has finished.
-void run_jobs(std::size_t count, int threads,
-              const std::function<void(std::size_t, const std::function<bool()>&)>& job,
-              const std::function<bool()>& stop = {});
-
 }  // namespace qdecomp::experiments

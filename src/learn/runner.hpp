@@ -4,17 +4,25 @@
 /// (root_seed, r) through its own derived streams (learn/learner.hpp), executed on T threads
 /// (std::thread; runs handed out by an atomic counter) and returned in run order. The thread
 /// count changes only the speed: the results are bitwise the same for every T.
+#include <algorithm>
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
-#include <exception>
 #include <functional>
 #include <mutex>
-#include <thread>
 #include <vector>
 
 #include "learn/learner.hpp"
 
 namespace qdecomp {
+
+/// Calls job(i, should_stop) for i = 0..count-1 on min(threads, count) threads, handing out
+/// indices in order. should_stop() is true once stop() returned true or some job threw (a
+/// long job polls it to give up early); no further jobs are handed out then. The first
+/// exception is rethrown after every thread has finished.
+void run_jobs(std::size_t count, int threads,
+              const std::function<void(std::size_t, const std::function<bool()>&)>& job,
+              const std::function<bool()>& stop = {});
 
 struct RunSeedsOptions {
   int runs = 1;            ///< K >= 1 independent runs, indices 0..K-1
@@ -43,42 +51,61 @@ std::vector<LearnResult<Scalar>> run_seeds(const Simulator<Scalar>& sim,
   o.validate();
   options.validate(sim);
   std::vector<LearnResult<Scalar>> out(static_cast<std::size_t>(o.runs));
-  std::atomic<int> next{0};
-  std::atomic<bool> failed{false};
-  std::exception_ptr error;
   std::mutex mutex;
-  auto worker = [&] {
-    for (;;) {
-      if (failed.load()) return;
-      const int i = next.fetch_add(1);
-      if (i >= o.runs) return;
-      try {
-        Learner<Scalar> learner(sim, options, root_seed,
-                                o.first_run + static_cast<std::uint64_t>(i));
-        learner.run(o.steps);
-        out[static_cast<std::size_t>(i)] = learner.result();
-        if (on_done) {
-          std::lock_guard<std::mutex> lock(mutex);
-          on_done(i);
-        }
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        failed.store(true);
-        return;
-      }
-    }
-  };
-  const int T = std::min(o.threads, o.runs);
-  if (T == 1) {
-    worker();
-  } else {
-    std::vector<std::thread> pool;
-    pool.reserve(static_cast<std::size_t>(T));
-    for (int t = 0; t < T; ++t) pool.emplace_back(worker);
-    for (auto& th : pool) th.join();
+  run_jobs(static_cast<std::size_t>(o.runs), o.threads,
+           [&](std::size_t i, const std::function<bool()>&) {
+             Learner<Scalar> learner(sim, options, root_seed, o.first_run + i);
+             learner.run(o.steps);
+             out[i] = learner.result();
+             if (on_done) {
+               std::lock_guard<std::mutex> lock(mutex);
+               on_done(static_cast<int>(i));
+             }
+           });
+  return out;
+}
+
+/// Runs `learner` for `steps` transitions in chunks of `chunk`, adding each chunk to *progress
+/// (if given); stops early when should_stop() says so. Returns whether all steps were run.
+template <class Scalar>
+bool run_in_chunks(Learner<Scalar>& learner, std::int64_t steps,
+                   std::atomic<std::int64_t>* progress, const std::function<bool()>& should_stop,
+                   std::int64_t chunk = 1 << 16) {
+  std::int64_t done = 0;
+  while (done < steps && !should_stop()) {
+    const std::int64_t n = std::min(chunk, steps - done);
+    learner.run(n);
+    done += n;
+    if (progress) progress->fetch_add(n);
   }
-  if (error) std::rethrow_exception(error);
+  return done == steps;
+}
+
+/// run_seeds in chunks of `chunk` steps, adding the steps done to *progress (if given) after
+/// each chunk, for a progress indicator. Learner::run continues where it stopped, so the
+/// results are bitwise those of run_seeds for every thread count.
+/// `cancel` (optional): when it becomes true the runs stop at their next chunk (the results
+/// are then incomplete: the caller discards them).
+template <class Scalar>
+std::vector<LearnResult<Scalar>> run_seeds_with_progress(
+    const Simulator<Scalar>& sim, const LearnerOptions<Scalar>& options, std::uint64_t root_seed,
+    int runs, std::int64_t steps, int threads, std::atomic<std::int64_t>* progress,
+    std::int64_t chunk = 1 << 16, const std::atomic<bool>* cancel = nullptr) {
+  RunSeedsOptions ro;
+  ro.runs = runs;
+  ro.steps = steps;
+  ro.threads = threads;
+  ro.validate();
+  options.validate(sim);
+  std::vector<LearnResult<Scalar>> out(static_cast<std::size_t>(runs));
+  run_jobs(
+      static_cast<std::size_t>(runs), threads,
+      [&](std::size_t i, const std::function<bool()>& should_stop) {
+        Learner<Scalar> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
+        run_in_chunks(learner, steps, progress, should_stop, chunk);
+        out[i] = learner.result();
+      },
+      [cancel] { return cancel && cancel->load(); });
   return out;
 }
 

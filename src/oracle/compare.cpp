@@ -2,7 +2,7 @@
 
 #include <atomic>
 
-#include "experiments/learned_columns.hpp"
+#include "learn/runner.hpp"
 
 #include <boost/math/distributions/students_t.hpp>
 
@@ -14,8 +14,8 @@ LearnedTables own_runs(const Simulator<double>& sim, const LearnerOptions<double
                        std::uint64_t root, int runs, std::int64_t steps, int threads,
                        const std::atomic<bool>* cancel) {
   std::atomic<std::int64_t> done{0};
-  const auto results = experiments::run_seeds_with_progress(sim, options, root, runs, steps,
-                                                            threads, &done, 1 << 16, cancel);
+  const auto results =
+      run_seeds_with_progress(sim, options, root, runs, steps, threads, &done, 1 << 16, cancel);
   if (cancel && cancel->load()) throw Interrupted();
   LearnedTables ours;
   ours.runs = static_cast<int>(results.size());

@@ -54,7 +54,6 @@
 #include <string>
 #include <vector>
 
-#include "learn/simulator.hpp"
 #include "mdp/decomposed_mdp.hpp"
 #include "mdp/rational.hpp"
 #include "random/rng.hpp"
@@ -307,16 +306,6 @@ DecomposedMdp<double> racetrack_mdp_double(const RacetrackOptions& options = {},
                                            RacetrackModelStats* stats = nullptr);
 DecomposedMdp<double> racetrack_mdp_double(const RacetrackWorld& world,
                                            RacetrackModelStats* stats = nullptr);
-
-/// The learners' simulator of a world (src/learn/simulator.hpp), built from THE enumeration
-/// without merging: every raw outcome of every (s, a) is its own entry, in RacetrackNoise
-/// order, with the thresholds of RacetrackSimulator (so one draw picks the same raw outcome
-/// in both) and the raw rewards: progress the nearest double of the exact value, collision
-/// exactly 0 or the nearest double of collision_reward. A sampled episode's collision count is
-/// therefore an integer, as in the paper; the law of next states and every expected reward
-/// are those of racetrack_mdp_double (which merges the same outcomes). For the default track
-/// about 24M entries (~1 GB).
-Simulator<double> racetrack_learning_simulator(const RacetrackWorld& world);
 
 /// Samples steps of a world without building a model: one raw_outcomes call per step, one
 /// 53-bit draw k = g() >> 11 choosing the first noise entry i with k < T_i = ceil(C_i 2^53),

@@ -16,6 +16,7 @@
 #include "random/rng.hpp"
 #include "solvers/components.hpp"
 #include "support/run_cli.hpp"
+#include "learn/racetrack_simulator.hpp"
 #include "worlds/racetrack.hpp"
 
 using namespace qdecomp;

@@ -126,6 +126,7 @@
 #include "mdp/rational.hpp"
 #include "mdp/scalar.hpp"
 #include "solvers/components.hpp"
+#include "learn/racetrack_simulator.hpp"
 #include "worlds/racetrack.hpp"
 
 using namespace qdecomp;

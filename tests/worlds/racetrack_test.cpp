@@ -21,6 +21,7 @@
 #include "mdp/rational.hpp"
 #include "random/rng.hpp"
 #include "solvers/optimal.hpp"
+#include "learn/racetrack_simulator.hpp"
 #include "worlds/racetrack.hpp"
 
 using namespace qdecomp;
