@@ -1,17 +1,21 @@
-#!/ usr / bin / env bash
-#Runs every command of a fixed list with two qdecomp binaries and compares all they print and
-#write, byte for byte : the check that a refactoring changed no output.
-#scripts / compare - outputs.sh OLD_BINARY NEW_BINARY[WORKDIR]
-#Lines that hold wall times(which differ between any two runs) are dropped before comparing:
-#those matching 'seconds|elapsed| s\)|in [0-9.]+ s'(see `strip` below).Exit 0 if every output
-#agrees, 1 with the differing files listed otherwise.Needs a few minutes on 2 cores.
-set - uo pipefail old = $(realpath "$1") new = $(realpath "$2") work =
-${3 : -$(mktemp - d)} root = $(cd "$(dirname " $0 ")/.." && pwd) shared =
-    $(realpath "$root/../shared" 2 > / dev / null || true) models = "$root/tests/data/models"
-#one command per line; {Q } is the binary, {O } the output folder of this run
-    commands() {
-  for
-  m in "$models"/*.qdm "$root/examples/illusion.qdm"; do
+#!/usr/bin/env bash
+# Runs every command of a fixed list with two qdecomp binaries and compares all they print and
+# write, byte for byte: the check that a refactoring changed no output.
+#   scripts/compare-outputs.sh OLD_BINARY NEW_BINARY [WORKDIR]
+# Lines that hold wall times (which differ between any two runs) are dropped before comparing
+# (see `strip` below), and stderr is compared sorted (worker threads print progress in any
+# order). Exit 0 if every output agrees, 1 with the differing files listed otherwise. About a
+# minute on 2 cores.
+set -uo pipefail
+old=$(realpath "$1") new=$(realpath "$2")
+work=${3:-$(mktemp -d)}
+root=$(cd "$(dirname "$0")/.." && pwd)
+shared=$(realpath "$root/../shared" 2>/dev/null || true)
+models="$root/tests/data/models"
+
+# one command per line; {Q} is the binary, {O} the output folder of this run
+commands() {
+  for m in "$models"/*.qdm "$root/examples/illusion.qdm"; do
     b=$(basename "$m" .qdm)
     for what in optimal selfish; do
       for fmt in table csv json; do
@@ -51,7 +55,7 @@ ${3 : -$(mktemp - d)} root = $(cd "$(dirname " $0 ")/.." && pwd) shared =
   echo "{Q} map dollars-euros --resolution 31 --no-figure --output-dir {O}/map"
   echo "{Q} reproduce racetrack --track tiny --seeds 2 --episodes 20 --no-references --output {O}/rt-report"
   echo "{Q} fishery reference --help"
-  if [ -n "$shared" ] && [ -f "$shared/bench/gen_mdp.py" ]; then
+  if [ -f "$work/w2.qdm" ]; then
     echo "{Q} solve $work/w2.qdm --what optimal --format json"
     echo "{Q} solve $work/w2.qdm --what selfish --format csv"
   fi
@@ -63,8 +67,7 @@ tables_csv() {
            $2 == "Q~_j" { for (r = 0; r < 2; ++r) print r "," $3 "," $4 "," $5 "," $7 }'
 }
 
-# text files without their wall-time lines, stderr sorted (the order of progress lines from
-# worker threads varies); other files whole
+# text files without their wall-time lines, stderr sorted; other files whole
 strip() {
   if ! grep -Iq . "$1" 2>/dev/null; then cat "$1"; return; fi
   local order=cat
@@ -87,6 +90,7 @@ run_all() {  # binary, output folder
 
 mkdir -p "$work"
 if [ -n "$shared" ] && [ -f "$shared/bench/gen_mdp.py" ] && [ ! -f "$work/w2.qdm" ]; then
+  # the benchmark workload W2 (10,000 states), K = 2
   /usr/bin/python3 "$shared/bench/gen_mdp.py" W2 "$work/w2.txt" >/dev/null &&
     /usr/bin/python3 "$shared/bench/to_qdm.py" "$work/w2.txt" "$work/w2.qdm" --k 2 >/dev/null
   rm -f "$work/w2.txt"
