@@ -37,7 +37,7 @@
 #include <optional>
 #include <string>
 
-#include "analytic/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
 
 namespace qdecomp::analytic::dollars_euros::paper {
 

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "solvers/components.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 

@@ -8,8 +8,8 @@
 #include <fstream>
 #include <string>
 
-#include "mdp/error.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 namespace qdecomp::bench {
 

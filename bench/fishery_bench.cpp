@@ -26,7 +26,7 @@
 #include <vector>
 
 #include "bench_support.hpp"
-#include "learn/fishery_learner.hpp"
+#include "qdecomp/learn/fishery_learner.hpp"
 
 int main(int argc, char** argv) {
   using namespace qdecomp;

@@ -37,12 +37,12 @@
 #include <ctime>
 
 #include "bench_support.hpp"
-#include "random/rng.hpp"
-#include "solvers/components.hpp"
-#include "solvers/finite_horizon.hpp"
-#include "solvers/optimal.hpp"
-#include "worlds/racetrack.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/random/rng.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/finite_horizon.hpp"
+#include "qdecomp/solvers/optimal.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 namespace {
 

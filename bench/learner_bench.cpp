@@ -27,9 +27,9 @@
 #include <string>
 #include <vector>
 
-#include "learn/runner.hpp"
-#include "worlds/dollars_euros.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 namespace {
 

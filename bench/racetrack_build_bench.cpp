@@ -15,7 +15,7 @@
 #include <string>
 
 #include "bench_support.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 namespace {
 

@@ -16,9 +16,9 @@
 #include <string>
 
 #include "bench_support.hpp"
-#include "learn/learner.hpp"
-#include "learn/racetrack_simulator.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 int main(int argc, char** argv) {
   using namespace qdecomp;

@@ -31,9 +31,9 @@
 #include <string>
 
 #include "bench_support.hpp"
-#include "solvers/components.hpp"
-#include "solvers/optimal.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/optimal.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 namespace {
 

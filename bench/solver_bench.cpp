@@ -22,7 +22,7 @@
 // Parts can be skipped with --skip sweep|vi|evaluation|pi|baseline|components|stream.
 #include <fmt/core.h>
 
-#include "solvers/parallel.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -37,10 +37,10 @@
 #include <utility>
 #include <vector>
 
-#include "solvers/bellman.hpp"
-#include "solvers/components.hpp"
-#include "solvers/optimal.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/solvers/bellman.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/optimal.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 namespace {
 

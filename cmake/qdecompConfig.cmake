@@ -11,4 +11,5 @@ find_dependency(fmt)
 find_dependency(Threads)
 find_dependency(NLopt)
 find_dependency(ZLIB)
+find_dependency(nlohmann_json 3)   # public headers of the experiments layer
 include(${CMAKE_CURRENT_LIST_DIR}/qdecompTargets.cmake)

@@ -25,7 +25,7 @@
 #include <string>
 #include <vector>
 
-#include "analytic/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
 
 namespace qdecomp::proofs {
 

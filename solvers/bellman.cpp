@@ -1,6 +1,6 @@
-#include "solvers/bellman.hpp"
+#include "qdecomp/solvers/bellman.hpp"
 
-#include "solvers/parallel.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "solvers/certificate.hpp"
+#include "qdecomp/solvers/certificate.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
 

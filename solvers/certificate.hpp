@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "mdp/scalar.hpp"
+#include "qdecomp/mdp/scalar.hpp"
 
 namespace qdecomp {
 

@@ -1,6 +1,6 @@
-#include "solvers/components.hpp"
+#include "qdecomp/solvers/components.hpp"
 
-#include "mdp/arbitrator.hpp"
+#include "qdecomp/mdp/arbitrator.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,10 +13,10 @@
 #include <string>
 #include <thread>
 
-#include "mdp/graph.hpp"
-#include "mdp/transform.hpp"
-#include "solvers/bellman.hpp"
-#include "solvers/parallel.hpp"
+#include "qdecomp/mdp/graph.hpp"
+#include "qdecomp/mdp/transform.hpp"
+#include "qdecomp/solvers/bellman.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 namespace qdecomp {
 

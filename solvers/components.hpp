@@ -52,8 +52,8 @@
 #include <string>
 #include <vector>
 
-#include "solvers/optimal.hpp"
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/solvers/optimal.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
 namespace qdecomp {
 

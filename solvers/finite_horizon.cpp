@@ -1,4 +1,4 @@
-#include "solvers/finite_horizon.hpp"
+#include "qdecomp/solvers/finite_horizon.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -7,8 +7,8 @@
 #include <limits>
 #include <string>
 
-#include "mdp/scalar.hpp"
-#include "solvers/bellman.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/solvers/bellman.hpp"
 
 namespace qdecomp {
 

@@ -75,8 +75,8 @@
 #include <utility>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "solvers/certificate.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/solvers/certificate.hpp"
 
 namespace qdecomp {
 

@@ -1,4 +1,4 @@
-#include "solvers/optimal.hpp"
+#include "qdecomp/solvers/optimal.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -7,9 +7,9 @@
 #include <limits>
 #include <optional>
 
-#include "mdp/graph.hpp"
-#include "mdp/transform.hpp"
-#include "solvers/bellman.hpp"
+#include "qdecomp/mdp/graph.hpp"
+#include "qdecomp/mdp/transform.hpp"
+#include "qdecomp/solvers/bellman.hpp"
 
 namespace qdecomp {
 

@@ -68,9 +68,9 @@
 #include <utility>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "solvers/certificate.hpp"
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/solvers/certificate.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
 namespace qdecomp {
 

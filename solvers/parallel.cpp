@@ -1,4 +1,4 @@
-#include "solvers/parallel.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -8,7 +8,7 @@
 #include <thread>
 #include <vector>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp {
 namespace {

@@ -1,6 +1,6 @@
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
-#include "solvers/parallel.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 #include <flint/fmpq.h>
 #include <flint/fmpq_mat.h>
@@ -11,8 +11,8 @@
 #include <limits>
 #include <string>
 
-#include "mdp/graph.hpp"
-#include "solvers/bellman.hpp"
+#include "qdecomp/mdp/graph.hpp"
+#include "qdecomp/solvers/bellman.hpp"
 
 namespace qdecomp {
 

@@ -23,9 +23,9 @@
 #include <string>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/policy.hpp"
-#include "solvers/certificate.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/policy.hpp"
+#include "qdecomp/solvers/certificate.hpp"
 
 namespace qdecomp {
 

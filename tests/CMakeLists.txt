@@ -25,3 +25,12 @@ set(QDECOMP_RC_PARAMS "seed=20030821 max_success=100" CACHE STRING "RapidCheck p
 set_tests_properties(unit_cli unit_core PROPERTIES LABELS "unit" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
 add_test(NAME slow COMMAND qdecomp_tests "[slow]" --order decl)
 set_tests_properties(slow PROPERTIES LABELS "slow" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}" DISABLED $<NOT:$<BOOL:${QDECOMP_SLOW_TESTS}>>)
+
+# The build enforces the layers (docs/architecture.md): two probe objects of the solvers layer,
+# built only by the ctest entry "layering" (scripts/test-layering.sh).
+add_library(layering_probe_allowed OBJECT EXCLUDE_FROM_ALL layering/solvers_allowed.cpp)
+target_link_libraries(layering_probe_allowed PRIVATE qdecomp_solvers)
+add_library(layering_probe_violation OBJECT EXCLUDE_FROM_ALL layering/solvers_includes_worlds.cpp)
+target_link_libraries(layering_probe_violation PRIVATE qdecomp_solvers)
+add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/test-layering.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(layering PROPERTIES LABELS "layering")

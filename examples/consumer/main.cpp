@@ -3,9 +3,9 @@
 // "V*(s0) = 3, V^pi~(s0) = 2, loss 1").
 #include <iostream>
 
-#include "mdp/error.hpp"
-#include "mdp/model_io.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 int main(int argc, char** argv) {
   if (argc != 2) {

@@ -20,18 +20,18 @@
 #include <tuple>
 #include <vector>
 
-#include "learn/learner_spec.hpp"
-#include "learn/limits.hpp"
-#include "learn/schedule_text.hpp"
-#include "mdp/array_model.hpp"
-#include "mdp/interchange.hpp"
-#include "mdp/model_io.hpp"
-#include "oracle/check.hpp"
-#include "oracle/compare.hpp"
-#include "oracle/trace_check.hpp"
-#include "solvers/components.hpp"
-#include "solvers/optimal.hpp"
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/learn/learner_spec.hpp"
+#include "qdecomp/learn/limits.hpp"
+#include "qdecomp/learn/schedule_text.hpp"
+#include "qdecomp/mdp/array_model.hpp"
+#include "qdecomp/mdp/interchange.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/check.hpp"
+#include "qdecomp/oracle/compare.hpp"
+#include "qdecomp/oracle/trace_check.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/optimal.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
 namespace py = pybind11;
 using namespace qdecomp;

@@ -1,4 +1,4 @@
-#include "approx/mlp.hpp"
+#include "qdecomp/approx/mlp.hpp"
 
 #include <cmath>
 #include <stdexcept>

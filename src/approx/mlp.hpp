@@ -16,7 +16,7 @@
 
 #include <Eigen/Core>
 
-#include "random/rng.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp::approx {
 

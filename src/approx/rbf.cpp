@@ -1,4 +1,4 @@
-#include "approx/rbf.hpp"
+#include "qdecomp/approx/rbf.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -8,10 +8,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "cli/commands.hpp"
-#include "cli/output.hpp"
-#include "mdp/model_io.hpp"
-#include "oracle/check.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/check.hpp"
 
 namespace qdecomp::cli {
 namespace {

@@ -10,13 +10,13 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "cli/commands.hpp"
-#include "cli/learn_common.hpp"
-#include "cli/options.hpp"
-#include "cli/output.hpp"
-#include "experiments/learned_columns.hpp"
-#include "oracle/check.hpp"
-#include "oracle/compare.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/learn_common.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/oracle/check.hpp"
+#include "qdecomp/oracle/compare.hpp"
 
 namespace qdecomp::cli {
 namespace {

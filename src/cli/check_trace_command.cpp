@@ -6,12 +6,12 @@
 #include <iostream>
 #include <memory>
 
-#include "cli/commands.hpp"
-#include "cli/learn_common.hpp"
-#include "mdp/model_io.hpp"
-#include "oracle/check.hpp"
-#include "oracle/trace_check.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/learn_common.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/check.hpp"
+#include "qdecomp/oracle/trace_check.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 namespace qdecomp::cli {
 

@@ -7,7 +7,7 @@
 ///   2  bad input: arguments, model or policy file (one line on stderr naming file, line, field)
 ///   3  internal error (a bug: e.g. closed form != exact solver), or a missing tool (gnuplot)
 #include <CLI/CLI.hpp>
-#include "cli/options.hpp"
+#include "qdecomp/cli/options.hpp"
 
 #include <filesystem>
 #include <functional>

@@ -4,10 +4,10 @@
 #include <iostream>
 #include <memory>
 
-#include "cli/commands.hpp"
-#include "cli/output.hpp"
-#include "mdp/interchange.hpp"
-#include "mdp/model_io.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/mdp/interchange.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 
 namespace qdecomp::cli {
 

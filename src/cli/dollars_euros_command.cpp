@@ -8,15 +8,15 @@
 #include <optional>
 #include <tuple>
 
-#include "cli/commands.hpp"
-#include "cli/options.hpp"
-#include "cli/output.hpp"
-#include "experiments/dollars_euros_map.hpp"
-#include "experiments/dollars_euros_table.hpp"
-#include "experiments/gnuplot.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/experiments/dollars_euros_map.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 namespace qdecomp::cli {
 namespace {

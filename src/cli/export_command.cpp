@@ -4,12 +4,12 @@
 #include <iostream>
 #include <memory>
 
-#include "cli/commands.hpp"
-#include "cli/learn_common.hpp"
-#include "cli/racetrack_world_args.hpp"
-#include "mdp/model_io.hpp"
-#include "worlds/dollars_euros.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/learn_common.hpp"
+#include "qdecomp/cli/racetrack_world_args.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 namespace qdecomp::cli {
 

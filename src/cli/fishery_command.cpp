@@ -9,18 +9,18 @@
 
 #include <fmt/format.h>
 
-#include "cli/commands.hpp"
-#include "cli/interrupt.hpp"
-#include "cli/options.hpp"
-#include "cli/output.hpp"
-#include "experiments/fishery_experiment.hpp"
-#include "experiments/fishery_reference.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/report.hpp"
-#include "learn/fishery_learner.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "solvers/parallel.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/interrupt.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/experiments/fishery_experiment.hpp"
+#include "qdecomp/experiments/fishery_reference.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/report.hpp"
+#include "qdecomp/learn/fishery_learner.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 namespace qdecomp::cli {
 namespace {

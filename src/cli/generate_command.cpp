@@ -5,14 +5,14 @@
 #include <sstream>
 
 #include <limits>
-#include "cli/commands.hpp"
+#include "qdecomp/cli/commands.hpp"
 
-#include "cli/memory.hpp"
-#include "cli/options.hpp"
-#include "cli/output.hpp"
-#include "mdp/model_io.hpp"
-#include "oracle/oracle_grade.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/cli/memory.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/oracle_grade.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 namespace qdecomp::cli {
 

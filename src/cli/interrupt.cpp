@@ -1,9 +1,9 @@
-#include "cli/interrupt.hpp"
+#include "qdecomp/cli/interrupt.hpp"
 
 #include <atomic>
 #include <csignal>
 
-#include "mdp/atomic_file.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
 
 namespace qdecomp::cli {
 namespace {

@@ -18,16 +18,16 @@
 #include <thread>
 #include <tuple>
 
-#include "cli/commands.hpp"
-#include "cli/learn_common.hpp"
-#include "cli/options.hpp"
-#include "cli/output.hpp"
-#include "experiments/format.hpp"
-#include "experiments/learn_runs.hpp"
-#include "experiments/learned_columns.hpp"
-#include "learn/runner.hpp"
-#include "mdp/atomic_file.hpp"
-#include "solvers/parallel.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/learn_common.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/experiments/learn_runs.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 namespace qdecomp::cli {
 namespace {

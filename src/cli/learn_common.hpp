@@ -14,13 +14,13 @@
 #include <string>
 #include <vector>
 
-#include "cli/memory.hpp"
-#include "cli/options.hpp"
-#include "learn/learner_spec.hpp"
-#include "mdp/error.hpp"
-#include "mdp/model_io.hpp"
-#include "mdp/rational.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/cli/memory.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/learn/learner_spec.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 namespace qdecomp::cli {
 

@@ -5,9 +5,9 @@
 #include <iostream>
 #include <new>
 
-#include "cli/commands.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{

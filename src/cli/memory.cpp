@@ -1,4 +1,4 @@
-#include "cli/memory.hpp"
+#include "qdecomp/cli/memory.hpp"
 
 #include <algorithm>
 
@@ -10,7 +10,7 @@
 
 #include <cmath>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::cli {
 namespace {

@@ -11,9 +11,9 @@
 #include <cstdint>
 #include <string>
 
-#include "learn/learner.hpp"
-#include "learn/simulator.hpp"
-#include "mdp/decomposed_mdp.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/simulator.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
 
 namespace qdecomp::cli {
 

@@ -12,13 +12,13 @@
 #include <set>
 #include <sstream>
 
-#include "cli/commands.hpp"
-#include "experiments/run_file.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "mdp/integer_text.hpp"
-#include "mdp/model_io.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/experiments/run_file.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp::cli {
 namespace {

@@ -13,11 +13,11 @@
 #include <limits>
 #include <string>
 
-#include "learn/limits.hpp"
-#include "mdp/error.hpp"
-#include "mdp/integer_text.hpp"
-#include "mdp/rational.hpp"
-#include "mdp/scalar.hpp"
+#include "qdecomp/learn/limits.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/mdp/scalar.hpp"
 
 namespace qdecomp::cli {
 

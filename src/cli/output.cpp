@@ -1,4 +1,4 @@
-#include "cli/output.hpp"
+#include "qdecomp/cli/output.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,9 +6,9 @@
 #include <iostream>
 #include <sstream>
 
-#include "experiments/format.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::cli {
 

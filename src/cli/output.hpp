@@ -9,10 +9,10 @@
 
 #include <fmt/format.h>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/scalar.hpp"
-#include "mdp/state_text.hpp"
-#include "solvers/certificate.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/mdp/state_text.hpp"
+#include "qdecomp/solvers/certificate.hpp"
 
 namespace qdecomp::cli {
 

@@ -5,18 +5,18 @@
 #include <iostream>
 #include <memory>
 
-#include "cli/commands.hpp"
-#include "cli/interrupt.hpp"
-#include "cli/learn_common.hpp"
-#include "cli/options.hpp"
-#include "cli/racetrack_world_args.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/racetrack_experiment.hpp"
-#include "experiments/report.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "mdp/rational.hpp"
-#include "solvers/parallel.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/interrupt.hpp"
+#include "qdecomp/cli/learn_common.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/racetrack_world_args.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/racetrack_experiment.hpp"
+#include "qdecomp/experiments/report.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 namespace qdecomp::cli {
 

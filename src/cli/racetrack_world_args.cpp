@@ -1,8 +1,8 @@
-#include "cli/racetrack_world_args.hpp"
+#include "qdecomp/cli/racetrack_world_args.hpp"
 
-#include "cli/options.hpp"
-#include "mdp/error.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp::cli {
 namespace {

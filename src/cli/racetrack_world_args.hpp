@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "worlds/racetrack.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 namespace qdecomp::cli {
 

@@ -3,9 +3,9 @@
 #include <iostream>
 #include <memory>
 
-#include "cli/commands.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/report.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/report.hpp"
 
 namespace qdecomp::cli {
 

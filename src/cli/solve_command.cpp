@@ -9,17 +9,17 @@
 #include <optional>
 #include <sstream>
 
-#include "cli/commands.hpp"
-#include "cli/learn_common.hpp"
-#include "cli/memory.hpp"
-#include "cli/options.hpp"
-#include "cli/output.hpp"
-#include "cli/solve_npz.hpp"
-#include "cli/solve_report.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/model_io.hpp"
-#include "solvers/components.hpp"
-#include "solvers/parallel.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/learn_common.hpp"
+#include "qdecomp/cli/memory.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/cli/solve_npz.hpp"
+#include "qdecomp/cli/solve_report.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/parallel.hpp"
 
 namespace qdecomp::cli {
 namespace {

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "cli/output.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "oracle/npy_write.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/oracle/npy_write.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::cli {
 

@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "cli/output.hpp"
-#include "cli/stream_sink.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/cli/stream_sink.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::cli {
 

@@ -1,4 +1,4 @@
-#include "cli/stream_sink.hpp"
+#include "qdecomp/cli/stream_sink.hpp"
 
 #include <nlohmann/json.hpp>
 

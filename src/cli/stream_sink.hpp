@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "mdp/atomic_file.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
 
 namespace qdecomp::cli {
 

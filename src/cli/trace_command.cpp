@@ -13,14 +13,14 @@
 #include <memory>
 #include <string>
 
-#include "cli/commands.hpp"
-#include "cli/learn_common.hpp"
-#include "cli/options.hpp"
-#include "cli/output.hpp"
-#include "cli/stream_sink.hpp"
-#include "learn/learner.hpp"
-#include "mdp/atomic_file.hpp"
-#include "oracle/trace_write.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/cli/learn_common.hpp"
+#include "qdecomp/cli/options.hpp"
+#include "qdecomp/cli/output.hpp"
+#include "qdecomp/cli/stream_sink.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/oracle/trace_write.hpp"
 
 namespace qdecomp::cli {
 namespace {

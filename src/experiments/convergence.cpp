@@ -1,4 +1,4 @@
-#include "experiments/convergence.hpp"
+#include "qdecomp/experiments/convergence.hpp"
 
 #include <fmt/format.h>
 
@@ -10,14 +10,14 @@
 #include <sstream>
 #include <thread>
 
-#include "analytic/dollars_euros.hpp"
-#include "experiments/dollars_euros_table.hpp"
-#include "experiments/format.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/report.hpp"
-#include "mdp/error.hpp"
-#include "mdp/scalar.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/report.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::experiments {
 

@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "experiments/learned_columns.hpp"
-#include "learn/learner.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 namespace qdecomp::experiments {
 

@@ -4,12 +4,12 @@
 #include <filesystem>
 #include <sstream>
 
-#include "experiments/dollars_euros_table.hpp"
-#include "experiments/learn_runs.hpp"
-#include "experiments/learned_columns.hpp"
-#include "learn/runner.hpp"
-#include "mdp/error.hpp"
-#include "mdp/model_io.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/learn_runs.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 
 namespace qdecomp::experiments {
 

@@ -1,17 +1,17 @@
-#include "experiments/dollars_euros_map.hpp"
+#include "qdecomp/experiments/dollars_euros_map.hpp"
 
 #include <fmt/format.h>
 
 #include <sstream>
 
-#include "analytic/dollars_euros_paper.hpp"
-#include "experiments/dollars_euros_table.hpp"
-#include "experiments/format.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/run_file.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/analytic/dollars_euros_paper.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/run_file.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::experiments {
 namespace {

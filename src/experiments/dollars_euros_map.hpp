@@ -21,9 +21,9 @@
 #include <string>
 #include <vector>
 
-#include "analytic/dollars_euros.hpp"
-#include "mdp/rational.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 namespace qdecomp::experiments {
 

@@ -6,13 +6,13 @@
 #include <fstream>
 #include <sstream>
 
-#include "analytic/dollars_euros.hpp"
-#include "analytic/dollars_euros_paper.hpp"
-#include "experiments/dollars_euros_map.hpp"
-#include "experiments/dollars_euros_table.hpp"
-#include "experiments/format.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/report.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros_paper.hpp"
+#include "qdecomp/experiments/dollars_euros_map.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/report.hpp"
 
 namespace qdecomp::experiments {
 namespace {

@@ -1,4 +1,4 @@
-#include "experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
 
 #include <fmt/format.h>
 
@@ -6,11 +6,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "analytic/dollars_euros.hpp"
-#include "analytic/dollars_euros_paper.hpp"
-#include "experiments/format.hpp"
-#include "mdp/scalar.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros_paper.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::experiments {
 namespace {

@@ -22,11 +22,11 @@
 #include <string>
 #include <vector>
 
-#include "learn/learner.hpp"
+#include "qdecomp/learn/learner.hpp"
 
-#include "mdp/rational.hpp"
-#include "solvers/certificate.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/solvers/certificate.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 namespace qdecomp::experiments {
 

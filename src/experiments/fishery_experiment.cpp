@@ -1,4 +1,4 @@
-#include "experiments/fishery_experiment.hpp"
+#include "qdecomp/experiments/fishery_experiment.hpp"
 
 #include <fmt/format.h>
 
@@ -15,12 +15,12 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
-#include "approx/rbf.hpp"
-#include "experiments/learned_columns.hpp"
-#include "learn/runner.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/approx/rbf.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp::experiments {
 

@@ -22,9 +22,9 @@
 #include <string>
 #include <vector>
 
-#include "experiments/fishery_reference.hpp"
-#include "experiments/run_file.hpp"
-#include "learn/fishery_learner.hpp"
+#include "qdecomp/experiments/fishery_reference.hpp"
+#include "qdecomp/experiments/run_file.hpp"
+#include "qdecomp/learn/fishery_learner.hpp"
 
 namespace qdecomp::experiments {
 

@@ -1,4 +1,4 @@
-#include "experiments/fishery_reference.hpp"
+#include "qdecomp/experiments/fishery_reference.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <sstream>
 
-#include "experiments/format.hpp"
-#include "mdp/policy.hpp"
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/mdp/policy.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
 namespace qdecomp::experiments {
 namespace {

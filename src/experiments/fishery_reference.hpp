@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "mdp/policy.hpp"
-#include "solvers/components.hpp"
-#include "worlds/fishery_model.hpp"
+#include "qdecomp/mdp/policy.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/worlds/fishery_model.hpp"
 
 namespace qdecomp::experiments {
 

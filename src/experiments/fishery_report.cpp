@@ -9,11 +9,11 @@
 #include <numeric>
 #include <sstream>
 
-#include "experiments/fishery_experiment.hpp"
-#include "experiments/format.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/learned_columns.hpp"
-#include "experiments/report.hpp"
+#include "qdecomp/experiments/fishery_experiment.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/experiments/report.hpp"
 
 namespace qdecomp::experiments {
 namespace {

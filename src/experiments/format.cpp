@@ -1,4 +1,4 @@
-#include "experiments/format.hpp"
+#include "qdecomp/experiments/format.hpp"
 
 #include <cmath>
 #include <cstdio>

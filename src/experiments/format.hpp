@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "solvers/certificate.hpp"
+#include "qdecomp/solvers/certificate.hpp"
 
 namespace qdecomp::experiments {
 

@@ -1,4 +1,4 @@
-#include "experiments/gnuplot.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
 
 #include <sys/wait.h>
 #include <unistd.h>

@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include "learn/learner.hpp"
+#include "qdecomp/learn/learner.hpp"
 
 namespace qdecomp::experiments {
 

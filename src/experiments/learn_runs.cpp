@@ -1,14 +1,14 @@
-#include "experiments/learn_runs.hpp"
+#include "qdecomp/experiments/learn_runs.hpp"
 
 #include <fmt/format.h>
 
 #include <sstream>
 
-#include "experiments/learned_columns.hpp"
-#include "experiments/run_file.hpp"
-#include "learn/runner.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/experiments/run_file.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::experiments {
 

@@ -23,8 +23,8 @@
 #include <utility>
 #include <vector>
 
-#include "learn/learner.hpp"
-#include "learn/simulator.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/simulator.hpp"
 
 namespace qdecomp::experiments {
 

@@ -1,13 +1,13 @@
-#include "experiments/learned_columns.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
 
 #include <fmt/format.h>
 #include <boost/math/distributions/students_t.hpp>
 
 #include <limits>
 
-#include "experiments/format.hpp"
-#include "mdp/scalar.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::experiments {
 

@@ -29,11 +29,11 @@
 #include <thread>
 #include <vector>
 
-#include "experiments/run_file.hpp"
-#include "learn/learner.hpp"
-#include "learn/runner.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "solvers/certificate.hpp"
+#include "qdecomp/experiments/run_file.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/solvers/certificate.hpp"
 
 namespace qdecomp::experiments {
 

@@ -1,4 +1,4 @@
-#include "experiments/racetrack_experiment.hpp"
+#include "qdecomp/experiments/racetrack_experiment.hpp"
 
 #include <fmt/format.h>
 
@@ -13,17 +13,17 @@
 #include <sstream>
 #include <thread>
 
-#include "experiments/format.hpp"
-#include "experiments/gnuplot.hpp"
-#include "experiments/learned_columns.hpp"
-#include "experiments/run_file.hpp"
-#include "learn/runner.hpp"
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "mdp/graph.hpp"
-#include "mdp/policy.hpp"
-#include "mdp/rational.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/experiments/run_file.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/graph.hpp"
+#include "qdecomp/mdp/policy.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp::experiments {
 

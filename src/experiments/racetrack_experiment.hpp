@@ -34,14 +34,14 @@
 #include <string>
 #include <vector>
 
-#include "experiments/run_file.hpp"
-#include "learn/learner.hpp"
-#include "learn/racetrack_simulator.hpp"
-#include "learn/simulator.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "solvers/components.hpp"
-#include "solvers/finite_horizon.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/experiments/run_file.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
+#include "qdecomp/learn/simulator.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/finite_horizon.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 namespace qdecomp::experiments {
 

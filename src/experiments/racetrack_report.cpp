@@ -5,9 +5,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "experiments/format.hpp"
-#include "experiments/racetrack_experiment.hpp"
-#include "experiments/report.hpp"
+#include "qdecomp/experiments/format.hpp"
+#include "qdecomp/experiments/racetrack_experiment.hpp"
+#include "qdecomp/experiments/report.hpp"
 
 namespace qdecomp::experiments {
 

@@ -1,14 +1,14 @@
-#include "experiments/report.hpp"
+#include "qdecomp/experiments/report.hpp"
 
-#include "experiments/fishery_experiment.hpp"
-#include "experiments/racetrack_experiment.hpp"
+#include "qdecomp/experiments/fishery_experiment.hpp"
+#include "qdecomp/experiments/racetrack_experiment.hpp"
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::experiments {
 

@@ -1,6 +1,6 @@
-#include "experiments/run_file.hpp"
+#include "qdecomp/experiments/run_file.hpp"
 
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 
 #include <fmt/format.h>
 
@@ -15,7 +15,7 @@
 #include <sstream>
 #include <thread>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::experiments {
 namespace {

@@ -1,4 +1,4 @@
-#include "learn/fishery_arbitrator.hpp"
+#include "qdecomp/learn/fishery_arbitrator.hpp"
 
 #include <nlopt.h>
 

@@ -34,8 +34,8 @@
 #include <functional>
 #include <vector>
 
-#include "approx/mlp.hpp"
-#include "approx/rbf.hpp"
+#include "qdecomp/approx/mlp.hpp"
+#include "qdecomp/approx/rbf.hpp"
 
 namespace qdecomp::learn {
 

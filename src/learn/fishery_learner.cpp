@@ -1,4 +1,4 @@
-#include "learn/fishery_learner.hpp"
+#include "qdecomp/learn/fishery_learner.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::learn {
 namespace {

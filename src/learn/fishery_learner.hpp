@@ -45,9 +45,9 @@
 #include <string>
 #include <vector>
 
-#include "learn/fishery_arbitrator.hpp"
-#include "learn/learner.hpp"
-#include "worlds/fishery.hpp"
+#include "qdecomp/learn/fishery_arbitrator.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/worlds/fishery.hpp"
 
 namespace qdecomp::learn {
 

@@ -1,4 +1,4 @@
-#include "learn/learner.hpp"
+#include "qdecomp/learn/learner.hpp"
 
 #include <cstring>
 

@@ -45,13 +45,13 @@
 #include <type_traits>
 #include <vector>
 
-#include "learn/schedule.hpp"
-#include "learn/simulator.hpp"
-#include "mdp/arbitrator.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/error.hpp"
-#include "mdp/scalar.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/learn/schedule.hpp"
+#include "qdecomp/learn/simulator.hpp"
+#include "qdecomp/mdp/arbitrator.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp {
 

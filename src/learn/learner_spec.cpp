@@ -1,5 +1,5 @@
 // Learner settings as text (learn/learner_spec.hpp).
-#include "learn/learner_spec.hpp"
+#include "qdecomp/learn/learner_spec.hpp"
 
 namespace qdecomp {
 

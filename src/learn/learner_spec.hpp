@@ -16,14 +16,14 @@
 #include <string_view>
 #include <vector>
 
-#include "learn/learner.hpp"
-#include "learn/schedule_text.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/error.hpp"
-#include "mdp/integer_text.hpp"
-#include "mdp/rational.hpp"
-#include "mdp/scalar.hpp"
-#include "mdp/state_text.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/schedule_text.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/mdp/state_text.hpp"
 
 namespace qdecomp {
 

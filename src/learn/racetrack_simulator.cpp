@@ -1,11 +1,11 @@
 // The racetrack's learning simulator (learn/racetrack_simulator.hpp).
-#include "learn/racetrack_simulator.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
 
 #include <array>
 #include <cstdint>
 #include <unordered_map>
 
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
 

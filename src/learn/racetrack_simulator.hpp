@@ -2,8 +2,8 @@
 /// \file
 /// The racetrack world's raw outcomes as a learners' Simulator (worlds/racetrack.hpp gives
 /// the world, learn/simulator.hpp the sampling rule).
-#include "learn/simulator.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/learn/simulator.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 namespace qdecomp {
 

@@ -1,5 +1,5 @@
 // Multi-seed runs and the job pool (learn/runner.hpp).
-#include "learn/runner.hpp"
+#include "qdecomp/learn/runner.hpp"
 
 #include <algorithm>
 #include <atomic>

@@ -12,7 +12,7 @@
 #include <mutex>
 #include <vector>
 
-#include "learn/learner.hpp"
+#include "qdecomp/learn/learner.hpp"
 
 namespace qdecomp {
 

@@ -31,9 +31,9 @@
 #include <cstdint>
 #include <string>
 
-#include "mdp/error.hpp"
-#include "mdp/rational.hpp"
-#include "mdp/scalar.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/mdp/scalar.hpp"
 
 namespace qdecomp {
 

@@ -1,9 +1,9 @@
-#include "learn/schedule_text.hpp"
+#include "qdecomp/learn/schedule_text.hpp"
 
 #include <optional>
 #include <vector>
 
-#include "mdp/integer_text.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
 
 namespace qdecomp {
 

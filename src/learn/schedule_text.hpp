@@ -24,8 +24,8 @@
 #include <string>
 #include <string_view>
 
-#include "learn/schedule.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/learn/schedule.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
 

@@ -34,10 +34,10 @@
 #include <string>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/error.hpp"
-#include "mdp/scalar.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp {
 

@@ -1,4 +1,4 @@
-#include "mdp/array_model.hpp"
+#include "qdecomp/mdp/array_model.hpp"
 
 #include <cfloat>
 
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "mdp/decimal.hpp"
+#include "qdecomp/mdp/decimal.hpp"
 
 namespace qdecomp {
 namespace {

@@ -1,4 +1,4 @@
-#include "mdp/atomic_file.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
 
 #include <dirent.h>
 #include <fcntl.h>
@@ -15,7 +15,7 @@
 #include <mutex>
 #include <vector>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp {
 namespace {

@@ -1,4 +1,4 @@
-#include "mdp/decimal.hpp"
+#include "qdecomp/mdp/decimal.hpp"
 
 namespace qdecomp {
 

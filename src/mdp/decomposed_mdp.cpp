@@ -1,4 +1,4 @@
-#include "mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
 
 namespace qdecomp {
 template class DecomposedMdp<double>;

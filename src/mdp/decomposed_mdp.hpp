@@ -20,8 +20,8 @@
 #include <string>
 #include <vector>
 
-#include "mdp/error.hpp"
-#include "mdp/scalar.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/scalar.hpp"
 
 namespace qdecomp {
 
@@ -194,4 +194,4 @@ class DecomposedMdpBuilder {
 
 }  // namespace qdecomp
 
-#include "mdp/decomposed_mdp_impl.hpp"
+#include "qdecomp/mdp/decomposed_mdp_impl.hpp"

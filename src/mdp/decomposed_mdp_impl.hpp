@@ -1,7 +1,11 @@
 #pragma once
-// Implementation of decomposed_mdp.hpp (templates). Not to be included directly.
+// Implementation of decomposed_mdp.hpp (templates), included at its end. Including this file
+// alone includes decomposed_mdp.hpp first (its #pragma once stops the cycle), so that the
+// file compiles by itself.
 #include <cfloat>
 #include <sstream>
+
+#include "qdecomp/mdp/decomposed_mdp.hpp"
 
 namespace qdecomp {
 namespace detail {

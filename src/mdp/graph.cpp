@@ -1,4 +1,4 @@
-#include "mdp/graph.hpp"
+#include "qdecomp/mdp/graph.hpp"
 
 #include <algorithm>
 #include <cstdint>

@@ -8,8 +8,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/policy.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/policy.hpp"
 
 namespace qdecomp {
 

@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <string>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp {
 

@@ -1,4 +1,4 @@
-#include "mdp/interchange.hpp"
+#include "qdecomp/mdp/interchange.hpp"
 
 #include <algorithm>
 #include <filesystem>
@@ -13,11 +13,11 @@
 #include <sstream>
 #include <tuple>
 
-#include "mdp/atomic_file.hpp"
-#include "mdp/error.hpp"
-#include "mdp/integer_text.hpp"
-#include "mdp/model_io.hpp"
-#include "mdp/transform.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/mdp/transform.hpp"
 
 namespace qdecomp {
 namespace {

@@ -32,10 +32,10 @@
 #include <string>
 #include <vector>
 
-#include "mdp/array_model.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/policy.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/array_model.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/policy.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
 

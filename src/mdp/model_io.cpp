@@ -1,7 +1,7 @@
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 
-#include "mdp/atomic_file.hpp"
-#include "mdp/decimal.hpp"
+#include "qdecomp/mdp/atomic_file.hpp"
+#include "qdecomp/mdp/decimal.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

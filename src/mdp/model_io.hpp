@@ -12,8 +12,8 @@
 #include <iosfwd>
 #include <string>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/policy.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/policy.hpp"
 
 namespace qdecomp {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
 
 namespace qdecomp {
 

@@ -1,4 +1,4 @@
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 #include <cfloat>
 

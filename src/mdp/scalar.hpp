@@ -6,7 +6,7 @@
 #include <cmath>
 #include <string>
 
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
 

@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <string>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/error.hpp"
-#include "mdp/integer_text.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
 
 namespace qdecomp {
 

@@ -6,8 +6,8 @@
 #include <utility>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/graph.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/graph.hpp"
 
 namespace qdecomp {
 

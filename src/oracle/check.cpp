@@ -1,4 +1,4 @@
-#include "oracle/check.hpp"
+#include "qdecomp/oracle/check.hpp"
 
 #include <exception>
 #include <thread>
@@ -21,10 +21,10 @@
 #include <sstream>
 #include <unordered_map>
 
-#include "mdp/model_io.hpp"
-#include "oracle/npy.hpp"
-#include "solvers/components.hpp"
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/npy.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
 namespace qdecomp::oracle {
 namespace {

@@ -34,8 +34,8 @@
 #include <string>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/policy.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/policy.hpp"
 
 namespace qdecomp::oracle {
 

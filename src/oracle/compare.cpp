@@ -1,8 +1,8 @@
-#include "oracle/compare.hpp"
+#include "qdecomp/oracle/compare.hpp"
 
 #include <atomic>
 
-#include "learn/runner.hpp"
+#include "qdecomp/learn/runner.hpp"
 
 #include <boost/math/distributions/students_t.hpp>
 

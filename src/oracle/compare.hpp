@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "learn/learner.hpp"
-#include "learn/simulator.hpp"
-#include "oracle/check.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/simulator.hpp"
+#include "qdecomp/oracle/check.hpp"
 
 namespace qdecomp::oracle {
 

@@ -1,4 +1,4 @@
-#include "oracle/npy.hpp"
+#include "qdecomp/oracle/npy.hpp"
 
 #include <zlib.h>
 
@@ -6,7 +6,7 @@
 #include <cstring>
 #include <limits>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::oracle {
 namespace {

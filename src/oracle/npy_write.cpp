@@ -1,4 +1,4 @@
-#include "oracle/npy_write.hpp"
+#include "qdecomp/oracle/npy_write.hpp"
 
 #include <zlib.h>
 
@@ -6,7 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::oracle {
 namespace {

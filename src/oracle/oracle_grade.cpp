@@ -1,4 +1,4 @@
-#include "oracle/oracle_grade.hpp"
+#include "qdecomp/oracle/oracle_grade.hpp"
 
 #include <fmt/format.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <deque>
 
-#include "solvers/components.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::oracle {
 

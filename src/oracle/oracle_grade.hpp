@@ -21,8 +21,8 @@
 #include <cstdint>
 #include <string>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 namespace qdecomp::oracle {
 

@@ -1,4 +1,4 @@
-#include "oracle/trace_check.hpp"
+#include "qdecomp/oracle/trace_check.hpp"
 
 #include <fmt/format.h>
 
@@ -9,10 +9,10 @@
 #include <set>
 #include <sstream>
 
-#include "learn/schedule.hpp"
-#include "learn/schedule_text.hpp"
-#include "mdp/integer_text.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/learn/schedule.hpp"
+#include "qdecomp/learn/schedule_text.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp::oracle {
 namespace {

@@ -72,7 +72,7 @@
 #include <utility>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
 
 namespace qdecomp::oracle {
 

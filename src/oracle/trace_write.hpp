@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "learn/learner.hpp"
-#include "mdp/decomposed_mdp.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
 
 namespace qdecomp::oracle {
 

@@ -1,4 +1,4 @@
-#include "random/pmf.hpp"
+#include "qdecomp/random/pmf.hpp"
 
 #include <cmath>
 #include <limits>

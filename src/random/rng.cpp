@@ -1,10 +1,10 @@
 // Out-of-line parts of random/rng.hpp: table construction and sampler set-up.
-#include "random/rng.hpp"
+#include "qdecomp/random/rng.hpp"
 
 #include <algorithm>
 #include <string>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp {
 

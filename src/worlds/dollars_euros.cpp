@@ -1,4 +1,4 @@
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 #include <string>
 

@@ -10,8 +10,8 @@
 /// reward vector on that transition, and stays in s0 with probability epsilon, paying 0.
 /// NoOp stays in s0 with probability 1 and pays 0. Entries of probability 0 (epsilon = 0 or
 /// epsilon = 1) are omitted, so at epsilon = 1 every movement is a pure self-loop.
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
 

@@ -1,4 +1,4 @@
-#include "worlds/fishery.hpp"
+#include "qdecomp/worlds/fishery.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include <unsupported/Eigen/FFT>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp {
 namespace {

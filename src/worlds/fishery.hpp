@@ -37,8 +37,8 @@
 #include <string>
 #include <vector>
 
-#include "random/pmf.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/random/pmf.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp {
 

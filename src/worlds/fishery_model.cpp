@@ -1,4 +1,4 @@
-#include "worlds/fishery_model.hpp"
+#include "qdecomp/worlds/fishery_model.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "mdp/error.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp {
 namespace {

@@ -32,8 +32,8 @@
 #include <string>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "worlds/fishery.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/worlds/fishery.hpp"
 
 namespace qdecomp {
 

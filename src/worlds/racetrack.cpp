@@ -1,4 +1,4 @@
-#include "worlds/racetrack.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -7,7 +7,7 @@
 #include <string>
 #include <unordered_map>
 
-#include "mdp/scalar.hpp"
+#include "qdecomp/mdp/scalar.hpp"
 
 namespace qdecomp {
 namespace {

@@ -54,9 +54,9 @@
 #include <string>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/rational.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp {
 

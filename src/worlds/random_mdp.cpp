@@ -1,5 +1,5 @@
 // Random decomposed MDPs: see worlds/random_mdp.hpp for the exact generation procedure.
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "random/rng.hpp"
+#include "qdecomp/random/rng.hpp"
 
 namespace qdecomp {
 

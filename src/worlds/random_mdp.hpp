@@ -17,8 +17,8 @@
 /// Only integer samplers are used, so the model is bitwise the same on every platform.
 #include <cstdint>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
 

@@ -12,9 +12,9 @@
 #include <array>
 #include <cmath>
 
-#include "approx/mlp.hpp"
-#include "approx/rbf.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/approx/mlp.hpp"
+#include "qdecomp/approx/rbf.hpp"
+#include "qdecomp/random/rng.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::approx;

@@ -11,8 +11,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "mdp/rational.hpp"
-#include "solvers/certificate.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/solvers/certificate.hpp"
 #include "support/certificate_invariant.hpp"
 #include "support/csv.hpp"
 #include "support/run_cli.hpp"

@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <string>
 
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 #include "support/certificate_invariant.hpp"
 
 using namespace qdecomp;

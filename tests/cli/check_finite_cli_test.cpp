@@ -12,10 +12,10 @@
 #include <fstream>
 #include <string>
 
-#include "learn/runner.hpp"
-#include "mdp/model_io.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 #include "support/run_cli.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 using qdecomp::testing::run_cli;
 namespace fs = std::filesystem;

@@ -7,10 +7,10 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 #include "support/run_cli.hpp"
-#include "worlds/dollars_euros.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 using qdecomp::testing::run_cli;
 namespace fs = std::filesystem;

@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "learn/runner.hpp"
+#include "qdecomp/learn/runner.hpp"
 #include "support/run_cli.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 using qdecomp::testing::run_cli;
 using qdecomp::testing::slurp;

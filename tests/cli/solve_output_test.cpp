@@ -17,7 +17,7 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/rational.hpp"
 #include "support/run_cli.hpp"
 
 using qdecomp::testing::run_cli;

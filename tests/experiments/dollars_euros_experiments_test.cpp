@@ -9,10 +9,10 @@
 #include <filesystem>
 #include <set>
 
-#include "experiments/dollars_euros_map.hpp"
-#include "experiments/dollars_euros_table.hpp"
-#include "experiments/report.hpp"
-#include "mdp/error.hpp"
+#include "qdecomp/experiments/dollars_euros_map.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/report.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::experiments;

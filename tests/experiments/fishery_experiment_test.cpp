@@ -10,8 +10,8 @@
 #include <filesystem>
 #include <numeric>
 
-#include "experiments/fishery_experiment.hpp"
-#include "mdp/error.hpp"
+#include "qdecomp/experiments/fishery_experiment.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::experiments;

@@ -8,12 +8,12 @@
 #include <cmath>
 #include <filesystem>
 
-#include "analytic/dollars_euros.hpp"
-#include "experiments/convergence.hpp"
-#include "experiments/dollars_euros_table.hpp"
-#include "experiments/learned_columns.hpp"
-#include "learn/runner.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
+#include "qdecomp/experiments/convergence.hpp"
+#include "qdecomp/experiments/dollars_euros_table.hpp"
+#include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::experiments;

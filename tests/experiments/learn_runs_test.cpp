@@ -8,10 +8,10 @@
 #include <filesystem>
 #include <string>
 
-#include "experiments/dollars_euros_map.hpp"
-#include "experiments/learn_runs.hpp"
-#include "learn/runner.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/experiments/dollars_euros_map.hpp"
+#include "qdecomp/experiments/learn_runs.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::experiments;

@@ -10,14 +10,14 @@
 #include <string>
 #include <vector>
 
-#include "experiments/racetrack_experiment.hpp"
-#include "learn/learner.hpp"
-#include "mdp/rational.hpp"
-#include "random/rng.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/experiments/racetrack_experiment.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/random/rng.hpp"
+#include "qdecomp/solvers/components.hpp"
 #include "support/run_cli.hpp"
-#include "learn/racetrack_simulator.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::experiments;

@@ -13,7 +13,7 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/interchange.hpp"
+#include "qdecomp/mdp/interchange.hpp"
 
 namespace {
 

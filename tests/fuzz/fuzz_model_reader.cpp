@@ -16,7 +16,7 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 
 namespace {
 

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "cli/commands.hpp"
-#include "mdp/error.hpp"
+#include "qdecomp/cli/commands.hpp"
+#include "qdecomp/mdp/error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size > 2048) return 0;

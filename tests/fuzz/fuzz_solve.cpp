@@ -12,8 +12,8 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/model_io.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace {
 

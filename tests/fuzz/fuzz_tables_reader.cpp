@@ -8,10 +8,10 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/model_io.hpp"
-#include "oracle/check.hpp"
-#include "oracle/npy.hpp"
-#include "oracle/trace_check.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/check.hpp"
+#include "qdecomp/oracle/npy.hpp"
+#include "qdecomp/oracle/trace_check.hpp"
 
 namespace {
 

@@ -26,12 +26,12 @@
 
 #include <algorithm>
 
-#include "analytic/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
 #include "learn/learn_support.hpp"
-#include "learn/runner.hpp"
-#include "solvers/components.hpp"
-#include "worlds/dollars_euros.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 using qdecomp::testing::band;

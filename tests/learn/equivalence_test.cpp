@@ -9,7 +9,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "learn/learner.hpp"
+#include "qdecomp/learn/learner.hpp"
 #include "support/random_models.hpp"
 
 using namespace qdecomp;

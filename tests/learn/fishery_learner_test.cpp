@@ -5,10 +5,10 @@
 #include <cmath>
 #include <numeric>
 
-#include "learn/fishery_arbitrator.hpp"
-#include "learn/fishery_learner.hpp"
-#include "mdp/error.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/learn/fishery_arbitrator.hpp"
+#include "qdecomp/learn/fishery_learner.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/random/rng.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::learn;

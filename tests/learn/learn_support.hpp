@@ -4,9 +4,9 @@
 #include <cmath>
 #include <vector>
 
-#include "learn/runner.hpp"
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp::testing {
 

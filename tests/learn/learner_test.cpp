@@ -5,10 +5,10 @@
 #include <array>
 #include <vector>
 
-#include "learn/runner.hpp"
-#include "mdp/rational.hpp"
-#include "worlds/dollars_euros.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 using Q = Rational;

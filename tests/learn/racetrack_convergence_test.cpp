@@ -122,12 +122,12 @@
 #include <vector>
 
 #include "learn/learn_support.hpp"
-#include "learn/runner.hpp"
-#include "mdp/rational.hpp"
-#include "mdp/scalar.hpp"
-#include "solvers/components.hpp"
-#include "learn/racetrack_simulator.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/learn/runner.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 using namespace qdecomp;
 using qdecomp::testing::seed_stats;

@@ -1,8 +1,8 @@
 #include <rapidcheck/catch.h>
 #include <catch2/catch.hpp>
 
-#include "mdp/arbitrator.hpp"
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/arbitrator.hpp"
+#include "qdecomp/mdp/rational.hpp"
 
 using namespace qdecomp;
 

@@ -5,8 +5,8 @@
 
 #include <sstream>
 
-#include "mdp/array_model.hpp"
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/array_model.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 
 #include <rapidcheck.h>
 #include <rapidcheck/catch.h>

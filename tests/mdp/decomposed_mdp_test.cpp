@@ -1,7 +1,7 @@
 #include <catch2/catch.hpp>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "mdp/graph.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/graph.hpp"
 
 using namespace qdecomp;
 

@@ -13,10 +13,10 @@
 #include <set>
 #include <sstream>
 
-#include "mdp/interchange.hpp"
-#include "mdp/model_io.hpp"
-#include "solvers/components.hpp"
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/mdp/interchange.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 #include "support/random_models.hpp"
 #include "support/run_cli.hpp"
 

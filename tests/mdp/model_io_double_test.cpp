@@ -15,7 +15,7 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 
 using namespace qdecomp;
 namespace fs = std::filesystem;

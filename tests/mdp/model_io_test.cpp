@@ -1,4 +1,4 @@
-#include "mdp/model_io.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 #include "support/tsv.hpp"
 
 #include <rapidcheck.h>

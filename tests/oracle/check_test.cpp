@@ -12,8 +12,8 @@
 #include <sstream>
 #include <string>
 
-#include "mdp/model_io.hpp"
-#include "oracle/check.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/check.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::oracle;

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "mdp/error.hpp"
-#include "oracle/npy.hpp"
-#include "oracle/npy_write.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/oracle/npy.hpp"
+#include "qdecomp/oracle/npy_write.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::oracle;

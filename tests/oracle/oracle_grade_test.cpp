@@ -5,8 +5,8 @@
 
 #include <algorithm>
 
-#include "oracle/oracle_grade.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/oracle/oracle_grade.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::oracle;

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "learn/schedule_text.hpp"
-#include "mdp/model_io.hpp"
-#include "oracle/trace_check.hpp"
-#include "oracle/trace_write.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/learn/schedule_text.hpp"
+#include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/oracle/trace_check.hpp"
+#include "qdecomp/oracle/trace_write.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::oracle;

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "random/pmf.hpp"
+#include "qdecomp/random/pmf.hpp"
 
 using namespace qdecomp;
 

@@ -19,8 +19,8 @@
 #include <sstream>
 #include <vector>
 
-#include "mdp/error.hpp"
-#include "random/rng.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/random/rng.hpp"
 
 using namespace qdecomp;
 

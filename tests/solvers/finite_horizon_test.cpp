@@ -8,14 +8,14 @@
 #include <limits>
 #include <string>
 
-#include "learn/simulator.hpp"
-#include "random/rng.hpp"
-#include "solvers/components.hpp"
-#include "solvers/finite_horizon.hpp"
-#include "solvers/policy_evaluation.hpp"
+#include "qdecomp/learn/simulator.hpp"
+#include "qdecomp/random/rng.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/finite_horizon.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 #include "support/random_models.hpp"
-#include "worlds/racetrack.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 using qdecomp::testing::within;

@@ -2,8 +2,8 @@
 // with == in exact mode and within the certificate in double.
 #include <catch2/catch.hpp>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/solvers/components.hpp"
 #include "support/random_models.hpp"
 
 using namespace qdecomp;

@@ -9,9 +9,9 @@
 // infinity).
 #include <catch2/catch.hpp>
 
-#include "solvers/optimal.hpp"
+#include "qdecomp/solvers/optimal.hpp"
 #include "support/random_models.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 

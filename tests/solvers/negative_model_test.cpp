@@ -7,7 +7,7 @@
 
 #include <optional>
 
-#include "solvers/optimal.hpp"
+#include "qdecomp/solvers/optimal.hpp"
 #include "support/policy_enumeration.hpp"
 #include "support/random_models.hpp"
 

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "solvers/components.hpp"
-#include "solvers/parallel.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/parallel.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 

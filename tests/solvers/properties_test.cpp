@@ -2,7 +2,7 @@
 #include <rapidcheck/catch.h>
 #include <catch2/catch.hpp>
 
-#include "solvers/components.hpp"
+#include "qdecomp/solvers/components.hpp"
 #include "support/random_models.hpp"
 
 using namespace qdecomp;

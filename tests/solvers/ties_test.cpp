@@ -7,10 +7,10 @@
 
 #include <functional>
 
-#include "mdp/decomposed_mdp.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
+#include "qdecomp/solvers/components.hpp"
 #include "support/random_models.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 using qdecomp::testing::within;

@@ -8,8 +8,8 @@
 #include <rapidcheck/catch.h>
 #include <catch2/catch.hpp>
 
-#include "solvers/components.hpp"
-#include "solvers/optimal.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/optimal.hpp"
 #include "support/policy_enumeration.hpp"
 #include "support/random_models.hpp"
 

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "mdp/rational.hpp"
+#include "qdecomp/mdp/rational.hpp"
 #include "support/csv.hpp"
 #include "support/run_cli.hpp"
 

@@ -12,7 +12,7 @@
 #include <optional>
 #include <vector>
 
-#include "mdp/decomposed_mdp.hpp"
+#include "qdecomp/mdp/decomposed_mdp.hpp"
 
 namespace qdecomp::testing {
 

@@ -5,10 +5,10 @@
 #include <rapidcheck/catch.h>
 #include <catch2/catch.hpp>
 
-#include "analytic/dollars_euros.hpp"
-#include "solvers/components.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
+#include "qdecomp/solvers/components.hpp"
 #include "support/random_models.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 using namespace qdecomp;
 namespace de = qdecomp::analytic::dollars_euros;

@@ -12,9 +12,9 @@
 #include <algorithm>
 #include <array>
 
-#include "analytic/dollars_euros.hpp"
-#include "mdp/rational.hpp"
-#include "worlds/dollars_euros.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/worlds/dollars_euros.hpp"
 
 using namespace qdecomp;
 namespace de = qdecomp::analytic::dollars_euros;

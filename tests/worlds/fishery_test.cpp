@@ -9,11 +9,11 @@
 #include <numeric>
 #include <vector>
 
-#include "mdp/error.hpp"
-#include "random/rng.hpp"
-#include "solvers/components.hpp"
-#include "worlds/fishery.hpp"
-#include "worlds/fishery_model.hpp"
+#include "qdecomp/mdp/error.hpp"
+#include "qdecomp/random/rng.hpp"
+#include "qdecomp/solvers/components.hpp"
+#include "qdecomp/worlds/fishery.hpp"
+#include "qdecomp/worlds/fishery_model.hpp"
 
 using namespace qdecomp;
 

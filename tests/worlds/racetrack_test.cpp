@@ -16,13 +16,13 @@
 #include <string>
 #include <vector>
 
-#include "learn/learner.hpp"
-#include "learn/simulator.hpp"
-#include "mdp/rational.hpp"
-#include "random/rng.hpp"
-#include "solvers/optimal.hpp"
-#include "learn/racetrack_simulator.hpp"
-#include "worlds/racetrack.hpp"
+#include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/simulator.hpp"
+#include "qdecomp/mdp/rational.hpp"
+#include "qdecomp/random/rng.hpp"
+#include "qdecomp/solvers/optimal.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
+#include "qdecomp/worlds/racetrack.hpp"
 
 using namespace qdecomp;
 

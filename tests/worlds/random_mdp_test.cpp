@@ -9,8 +9,8 @@
 #include <set>
 #include <vector>
 
-#include "random/rng.hpp"
-#include "worlds/random_mdp.hpp"
+#include "qdecomp/random/rng.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
 
