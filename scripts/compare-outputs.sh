@@ -71,8 +71,10 @@ tables_csv() {
 strip() {
   if ! grep -Iq . "$1" 2>/dev/null; then cat "$1"; return; fi
   local order=cat
-  [[ $1 == *.err ]] && order=sort
-  { grep -Ev 'seconds|elapsed| s\)|in [0-9.]+ ?s\b|[0-9.]+ ?ms\b|time:|wall' "$1" || true; } | $order
+  # stderr: progress counters "[3/8]" count completions, whose order varies: dropped, then sorted
+  [[ $1 == *.err ]] && order="sed -E s@\[[0-9]+/[0-9]+\]@[n]@ | sort"
+  { grep -Ev 'seconds|elapsed| s\)|in [0-9.]+ ?s\b|[0-9.]+ ?ms\b|time:|wall' "$1" || true; } |
+    eval "$order"
 }
 
 run_all() {  # binary, output folder
