@@ -1,12 +1,11 @@
 find_package(Catch2 2 REQUIRED)
 find_package(rapidcheck REQUIRED)
 
-# One Catch2 binary for all unit and property tests; ctest runs it in three groups: the
-# default run's cases in two halves that `ctest -j2` runs side by side, balanced for the
-# sanitized build of CI (unit_cli: the cases that run the built CLI, tag [cli], but the
-# hostile-input catalogue; unit_core: the rest and the catalogue, tag [hostile]; together every
-# case not tagged [slow], each once), and the slow cases (tag [slow]), kept out of the default
-# run: `ctest -L slow` runs them.
+# One Catch2 binary for all unit and property tests. ctest knows each test case by its name
+# (catch_discover_tests lists them after every build), so that `ctest -R NAME` runs one and a
+# failure is named; each case of the hostile-input catalogue is its own ctest entry,
+# "hostile/NAME". The cases tagged [slow] are entries "slow/NAME", disabled unless
+# -DQDECOMP_SLOW_TESTS=ON (then `ctest -L slow` runs them).
 file(GLOB_RECURSE QDECOMP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(qdecomp_tests main.cpp ${QDECOMP_TEST_SOURCES})
 target_link_libraries(qdecomp_tests PRIVATE qdecomp_core qdecomp_analytic Catch2::Catch2 rapidcheck rapidcheck_catch
@@ -17,14 +16,38 @@ target_compile_definitions(qdecomp_tests PRIVATE
   QDECOMP_CLI_PATH="$<TARGET_FILE:qdecomp>")
 add_dependencies(qdecomp_tests qdecomp)
 
-add_test(NAME unit_cli COMMAND qdecomp_tests "[cli]~[slow]~[hostile]" --order decl)
-add_test(NAME unit_core COMMAND qdecomp_tests "~[cli]~[slow],[hostile]~[slow]" --order decl)
 # RapidCheck draws its seed at random unless told: pin it so that every run is the same.
 # Override with RC_PARAMS="seed=N max_success=M" when exploring.
 set(QDECOMP_RC_PARAMS "seed=20030821 max_success=100" CACHE STRING "RapidCheck parameters for ctest")
-set_tests_properties(unit_cli unit_core PROPERTIES LABELS "unit" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
-add_test(NAME slow COMMAND qdecomp_tests "[slow]" --order decl)
-set_tests_properties(slow PROPERTIES LABELS "slow" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}" DISABLED $<NOT:$<BOOL:${QDECOMP_SLOW_TESTS}>>)
+list(APPEND CMAKE_MODULE_PATH ${Catch2_DIR})
+include(Catch)
+# -w NoTests: an entry whose name matches no test case fails (instead of passing with nothing
+# run); names hold no ',' or ';', which Catch2 and CMake lists would split
+catch_discover_tests(qdecomp_tests TEST_SPEC "~[slow]~[hostile]" EXTRA_ARGS -w NoTests
+  PROPERTIES LABELS "unit" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
+if(QDECOMP_SLOW_TESTS)
+  set(QDECOMP_SLOW_DISABLED FALSE)
+else()
+  set(QDECOMP_SLOW_DISABLED TRUE)
+endif()
+catch_discover_tests(qdecomp_tests TEST_SPEC "[slow]" TEST_PREFIX "slow/" EXTRA_ARGS -w NoTests
+  PROPERTIES LABELS "slow" DISABLED ${QDECOMP_SLOW_DISABLED}
+  ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
+# the catalogue's other cases (a killed writer, ...) are ordinary entries
+catch_discover_tests(qdecomp_tests TEST_SPEC "[hostile]~[slow]~CLI: the hostile-input catalogue"
+  EXTRA_ARGS -w NoTests PROPERTIES LABELS "unit;hostile")
+# the catalogue: one entry per case, by the name in its first column (file(READ): a case's
+# shell command may hold ';', which CMake lists would split)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/hostile/CASES.tsv QDECOMP_HOSTILE_TEXT)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/data/hostile/CASES.tsv)
+string(REGEX MATCHALL "\n[^#\t\n][^\t\n]*\t" QDECOMP_HOSTILE_NAMES "${QDECOMP_HOSTILE_TEXT}")
+foreach(entry IN LISTS QDECOMP_HOSTILE_NAMES)
+  string(STRIP "${entry}" name)
+  add_test(NAME "hostile/${name}"
+    COMMAND qdecomp_tests "CLI: the hostile-input catalogue" -c "${name}" -w NoTests)
+  set_tests_properties("hostile/${name}" PROPERTIES LABELS "unit;hostile")
+endforeach()
 
 # The build enforces the layers (docs/architecture.md): two probe objects of the solvers layer,
 # built only by the ctest entry "layering" (scripts/test-layering.sh).

@@ -186,7 +186,7 @@ TEST_CASE("A normalised LMS step moves the network's value at x by alpha delta t
   CHECK(net.parameters().size() == 100 * 5 + 1);
 }
 
-TEST_CASE("Footnote 4: a 9 x 9 x 25 grid has 2025 basis functions, and 9^11 is 3.1e10",
+TEST_CASE("Footnote 4: a 9 x 9 x 25 grid has 2025 basis functions - and 9^11 is 3.1e10",
           "[approx][errata]") {
   // docs/errata.md E15: the paper prints "725 basis components on a 9 x 9 x 25 grid" and
   // "31 x 10^9 kernels" for a global learner with the same resolution.

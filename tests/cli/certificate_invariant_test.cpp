@@ -136,7 +136,7 @@ TEST_CASE("requested tolerances are met or the exit code says not", "[certificat
   CHECK(d.out.find("certified-bound, bound inf") == std::string::npos);
 }
 
-TEST_CASE("gamma = 1: the optimum over all policies, or +infinity, never the best proper policy",
+TEST_CASE("gamma = 1: the optimum over all policies - or +infinity - never the best proper policy",
           "[certificate][cli]") {
   // the end-component trap: pi*(s1) = go (proper), certified in double, exact with --exact
   {

@@ -36,7 +36,7 @@ std::string write_tables(const std::string& name, double fs, double fl, double s
 
 }  // namespace
 
-TEST_CASE("CLI: check passes Q~_j tables against selfish, exit 0, and fails them against optimal",
+TEST_CASE("CLI: check passes Q~_j tables against selfish - exit 0 - and fails them against optimal",
           "[cli][oracle]") {
   const std::string t = write_tables("tilde", 2, 0, 1.5, 3);
   const auto pass = run_cli("check '" + kModel + "' --tables '" + t + "'");

@@ -138,7 +138,7 @@ TEST_CASE("CLI: diff-trace finds the first differing step and field", "[cli][ora
   for (const auto& p : {x, d, temp("changed")}) fs::remove(p);
 }
 
-TEST_CASE("conformance traces: each replays, and qdecomp trace still writes it", "[cli][oracle]") {
+TEST_CASE("conformance traces: each replays - and qdecomp trace still writes it", "[cli][oracle]") {
   const fs::path dir = fs::path(QDECOMP_TEST_DATA_DIR) / "conformance";
   const fs::path root = fs::path(QDECOMP_TEST_DATA_DIR).parent_path().parent_path();
   std::ifstream cases(dir / "CASES.tsv");

@@ -49,7 +49,7 @@ fs::path fresh_dir(const std::string& name) {
 
 }  // namespace
 
-TEST_CASE("table dollars-euros at eps = 1/3, gamma = 1/2: hand-derived fractions", "[cli]") {
+TEST_CASE("table dollars-euros at eps = 1/3 - gamma = 1/2: hand-derived fractions", "[cli]") {
   // c = 1 - 1/6 = 5/6.  Selfish: V~_d = (2/3)/(5/6) = 4/5.
   //   Q~_d: Left 2/3 + (1/6)(4/5) = 4/5; Up (2/3)(3/5) + 2/15 = 8/15; Right 2/15; NoOp 2/5.
   //   Q~: Left = Right = 4/5 + 2/15 = 14/15; Up 16/15; NoOp 4/5. pi~ = Up, V^pi~ = V* = 24/25.

@@ -21,7 +21,7 @@ CliResult run_twice_same_output(const std::string& args) {
 
 }  // namespace
 
-TEST_CASE("CLI: fishery reference writes the same Markdown on every run, its times on stderr",
+TEST_CASE("CLI: fishery reference writes the same Markdown on every run - its times on stderr",
           "[cli][fishery]") {
   // 12 stocks x 4 effort profiles: a tenth of a second
   const auto first =
@@ -32,7 +32,7 @@ TEST_CASE("CLI: fishery reference writes the same Markdown on every run, its tim
                             Catch::Contains(" s, solved in "));
 }
 
-TEST_CASE("CLI: fishery learn writes the same run text on every run, its time on stderr",
+TEST_CASE("CLI: fishery learn writes the same run text on every run - its time on stderr",
           "[cli][fishery]") {
   const auto first =
       run_twice_same_output("fishery learn --episodes 20 --test-every 10 --test-episodes 2 -o -");

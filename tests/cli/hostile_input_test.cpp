@@ -45,51 +45,72 @@ std::string replace_all(std::string s, const std::string& from, const std::strin
   return s;
 }
 
+struct RemoveAtExit {
+  fs::path path;
+  ~RemoveAtExit() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
 }  // namespace
 
+// Each case is a section named as the case, so that ctest runs it alone by name ("hostile:
+// NAME", tests/CMakeLists.txt); without a filter Catch2 runs the sections one after another.
 TEST_CASE("CLI: the hostile-input catalogue", "[cli][hostile]") {
   const auto cases = read_cases();
   CHECK(cases.size() >= 230);
   std::set<std::string> names;
-  const fs::path root =
-      fs::temp_directory_path() / ("qdecomp_hostile_" + std::to_string(::getpid()));
-  const fs::path shared = root / "shared";
-  fs::create_directories(shared);
-  {
-    std::ofstream f(shared / "long.qdm", std::ios::binary);
-    f << "qdecomp-model 1\n#" << std::string(std::size_t{17} << 20, 'x') << "\n";
-    // the same line in a DRN and a PRISM .tra (issue 25, item 15: they read it)
-    std::ofstream(shared / "long.drn", std::ios::binary)
-        << "// qdecomp-gamma 1/2\n//" << std::string(std::size_t{17} << 20, 'x') << "\n";
-    std::ofstream(shared / "long.tra", std::ios::binary)
-        << "#" << std::string(std::size_t{17} << 20, 'x') << "\n";
-  }
-  int n = 0;
   for (const auto& c : cases) {
     INFO("case " << c.name);
     CHECK(names.insert(c.name).second);  // unique names
+  }
+  const fs::path root =
+      fs::temp_directory_path() / ("qdecomp_hostile_" + std::to_string(::getpid()));
+  const fs::path shared = root / "shared";
+  // Catch2 runs the test case once per section: the shared files are written once and the
+  // folder is removed when the process ends
+  static const RemoveAtExit remove_root{root};
+  int n = 0;
+  bool entered = false;  // one section per pass; none when `-c NAME` names no case
+  for (const auto& c : cases) {
     const fs::path tmp = root / std::to_string(n++);
-    fs::create_directories(tmp);
-    REQUIRE(::mkfifo((tmp / "fifo").c_str(), 0600) == 0);
-    fs::create_symlink("real", tmp / "link");
-    std::string args = replace_all(c.args, "{data}", std::string(QDECOMP_TEST_DATA_DIR));
-    args = replace_all(args, "{tmp}", tmp.string());
-    args = replace_all(args, "{shared}", shared.string());
-    const bool shell = args.find("{qdecomp}") != std::string::npos;
-    args = replace_all(args, "{qdecomp}", std::string("'") + QDECOMP_CLI_PATH + "'");
-    INFO((shell ? "" : "qdecomp ") << args);
-    const auto r = shell ? qdecomp::testing::run_shell(args) : run_cli(args);
-    INFO("stdout: " << r.out.substr(0, 2000) << "\nstderr: " << r.err.substr(0, 2000));
-    CHECK(r.exit_code == c.exit_code);
-    const std::string& text = c.stream == "err" ? r.err : r.out;
-    CHECK(text.find(c.substring) != std::string::npos);
-    if (c.exit_code == 2) {
-      CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
-      CHECK(r.err.rfind("qdecomp: error: ", 0) == 0);
-      CHECK(r.out.empty());
+    DYNAMIC_SECTION(c.name) {
+      entered = true;
+      INFO("case " << c.name);
+      fs::create_directories(tmp);
+      REQUIRE(::mkfifo((tmp / "fifo").c_str(), 0600) == 0);
+      fs::create_symlink("real", tmp / "link");
+      if (c.args.find("{shared}") != std::string::npos && !fs::exists(shared / "long.tra")) {
+        // a 17 MiB line in a .qdm, a DRN and a PRISM .tra (written only for the cases using them)
+        fs::create_directories(shared);
+        std::ofstream(shared / "long.qdm", std::ios::binary)
+            << "qdecomp-model 1\n#" << std::string(std::size_t{17} << 20, 'x') << "\n";
+        std::ofstream(shared / "long.drn", std::ios::binary)
+            << "// qdecomp-gamma 1/2\n//" << std::string(std::size_t{17} << 20, 'x') << "\n";
+        std::ofstream(shared / "long.tra", std::ios::binary)
+            << "#" << std::string(std::size_t{17} << 20, 'x') << "\n";
+      }
+      std::string args = replace_all(c.args, "{data}", std::string(QDECOMP_TEST_DATA_DIR));
+      args = replace_all(args, "{tmp}", tmp.string());
+      args = replace_all(args, "{shared}", shared.string());
+      const bool shell = args.find("{qdecomp}") != std::string::npos;
+      args = replace_all(args, "{qdecomp}", std::string("'") + QDECOMP_CLI_PATH + "'");
+      INFO((shell ? "" : "qdecomp ") << args);
+      const auto r = shell ? qdecomp::testing::run_shell(args) : run_cli(args);
+      INFO("stdout: " << r.out.substr(0, 2000) << "\nstderr: " << r.err.substr(0, 2000));
+      CHECK(r.exit_code == c.exit_code);
+      const std::string& text = c.stream == "err" ? r.err : r.out;
+      CHECK(text.find(c.substring) != std::string::npos);
+      if (c.exit_code == 2) {
+        CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+        CHECK(r.err.rfind("qdecomp: error: ", 0) == 0);
+        CHECK(r.out.empty());
+      }
+      fs::remove_all(tmp);
     }
   }
-  fs::remove_all(root);
+  CHECK(entered);
 }
 
 TEST_CASE("CLI: a killed writer leaves no temporary file behind", "[cli][hostile]") {

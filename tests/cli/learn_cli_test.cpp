@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "qdecomp/learn/runner.hpp"
-#include "support/run_cli.hpp"
 #include "qdecomp/worlds/dollars_euros.hpp"
+#include "support/run_cli.hpp"
 
 using qdecomp::testing::run_cli;
 using qdecomp::testing::slurp;
@@ -96,7 +96,7 @@ std::string write_model(const fs::path& dir, const std::string& name, const char
 
 }  // namespace
 
-TEST_CASE("learn dollars-euros: JSON structure, references, means and intervals", "[cli]") {
+TEST_CASE("learn dollars-euros: JSON structure - references - means and intervals", "[cli]") {
   // 5 seeds of 2000 steps: quick, and enough to check the plumbing exactly.
   const auto r = run_cli(
       "learn dollars-euros --method local-q --steps 2000 --seeds 5 --seed 42 --format json");
@@ -176,7 +176,7 @@ TEST_CASE("learn: global learners report the total against Q*", "[cli]") {
   }
 }
 
-TEST_CASE("learn: same seed, 1 and 2 threads, identical bytes in every format", "[cli]") {
+TEST_CASE("learn: same seed - 1 and 2 threads - identical bytes in every format", "[cli]") {
   const fs::path dir = fresh_dir("threads");
   for (const char* f : {"table", "csv", "json"}) {
     const std::string base = std::string(

@@ -115,7 +115,7 @@ TEST_CASE("CLI: shards and manifests are read strictly", "[cli]") {
   fs::remove_all(d);
 }
 
-TEST_CASE("CLI: an interrupted reproduce leaves a folder marked incomplete, no stale report.md",
+TEST_CASE("CLI: an interrupted reproduce leaves a folder marked incomplete - no stale report.md",
           "[cli]") {
   // issue 25, item 11: a full run interrupted over a --quick report left the quick report.md
   // beside the full run's map.csv and figures

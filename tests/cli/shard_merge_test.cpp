@@ -97,7 +97,7 @@ TEST_CASE("CLI: fishery shards merged equal the one-machine run", "[cli]") {
   fs::remove_all(dir);
 }
 
-TEST_CASE("CLI: learn, table and map shards merged equal the one-machine run", "[cli]") {
+TEST_CASE("CLI: learn - table and map shards merged equal the one-machine run", "[cli]") {
   const fs::path dir =
       fs::temp_directory_path() / ("qdecomp_learn_shards_" + std::to_string(::getpid()));
   {

@@ -40,7 +40,7 @@ void check_value(const nlohmann::json& v, double expected) {
 
 }  // namespace
 
-TEST_CASE("solve --format json: schema 1 with exact values, indices and names", "[cli]") {
+TEST_CASE("solve --format json: schema 1 with exact values - indices and names", "[cli]") {
   const auto r = run_cli("solve '" + illusion() + "' --exact --format json");
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);
@@ -128,7 +128,7 @@ TEST_CASE("solve --what evaluate --format json: Q_j^pi and V_j^pi rows", "[cli]"
   CHECK(e["v"][1]["V"]["exact"] == "0");  // the terminal state
 }
 
-TEST_CASE("solve: the streamed file holds the same bytes as stdout; --states restricts rows",
+TEST_CASE("solve: the streamed file holds the same bytes as stdout - --states restricts rows",
           "[cli]") {
   for (const char* format : {"csv", "json"}) {
     const fs::path out = fs::temp_directory_path() /

@@ -87,7 +87,7 @@ TEST_CASE("table: other rewards blank the paper column", "[experiments]") {
   CHECK_THROWS_AS(dollars_euros_table(at(Rational(3, 2), Rational(1, 2))), InputError);
 }
 
-TEST_CASE("map: classes follow the exact boundary; NoOp area matches the integral",
+TEST_CASE("map: classes follow the exact boundary - NoOp area matches the integral",
           "[experiments]") {
   DeMapOptions o;
   o.resolution = 201;

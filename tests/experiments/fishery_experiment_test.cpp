@@ -106,7 +106,7 @@ TEST_CASE("fishery experiment: run files round trip and refuse other settings",
   fs::remove_all(o.run_dir);
 }
 
-TEST_CASE("fishery experiment: threads, interruption and resume do not change results",
+TEST_CASE("fishery experiment: threads - interruption and resume do not change results",
           "[fishery][experiment]") {
   FisheryExperimentOptions o = small_experiment("t1");
   const auto probes = fishery_probes(o.world, nullptr);
@@ -186,7 +186,7 @@ TEST_CASE("fishery experiment: the references agree with Monte Carlo in the simu
 }
 
 TEST_CASE(
-    "fishery learners: local Q's values are optimistic against local Sarsa's, as their "
+    "fishery learners: local Q's values are optimistic against local Sarsa's - as their "
     "limits are",
     "[fishery][learn]") {
   // Q~_j >= Q*_j entrywise (eq. 7): a local Q learner bootstraps on its own maximum, a local

@@ -44,7 +44,7 @@ DecomposedMdp<double> small_model() {
 
 }  // namespace
 
-TEST_CASE("learn run files: bitwise round trip, refused when altered", "[experiments]") {
+TEST_CASE("learn run files: bitwise round trip - refused when altered", "[experiments]") {
   const auto mdp = small_model();
   Simulator<double> sim(mdp);
   for (LearnMethod m : {LearnMethod::local_q, LearnMethod::global_sarsa}) {
@@ -69,7 +69,7 @@ TEST_CASE("learn run files: bitwise round trip, refused when altered", "[experim
   }
 }
 
-TEST_CASE("run_seeds_kept: run_seeds' runs, computed or loaded, for every shard split",
+TEST_CASE("run_seeds_kept: run_seeds' runs - computed or loaded - for every shard split",
           "[experiments]") {
   const auto mdp = small_model();
   Simulator<double> sim(mdp);

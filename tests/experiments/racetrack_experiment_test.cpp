@@ -12,12 +12,12 @@
 
 #include "qdecomp/experiments/racetrack_experiment.hpp"
 #include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
 #include "qdecomp/mdp/rational.hpp"
 #include "qdecomp/random/rng.hpp"
 #include "qdecomp/solvers/components.hpp"
-#include "support/run_cli.hpp"
-#include "qdecomp/learn/racetrack_simulator.hpp"
 #include "qdecomp/worlds/racetrack.hpp"
+#include "support/run_cli.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::experiments;
@@ -210,7 +210,7 @@ TEST_CASE("racetrack experiment: run files round trip and refuse other settings"
   require_same_runs(*run, *again);
 }
 
-TEST_CASE("racetrack experiment: threads, interruption and resume do not change results",
+TEST_CASE("racetrack experiment: threads - interruption and resume do not change results",
           "[racetrack][experiment]") {
   const RacetrackWorld world(RacetrackOptions::tiny());
   const auto model = racetrack_mdp_double(world);
@@ -313,7 +313,7 @@ TEST_CASE("racetrack CLI: bad options exit 2 before any work", "[racetrack][cli]
   fs::remove_all(out);
 }
 
-TEST_CASE("racetrack CLI: the tiny track end to end, then resumed", "[racetrack][cli]") {
+TEST_CASE("racetrack CLI: the tiny track end to end - then resumed", "[racetrack][cli]") {
   using qdecomp::testing::run_cli;
   const fs::path out = temp_dir("cli_tiny");
   const std::string args =

@@ -26,8 +26,8 @@
 
 #include <algorithm>
 
-#include "qdecomp/analytic/dollars_euros.hpp"
 #include "learn/learn_support.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/worlds/dollars_euros.hpp"
@@ -174,11 +174,13 @@ void random_case(std::uint64_t model_seed, int runs, std::int64_t steps) {
 
 }  // namespace
 
-TEST_CASE("convergence: dollars-euros (1/10, 9/10), selfish-NoOp region", "[learn][convergence]") {
+TEST_CASE("convergence: dollars-euros at (1/10 9/10) - selfish-NoOp region",
+          "[learn][convergence]") {
   dollars_euros_case(Rational(1, 10), Rational(9, 10), 30, 100000);
 }
 
-TEST_CASE("convergence: dollars-euros, four (epsilon, gamma)", "[learn][convergence][slow]") {
+TEST_CASE("convergence: dollars-euros at four (epsilon gamma) points",
+          "[learn][convergence][slow]") {
   // Inside the NoOp region gamma > 3/(5 - 2 eps): (1/10, 9/10), (1/2, 9/10); outside: (1/10, 1/2),
   // (3/10, 3/5).
   dollars_euros_case(Rational(1, 10), Rational(9, 10), 100, 100000);

@@ -15,7 +15,7 @@
 using namespace qdecomp;
 using qdecomp::testing::gen_model;
 
-TEST_CASE("local Sarsa = global Sarsa at every step, exactly", "[learn][property]") {
+TEST_CASE("local Sarsa = global Sarsa at every step - exactly", "[learn][property]") {
   rc::prop("rationals", [] {
     const auto mdp = *gen_model(false, 4);
     Simulator<Rational> sim(mdp);
@@ -56,7 +56,7 @@ TEST_CASE("local Sarsa = global Sarsa at every step, exactly", "[learn][property
   });
 }
 
-TEST_CASE("local Sarsa = global Sarsa in double, within the rounding bound", "[learn][property]") {
+TEST_CASE("local Sarsa = global Sarsa in double - within the rounding bound", "[learn][property]") {
   // Bound. Let D(s,a) = sum_j Q^L_j(s,a) - Q^G(s,a) with the sum taken exactly, and M the
   // largest magnitude of any table entry or reward seen so far (local or global). In exact
   // arithmetic one update maps D to (1-alpha) D(s,a) + alpha gamma D(s',a') + alpha (sum_j r_j -

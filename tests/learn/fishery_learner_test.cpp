@@ -135,7 +135,7 @@ TEST_CASE("Fishery protocol schedules are the paper's", "[fishery][learn]") {
   CHECK_THROWS_AS(o.validate(small_fishery_options()), InputError);
 }
 
-TEST_CASE("Local Q bootstraps on the boat's own maximum, local Sarsa on the next action",
+TEST_CASE("Local Q bootstraps on the boat's own maximum - local Sarsa on the next action",
           "[fishery][learn]") {
   // After some random updates (so that the values are not all equal), one more update at x
   // moves Q_j(x) by alpha delta exactly (the normalised step), which recovers the bootstrap:

@@ -184,7 +184,8 @@ TEST_CASE("learners: hand-computed updates in exact rationals", "[learn]") {
   }
 }
 
-TEST_CASE("learners: terminal bootstrap 0, truncation bootstraps through unless asked", "[learn]") {
+TEST_CASE("learners: terminal bootstrap 0 - truncation bootstraps through unless asked",
+          "[learn]") {
   // One state s0 with a self loop, r = (1, 2), gamma = 1/2, initial Q = 1, alpha = 1/2,
   // max_episode_steps = 1 (every step is a truncation).
   DecomposedMdpBuilder<Q> b(1, 1, {"d", "e"});
@@ -317,7 +318,7 @@ TEST_CASE("bad options are refused with the field named", "[learn]") {
   CHECK_THAT(msg([&] { r.validate(); }), Contains("RunSeedsOptions.steps"));
 }
 
-TEST_CASE("multi-seed runs: bitwise the same on 1 and 2 threads, in run order", "[learn]") {
+TEST_CASE("multi-seed runs: bitwise the same on 1 and 2 threads - in run order", "[learn]") {
   RandomMdpOptions ro;
   ro.states = 50;
   ro.actions = 4;

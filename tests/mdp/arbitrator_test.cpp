@@ -6,7 +6,7 @@
 
 using namespace qdecomp;
 
-TEST_CASE("arbitrator: argmax of the sum, lowest index on ties", "[mdp]") {
+TEST_CASE("arbitrator: argmax of the sum - lowest index on ties", "[mdp]") {
   // Section 1's example in one state: dollars prefer Left, euros Right, the sum prefers Up.
   const std::vector<std::vector<Rational>> q = {{1, Rational(3, 5), 0, 0},
                                                 {0, Rational(3, 5), 1, 0}};

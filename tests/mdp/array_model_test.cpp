@@ -66,7 +66,7 @@ TEST_CASE("array model: rows of decimals summing to 1 are accepted exactly", "[m
   CHECK(read_model(f, "round trip").num_entries() == 2);
 }
 
-TEST_CASE("array model: refusals name the row, snapping is explicit", "[mdp][array]") {
+TEST_CASE("array model: refusals name the row - snapping is explicit", "[mdp][array]") {
   // 1/3 as a double is 0.3333333333333333 (16 digits): three of them sum to 1 - 10^-16
   const double third = 1.0 / 3;
   ArrayTransitions t = two_state({third, third, third}, {0, 0, 0}, {0, 1, 1});
@@ -151,7 +151,8 @@ bool bitwise_equal(const DecomposedMdp<double>& x, const DecomposedMdp<double>& 
 
 }  // namespace
 
-TEST_CASE("array model: the double path equals the exact path converted, bitwise", "[mdp][array]") {
+TEST_CASE("array model: the double path equals the exact path converted - bitwise",
+          "[mdp][array]") {
   rc::prop("fast == exact path", [] {
     DoubleTransitions d;
     d.num_states = *rc::gen::inRange(2, 6);

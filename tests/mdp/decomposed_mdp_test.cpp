@@ -25,7 +25,7 @@ DecomposedMdpBuilder<double> rows_example() {
 
 }  // namespace
 
-TEST_CASE("builder: set_rows gives the model add_transition gives, and checks the same rules",
+TEST_CASE("builder: set_rows gives the model add_transition gives - and checks the same rules",
           "[mdp]") {
   // rows of pairs (0,a0) (0,a1) (1,a0) (1,a1) (2,a0) (2,a1)
   const std::vector<std::int64_t> offsets = {0, 2, 3, 4, 4, 4, 4};

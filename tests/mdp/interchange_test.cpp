@@ -72,7 +72,7 @@ DecomposedMdp<Rational> drn_round_trip(const DecomposedMdp<Rational>& m) {
 
 }  // namespace
 
-TEST_CASE("exact_number_text: decimals when exact, fractions otherwise", "[mdp][interchange]") {
+TEST_CASE("exact_number_text: decimals when exact - fractions otherwise", "[mdp][interchange]") {
   CHECK(exact_number_text(Rational(3, 8)) == "0.375");
   CHECK(exact_number_text(Rational(-12)) == "-12");
   CHECK(exact_number_text(Rational(0)) == "0");
@@ -86,7 +86,7 @@ TEST_CASE("exact_number_text: decimals when exact, fractions otherwise", "[mdp][
     CHECK(*parse_rational(exact_number_text(q)) == q);
 }
 
-TEST_CASE("DRN: write then read gives the same references, on every model of tests/data",
+TEST_CASE("DRN: write then read gives the same references - on every model of tests/data",
           "[mdp][interchange]") {
   int n = 0;
   for (const auto& f : fs::directory_iterator(std::string(QDECOMP_TEST_DATA_DIR) + "/models")) {
@@ -149,7 +149,7 @@ TEST_CASE("DRN and PRISM: random models round-trip (property)", "[mdp][interchan
   });
 }
 
-TEST_CASE("PRISM: a decimal model round-trips, names and terminal states kept",
+TEST_CASE("PRISM: a decimal model round-trips - names and terminal states kept",
           "[mdp][interchange]") {
   const fs::path dir = temp_dir() / "prism";
   fs::create_directories(dir);
@@ -203,7 +203,7 @@ TEST_CASE("PRISM: actions named a<k> keep their place when choices are labelled 
   fs::remove_all(dir);
 }
 
-TEST_CASE("PRISM: the files are one set; a partial write is refused, not read as a third model",
+TEST_CASE("PRISM: the files are one set - a partial write is refused - not read as a third model",
           "[mdp][interchange]") {
   // issue 25, item 10: write model A, then model B with other rewards over it; a failure after
   // B's reward files but before its .tra (simulated: A's .tra put back) left a folder that read
@@ -291,7 +291,7 @@ TEST_CASE("induced_by_policy: the chain's values are the policy's V_j^pi", "[mdp
   });
 }
 
-TEST_CASE("discount_as_sink: gamma 1, the same values on the original states",
+TEST_CASE("discount_as_sink: gamma 1 - the same values on the original states",
           "[mdp][interchange]") {
   rc::prop("references equal", [] {
     const auto m = *gen_model(false);
@@ -310,7 +310,7 @@ TEST_CASE("discount_as_sink: gamma 1, the same values on the original states",
   });
 }
 
-TEST_CASE("DRN: a file as Storm writes it (state rewards, unlabelled choices, comments)",
+TEST_CASE("DRN: a file as Storm writes it (state rewards with unlabelled choices and comments)",
           "[mdp][interchange]") {
   // two states; state 0: choice a (to 0 or 1, 1/2 each) with action reward 1 in model r1, an
   // unlabelled choice to 1; state reward 2 in model r2 at state 0; state 1 terminal by label.
@@ -335,7 +335,7 @@ TEST_CASE("DRN: a file as Storm writes it (state rewards, unlabelled choices, co
   CHECK(m.reward(m.row_begin(m.pair(0, 1)), 1) == 2);
 }
 
-TEST_CASE("DRN and PRISM: bad input names the file, line and field", "[mdp][interchange]") {
+TEST_CASE("DRN and PRISM: bad input names the file - line and field", "[mdp][interchange]") {
   const std::string head =
       "@type: MDP\n@parameters\n\n@reward_models\nr\n@nr_states\n2\n@nr_choices\n2\n@model\n";
   const std::string ok_body =
@@ -395,7 +395,7 @@ TEST_CASE("DRN and PRISM: bad input names the file, line and field", "[mdp][inte
   fs::remove_all(dir);
 }
 
-TEST_CASE("DRN: names that are not tokens are refused, naming them", "[mdp][interchange]") {
+TEST_CASE("DRN: names that are not tokens are refused - naming them", "[mdp][interchange]") {
   // found by fuzz_interchange: a PRISM reward structure named with a vertical tab was written
   // to DRN's whitespace-separated @reward_models line and read back as two components
   // (tests/data/interchange/fuzz_regression_vt_name)
@@ -410,7 +410,7 @@ TEST_CASE("DRN: names that are not tokens are refused, naming them", "[mdp][inte
   }
 }
 
-TEST_CASE("the malformed DRN and PRISM catalogue: every file refused, naming file and line",
+TEST_CASE("the malformed DRN and PRISM catalogue: every file refused - naming file and line",
           "[mdp][interchange]") {
   const std::string dir = std::string(QDECOMP_TEST_DATA_DIR) + "/malformed_interchange";
   std::ifstream tsv(dir + "/EXPECTED.tsv");
@@ -440,7 +440,7 @@ TEST_CASE("the malformed DRN and PRISM catalogue: every file refused, naming fil
   CHECK(listed.size() >= 25);
 }
 
-TEST_CASE("read_model_as: --gamma replaces a .qdm's own discount, nothing else",
+TEST_CASE("read_model_as: --gamma replaces a .qdm's own discount - nothing else",
           "[mdp][interchange]") {
   const std::string path = std::string(QDECOMP_TEST_DATA_DIR) + "/../../examples/illusion.qdm";
   InterchangeReadOptions o;
@@ -456,7 +456,7 @@ TEST_CASE("read_model_as: --gamma replaces a .qdm's own discount, nothing else",
   CHECK(a.str() == expected);
 }
 
-TEST_CASE("DRN: Storm's numeric choice labels become actions a0, a1, ...", "[mdp][interchange]") {
+TEST_CASE("DRN: Storm's numeric choice labels become actions a0 - a1 - ...", "[mdp][interchange]") {
   // issue 25, item 17: 'action 0', 'action 1' as Storm writes them were read as actions named
   // "0" and "1", which no .qdm can hold (and which read as indices in check's tables)
   std::istringstream in(

@@ -95,7 +95,8 @@ TEST_CASE("double reader: identical to the exact reader on every test model and 
   CHECK(files > 80);
 }
 
-TEST_CASE("double reader: the fast path on decimal models, rounded or exact", "[mdp][io][double]") {
+TEST_CASE("double reader: the fast path on decimal models - rounded or exact",
+          "[mdp][io][double]") {
   const std::string head =
       "qdecomp-model 1\ngamma 0.9\nstates 3 a b end\nactions 2 go stay\ncomponents 2 x y\n"
       "terminal 2\n";

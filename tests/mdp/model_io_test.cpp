@@ -179,7 +179,7 @@ TEST_CASE("example models: hand-checked values", "[io]") {
   CHECK(three.reward(e3, 1) == Rational(123456789, 1000));
 }
 
-TEST_CASE("numbers are read exactly; double reading is rational then nearest", "[io]") {
+TEST_CASE("numbers are read exactly - double reading is rational then nearest", "[io]") {
   const auto m = read_text(
       "qdecomp-model 1\n"
       "gamma 0.95\n"
@@ -207,7 +207,7 @@ TEST_CASE("numbers are read exactly; double reading is rational then nearest", "
         "t 0 0 0 1/10 1/1000 -250\nt 0 0 1 9/10 7 1/2\nt 1 0 1 1 0 0\n");
 }
 
-TEST_CASE("names, comments, tabs, any header order and any record order", "[io]") {
+TEST_CASE("names - comments - tabs - any header order and any record order", "[io]") {
   const std::string text =
       "qdecomp-model 1\n"
       "# a comment line\n"
@@ -358,7 +358,7 @@ TEST_CASE("property: write/read round trip is exact and the written form is cano
   });
 }
 
-TEST_CASE("double writer: refuses rows whose decimals do not sum to 1, writes -0 as 0", "[io]") {
+TEST_CASE("double writer: refuses rows whose decimals do not sum to 1 - writes -0 as 0", "[io]") {
   DecomposedMdpBuilder<double> b(3, 1, {"r"});
   b.set_gamma(0.5);
   b.add_transition(0, 0, 0, 1.0 / 3, {-0.0});
@@ -413,7 +413,7 @@ TEST_CASE("write_model_file is atomic and leaves no temporary files", "[io]") {
   fs::remove_all(dir);
 }
 
-TEST_CASE("policies: read, shorthand, canonical write, round trip", "[io]") {
+TEST_CASE("policies: read - shorthand - canonical write - round trip", "[io]") {
   const auto m = read_model_file(kData + "/models/chain_terminal.qdm");
   std::istringstream in(
       "qdecomp-policy 1\n"

@@ -95,7 +95,7 @@ TEST_CASE("check: the interval is the Bonferroni t-interval", "[oracle]") {
   CHECK(r.statement.find("Bonferroni") != std::string::npos);
 }
 
-TEST_CASE("check: missing entries are unvisited, not failed; visits thresholds", "[oracle]") {
+TEST_CASE("check: missing entries are unvisited - not failed - visits thresholds", "[oracle]") {
   const auto m = illusion();
   LearnedTables t = tables_around(kTilde);
   for (int r = 0; r < 5; ++r) t.at(r, 1, 0, 1) = std::nan("");  // never learned

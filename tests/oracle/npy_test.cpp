@@ -37,7 +37,7 @@ std::string doubles(std::vector<double> v) {
 
 }  // namespace
 
-TEST_CASE("npy: float64, float32 and int arrays in C order", "[oracle][npy]") {
+TEST_CASE("npy: float64 - float32 and int arrays in C order", "[oracle][npy]") {
   const auto a = read_npy(npy("{'descr': '<f8', 'fortran_order': False, 'shape': (2, 3), }",
                               doubles({1, 2.5, -3, std::nan(""), 0, 1e300})),
                           "a.npy");
@@ -90,7 +90,7 @@ TEST_CASE("npy: refusals name the file and the problem", "[oracle][npy]") {
       Catch::Contains("shape"));
 }
 
-TEST_CASE("npy/npz writer: read back by the reader, byte layout as numpy's", "[oracle][npy]") {
+TEST_CASE("npy/npz writer: read back by the reader - byte layout as numpy's", "[oracle][npy]") {
   const std::string a = npy_float64({2, 2}, {1.5, -0.0, 1e-310, 7});
   // the header is padded to a multiple of 64 bytes, as numpy's format asks
   CHECK((a.size() - 32) % 64 == 0);

@@ -140,7 +140,7 @@ TEST_CASE("trace check: qdecomp's own traces of the four learners pass", "[oracl
   }
 }
 
-TEST_CASE("trace check: the header's schedules in the one grammar, every alpha checked",
+TEST_CASE("trace check: the header's schedules in the one grammar - every alpha checked",
           "[oracle][trace]") {
   // the false PASS of issue 22: alpha(n + 1) under a header that spells the schedule as the
   // CLI's option does. Local Q on the hint model, alpha = 1/n: the first update of any (s, a)
@@ -186,7 +186,7 @@ TEST_CASE("trace check: the header's schedules in the one grammar, every alpha c
                     Catch::Contains("irrational"));
 }
 
-TEST_CASE("trace check: every header field is read, once", "[oracle][trace]") {
+TEST_CASE("trace check: every header field is read - once", "[oracle][trace]") {
   const auto mdp = hint_model();
   const std::string good =
       exact_trace(mdp, options<Rational>(LearnMethod::local_sarsa, "constant:1/2", "glie:10"), 30);
@@ -225,7 +225,7 @@ TEST_CASE("trace check: every header field is read, once", "[oracle][trace]") {
   CHECK_THROWS_WITH(check(mdp, l[0] + "\n" + l[2] + "\r\n"), Catch::Contains("CRLF"));
 }
 
-TEST_CASE("trace check: numbering, episodes, truncations and length", "[oracle][trace]") {
+TEST_CASE("trace check: numbering - episodes - truncations and length", "[oracle][trace]") {
   const auto mdp = model_file("unavailable_action.qdm");  // no terminal state: truncations
   auto o = options<Rational>(LearnMethod::local_q, "visit-count:1:1", "glie:10");
   o.max_episode_steps = 10;
@@ -336,7 +336,7 @@ TEST_CASE("trace check: greedy actions and exploration flags", "[oracle][trace]"
   CHECK(std::abs(static_cast<double>(ok.explored) - 150) <= ok.exploration_allowed);
 }
 
-TEST_CASE("trace check: --keep-going shows every bug, with its likely cause", "[oracle][trace]") {
+TEST_CASE("trace check: --keep-going shows every bug - with its likely cause", "[oracle][trace]") {
   const auto mdp = hint_model();
   // local Q, initial Q 5 (above every value), constant alpha 1/2, no exploration: from s0 the
   // greedy action is stay (lowest index among ties), later others.
@@ -456,7 +456,7 @@ TEST_CASE("trace check: the schedule grammar reads back every describe() text", 
                     Catch::Contains("accepted: constant:V"));
 }
 
-TEST_CASE("diff-trace: comments, header keys and lengths on both sides", "[oracle][trace]") {
+TEST_CASE("diff-trace: comments - header keys and lengths on both sides", "[oracle][trace]") {
   const auto mdp = hint_model();
   const std::string a =
       exact_trace(mdp, options<Rational>(LearnMethod::local_q, "constant:1/2", "glie:10"), 20);

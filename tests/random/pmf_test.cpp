@@ -39,7 +39,7 @@ TEST_CASE("poisson_pmf agrees with Boost.Math from tiny to large means", "[rando
   CHECK(poisson_pmf(-1, 2.0) == 0.0);
 }
 
-TEST_CASE("binomial_pmf agrees with Boost.Math, including the edges", "[random][pmf]") {
+TEST_CASE("binomial_pmf agrees with Boost.Math - including the edges", "[random][pmf]") {
   for (auto [n, p] : std::vector<std::pair<std::int64_t, double>>{
            {10, 0.5}, {1500, 0.5}, {150000, 0.1}, {200000, 0.01}, {37, 0.93}}) {
     boost::math::binomial_distribution<double> d(static_cast<double>(n), p);

@@ -364,7 +364,7 @@ TEST_CASE("uniform01 mean and variance (Hoeffding bounds)", "[random]") {
   CHECK(std::abs(s2 / N - 1.0 / 12) < t2);
 }
 
-TEST_CASE("uniform_below chi-square, and the test detects modulo bias", "[random]") {
+TEST_CASE("uniform_below chi-square - and the test detects modulo bias", "[random]") {
   const int N = 600'000;
   for (uint64_t n : {2ULL, 7ULL, 100ULL}) {
     std::vector<double> pmf(n, 1.0 / static_cast<double>(n));
@@ -474,7 +474,7 @@ TEST_CASE("log_factorial and the Stirling tail", "[random]") {
 // Stream derivation
 // ======================================================================================
 
-TEST_CASE("derive_stream: same triple same stream, different triples differ", "[random]") {
+TEST_CASE("derive_stream: same triple same stream - different triples differ", "[random]") {
   Rng a = derive_stream(17, 3, Purpose::kExploration),
       b = derive_stream(17, 3, Purpose::kExploration);
   for (int i = 0; i < 100; ++i) REQUIRE(a() == b());

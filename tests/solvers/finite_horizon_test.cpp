@@ -13,9 +13,9 @@
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/solvers/finite_horizon.hpp"
 #include "qdecomp/solvers/policy_evaluation.hpp"
-#include "support/random_models.hpp"
 #include "qdecomp/worlds/racetrack.hpp"
 #include "qdecomp/worlds/random_mdp.hpp"
+#include "support/random_models.hpp"
 
 using namespace qdecomp;
 using qdecomp::testing::within;
@@ -98,7 +98,7 @@ Rational geometric_sum(const Rational& x, int H) {  // sum_{t<H} x^t
 
 }  // namespace
 
-TEST_CASE("horizon: geometric chain and improper loop, closed forms", "[horizon]") {
+TEST_CASE("horizon: geometric chain and improper loop - closed forms", "[horizon]") {
   const Rational gamma = GENERATE(Rational(9, 10), Rational(1));
   const int H = GENERATE(1, 7, 40);
   CAPTURE(format_rational(gamma), H);
@@ -177,7 +177,7 @@ TEST_CASE("horizon: start at a terminal state stops at once", "[horizon]") {
   CHECK(h.termination_probability == 1);
 }
 
-TEST_CASE("horizon: double within the certified bound of the exact value, random models",
+TEST_CASE("horizon: double within the certified bound of the exact value - random models",
           "[horizon]") {
   const int seed = GENERATE(1, 2, 3, 4, 5, 6);
   const Rational gamma = GENERATE(Rational(9, 10), Rational(1));
@@ -218,7 +218,7 @@ TEST_CASE("horizon: double within the certified bound of the exact value, random
   }
 }
 
-TEST_CASE("horizon: tiny racetrack, double within the bound of the exact value", "[horizon]") {
+TEST_CASE("horizon: tiny racetrack - double within the bound of the exact value", "[horizon]") {
   const RacetrackWorld world(RacetrackOptions::tiny());
   const auto mdp = racetrack_mdp(world);
   const auto mdp_d = racetrack_mdp_double(world);

@@ -67,7 +67,7 @@ DecomposedMdp<Rational> negative_model() {
 
 }  // namespace
 
-TEST_CASE("gamma = 1 negative model: optimum over all policies, improper included",
+TEST_CASE("gamma = 1 negative model: optimum over all policies - improper included",
           "[solvers][exact]") {
   const auto mdp = negative_model();
   const auto r = solve_optimal_total(mdp);
@@ -152,7 +152,7 @@ TEST_CASE("stochastic chain evaluation by hand", "[solvers][exact]") {
   }
 }
 
-TEST_CASE("gamma = 1: improper policies are reported, never valued", "[solvers]") {
+TEST_CASE("gamma = 1: improper policies are reported - never valued", "[solvers]") {
   const auto mdp = loop_model();
   const auto loop = Policy<Rational>::deterministic(mdp, {0, -1});
   const auto ev = evaluate_policy(mdp, loop);

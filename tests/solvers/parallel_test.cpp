@@ -29,7 +29,7 @@ struct Threads {
 
 }  // namespace
 
-TEST_CASE("solver threads: bitwise the same values, policies and certificates", "[solvers]") {
+TEST_CASE("solver threads: bitwise the same values - policies and certificates", "[solvers]") {
   RandomMdpOptions ro;
   ro.states = 20000;
   ro.actions = 4;
@@ -101,7 +101,7 @@ Fingerprint fingerprint(const OptimalComponents<double>& o, const SelfishCompone
 
 }  // namespace
 
-TEST_CASE("all_references: bitwise optimal_components then selfish_components, any threads",
+TEST_CASE("all_references: bitwise optimal_components then selfish_components - any threads",
           "[solvers]") {
   // discounted (K = 2 and 3) and undiscounted with terminal states (the SSP solvers, pi~ made
   // proper or improper); 3 and 4 threads exceed the K + 1 first tasks for K = 2

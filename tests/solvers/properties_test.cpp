@@ -64,7 +64,7 @@ TEST_CASE("optimal and selfish references: identities and bounds", "[solvers][pr
   });
 }
 
-TEST_CASE("solvers agree: PI, VI and exact, within their certificates", "[solvers][property]") {
+TEST_CASE("solvers agree: PI - VI and exact - within their certificates", "[solvers][property]") {
   rc::prop("every double certificate contains the exact rational value", [] {
     const auto mdp = *gen_model();
     const auto exact = solve_optimal_total(mdp);

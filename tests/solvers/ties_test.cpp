@@ -9,8 +9,8 @@
 
 #include "qdecomp/mdp/decomposed_mdp.hpp"
 #include "qdecomp/solvers/components.hpp"
-#include "support/random_models.hpp"
 #include "qdecomp/worlds/random_mdp.hpp"
+#include "support/random_models.hpp"
 
 using namespace qdecomp;
 using qdecomp::testing::within;
@@ -194,7 +194,7 @@ TEST_CASE("ties: identical rows at gamma = 1 are certified", "[solvers][ties]") 
   }
 }
 
-TEST_CASE("ties: a near-tie below the certified error, V* - V^pi covered by the value gap",
+TEST_CASE("ties: a near-tie below the certified error - V* - V^pi covered by the value gap",
           "[solvers][ties]") {
   const int N = 10;
   const auto mdp = sub_tolerance_chain(N);
@@ -217,7 +217,7 @@ TEST_CASE("ties: a near-tie below the certified error, V* - V^pi covered by the 
   CHECK_FALSE(within(d.v[0], exact.v[0], d.certificate.bound - gap));
 }
 
-TEST_CASE("ties: an exact tie with distinct components, bound covers both choices",
+TEST_CASE("ties: an exact tie with distinct components - bound covers both choices",
           "[solvers][ties]") {
   for (const Rational& gamma : {Rational(1), Rational(9, 10)}) {
     const auto mdp = distinct_tie_model(gamma);
@@ -246,7 +246,7 @@ TEST_CASE("ties: an exact tie with distinct components, bound covers both choice
   }
 }
 
-TEST_CASE("ties: selfish pi~ with tied sums, V_j of either choice within the bound",
+TEST_CASE("ties: selfish pi~ with tied sums - V_j of either choice within the bound",
           "[solvers][ties]") {
   // Component j's own optimum at s0 is the same for both actions ((1, 1) vs (1, 0) + (0, 1)
   // summed: Q~_0 = (1, 0), Q~_1 = (0, 1): sums tie), so pi~(s0) is not unique.
@@ -279,7 +279,7 @@ TEST_CASE("ties: selfish pi~ with tied sums, V_j of either choice within the bou
   }
 }
 
-TEST_CASE("ties: random gamma = 1 models, every certified bound holds against the exact solver",
+TEST_CASE("ties: random gamma = 1 models - every certified bound holds against the exact solver",
           "[solvers][ties][property]") {
   // Small integer rewards, few successors and uniform probabilities make exact ties common.
   int certified_with_ties = 0, components_with_ties = 0, distinct = 0, cases = 0, estimated = 0;
@@ -340,7 +340,7 @@ TEST_CASE("ties: random gamma = 1 models, every certified bound holds against th
   CHECK(components_with_ties >= 10);
 }
 
-TEST_CASE("ties: random gamma < 1 models, Q*_j bound covers every optimal policy",
+TEST_CASE("ties: random gamma < 1 models - Q*_j bound covers every optimal policy",
           "[solvers][ties][property]") {
   int with_ties = 0;
   for (std::uint64_t seed = 1; seed <= 60; ++seed) {

@@ -30,7 +30,7 @@ rc::Gen<DecomposedMdp<Rational>> gen_mixed_model() {
 
 }  // namespace
 
-TEST_CASE("gamma = 1, mixed signs: V* is the optimum over all policies or is not claimed",
+TEST_CASE("gamma = 1 with mixed signs: V* is the optimum over all policies or is not claimed",
           "[solvers][property]") {
   int finite_models = 0, proven = 0;
   rc::prop("exact and double solvers against policy enumeration", [&] {

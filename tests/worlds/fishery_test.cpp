@@ -147,7 +147,7 @@ TEST_CASE("fishery: the simulator draws the escapement law (chi-square)", "[fish
   }
 }
 
-TEST_CASE("fishery: sampled catches match the expected catch, also for n = 10 at full effort",
+TEST_CASE("fishery: sampled catches match the expected catch - also for n = 10 at full effort",
           "[fishery]") {
   // |sample mean - E[c]| <= 6 s / sqrt(N): a correct simulator fails with probability about
   // 2e-9 per boat (normal approximation of a mean of 4000 bounded draws).
@@ -204,7 +204,7 @@ TEST_CASE("fishery: the n >= 3 symmetric law's charge covers its distance from t
   }
 }
 
-TEST_CASE("fishery: growth, the stock bound and bad options", "[fishery]") {
+TEST_CASE("fishery: growth - the stock bound and bad options", "[fishery]") {
   const FisheryOptions o = small_fishery_options();
   // G(e) = round(e exp(R (1 - e / f_max))): G(1000) = round(1000 e^{0.25}) = 1284.
   CHECK(fishery_next_stock(o, 1500, 1000) == 1284);

@@ -17,11 +17,11 @@
 #include <vector>
 
 #include "qdecomp/learn/learner.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
 #include "qdecomp/learn/simulator.hpp"
 #include "qdecomp/mdp/rational.hpp"
 #include "qdecomp/random/rng.hpp"
 #include "qdecomp/solvers/optimal.hpp"
-#include "qdecomp/learn/racetrack_simulator.hpp"
 #include "qdecomp/worlds/racetrack.hpp"
 
 using namespace qdecomp;
@@ -73,7 +73,7 @@ void require_field(const RacetrackOptions& o, const std::string& field,
 
 }  // namespace
 
-TEST_CASE("racetrack: default geometry, start line, indexing", "[racetrack]") {
+TEST_CASE("racetrack: default geometry - start line - indexing", "[racetrack]") {
   const RacetrackWorld& w = default_world();
   CHECK(w.num_track_cells() == 1100);  // 35 * 40 - 15 * 20
   CHECK(w.start_x() == 17);
@@ -260,7 +260,7 @@ TEST_CASE("racetrack: the first contact decides", "[racetrack]") {
   CHECK_FALSE(drift(w, {4, 0, -4, 0, 0}).collision);
 }
 
-TEST_CASE("racetrack: laps, winding, backwards", "[racetrack]") {
+TEST_CASE("racetrack: laps - winding - backwards", "[racetrack]") {
   const RacetrackWorld& w = default_world();
   const Rational cq = Rational(1, 1 << 20);  // c * q with the defaults
   const std::int64_t KL = w.lap_quanta();
@@ -643,7 +643,7 @@ TEST_CASE("racetrack: default-track double model", "[racetrack][slow]") {
     }
 }
 
-TEST_CASE("racetrack: shaping is potential-based (Ng et al. 1999), exactly", "[racetrack]") {
+TEST_CASE("racetrack: shaping is potential-based (Ng et al. 1999) - exactly", "[racetrack]") {
   // Tiny track, exact policy iteration on the total reward. With shaping F = Phi(s') - Phi(s)
   // and Phi(finish) = c q K_L, every proper policy's value shifts by Phi(finish) - Phi(s), so
   //   Q*_shaped(s, a) = Q*_unshaped(s, a) + Phi(finish) - Phi(s)
@@ -664,7 +664,7 @@ TEST_CASE("racetrack: shaping is potential-based (Ng et al. 1999), exactly", "[r
   }
 }
 
-TEST_CASE("racetrack: the learning simulator is the enumeration, unmerged", "[racetrack]") {
+TEST_CASE("racetrack: the learning simulator is the enumeration - unmerged", "[racetrack]") {
   // racetrack_learning_simulator lists every raw outcome of (s, a) as its own entry, in noise
   // order, with RacetrackSimulator's thresholds: so for the same stream both samplers pick
   // the same raw outcome, draw for draw (bitwise the same rewards), and the expected rewards

@@ -90,7 +90,7 @@ TEST_CASE("RandomMdpOptions::validate names the bad field", "[worlds]") {
   CHECK_NOTHROW(random_mdp(ok));
 }
 
-TEST_CASE("random_mdp: sizes, validity and ranges", "[worlds]") {
+TEST_CASE("random_mdp: sizes - validity and ranges", "[worlds]") {
   const RandomMdpOptions o = small_options(7);
   const auto m = random_mdp(o);
   CHECK(m.num_states() == 40);
@@ -279,7 +279,7 @@ TEST_CASE("random_mdp speed at 100000 x 9 x 6", "[.][perf]") {
                       << std::chrono::duration<double>(t2 - t1).count() << " s");
 }
 
-TEST_CASE("random_mdp: unavailable_every drops the last action's rows, nothing else", "[worlds]") {
+TEST_CASE("random_mdp: unavailable_every drops the last action's rows - nothing else", "[worlds]") {
   RandomMdpOptions o = small_options(7);
   const auto full = random_mdp(o);
   o.unavailable_every = 3;
