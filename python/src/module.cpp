@@ -32,6 +32,7 @@
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/solvers/optimal.hpp"
 #include "qdecomp/solvers/policy_evaluation.hpp"
+#include "qdecomp/solvers/references.hpp"
 
 namespace py = pybind11;
 using namespace qdecomp;
@@ -150,8 +151,8 @@ std::vector<char> available_mask(const DecomposedMdp<Scalar>& m) {
 }
 
 template <class Scalar>
-py::dict solve_in(const DecomposedMdp<Scalar>& m, const std::string& what,
-                  const OptimalOptions& opt, const std::optional<std::vector<int>>& policy,
+py::dict solve_in(const DecomposedMdp<Scalar>& m, const std::string& what, ReferenceRequest request,
+                  const std::optional<std::vector<int>>& policy,
                   const std::optional<std::vector<std::vector<double>>>& policy_matrix) {
   const auto S = static_cast<py::ssize_t>(m.num_states());
   const auto A = static_cast<py::ssize_t>(m.num_actions());
@@ -208,11 +209,30 @@ py::dict solve_in(const DecomposedMdp<Scalar>& m, const std::string& what,
   } else if (what == "evaluate") {
     throw InputError("solve: what='evaluate' needs a policy (one action per state)");
   }
+  // the one entry point (solvers/references.hpp); selfish asks for the optimal part too, for
+  // V* and the loss
+  request.optimal = all || what == "optimal" || what == "selfish";
+  request.selfish = all || what == "selfish";
+  const Policy<Scalar>* evaluate = pol && (all || what == "evaluate") ? &*pol : nullptr;
+  References<Scalar> refs;
   {
     py::gil_scoped_release release;
-    if (all || what == "optimal" || what == "selfish") star = optimal_components(m, opt);
-    if (all || what == "selfish") selfish = selfish_components(m, opt, &star->total);
-    if (pol && (all || what == "evaluate")) evaluated = evaluate_policy(m, *pol, opt.evaluation);
+    refs = solve_references(m, request, evaluate);
+  }
+  star = std::move(refs.optimal);
+  selfish = std::move(refs.selfish);
+  evaluated = std::move(refs.evaluated);
+  {
+    // the method asked for and, per part, the method whose values are reported
+    py::dict d;
+    d["requested"] = to_string(refs.method_requested);
+    if (star) d["optimal"] = to_string(refs.optimal_method_used);
+    if (selfish) d["selfish"] = to_string(refs.selfish_method_used);
+    if (refs.optimal_fallback_from)
+      d["optimal_fallback_from"] = certificate_dict(*refs.optimal_fallback_from);
+    if (refs.selfish_fallback_from)
+      d["selfish_fallback_from"] = certificate_dict(*refs.selfish_fallback_from);
+    out["method"] = d;
   }
   if (star && (all || what == "optimal")) {
     py::dict d;
@@ -968,17 +988,12 @@ PYBIND11_MODULE(_qdecomp, mod) {
         if (what != "all" && what != "optimal" && what != "selfish" && what != "evaluate")
           throw InputError("solve: what = '" + what +
                            "' (must be 'all', 'optimal', 'selfish' or 'evaluate')");
-        if (method != "pi" && method != "vi")
-          throw InputError("solve: method = '" + method + "' (must be 'pi' or 'vi')");
-        OptimalOptions opt;
-        opt.method =
-            method == "vi" ? OptimalMethod::value_iteration : OptimalMethod::policy_iteration;
-        opt.tolerance = tolerance;
-        opt.evaluation.tolerance = tolerance;
-        opt.validate();
-        opt.evaluation.validate();
-        if (exact) return solve_in(m.exact_model(), what, opt, policy, policy_matrix);
-        return solve_in(m.as_double(), what, opt, policy, policy_matrix);
+        ReferenceRequest request;
+        request.method = parse_reference_method(method, "solve: method");
+        request.tolerance = tolerance;
+        request.validate();
+        if (exact) return solve_in(m.exact_model(), what, request, policy, policy_matrix);
+        return solve_in(m.as_double(), what, request, policy, policy_matrix);
       },
       py::arg("model"), py::arg("what") = "all", py::arg("exact") = false,
       py::arg("tolerance") = 1e-9, py::arg("method") = "pi", py::arg("policy") = py::none(),

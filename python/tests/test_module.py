@@ -205,8 +205,13 @@ def test_evaluate_a_policy_and_bad_solve_arguments():
         qdecomp.solve(m, "evaluate")
     with pytest.raises(qdecomp.InputError, match="what = 'best'"):
         qdecomp.solve(m, "best")
-    with pytest.raises(qdecomp.InputError, match="method"):
+    with pytest.raises(qdecomp.InputError, match="unknown method 'lp' .auto, pi or vi."):
         qdecomp.solve(m, method="lp")
+    # the method asked for and the one used, per part (solvers/references.hpp)
+    r = qdecomp.solve(m, "selfish", method="vi")
+    assert r["method"] == {"requested": "vi", "optimal": "value iteration",
+                           "selfish": "value iteration"}
+    assert qdecomp.solve(m, "optimal")["method"]["requested"] == "pi"
     with pytest.raises(qdecomp.InputError):
         qdecomp.read_model(os.path.join(ROOT, "no-such-file.qdm"))
 
@@ -279,3 +284,19 @@ def test_evaluate_a_stochastic_policy():
         qdecomp.solve(m, "evaluate", policy=[[1 / 3, 1 / 3], [0, 0]])
     with pytest.raises(qdecomp.InputError, match="1 rows for 2 states"):
         qdecomp.solve(m, "evaluate", policy=np.zeros((2, 2))[None, 0])
+
+
+def test_solve_auto_falls_back_like_the_cli():
+    """method="auto": value iteration, then policy iteration where it misses the request, as
+    `qdecomp solve --method auto` (chain_terminal: gamma = 1, value iteration misses)."""
+    m = qdecomp.read_model(os.path.join(ROOT, "tests", "data", "models", "chain_terminal.qdm"))
+    r = qdecomp.solve(m, "optimal", method="auto")
+    assert r["method"]["requested"] == "auto"
+    assert r["method"]["optimal"] == "policy iteration"
+    first = r["method"]["optimal_fallback_from"]
+    assert not first["meets_request"]
+    assert r["optimal"]["certificate"]["meets_request"]
+    exact = qdecomp.solve(m, "optimal", exact=True)
+    v, bound = r["optimal"]["v"], r["optimal"]["certificate"]["bound"]
+    for s, value in enumerate(exact["optimal"]["v"]):
+        assert abs(v[s] - float(value)) <= bound

@@ -20,6 +20,7 @@
 #include "qdecomp/mdp/model_io.hpp"
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/solvers/parallel.hpp"
+#include "qdecomp/solvers/references.hpp"
 
 namespace qdecomp::cli {
 namespace {
@@ -59,6 +60,11 @@ class PhaseTimes {
     phases_.emplace_back(phase, std::chrono::duration<double>(now - last_).count());
     last_ = now;
   }
+  /// A phase timed elsewhere, of `seconds`; the next mark measures from now.
+  void add(const std::string& phase, double seconds) {
+    phases_.emplace_back(phase, seconds);
+    last_ = std::chrono::steady_clock::now();
+  }
   void print() const {
     if (!enabled_) return;
     double total = 0;
@@ -87,77 +93,49 @@ template <class Scalar>
 int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* exact_mdp,
               const SolveOptions& o, PhaseTimes& times) {
   const Format f = parse_format(o.format);
-  OptimalOptions opt;
-  // auto: value iteration first (the faster on every benchmark of docs/performance.md, "Towards
-  // --method auto"), and policy iteration when its certificate misses the request (near ties
-  // left unresolved, W3); pi and vi: as asked
-  const bool automatic = o.method == "auto" && !ScalarTraits<Scalar>::is_exact;
-  opt.method = o.method == "pi" ? OptimalMethod::policy_iteration : OptimalMethod::value_iteration;
-  opt.tolerance = o.tolerance;
-  opt.evaluation.tolerance = o.tolerance;  // --what evaluate
-  opt.validate();
-  OptimalOptions pi_opt = opt;
-  pi_opt.method = OptimalMethod::policy_iteration;
+  ReferenceRequest request;  // threads: set for the whole command (--threads)
+  request.method = parse_reference_method(o.method, "--method");
+  request.tolerance = o.tolerance;
+  request.optimal = o.what == "optimal" || o.what == "all";
+  request.selfish = o.what == "selfish" || o.what == "all";
+  request.validate();
+  std::string note;
+  const std::vector<int> states = select_states(mdp, o.states, f, &note);
+  std::optional<Policy<Scalar>> policy;
+  if (o.what == "evaluate") {
+    Policy<Rational> exact_policy = read_policy_file(o.policy, *exact_mdp);  // read for evaluate
+    if constexpr (ScalarTraits<Scalar>::is_exact)
+      policy = std::move(exact_policy);
+    else
+      policy = policy_to_double(exact_policy);
+  }
+  // every part is solved before any output is written, so that a failure never leaves a
+  // partial result on stdout (a file is written atomically in any case)
+  References<Scalar> refs = solve_references(mdp, request, policy ? &*policy : nullptr);
+  if (refs.optimal) times.add("solve optimal", refs.optimal_seconds);
+  if (refs.selfish) times.add("solve selfish", refs.selfish_seconds);
+  if (refs.evaluated) times.add("evaluate", refs.evaluate_seconds);
+  // --method auto that fell back: each certificate shown says so (in every format)
   auto fallback_note = [](Certificate& c, const Certificate& first) {
     c.message = "--method auto: value iteration missed the request (" +
                 std::string(to_string(first.status)) + ", bound " + show_bound(first.bound) +
                 "), so policy iteration from its greedy policy" +
                 (c.message.empty() ? "" : "; " + c.message);
   };
-  std::string note;
-  const std::vector<int> states = select_states(mdp, o.states, f, &note);
-  bool all_ok = true;
-  auto ok = [&](const Certificate& c) {
-    // exit 0 only when every reported value meets its requested accuracy (docs/solvers.md; the
-    // solvers mark a bound above the tolerance not-converged, require_tolerance)
-    all_ok = all_ok && c.meets_request();
-  };
-  // every part is solved before any output is written, so that a failure never leaves a
-  // partial result on stdout (a file is written atomically in any case)
-  std::optional<OptimalComponents<Scalar>> optimal;
-  std::optional<SelfishComponents<Scalar>> selfish;
-  std::optional<ComponentValues<Scalar>> evaluated;
-  if (o.what == "optimal" || o.what == "all") {
-    auto r = optimal_components(mdp, opt);
-    if (automatic && !r.certificate.meets_request()) {
-      const Certificate first = r.certificate;
-      OptimalOptions warm = pi_opt;  // policy iteration from value iteration's greedy policy
-      if (r.total.certificate.has_values()) warm.initial_policy = r.total.policy;
-      r = optimal_components(mdp, warm);
-      fallback_note(r.certificate, first);
-      fallback_note(r.total.certificate, first);  // shown in every format
-    }
-    times.mark("solve optimal");
-    ok(r.certificate);
-    optimal = std::move(r);
+  if (refs.optimal_fallback_from) {
+    fallback_note(refs.optimal->certificate, *refs.optimal_fallback_from);
+    fallback_note(refs.optimal->total.certificate, *refs.optimal_fallback_from);
   }
-  if (o.what == "selfish" || o.what == "all") {
-    const OptimalValues<Scalar>* total = optimal ? &optimal->total : nullptr;
-    auto r = selfish_components(mdp, opt, total);
-    if (automatic && !r.certificate.meets_request()) {
-      const Certificate first = r.certificate;
-      OptimalOptions warm = pi_opt;  // each component from value iteration's greedy policy
-      for (const auto& c : r.selfish)
-        warm.initial_component_policies.push_back(c.certificate.has_values() ? c.policy
-                                                                             : std::vector<int>{});
-      r = selfish_components(mdp, warm, total);
-      fallback_note(r.certificate, first);
-      for (auto& c : r.selfish) fallback_note(c.certificate, first);
-    }
-    times.mark("solve selfish");
-    ok(r.certificate);
-    selfish = std::move(r);
+  if (refs.selfish_fallback_from) {
+    fallback_note(refs.selfish->certificate, *refs.selfish_fallback_from);
+    for (auto& c : refs.selfish->selfish) fallback_note(c.certificate, *refs.selfish_fallback_from);
   }
-  if (o.what == "evaluate") {
-    Policy<Rational> exact_policy = read_policy_file(o.policy, *exact_mdp);  // read for evaluate
-    if constexpr (ScalarTraits<Scalar>::is_exact) {
-      evaluated = evaluate_policy(mdp, exact_policy, opt.evaluation);
-    } else {
-      evaluated = evaluate_policy(mdp, policy_to_double(exact_policy), opt.evaluation);
-    }
-    times.mark("evaluate");
-    ok(evaluated->certificate);
-  }
+  // exit 0 only when every reported value meets its requested accuracy (docs/solvers.md; the
+  // solvers mark a bound above the tolerance not-converged, require_tolerance)
+  const bool all_ok = refs.meets_request();
+  const auto& optimal = refs.optimal;
+  const auto& selfish = refs.selfish;
+  const auto& evaluated = refs.evaluated;
   if (!o.save_pi_star.empty()) {
     if (!optimal || !optimal->total.certificate.has_values())
       throw InputError("--save-pi-star: no optimal policy was computed (--what optimal or all)");
