@@ -3,6 +3,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <thread>
+#include <type_traits>
 
 #include "qdecomp/mdp/error.hpp"
 #include "qdecomp/solvers/parallel.hpp"
@@ -89,7 +92,7 @@ References<Scalar> solve_impl(const DecomposedMdp<Scalar>& mdp, const ReferenceR
   OptimalOptions pi_opt = opt;
   pi_opt.method = OptimalMethod::policy_iteration;
   out.optimal_method_used = out.selfish_method_used = opt.method;
-  if (request.optimal) {
+  const auto solve_optimal = [&] {
     const auto start = std::chrono::steady_clock::now();
     auto r = optimal_components(mdp, opt);
     if (automatic && !r.certificate.meets_request()) {
@@ -101,22 +104,48 @@ References<Scalar> solve_impl(const DecomposedMdp<Scalar>& mdp, const ReferenceR
     }
     out.optimal = std::move(r);
     out.optimal_seconds = seconds_since(start);
-  }
-  if (request.selfish) {
+  };
+  const auto solve_selfish = [&](const OptimalValues<Scalar>* total) {
     const auto start = std::chrono::steady_clock::now();
-    const OptimalValues<Scalar>* total = out.optimal ? &out.optimal->total : nullptr;
-    auto r = selfish_components(mdp, opt, total);
+    const auto solve = [&](const OptimalOptions& o) {
+      if constexpr (std::is_same_v<Scalar, double>) {
+        if (!request.selfish_policy_values) return selfish_values(mdp, o);
+      }
+      return selfish_components(mdp, o, total);
+    };
+    auto r = solve(opt);
     if (automatic && !r.certificate.meets_request()) {
       out.selfish_fallback_from = r.certificate;
       OptimalOptions warm = pi_opt;  // each component from value iteration's greedy policy
       for (const auto& c : r.selfish)
         warm.initial_component_policies.push_back(c.certificate.has_values() ? c.policy
                                                                              : std::vector<int>{});
-      r = selfish_components(mdp, warm, total);
+      r = solve(warm);
       out.selfish_method_used = OptimalMethod::policy_iteration;
     }
     out.selfish = std::move(r);
     out.selfish_seconds = seconds_since(start);
+  };
+  if (request.optimal && request.selfish && request.side_by_side) {
+    std::exception_ptr failed;
+    std::thread t([&] {
+      try {
+        solve_optimal();
+      } catch (...) {
+        failed = std::current_exception();
+      }
+    });
+    try {
+      solve_selfish(nullptr);
+    } catch (...) {
+      t.join();
+      throw;
+    }
+    t.join();
+    if (failed) std::rethrow_exception(failed);
+  } else {
+    if (request.optimal) solve_optimal();
+    if (request.selfish) solve_selfish(out.optimal ? &out.optimal->total : nullptr);
   }
   if (policy) {
     const auto start = std::chrono::steady_clock::now();

@@ -43,6 +43,13 @@ const char* to_string(OptimalMethod m);
 struct ReferenceRequest {
   bool optimal = true;   ///< Q*, Q*_j, pi*
   bool selfish = false;  ///< Q~_j, pi~, V^pi~ (and, with `optimal`, the loss against V*)
+  /// With `selfish`: also pi~'s own values V^pi~_j and (with `optimal`) the loss V* - V^pi~.
+  /// false: Q~_j and pi~ only (selfish_values), for callers that judge tables against them.
+  bool selfish_policy_values = true;
+  /// Solve the optimal and the selfish parts on two threads at once (they are independent;
+  /// each is deterministic, so the values are the same either way). The selfish part then
+  /// solves the total problem itself where it needs V*.
+  bool side_by_side = false;
   ReferenceMethod method = ReferenceMethod::automatic;
   double tolerance = 1e-9;  ///< the target certified bound of every value, > 0 and finite
   /// The solvers' loops (solvers/parallel.hpp), in [1, 1024]; results do not depend on it.

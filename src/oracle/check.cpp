@@ -25,6 +25,7 @@
 #include "qdecomp/oracle/npy.hpp"
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/solvers/policy_evaluation.hpp"
+#include "qdecomp/solvers/references.hpp"
 
 namespace qdecomp::oracle {
 namespace {
@@ -115,30 +116,19 @@ void require_certified(const Certificate& c, const std::string& what) {
 CheckReferences check_references(const DecomposedMdp<double>& mdp, const CheckOptions& o,
                                  const Policy<double>* policy) {
   o.validate();
-  OptimalOptions opt;
-  if (o.value_iteration) opt.method = OptimalMethod::value_iteration;
-  opt.tolerance = o.solver_tolerance;
-  opt.evaluation.tolerance = o.solver_tolerance;
-  // the two references are independent: solved side by side (each is deterministic, so the
-  // result does not depend on the order); the check needs Q~_j and pi~ only (selfish_values)
-  OptimalComponents<double> star;
-  std::exception_ptr failed;
-  std::thread t([&] {
-    try {
-      star = optimal_components(mdp, opt);
-    } catch (...) {
-      failed = std::current_exception();
-    }
-  });
-  SelfishComponents<double> selfish;
-  try {
-    selfish = selfish_values(mdp, opt);
-  } catch (...) {
-    t.join();
-    throw;
-  }
-  t.join();
-  if (failed) std::rethrow_exception(failed);
+  // the two references are independent: solved side by side; the check needs Q~_j and pi~
+  // only (no evaluation of pi~), and Q_j^pi for --against policy
+  ReferenceRequest request;
+  request.method =
+      o.value_iteration ? ReferenceMethod::value_iteration : ReferenceMethod::policy_iteration;
+  request.tolerance = o.solver_tolerance;
+  request.optimal = request.selfish = true;
+  request.selfish_policy_values = false;
+  request.side_by_side = true;
+  References<double> refs =
+      solve_references(mdp, request, o.against == CheckTarget::policy ? policy : nullptr);
+  const OptimalComponents<double>& star = *refs.optimal;
+  const SelfishComponents<double>& selfish = *refs.selfish;
   require_certified(star.certificate, "Q*_j");
   CheckReferences r;
   r.against = o.against;
@@ -173,9 +163,7 @@ CheckReferences check_references(const DecomposedMdp<double>& mdp, const CheckOp
     r.other_name = "Q~_j";
   } else {
     if (!policy) throw InputError("check: --against policy needs a policy");
-    EvaluationOptions eo;
-    eo.tolerance = o.solver_tolerance;
-    const auto pv = evaluate_policy(mdp, *policy, eo);
+    const auto& pv = *refs.evaluated;
     require_certified(pv.certificate, "Q_j^pi");
     r.target = pv.q;
     r.target_bound = pv.certificate.bound;

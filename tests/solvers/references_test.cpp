@@ -61,8 +61,8 @@ TEST_CASE("references: automatic falls back to policy iteration where value iter
   CHECK(refs.optimal_method_used == OptimalMethod::policy_iteration);
   // policy iteration certifies the total (Q*_j keeps a tie gap there: docs/solvers.md)
   CHECK(refs.optimal->total.certificate.meets_request());
-  CHECK(refs.meets_request() == (refs.optimal->certificate.meets_request() &&
-                                 refs.selfish->certificate.meets_request()));
+  CHECK(refs.meets_request() ==
+        (refs.optimal->certificate.meets_request() && refs.selfish->certificate.meets_request()));
   // the values against the exact solve, within their bounds
   const auto star = optimal_components(exact);
   check_within(refs.optimal->total.q, star.total.q, refs.optimal->total.certificate.bound);
@@ -119,4 +119,28 @@ TEST_CASE("references: the thread count is set for the call and restored",
   CHECK(one.optimal->total.q == two.optimal->total.q);  // bitwise, whatever the threads
   request.threads = 2000;
   CHECK_THROWS_AS(solve_references(mdp, request), InputError);
+}
+
+TEST_CASE("references: side by side gives the sequential values bitwise - Q~_j alone",
+          "[solvers][references]") {
+  const auto mdp = read_model_file(data_path("models/three_components.qdm")).convert<double>();
+  ReferenceRequest request;
+  request.selfish = true;
+  const auto sequential = solve_references(mdp, request);
+  request.side_by_side = true;
+  const auto both = solve_references(mdp, request);
+  CHECK(both.optimal->components.q == sequential.optimal->components.q);
+  CHECK(both.optimal->total.q == sequential.optimal->total.q);
+  REQUIRE(both.selfish->selfish.size() == sequential.selfish->selfish.size());
+  for (std::size_t j = 0; j < both.selfish->selfish.size(); ++j)
+    CHECK(both.selfish->selfish[j].q == sequential.selfish->selfish[j].q);
+  CHECK(both.selfish->policy == sequential.selfish->policy);
+  CHECK(both.selfish->loss == sequential.selfish->loss);
+  // Q~_j and pi~ only: the same fixed points, no values of pi~
+  request.selfish_policy_values = false;
+  const auto values = solve_references(mdp, request);
+  for (std::size_t j = 0; j < values.selfish->selfish.size(); ++j)
+    CHECK(values.selfish->selfish[j].q == sequential.selfish->selfish[j].q);
+  CHECK(values.selfish->policy == sequential.selfish->policy);
+  CHECK(values.selfish->loss.empty());
 }
