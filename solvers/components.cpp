@@ -187,6 +187,42 @@ void certify_optimal_components(const DecomposedMdp<double>& mdp, OptimalCompone
                " (expected visits to the tie states <= " + format_bound(tc.visits_bound) + ")");
 }
 
+/// One component (components.hpp, "One component"): Q*_1 = Q* for every optimal policy, so
+/// |Q*_1 - reported| <= B + max |reported - total.q| with B Q*'s certified bound. Where that is
+/// at most half the evaluation's bound plus its tie gap, it replaces them (and a bound left
+/// unproven by the tie rule becomes proven); the evaluation's values are kept.
+void bound_one_component_by_total(OptimalComponents<double>& out) {
+  const Certificate& total = out.total.certificate;
+  ComponentValues<double>& c = out.components;
+  if (total.accuracy != Accuracy::certified_bound || !c.certificate.has_values() ||
+      c.component_bound.size() != 1 || c.q.size() != out.total.q.size() ||
+      c.v.size() != out.total.v.size())
+    return;
+  long double diff = 0;
+  const auto widen = [&](const std::vector<double>& a, const std::vector<double>& b) {
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (a[i] == b[i]) continue;  // equal infinities of unavailable pairs included
+      diff = std::max(diff, std::abs(static_cast<long double>(a[i]) - b[i]));
+    }
+  };
+  widen(c.q, out.total.q);
+  widen(c.v, out.total.v);
+  const double via_total = detail::round_up(static_cast<long double>(total.bound) + diff);
+  // replaced only when at least twice as tight (a rounding-level gain is not worth a second
+  // account of the same values)
+  if (!(2 * via_total <= c.component_bound[0])) return;
+  c.component_bound[0] = via_total;
+  for (Certificate* k : {&c.certificate, &out.certificate}) {
+    k->bound = via_total;
+    k->accuracy = Accuracy::certified_bound;
+    k->status = total.status;  // the values now rest on Q*'s certificate (then the request)
+    add_message(*k, "K = 1: Q*_1 = Q*, bounded by Q*'s certificate (" + format_bound(total.bound) +
+                        ") plus the largest difference from Q* as reported (" +
+                        format_bound(detail::round_up(diff)) + ")");
+  }
+  out.tie_gap.assign(1, 0.0);
+}
+
 /// Whether every internal action of every end component earns exactly 0 in every component
 /// (not only in their sum): then how a policy walks inside a component changes no Q_j.
 template <class Scalar>
@@ -244,11 +280,11 @@ OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>&
   out.total = std::move(total);
   out.certificate = out.total.certificate;
   if (!out.total.certificate.has_values()) return out;
+  const int S = mdp.num_states(), K = mdp.num_components();
   out.components = evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy),
                                    evaluation_options(opt));
   out.certificate = combine(out.certificate, out.components.certificate);
   if (!out.components.certificate.has_values()) return out;
-  const int S = mdp.num_states(), K = mdp.num_components();
   out.range_lo.assign(static_cast<std::size_t>(K) * S, Scalar(0));
   out.range_hi.assign(static_cast<std::size_t>(K) * S, Scalar(0));
   for (int j = 0; j < K; ++j)
@@ -269,6 +305,7 @@ OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>&
       certify_on_quotient(mdp, opt, out);
     else
       certify_optimal_components(mdp, out);
+    if (K == 1) bound_one_component_by_total(out);
     for (Certificate* c : {&out.components.certificate, &out.certificate})
       require_tolerance(*c, opt.tolerance, kTieAdvice);
   }

@@ -363,3 +363,59 @@ TEST_CASE("ties: random gamma < 1 models - Q*_j bound covers every optimal polic
   }
   CHECK(with_ties >= 10);
 }
+
+// One component (components.hpp, "One component"): Q*_1 = Q* for every optimal policy, so
+// Q*_1's bound never exceeds twice Q*'s plus the largest difference between the two as
+// reported (the evaluation's own bound is kept when it is within that factor), however many
+// tied optimal actions have distinct rows; and it holds against the exact Q*.
+// Models with small integer rewards and weights have many exact ties; at gamma = 1 the rewards
+// are shifted by -1 so that proper policies are the optimal ones (as above).
+TEST_CASE("ties: one component - Q*_1 never looser than Q*'s certificate",
+          "[solvers][ties][property]") {
+  int cases = 0, with_distinct_ties = 0, by_total = 0;
+  for (std::uint64_t seed = 1; seed <= 80; ++seed) {
+    RandomMdpOptions ro;
+    ro.states = 5 + static_cast<int>(seed % 4) * 3;
+    ro.actions = 2 + static_cast<int>(seed % 2);
+    ro.successors = 1 + static_cast<int>(seed % 2);
+    ro.components = 1;
+    ro.seed = seed;
+    const bool total_reward = seed % 2 == 0;
+    ro.gamma = total_reward ? Rational(1) : Rational(1, 2);
+    ro.terminal_states = total_reward ? 2 : 0;
+    ro.weight_max = 1 + static_cast<int>(seed % 2);
+    ro.reward_max = 1;
+    ro.reward_denominator = 1;
+    const auto mdp = total_reward ? shifted(random_mdp(ro), Rational(-1)) : random_mdp(ro);
+    const auto exact = optimal_components(mdp);
+    if (exact.total.certificate.accuracy != Accuracy::exact) continue;  // no proper policy
+    const auto d = optimal_components(mdp.convert<double>());
+    INFO("seed " << seed << ": " << d.certificate.message);
+    const Certificate& t = d.total.certificate;
+    if (t.accuracy != Accuracy::certified_bound) continue;
+    if (!d.components.certificate.has_values()) continue;  // pi_c not evaluated (improper)
+    ++cases;
+    if (d.total.tie_certificate.distinct_row_states > 0) ++with_distinct_ties;
+    // the largest difference between Q*_1 and Q* as reported, and the bound it allows
+    double diff = 0;
+    for (std::size_t i = 0; i < d.total.q.size(); ++i)
+      if (d.components.q[i] != d.total.q[i])
+        diff = std::max(diff, std::abs(d.components.q[i] - d.total.q[i]));
+    for (std::size_t i = 0; i < d.total.v.size(); ++i)
+      if (d.components.v[i] != d.total.v[i])
+        diff = std::max(diff, std::abs(d.components.v[i] - d.total.v[i]));
+    const double allowed = 2 * (t.bound + diff) * (1 + 1e-9) + 1e-300;
+    const Certificate& c = d.components.certificate;
+    CHECK(c.accuracy == Accuracy::certified_bound);
+    CHECK(c.bound <= allowed);
+    CHECK(d.components.component_bound[0] <= allowed);
+    if (c.message.find("K = 1: Q*_1 = Q*") != std::string::npos) ++by_total;
+    for (int s = 0; s < mdp.num_states(); ++s)
+      for (int a = 0; a < mdp.num_actions(); ++a)
+        if (mdp.is_available(s, a))
+          REQUIRE(within(d.components.Q(0, s, a), exact.total.Q(s, a), c.bound));
+  }
+  CHECK(cases >= 40);
+  CHECK(with_distinct_ties >= 5);  // the situation where a tie gap used to widen the bound
+  CHECK(by_total >= 1);            // and where Q*'s certificate replaced it
+}
