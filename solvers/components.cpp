@@ -188,9 +188,9 @@ void certify_optimal_components(const DecomposedMdp<double>& mdp, OptimalCompone
 }
 
 /// One component (components.hpp, "One component"): Q*_1 = Q* for every optimal policy, so
-/// |Q*_1 - reported| <= B + max |reported - total.q| with B Q*'s certified bound. Where that is
-/// at most half the evaluation's bound plus its tie gap, it replaces them (and a bound left
-/// unproven by the tie rule becomes proven); the evaluation's values are kept.
+/// Q*'s values and certified bound B are also Q*_1's. Where B is at most half the evaluation's
+/// bound plus its tie gap, Q*_1 is reported as Q*'s values with bound B (a bound left unproven
+/// by the tie rule becoming proven); otherwise the evaluation stays.
 void bound_one_component_by_total(OptimalComponents<double>& out) {
   const Certificate& total = out.total.certificate;
   ComponentValues<double>& c = out.components;
@@ -198,29 +198,35 @@ void bound_one_component_by_total(OptimalComponents<double>& out) {
       c.component_bound.size() != 1 || c.q.size() != out.total.q.size() ||
       c.v.size() != out.total.v.size())
     return;
-  long double diff = 0;
-  const auto widen = [&](const std::vector<double>& a, const std::vector<double>& b) {
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      if (a[i] == b[i]) continue;  // equal infinities of unavailable pairs included
-      diff = std::max(diff, std::abs(static_cast<long double>(a[i]) - b[i]));
-    }
-  };
-  widen(c.q, out.total.q);
-  widen(c.v, out.total.v);
-  const double via_total = detail::round_up(static_cast<long double>(total.bound) + diff);
-  // replaced only when at least twice as tight (a rounding-level gain is not worth a second
-  // account of the same values)
-  if (!(2 * via_total <= c.component_bound[0])) return;
-  c.component_bound[0] = via_total;
+  if (!(2 * total.bound <= c.component_bound[0])) return;
+  c.q = out.total.q;
+  c.v = out.total.v;
+  c.component_bound[0] = total.bound;
   for (Certificate* k : {&c.certificate, &out.certificate}) {
-    k->bound = via_total;
+    k->bound = total.bound;
     k->accuracy = Accuracy::certified_bound;
-    k->status = total.status;  // the values now rest on Q*'s certificate (then the request)
-    add_message(*k, "K = 1: Q*_1 = Q*, bounded by Q*'s certificate (" + format_bound(total.bound) +
-                        ") plus the largest difference from Q* as reported (" +
-                        format_bound(detail::round_up(diff)) + ")");
+    k->status = total.status;  // the values are Q*'s now (then the request decides)
+    add_message(*k,
+                "K = 1: Q*_1 = Q* for every optimal policy: Q*'s values and certificate "
+                "(bound " +
+                    format_bound(total.bound) +
+                    ") replace the chosen policy's "
+                    "evaluation");
   }
   out.tie_gap.assign(1, 0.0);
+  // the range of Q*_1 over the tied actions, from the values now reported
+  const int S = out.total.num_states;
+  for (int s = 0; s < S; ++s) {
+    bool first = true;
+    for (int a : out.total.tied[s]) {
+      const double x = c.Q(0, s, a);
+      double& lo = out.range_lo[static_cast<std::size_t>(s)];
+      double& hi = out.range_hi[static_cast<std::size_t>(s)];
+      if (first || x < lo) lo = x;
+      if (first || x > hi) hi = x;
+      first = false;
+    }
+  }
 }
 
 /// Whether every internal action of every end component earns exactly 0 in every component

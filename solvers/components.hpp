@@ -32,9 +32,9 @@
 ///   a needed visits bound is not, the accuracy is `estimated`.
 ///
 ///   One component (K = 1). r_1 = r, so Q_1^pi = Q^pi for every policy and Q*_1 = Q* for
-///   every optimal policy, whichever the tie rule picks: `components` holds the total's values
-///   and certificate (components.component_bound[0] = total.certificate.bound; no evaluation
-///   of the chosen policy, no tie gap, which could only widen a bound already proven for Q*).
+///   every optimal policy, whichever the tie rule picks: Q*'s values and certificate are also
+///   Q*_1's. Where Q*'s bound is at most half the evaluation's bound plus its tie gap, they
+///   replace the chosen policy's evaluation in `components` (the message says so).
 ///
 /// selfish_components (paper eq. 3, the limit of local Q-learning):
 ///   Q~_j solves component j's own Bellman optimality equation, as if it controlled every

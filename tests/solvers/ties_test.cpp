@@ -365,11 +365,11 @@ TEST_CASE("ties: random gamma < 1 models - Q*_j bound covers every optimal polic
 }
 
 // One component (components.hpp, "One component"): Q*_1 = Q* for every optimal policy, so
-// Q*_1's bound never exceeds twice Q*'s plus the largest difference between the two as
-// reported (the evaluation's own bound is kept when it is within that factor), however many
-// tied optimal actions have distinct rows; and it holds against the exact Q*.
-// Models with small integer rewards and weights have many exact ties; at gamma = 1 the rewards
-// are shifted by -1 so that proper policies are the optimal ones (as above).
+// Q*_1's bound never exceeds twice Q*'s, however many tied optimal actions have distinct rows
+// (where Q*'s is at least twice tighter, Q*_1 is Q*'s values and bound, bit for bit); and it
+// holds against the exact Q*. Models with small integer rewards and weights have many exact
+// ties; at gamma = 1 the rewards are shifted by -1 so that proper policies are the optimal ones
+// (as above).
 TEST_CASE("ties: one component - Q*_1 never looser than Q*'s certificate",
           "[solvers][ties][property]") {
   int cases = 0, with_distinct_ties = 0, by_total = 0;
@@ -396,20 +396,15 @@ TEST_CASE("ties: one component - Q*_1 never looser than Q*'s certificate",
     if (!d.components.certificate.has_values()) continue;  // pi_c not evaluated (improper)
     ++cases;
     if (d.total.tie_certificate.distinct_row_states > 0) ++with_distinct_ties;
-    // the largest difference between Q*_1 and Q* as reported, and the bound it allows
-    double diff = 0;
-    for (std::size_t i = 0; i < d.total.q.size(); ++i)
-      if (d.components.q[i] != d.total.q[i])
-        diff = std::max(diff, std::abs(d.components.q[i] - d.total.q[i]));
-    for (std::size_t i = 0; i < d.total.v.size(); ++i)
-      if (d.components.v[i] != d.total.v[i])
-        diff = std::max(diff, std::abs(d.components.v[i] - d.total.v[i]));
-    const double allowed = 2 * (t.bound + diff) * (1 + 1e-9) + 1e-300;
     const Certificate& c = d.components.certificate;
     CHECK(c.accuracy == Accuracy::certified_bound);
-    CHECK(c.bound <= allowed);
-    CHECK(d.components.component_bound[0] <= allowed);
-    if (c.message.find("K = 1: Q*_1 = Q*") != std::string::npos) ++by_total;
+    CHECK(c.bound <= 2 * t.bound);
+    CHECK(d.components.component_bound[0] <= 2 * t.bound);
+    if (c.message.find("K = 1: Q*_1 = Q*") != std::string::npos) {
+      ++by_total;
+      CHECK(d.components.q == d.total.q);
+      CHECK(c.bound == t.bound);
+    }
     for (int s = 0; s < mdp.num_states(); ++s)
       for (int a = 0; a < mdp.num_actions(); ++a)
         if (mdp.is_available(s, a))
