@@ -14,7 +14,9 @@ if out=$(cmake --build "$build" --target layering_probe_violation 2>&1); then
   echo "layering: a solvers file including qdecomp/worlds/racetrack.hpp compiled; the layers are not enforced"
   exit 1
 fi
-if ! grep -q "qdecomp/worlds/racetrack.hpp: No such file or directory" <<<"$out"; then
+# GCC: "qdecomp/worlds/racetrack.hpp: No such file or directory"; clang: "'qdecomp/worlds/racetrack.hpp' file not found"
+if ! grep -Eq "qdecomp/worlds/racetrack.hpp('|: No such file or directory| file not found)" <<<"$out" ||
+  ! grep -Eq "No such file or directory|file not found" <<<"$out"; then
   echo "layering: the violating probe failed, but not for its include:"
   echo "$out" | tail -20
   exit 1

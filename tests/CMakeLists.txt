@@ -19,6 +19,21 @@ add_dependencies(qdecomp_tests qdecomp)
 # RapidCheck draws its seed at random unless told: pin it so that every run is the same.
 # Override with RC_PARAMS="seed=N max_success=M" when exploring.
 set(QDECOMP_RC_PARAMS "seed=20030821 max_success=100" CACHE STRING "RapidCheck parameters for ctest")
+option(QDECOMP_CTEST_GROUPED
+  "Register the unit tests as two ctest entries (unit_cli, unit_core) instead of one per case: for the sanitized CI build, where a process per case costs minutes"
+  OFF)
+if(QDECOMP_CTEST_GROUPED)
+  # the default run's cases in two halves that `ctest -j2` runs side by side, balanced for the
+  # sanitized build (unit_cli: tag [cli] but the hostile catalogue; unit_core: the rest and the
+  # catalogue; every case not tagged [slow] once); Catch2 names a failing case in the output
+  add_test(NAME unit_cli COMMAND qdecomp_tests "[cli]~[slow]~[hostile]" --order decl)
+  add_test(NAME unit_core COMMAND qdecomp_tests "~[cli]~[slow],[hostile]~[slow]" --order decl)
+  set_tests_properties(unit_cli unit_core PROPERTIES LABELS "unit"
+    ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
+  add_test(NAME slow COMMAND qdecomp_tests "[slow]" --order decl)
+  set_tests_properties(slow PROPERTIES LABELS "slow" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}"
+    DISABLED $<NOT:$<BOOL:${QDECOMP_SLOW_TESTS}>>)
+else()
 list(APPEND CMAKE_MODULE_PATH ${Catch2_DIR})
 include(Catch)
 # -w NoTests: an entry whose name matches no test case fails (instead of passing with nothing
@@ -48,6 +63,7 @@ foreach(entry IN LISTS QDECOMP_HOSTILE_NAMES)
     COMMAND qdecomp_tests "CLI: the hostile-input catalogue" -c "${name}" -w NoTests)
   set_tests_properties("hostile/${name}" PROPERTIES LABELS "unit;hostile")
 endforeach()
+endif()
 
 # The build enforces the layers (docs/architecture.md): two probe objects of the solvers layer,
 # built only by the ctest entry "layering" (scripts/test-layering.sh).

@@ -121,7 +121,10 @@ TEST_CASE("CLI: an interrupted reproduce leaves a folder marked incomplete - no 
   // beside the full run's map.csv and figures
   const fs::path d = fresh("reproduce");
   const std::string out = "'" + (d / "report").string() + "'";
-  REQUIRE(run_shell(kCli + " reproduce --quick --output " + out).exit_code == 0);
+  // a hang guard only: the sanitized build's reproduce --quick takes about a minute beside
+  // other tests
+  const std::string slow_cli = std::string("timeout 900 '") + QDECOMP_CLI_PATH + "'";
+  REQUIRE(run_shell(slow_cli + " reproduce --quick --output " + out).exit_code == 0);
   CHECK(fs::exists(d / "report" / "report.md"));
   CHECK_FALSE(fs::exists(d / "report" / "INCOMPLETE"));
   // the full run is interrupted after 3 seconds (it takes minutes)
@@ -131,7 +134,7 @@ TEST_CASE("CLI: an interrupted reproduce leaves a folder marked incomplete - no 
   CHECK(fs::exists(d / "report" / "INCOMPLETE"));
   CHECK_FALSE(fs::exists(d / "report" / "report.md"));
   // finishing (here: the quick report again) removes the mark
-  REQUIRE(run_shell(kCli + " reproduce --quick --output " + out).exit_code == 0);
+  REQUIRE(run_shell(slow_cli + " reproduce --quick --output " + out).exit_code == 0);
   CHECK(fs::exists(d / "report" / "report.md"));
   CHECK_FALSE(fs::exists(d / "report" / "INCOMPLETE"));
   fs::remove_all(d);
