@@ -14,6 +14,7 @@
 #include "qdecomp/experiments/dollars_euros_map.hpp"
 #include "qdecomp/experiments/dollars_euros_table.hpp"
 #include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/learn/learner_spec.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/error.hpp"
 #include "qdecomp/worlds/dollars_euros.hpp"
@@ -32,16 +33,6 @@ struct WorldArgs {
   std::string up_euros = format_rational(DollarsEurosOptions{}.up_euros);
   std::string right_euros = format_rational(DollarsEurosOptions{}.right_euros);
 };
-
-Rational parse_exact(const std::string& option, const std::string& text) {
-  std::string why;
-  auto q = parse_rational(text, &why);
-  if (!q)
-    throw InputError(option + ": '" + text + "' is not an exact number (" + why +
-                     "); write e.g. 1/10 or 0.1");
-  q->canonicalize();
-  return *q;
-}
 
 std::string shown(const std::string& text, const Rational& q) {
   const std::string f = format_rational(q);
@@ -63,10 +54,10 @@ void add_reward_options(CLI::App* cmd, WorldArgs& w) {
 DollarsEurosOptions world_options(const WorldArgs& w, bool with_point) {
   DollarsEurosOptions o;
   if (with_point) {
-    o.epsilon = parse_exact("--epsilon", w.epsilon);
+    o.epsilon = parse_exact_number("--epsilon", w.epsilon);
     if (!(o.epsilon >= 0 && o.epsilon <= 1))
       throw InputError("--epsilon: must be in [0, 1], got " + shown(w.epsilon, o.epsilon));
-    o.gamma = parse_exact("--gamma", w.gamma);
+    o.gamma = parse_exact_number("--gamma", w.gamma);
     if (!(o.gamma > 0 && o.gamma < 1))
       throw InputError("--gamma: must be in (0, 1) (0 and 1 excluded), got " +
                        shown(w.gamma, o.gamma));
@@ -77,7 +68,7 @@ DollarsEurosOptions world_options(const WorldArgs& w, bool with_point) {
       {"--up-euros", {&w.up_euros, &o.up_euros}},
       {"--right-euros", {&w.right_euros, &o.right_euros}}};
   for (const auto& [name, ref] : rewards) {
-    *ref.second = parse_exact(name, *ref.first);
+    *ref.second = parse_exact_number(name, *ref.first);
     if (!(*ref.second >= 0))
       throw InputError(std::string(name) + ": must be >= 0, got " + shown(*ref.first, *ref.second));
   }
