@@ -78,6 +78,11 @@ endfunction()
 option(QDECOMP_VERIFY_HEADERS "Compile every public header alone with its layer's includes"
   ${QDECOMP_BUILD_TESTS})
 set(CMAKE_VERIFY_INTERFACE_HEADER_SETS ${QDECOMP_VERIFY_HEADERS})
+if(QDECOMP_VERIFY_HEADERS)
+  # CMake leaves its verification targets out of `all`: built with everything, here
+  add_custom_target(qdecomp_verify_headers ALL)
+  add_dependencies(qdecomp_verify_headers all_verify_interface_header_sets)
+endif()
 function(qdecomp_header_set target scope name dir)
   file(GLOB headers CONFIGURE_DEPENDS ${dir}/*.hpp)
   list(TRANSFORM headers REPLACE "^${dir}/" "${QDECOMP_LAYER_ROOT}/qdecomp/${name}/")

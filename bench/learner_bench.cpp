@@ -1,4 +1,4 @@
-// Benchmark driver for the tabular learners (issue 4; docs/performance.md, "## Learners").
+// Benchmark driver for the tabular learners (docs/performance.md, "## Learners").
 //
 //   learner_bench [--steps N] [--repeats R] [--states S] [--seeds K] [--skip single|multi]
 //

@@ -1,5 +1,5 @@
-// Time and memory of the exact references of the racetrack world (issue 5, "Exact references";
-// docs/performance.md, "Racetrack references").
+// Time and memory of the exact references of the racetrack world (docs/worlds/racetrack.md, "Exact
+// references"; docs/performance.md, "Racetrack references").
 //
 //   racetrack_solve_bench [--track default|small|tiny] [--skip total|components|selfish]...
 //                         [--method policy|value] [--evaluation automatic|lu|iterative]

@@ -1,4 +1,4 @@
-// Benchmark driver for issue 2's performance workload (docs/performance.md).
+// Benchmark driver for the solvers' performance workload (docs/performance.md).
 //
 //   solver_bench --states N [--actions 9] [--successors 6] [--components 2] [--seed 1]
 //                [--gamma-num 99 --gamma-den 100] [--sweeps 20] [--stream-mib 768]

@@ -1,11 +1,12 @@
 #pragma once
 /// \file
-/// Memory estimates checked before the work that would need the memory (issue 10): a command
-/// whose estimate exceeds --memory-limit (default kDefaultMemoryLimitGiB, for the 24 GB machines
-/// this project runs on) is refused with exit 2, naming the estimate and its parts, instead of
-/// running for a minute and then failing (or swapping). The estimates are deliberately
-/// generous upper bounds of the solvers' and learners' largest allocations (bench/ measures the
-/// real peaks: docs/performance.md); they are a guard against absurd inputs, not a forecast.
+/// Memory estimates checked before the work that would need the memory (docs/cli.md,
+/// --memory-limit): a command whose estimate exceeds --memory-limit (default
+/// kDefaultMemoryLimitGiB, for the 24 GB machines this project runs on) is refused with exit 2,
+/// naming the estimate and its parts, instead of running for a minute and then failing (or
+/// swapping). The estimates are deliberately generous upper bounds of the solvers' and learners'
+/// largest allocations (bench/ measures the real peaks: docs/performance.md); they are a guard
+/// against absurd inputs, not a forecast.
 #include <CLI/CLI.hpp>
 
 #include <cstdint>

@@ -60,8 +60,8 @@ struct FisheryOptions {
   void validate() const;
 };
 
-/// The paper's world scaled down for exact references and tests (issue 11): n = 2,
-/// f(0) = 1500, f_max = 2000, zeta = 10, the rest as the paper.
+/// The paper's world scaled down for exact references and tests (docs/worlds/fishery.md, "Small
+/// world"): n = 2, f(0) = 1500, f_max = 2000, zeta = 10, the rest as the paper.
 FisheryOptions small_fishery_options();
 
 /// Largest stock accepted (f(0) and f_max), so that every count fits comfortably.

@@ -11,8 +11,8 @@
 /// track is every other cell. Its centre c = ((x0 + x1)/2, (y0 + y1)/2); the start/finish line
 /// is the column of cells (c_x, 0 .. y0 - 1) below the infield (x0 + x1 must be even).
 ///
-/// Step from (p, v, w) with executed acceleration a (rules of issue 5; all tests exact, in
-/// doubled integer coordinates):
+/// Step from (p, v, w) with executed acceleration a (rules of docs/worlds/racetrack.md; all tests
+/// exact, in doubled integer coordinates):
 ///   v' = clamp(v + a, -V_MAX, V_MAX) componentwise; tentative q = p + v'.
 ///   The segment S = [p, q] collides with the outer boundary iff q is outside the grid, and
 ///   with the infield iff S meets the OPEN rectangle I (Liang-Barsky clip with exact rational
@@ -61,7 +61,8 @@
 namespace qdecomp {
 
 struct RacetrackOptions {
-  // ---- geometry (issue 5 defaults: a 35 x 40 grid, 15 x 20 infield, 10-cell-wide track) ----
+  // ---- geometry (defaults of docs/worlds/racetrack.md: a 35 x 40 grid, 15 x 20 infield,
+  // 10-cell-wide track) ----
   int grid_width = 35;     ///< W: cells x = 0 .. W-1
   int grid_height = 40;    ///< H: cells y = 0 .. H-1
   int infield_x_min = 10;  ///< x0 (the infield is x0..x1 by y0..y1, inclusive)

@@ -89,7 +89,8 @@ TEST_CASE("requested tolerances are met or the exit code says not", "[certificat
     int exit_code;
   };
   // exit 0 only if the reported bound meets the tolerance (checked by the invariant against the
-  // JSON certificates); these are the cases of issue 9 with the outcome each must have.
+  // JSON certificates); these are the cases of docs/solvers.md ("Cases and their outcome") with the
+  // outcome each must have.
   const Case cases[] = {
       {"models/policy_flip.qdm", "--what optimal --method vi", 0},
       {"models/policy_flip.qdm", "--what optimal --method pi", 0},

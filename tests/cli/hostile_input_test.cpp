@@ -1,4 +1,4 @@
-// The hostile-input catalogue of the CLI (issue 10): tests/data/hostile/CASES.tsv lists, per
+// The hostile-input catalogue of the CLI (docs/testing.md): tests/data/hostile/CASES.tsv lists, per
 // case, the arguments, the exit code and a substring of the message. Every case must end with
 // its exit code (never a signal: run_cli reports a crash as -1), contain its message, and, for
 // bad input (exit 2), print exactly one line on stderr and nothing on stdout.
@@ -167,7 +167,7 @@ TEST_CASE("CLI: a 10-million-digit number is abbreviated in messages", "[cli][ho
   CHECK(r.err.find("underflows double") != std::string::npos);
   CHECK(r.err.find("characters)") != std::string::npos);
   // the same in a DRN probability and a PRISM reward, and in the number reader's own reason
-  // (issue 25, item 17: a million-digit DRN probability gave a 2 MB line)
+  // (a million-digit DRN probability once gave a 2 MB line)
   {
     std::ofstream f(dir / "digits.drn", std::ios::binary);
     f << "// qdecomp-gamma 1/2\n@type: MDP\n@parameters\n\n@reward_models\nr\n@nr_states\n1\n"

@@ -1,4 +1,4 @@
-// Run files, shard manifests and shard options go through the one input check (issue 25, items
+// Run files, shard manifests and shard options go through the one input check (docs/cli.md; items
 // 7, 13 and 14): a FIFO or a link to a device in place of a run file is refused (exit 2, named)
 // instead of blocking or reading for ever; a file of the user's that is named like a run file
 // is left alone, not deleted; merge refuses a shard whose runs/ is gone, a manifest whose shard
@@ -117,7 +117,7 @@ TEST_CASE("CLI: shards and manifests are read strictly", "[cli]") {
 
 TEST_CASE("CLI: an interrupted reproduce leaves a folder marked incomplete - no stale report.md",
           "[cli]") {
-  // issue 25, item 11: a full run interrupted over a --quick report left the quick report.md
+  // a full run interrupted over a --quick report once left the quick report.md
   // beside the full run's map.csv and figures
   const fs::path d = fresh("reproduce");
   const std::string out = "'" + (d / "report").string() + "'";

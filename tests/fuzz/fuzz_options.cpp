@@ -1,7 +1,7 @@
-// libFuzzer target for the command-line parser (issue 10; see README.md). The bytes are split
-// at newlines into argv (at most 12 arguments) and parsed by the same CLI11 application as
-// `qdecomp` (every subcommand, option, validator and transform), without running the command.
-// The only accepted failures are CLI11's parse errors and InputError; any other exception,
+// libFuzzer target for the command-line parser (docs/testing.md, "Fuzzing"; see README.md). The
+// bytes are split at newlines into argv (at most 12 arguments) and parsed by the same CLI11
+// application as `qdecomp` (every subcommand, option, validator and transform), without running the
+// command. The only accepted failures are CLI11's parse errors and InputError; any other exception,
 // crash or sanitizer report is a bug.
 // (The decimal rule of integer options has its own catalogue cases: tests/data/hostile.)
 #include <CLI/CLI.hpp>

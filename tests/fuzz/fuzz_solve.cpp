@@ -1,6 +1,6 @@
-// libFuzzer target for the double conversion and the solvers (issue 10; see README.md).
-// Bytes go to read_model; a model it accepts that is small (<= 6 states, <= 3 actions, <= 3
-// components, <= 40 transitions) must either be refused by the double conversion with an
+// libFuzzer target for the double conversion and the solvers (docs/testing.md, "Fuzzing"; see
+// README.md). Bytes go to read_model; a model it accepts that is small (<= 6 states, <= 3 actions,
+// <= 3 components, <= 40 transitions) must either be refused by the double conversion with an
 // InputError, or solved in double and in exact arithmetic, optimal and selfish, without any
 // other exception, crash or sanitizer report. And the promise of every certificate must hold:
 // every double value certified (accuracy certified-bound) is within its bound of the exact

@@ -182,7 +182,7 @@ TEST_CASE("PRISM: a decimal model round-trips - names and terminal states kept",
 
 TEST_CASE("PRISM: actions named a<k> keep their place when choices are labelled by index",
           "[mdp][interchange]") {
-  // issue 25: 'b-c' is not a PRISM identifier, so the choices are labelled a0, a1 by index;
+  // 'b-c' is not a PRISM identifier, so the choices are labelled a0, a1 by index;
   // the action *named* a1 is index 0 and must not be taken for index 1
   const fs::path dir = temp_dir() / "prism_ak";
   fs::create_directories(dir);
@@ -205,7 +205,7 @@ TEST_CASE("PRISM: actions named a<k> keep their place when choices are labelled 
 
 TEST_CASE("PRISM: the files are one set - a partial write is refused - not read as a third model",
           "[mdp][interchange]") {
-  // issue 25, item 10: write model A, then model B with other rewards over it; a failure after
+  // write model A, then model B with other rewards over it; a failure after
   // B's reward files but before its .tra (simulated: A's .tra put back) left a folder that read
   // as a third model. The .tra names every file's fingerprint and is published last.
   const fs::path dir = temp_dir() / "prism_set";
@@ -232,7 +232,7 @@ TEST_CASE("PRISM: the files are one set - a partial write is refused - not read 
 }
 
 TEST_CASE("PRISM: two choices with one label in a state are two actions", "[mdp][interchange]") {
-  // issue 25, item 19: state 0 has choices 'a' (to 1, reward 5) and 'a' (stay); gamma 1/2.
+  // state 0 has choices 'a' (to 1, reward 5) and 'a' (stay); gamma 1/2.
   // Q*(0, a) = 5, Q*(0, a~2) = 0 + 1/2 * 5 = 5/2
   const fs::path dir = temp_dir() / "prism_twice";
   fs::create_directories(dir);
@@ -301,7 +301,7 @@ TEST_CASE("discount_as_sink: gamma 1 - the same values on the original states",
     RC_ASSERT(sink.is_terminal(m.num_states()));
     RC_ASSERT(references(sink, m.num_states()) == references(m, m.num_states()));
     // and the sink model reads back from its .qdm file (unnamed states stay unnamed: their
-    // labels 0, 1, ... are no names a .qdm can hold; issue 25, item 18)
+    // labels 0, 1, ... are no names a .qdm can hold)
     std::ostringstream text;
     write_model(text, sink);
     std::istringstream in(text.str());
@@ -457,7 +457,7 @@ TEST_CASE("read_model_as: --gamma replaces a .qdm's own discount - nothing else"
 }
 
 TEST_CASE("DRN: Storm's numeric choice labels become actions a0 - a1 - ...", "[mdp][interchange]") {
-  // issue 25, item 17: 'action 0', 'action 1' as Storm writes them were read as actions named
+  // 'action 0', 'action 1' as Storm writes them were once read as actions named
   // "0" and "1", which no .qdm can hold (and which read as indices in check's tables)
   std::istringstream in(
       "// qdecomp-gamma 1/2\n@type: MDP\n@parameters\n\n@reward_models\nr\n@nr_states\n2\n"
@@ -473,7 +473,7 @@ TEST_CASE("DRN: Storm's numeric choice labels become actions a0 - a1 - ...", "[m
 
 TEST_CASE("DRN: an unlabelled choice beside one labelled c0 is its own action",
           "[mdp][interchange]") {
-  // issue 25, item 17: __NOLABEL__ (position 0, so c0) next to 'action c0' was refused as a
+  // __NOLABEL__ (position 0, so c0) next to 'action c0' was once refused as a
   // duplicate; the unlabelled one is now c0~ (state 0: c0~ stays, c0 leaves; gamma 1/2)
   std::istringstream in(
       "// qdecomp-gamma 1/2\n@type: MDP\n@parameters\n\n@reward_models\nr\n@nr_states\n2\n"

@@ -142,7 +142,7 @@ TEST_CASE("trace check: qdecomp's own traces of the four learners pass", "[oracl
 
 TEST_CASE("trace check: the header's schedules in the one grammar - every alpha checked",
           "[oracle][trace]") {
-  // the false PASS of issue 22: alpha(n + 1) under a header that spells the schedule as the
+  // a false PASS once found: alpha(n + 1) under a header that spells the schedule as the
   // CLI's option does. Local Q on the hint model, alpha = 1/n: the first update of any (s, a)
   // has alpha 1; the off-by-one learner writes 1/2.
   const auto mdp = hint_model();

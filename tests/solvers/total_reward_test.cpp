@@ -1,9 +1,9 @@
-// gamma = 1 with rewards of both signs and zero-reward loops (issue 9, case 3): whatever the
-// solver reports as converged must be the optimum over ALL deterministic stationary policies,
-// improper ones included (tests/support/policy_enumeration.hpp values each from its chain), and
-// "exact" must never label a value that is not that optimum. Where the optimum is +infinity
-// or undefined, the solver must not report converged values. Completeness is measured too: on
-// most generated models with a finite optimum the solver must prove it (zero-reward end
+// gamma = 1 with rewards of both signs and zero-reward loops (docs/solvers.md, "gamma = 1"):
+// whatever the solver reports as converged must be the optimum over ALL deterministic stationary
+// policies, improper ones included (tests/support/policy_enumeration.hpp values each from its
+// chain), and "exact" must never label a value that is not that optimum. Where the optimum is
+// +infinity or undefined, the solver must not report converged values. Completeness is measured
+// too: on most generated models with a finite optimum the solver must prove it (zero-reward end
 // components collapsed, or the SSP assumption proven), not merely decline.
 #include <rapidcheck/catch.h>
 #include <catch2/catch.hpp>

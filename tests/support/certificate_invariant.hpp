@@ -1,8 +1,8 @@
 #pragma once
-// The promise of every certificate (issue 9): every double value that qdecomp prints with a
-// certified bound is within that bound of the exact value of the exact model, in every output
-// format. check_certificate_invariant runs `qdecomp solve` on a model file in double (CSV, JSON
-// and table) and with --exact (CSV), and checks, decided exactly in rationals:
+// The promise of every certificate (docs/solvers.md, "Exit codes and accuracy"): every double value
+// that qdecomp prints with a certified bound is within that bound of the exact value of the exact
+// model, in every output format. check_certificate_invariant runs `qdecomp solve` on a model file
+// in double (CSV, JSON and table) and with --exact (CSV), and checks, decided exactly in rationals:
 //  - CSV: every row whose accuracy is certified-bound has |value - exact| <= its printed bound
 //    (the printed decimal itself, parsed exactly), and the exact run has that row, exact;
 //  - JSON: every value of a block whose certificate is certified-bound is within the block's
