@@ -14,8 +14,8 @@
 
 #include <iostream>
 
-#include "qdecomp/analytic/dollars_euros.hpp"
 #include "dollars_euros_proof_util.hpp"
+#include "qdecomp/analytic/dollars_euros.hpp"
 
 using namespace qdecomp::proofs;
 namespace de = qdecomp::analytic::dollars_euros;

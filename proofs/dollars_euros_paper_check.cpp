@@ -13,9 +13,9 @@
 #include <functional>
 #include <iostream>
 
+#include "dollars_euros_proof_util.hpp"
 #include "qdecomp/analytic/dollars_euros.hpp"
 #include "qdecomp/analytic/dollars_euros_paper.hpp"
-#include "dollars_euros_proof_util.hpp"
 
 using namespace qdecomp::proofs;
 namespace de = qdecomp::analytic::dollars_euros;

@@ -109,7 +109,8 @@ DecomposedMdp<Rational> read_model_as(const std::string& path, ModelFormat forma
 /// The text of a one-file format (.qdm, DRN) for a stream (`-` = standard output); PRISM,
 /// several files, is refused with an InputError. `notes` and `comment` as for write_model_as.
 std::string model_text_as(const DecomposedMdp<Rational>& mdp, ModelFormat format,
-                          const std::string& comment = "", std::vector<std::string>* notes = nullptr);
+                          const std::string& comment = "",
+                          std::vector<std::string>* notes = nullptr);
 /// Writes atomically (every file of a PRISM model); `notes` receives what the format could not
 /// hold. `comment` goes into the file's header where the format has comments.
 void write_model_as(const std::string& path, const DecomposedMdp<Rational>& mdp, ModelFormat format,

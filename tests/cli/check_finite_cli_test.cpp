@@ -14,8 +14,8 @@
 
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/mdp/model_io.hpp"
-#include "support/run_cli.hpp"
 #include "qdecomp/worlds/dollars_euros.hpp"
+#include "support/run_cli.hpp"
 
 using qdecomp::testing::run_cli;
 namespace fs = std::filesystem;

@@ -8,9 +8,9 @@
 #include <string>
 
 #include "qdecomp/mdp/model_io.hpp"
-#include "support/run_cli.hpp"
 #include "qdecomp/worlds/dollars_euros.hpp"
 #include "qdecomp/worlds/racetrack.hpp"
+#include "support/run_cli.hpp"
 
 using qdecomp::testing::run_cli;
 namespace fs = std::filesystem;

@@ -122,11 +122,11 @@
 #include <vector>
 
 #include "learn/learn_support.hpp"
+#include "qdecomp/learn/racetrack_simulator.hpp"
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/mdp/rational.hpp"
 #include "qdecomp/mdp/scalar.hpp"
 #include "qdecomp/solvers/components.hpp"
-#include "qdecomp/learn/racetrack_simulator.hpp"
 #include "qdecomp/worlds/racetrack.hpp"
 
 using namespace qdecomp;

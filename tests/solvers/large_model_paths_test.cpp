@@ -10,8 +10,8 @@
 #include <catch2/catch.hpp>
 
 #include "qdecomp/solvers/optimal.hpp"
-#include "support/random_models.hpp"
 #include "qdecomp/worlds/random_mdp.hpp"
+#include "support/random_models.hpp"
 
 using namespace qdecomp;
 

@@ -7,8 +7,8 @@
 
 #include "qdecomp/analytic/dollars_euros.hpp"
 #include "qdecomp/solvers/components.hpp"
-#include "support/random_models.hpp"
 #include "qdecomp/worlds/dollars_euros.hpp"
+#include "support/random_models.hpp"
 
 using namespace qdecomp;
 namespace de = qdecomp::analytic::dollars_euros;
