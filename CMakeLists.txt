@@ -106,7 +106,7 @@ target_link_libraries(qdecomp_mdp PUBLIC Eigen3::Eigen GMP::gmpxx GMP::gmp)
 qdecomp_layer(random ${CMAKE_CURRENT_SOURCE_DIR}/src/random)
 target_link_libraries(qdecomp_random PUBLIC qdecomp_mdp)
 qdecomp_layer(solvers ${CMAKE_CURRENT_SOURCE_DIR}/solvers)
-target_link_libraries(qdecomp_solvers PUBLIC qdecomp_mdp
+target_link_libraries(qdecomp_solvers PUBLIC qdecomp_mdp nlohmann_json::nlohmann_json
   PRIVATE FLINT::flint SuiteSparse::umfpack Threads::Threads)
 qdecomp_layer(worlds ${CMAKE_CURRENT_SOURCE_DIR}/src/worlds)
 target_link_libraries(qdecomp_worlds PUBLIC qdecomp_random PRIVATE Threads::Threads)

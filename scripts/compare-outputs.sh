@@ -5,7 +5,7 @@
 # Lines that hold wall times (which differ between any two runs) are dropped before comparing
 # (see `strip` below), and stderr is compared sorted (worker threads print progress in any
 # order). Exit 0 if every output agrees, 1 with the differing files listed otherwise. About a
-# minute on 2 cores.
+# minute and a half on 2 cores.
 set -uo pipefail
 old=$(realpath "$1") new=$(realpath "$2")
 work=${3:-$(mktemp -d)}
@@ -55,6 +55,10 @@ commands() {
   echo "{Q} map dollars-euros --resolution 31 --no-figure --output-dir {O}/map"
   echo "{Q} reproduce racetrack --track tiny --seeds 2 --episodes 20 --no-references --output {O}/rt-report"
   echo "{Q} fishery reference --help"
+  # the worlds' references (solve_references with every_reference_request), 1 and 2 threads
+  echo "{Q} reproduce racetrack --track tiny --seeds 1 --episodes 20 --threads 1 --output {O}/rt-ref1"
+  echo "{Q} reproduce racetrack --track tiny --seeds 1 --episodes 20 --threads 2 --output {O}/rt-ref2"
+  echo "{Q} fishery reference --world small --threads 2 --csv {O}/fishery-small.csv"
   if [ -f "$work/w2.qdm" ]; then
     echo "{Q} solve $work/w2.qdm --what optimal --format json"
     echo "{Q} solve $work/w2.qdm --what selfish --format csv"

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include <nlohmann/json.hpp>
+
 #include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp {
@@ -133,6 +135,57 @@ void require_tolerance(Certificate& c, double tolerance, const std::string& advi
   if (c.message.find(reached) == std::string::npos)
     c.message = reached + (advice.empty() ? "" : "; to reach it: " + advice) +
                 (c.message.empty() ? "" : "; " + c.message);
+}
+
+nlohmann::json to_json(const Certificate& c) {
+  struct Visit {
+    nlohmann::json& j;
+    void operator()(const char* name, const std::string& v) const { j[name] = v; }
+    void operator()(const char* name, long v) const { j[name] = v; }
+    void operator()(const char* name, bool v) const { j[name] = v; }
+    void operator()(const char* name, BoundField v) const {
+      j[name] = std::isfinite(v.value) ? nlohmann::json(v.value) : nlohmann::json("inf");
+    }
+    void operator()(const char* name, NumberField v) const {
+      j[name] = std::isfinite(v.value) ? nlohmann::json(v.value) : nlohmann::json(nullptr);
+    }
+    void operator()(const char* name, const std::vector<int>& v) const { j[name] = v; }
+  };
+  nlohmann::json j = nlohmann::json::object();
+  visit_fields(c, Visit{j});
+  return j;
+}
+
+std::string brief_report(const Certificate& c) {
+  std::string d = std::string(to_string(c.status)) + ", " + to_string(c.accuracy);
+  if (c.accuracy != Accuracy::exact) {
+    d += ", bound " + format_bound(c.bound);
+    if (std::isfinite(c.residual)) d += ", residual " + format_bound(c.residual);
+  }
+  d += ", " + std::to_string(c.iterations) + " iterations, method " + c.method;
+  return d;
+}
+
+std::string full_report(const Certificate& c) {
+  std::string d = std::string(to_string(c.status)) + ", " + to_string(c.accuracy);
+  if (c.accuracy == Accuracy::certified_bound)
+    d += ", bound " + format_bound(c.bound);
+  else if (c.accuracy == Accuracy::estimated)
+    d += std::isfinite(c.bound) ? ", no proven bound (estimate " + format_bound(c.bound) + ")"
+                                : ", no proven bound";
+  if (std::isfinite(c.residual) && c.accuracy != Accuracy::exact)
+    d += ", residual " + format_bound(c.residual);
+  d += ", " + std::to_string(c.iterations) + " iterations, " + c.method;
+  if (c.worst_state >= 0 && c.accuracy != Accuracy::exact)
+    d += ", worst state " + std::to_string(c.worst_state);
+  if (!c.improper_states.empty()) {
+    d += c.status == SolveStatus::unbounded ? ", +infinity at states" : ", improper at states";
+    for (std::size_t i = 0; i < c.improper_states.size() && i < 10; ++i)
+      d += " " + std::to_string(c.improper_states[i]);
+    if (c.improper_states.size() > 10) d += " ...";
+  }
+  if (!c.message.empty()) d += "\n    note: " + c.message;
+  return d;
 }
 
 }  // namespace qdecomp

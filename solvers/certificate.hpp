@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "qdecomp/mdp/scalar.hpp"
 
 namespace qdecomp {
@@ -66,6 +68,61 @@ struct Certificate {
            (accuracy == Accuracy::exact || accuracy == Accuracy::certified_bound);
   }
 };
+
+// ---- A certificate renders itself: one schema, three renderings -------------------------
+
+/// A field holding an upper bound: infinite (or NaN) when no bound is proven.
+struct BoundField {
+  double value;
+};
+/// A field holding a number that may be missing: NaN when not computed.
+struct NumberField {
+  double value;
+};
+
+/// The one schema of a certificate, in this order, shared by every rendering (to_json below:
+/// `qdecomp solve --format json`, the npz metadata, the reports' JSON; the Python module's
+/// dict). `visit(name, value)` is called with value one of: std::string (text), long
+/// (integer), BoundField, NumberField, bool, const std::vector<int>& (states).
+///   status          to_string(SolveStatus)
+///   accuracy        to_string(Accuracy)
+///   bound           BoundField: the certified sup-norm error bound (infinite: none proven)
+///   iterations      long
+///   residual        NumberField: ||T V - V|| of the reported V (NaN: not computed)
+///   method          text
+///   worst_state     long: the state of the largest residual, -1 if none
+///   message         text (may be empty)
+///   meets_request   bool: Certificate::meets_request()
+///   improper_states states, only when there are some (improper_policy, unbounded)
+template <class Visit>
+void visit_fields(const Certificate& c, Visit&& visit) {
+  visit("status", std::string(to_string(c.status)));
+  visit("accuracy", std::string(to_string(c.accuracy)));
+  visit("bound", BoundField{c.bound});
+  visit("iterations", static_cast<long>(c.iterations));
+  visit("residual", NumberField{c.residual});
+  visit("method", c.method);
+  visit("worst_state", static_cast<long>(c.worst_state));
+  visit("message", c.message);
+  visit("meets_request", c.meets_request());
+  if (!c.improper_states.empty())
+    visit("improper_states", static_cast<const std::vector<int>&>(c.improper_states));
+}
+
+/// The fields of visit_fields as a JSON object: a bound that is not finite is the string
+/// "inf" (JSON has no infinity), a missing number is null.
+nlohmann::json to_json(const Certificate& c);
+
+/// One line for reports: "<status>, <accuracy>[, bound B[, residual R]], N iterations, method
+/// M" (bound and residual rounded up by format_bound; neither for exact values). The message is
+/// left out (it is in to_json and full_report).
+std::string brief_report(const Certificate& c);
+
+/// The text of `qdecomp solve`'s tables: status and accuracy; the bound (certified), or "no
+/// proven bound" with the estimate if any (estimated); the residual, iterations and method; the
+/// worst state; the first 10 improper (or +infinity) states; then the message on a line of its
+/// own, "    note: ...".
+std::string full_report(const Certificate& c);
 
 /// A bound printed for humans: three significant digits rounded *up* (never below x, so the
 /// printed number is still a bound), "0", "inf" or "nan". E.g. 9.6907e-07 -> "9.7e-07".

@@ -42,6 +42,15 @@ void ReferenceRequest::validate() const {
     throw InputError("threads: " + std::to_string(threads) + " (in [1, 1024], or 0)");
 }
 
+ReferenceRequest every_reference_request(double tolerance, int threads) {
+  ReferenceRequest r;
+  r.optimal = r.selfish = r.selfish_policy_values = r.side_by_side = true;
+  r.method = ReferenceMethod::policy_iteration;
+  r.tolerance = tolerance;
+  r.threads = threads;
+  return r;
+}
+
 template <class Scalar>
 bool References<Scalar>::meets_request() const {
   return (!optimal || optimal->certificate.meets_request()) &&
@@ -126,7 +135,22 @@ References<Scalar> solve_impl(const DecomposedMdp<Scalar>& mdp, const ReferenceR
     out.selfish = std::move(r);
     out.selfish_seconds = seconds_since(start);
   };
-  if (request.optimal && request.selfish && request.side_by_side) {
+  bool solved = false;
+  if constexpr (std::is_same_v<Scalar, double>) {
+    if (request.optimal && request.selfish && request.side_by_side && !automatic &&
+        request.selfish_policy_values) {
+      // the task queue of all_references: each Q~_j and the total problem side by side, then
+      // pi~'s evaluation and Q*_j's as their inputs are ready (bitwise the serial result)
+      const auto start = std::chrono::steady_clock::now();
+      AllReferences both = all_references(mdp, opt);
+      out.optimal = std::move(both.optimal);
+      out.selfish = std::move(both.selfish);
+      out.optimal_seconds = out.selfish_seconds = seconds_since(start);  // together
+      solved = true;
+    }
+  }
+  if (solved) {
+  } else if (request.optimal && request.selfish && request.side_by_side) {
     std::exception_ptr failed;
     std::thread t([&] {
       try {

@@ -4,7 +4,8 @@
 /// wanted (Q*, Q*_j and pi*; Q~_j, pi~ and V^pi~; Q_j^pi of a given policy), by which method,
 /// to what certified accuracy and on how many threads; solve_references returns them with
 /// their certificates and, typed, the method that produced each part. The command line
-/// (`qdecomp solve`) and the Python module (`qdecomp.solve`) both call it.
+/// (`qdecomp solve`), the Python module (`qdecomp.solve`), the oracle (`qdecomp check`) and
+/// the worlds' experiments (racetrack and fishery references) all call it.
 ///
 /// Methods (double models; an exact model is solved exactly whatever the method):
 ///   policy_iteration  certified policy iteration (optimal.hpp)
@@ -46,9 +47,11 @@ struct ReferenceRequest {
   /// With `selfish`: also pi~'s own values V^pi~_j and (with `optimal`) the loss V* - V^pi~.
   /// false: Q~_j and pi~ only (selfish_values), for callers that judge tables against them.
   bool selfish_policy_values = true;
-  /// Solve the optimal and the selfish parts on two threads at once (they are independent;
-  /// each is deterministic, so the values are the same either way). The selfish part then
-  /// solves the total problem itself where it needs V*.
+  /// Solve the optimal and the selfish parts side by side (they are independent; each is
+  /// deterministic, so the values are the same either way, bitwise). With a fixed method on a
+  /// double model and `selfish_policy_values`: the tasks of all_references (components.hpp) on
+  /// up to min(threads, K + 1) threads, serial with one thread; otherwise two threads, the
+  /// selfish part then solving the total problem itself where it needs V*.
   bool side_by_side = false;
   ReferenceMethod method = ReferenceMethod::automatic;
   double tolerance = 1e-9;  ///< the target certified bound of every value, > 0 and finite
@@ -71,11 +74,17 @@ struct References {
   /// automatic only: value iteration's certificate, where it missed the request and policy
   /// iteration replaced it.
   std::optional<Certificate> optimal_fallback_from, selfish_fallback_from;
-  /// Wall-clock seconds of each part (0 if not solved).
+  /// Wall-clock seconds of each part (0 if not solved; the parts solved together by
+  /// all_references each carry the time of the whole).
   double optimal_seconds = 0, selfish_seconds = 0, evaluate_seconds = 0;
   /// Every part solved meets the request (certificate.hpp, meets_request).
   bool meets_request() const;
 };
+
+/// What the worlds' experiments ask for: every reference (Q*, Q*_j, pi*; Q~_j, pi~, V^pi~ and
+/// the loss) by certified policy iteration, side by side (all_references) when `threads` (0:
+/// the process-wide setting) is at least 2.
+ReferenceRequest every_reference_request(double tolerance = 1e-9, int threads = 0);
 
 /// Solves what `request` asks for, every part before returning; `policy` (optional): also
 /// Q_j^pi and V_j^pi of this policy.

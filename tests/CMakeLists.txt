@@ -6,6 +6,10 @@ find_package(rapidcheck REQUIRED)
 # failure is named; each case of the hostile-input catalogue is its own ctest entry,
 # "hostile/NAME". The cases tagged [slow] are entries "slow/NAME", disabled unless
 # -DQDECOMP_SLOW_TESTS=ON (then `ctest -L slow` runs them).
+# The cases tagged [heavy] carry the label "heavy": the costliest cases whose code paths lighter
+# cases also run (the thread-count and shard equalities on large inputs, the n = 2 law's two
+# computations, ...; docs/testing.md). The sanitized CI build leaves them out (`ctest -LE
+# heavy`), where they cost minutes and would find nothing the light cases do not.
 file(GLOB_RECURSE QDECOMP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(qdecomp_tests main.cpp ${QDECOMP_TEST_SOURCES})
 target_link_libraries(qdecomp_tests PRIVATE qdecomp_core qdecomp_analytic Catch2::Catch2 rapidcheck rapidcheck_catch
@@ -26,9 +30,13 @@ if(QDECOMP_CTEST_GROUPED)
   # the default run's cases in two halves that `ctest -j2` runs side by side, balanced for the
   # sanitized build (unit_cli: tag [cli] but the hostile catalogue; unit_core: the rest and the
   # catalogue; every case not tagged [slow] once); Catch2 names a failing case in the output
-  add_test(NAME unit_cli COMMAND qdecomp_tests "[cli]~[slow]~[hostile]" --order decl)
-  add_test(NAME unit_core COMMAND qdecomp_tests "~[cli]~[slow],[hostile]~[slow]" --order decl)
+  add_test(NAME unit_cli COMMAND qdecomp_tests "[cli]~[slow]~[hostile]~[heavy]" --order decl)
+  add_test(NAME unit_core COMMAND qdecomp_tests "~[cli]~[slow]~[.]~[heavy],[hostile]~[slow]"
+    --order decl)
+  add_test(NAME heavy COMMAND qdecomp_tests "[heavy]~[slow]" --order decl)
   set_tests_properties(unit_cli unit_core PROPERTIES LABELS "unit"
+    ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
+  set_tests_properties(heavy PROPERTIES LABELS "unit;heavy"
     ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
   add_test(NAME slow COMMAND qdecomp_tests "[slow]" --order decl)
   set_tests_properties(slow PROPERTIES LABELS "slow" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}"
@@ -37,9 +45,13 @@ else()
 list(APPEND CMAKE_MODULE_PATH ${Catch2_DIR})
 include(Catch)
 # -w NoTests: an entry whose name matches no test case fails (instead of passing with nothing
-# run); names hold no ',' or ';', which Catch2 and CMake lists would split
-catch_discover_tests(qdecomp_tests TEST_SPEC "~[slow]~[hostile]" EXTRA_ARGS -w NoTests
-  PROPERTIES LABELS "unit" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
+# run); names hold no ',' or ';', which Catch2 and CMake lists would split. ~[.]: a spec of
+# exclusions alone matches the hidden cases too (benchmarks, calibrations: run by name only).
+catch_discover_tests(qdecomp_tests TEST_SPEC "~[slow]~[hostile]~[.]~[heavy]" EXTRA_ARGS
+  -w NoTests PROPERTIES LABELS "unit" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
+# (one label each: catch_discover_tests would split a list of labels into other properties)
+catch_discover_tests(qdecomp_tests TEST_SPEC "[heavy]~[slow]~[hostile]" EXTRA_ARGS -w NoTests
+  PROPERTIES LABELS "heavy" ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
 if(QDECOMP_SLOW_TESTS)
   set(QDECOMP_SLOW_DISABLED FALSE)
 else()
@@ -50,7 +62,7 @@ catch_discover_tests(qdecomp_tests TEST_SPEC "[slow]" TEST_PREFIX "slow/" EXTRA_
   ENVIRONMENT "RC_PARAMS=${QDECOMP_RC_PARAMS}")
 # the catalogue's other cases (a killed writer, ...) are ordinary entries
 catch_discover_tests(qdecomp_tests TEST_SPEC "[hostile]~[slow]~CLI: the hostile-input catalogue"
-  EXTRA_ARGS -w NoTests PROPERTIES LABELS "unit;hostile")
+  EXTRA_ARGS -w NoTests PROPERTIES LABELS "hostile")
 # the catalogue: one entry per case, by the name in its first column (file(READ): a case's
 # shell command may hold ';', which CMake lists would split)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/hostile/CASES.tsv QDECOMP_HOSTILE_TEXT)
@@ -73,3 +85,12 @@ add_library(layering_probe_violation OBJECT EXCLUDE_FROM_ALL layering/solvers_in
 target_link_libraries(layering_probe_violation PRIVATE qdecomp_solvers)
 add_test(NAME layering COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/test-layering.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(layering PROPERTIES LABELS "layering")
+
+# What ctest runs of the Catch2 binary: no hidden case ([.], run only by name), no entry that
+# matches nothing (scripts/test-registration.py)
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  add_test(NAME registration COMMAND ${Python3_EXECUTABLE}
+    ${PROJECT_SOURCE_DIR}/scripts/test-registration.py ${CMAKE_BINARY_DIR})
+  set_tests_properties(registration PROPERTIES LABELS "registration")
+endif()

@@ -129,16 +129,20 @@ Policy<Scalar> deterministic_policy(const DecomposedMdp<Scalar>& m, const std::v
   return p;
 }
 
+/// The certificate's fields (solvers/certificate.hpp, visit_fields: the schema of the CLI's
+/// JSON too); a bound not proven is inf, a number not computed is nan.
 py::dict certificate_dict(const Certificate& c) {
+  struct Visit {
+    py::dict& d;
+    void operator()(const char* name, const std::string& v) const { d[name] = v; }
+    void operator()(const char* name, long v) const { d[name] = v; }
+    void operator()(const char* name, bool v) const { d[name] = v; }
+    void operator()(const char* name, BoundField v) const { d[name] = v.value; }
+    void operator()(const char* name, NumberField v) const { d[name] = v.value; }
+    void operator()(const char* name, const std::vector<int>& v) const { d[name] = v; }
+  };
   py::dict d;
-  d["status"] = to_string(c.status);
-  d["accuracy"] = to_string(c.accuracy);
-  d["bound"] = c.bound;
-  d["iterations"] = c.iterations;
-  d["residual"] = c.residual;
-  d["method"] = c.method;
-  d["message"] = c.message;
-  d["meets_request"] = c.meets_request();
+  visit_fields(c, Visit{d});
   return d;
 }
 

@@ -300,3 +300,25 @@ def test_solve_auto_falls_back_like_the_cli():
     v, bound = r["optimal"]["v"], r["optimal"]["certificate"]["bound"]
     for s, value in enumerate(exact["optimal"]["v"]):
         assert abs(v[s] - float(value)) <= bound
+
+
+@pytest.mark.parametrize("model", ["three_components.qdm", "positive_loop.qdm"])
+def test_certificates_have_the_cli_json_schema(model):
+    """One schema (visit_fields, solvers/certificate.hpp): the dict of every certificate has
+    the keys of the CLI's JSON certificate, with the same values (a bound not proven: inf
+    here, "inf" there; a residual not computed: nan here, null there)."""
+    path = os.path.join(ROOT, "tests", "data", "models", model)
+    r = subprocess.run([CLI, "solve", path, "--what", "optimal", "--method", "pi",
+                        "--format", "json"], capture_output=True, text=True)
+    assert r.returncode in (0, 1), r.stderr
+    cli = json.loads(r.stdout)["optimal"]["certificate_total"]
+    py = qdecomp.solve(qdecomp.read_model(path), what="optimal", method="pi")
+    cert = py["optimal"]["certificate"]
+    assert set(cert) == set(cli)
+    for key, value in cli.items():
+        if value == "inf" and key == "bound":
+            assert cert[key] == float("inf")
+        elif value is None:
+            assert np.isnan(cert[key])
+        else:
+            assert cert[key] == value, key

@@ -136,15 +136,11 @@ void add_fishery_command(CLI::App& app, Runner& run) {
         throw InputError("--actions: '" + a->actions +
                          "' (must be automatic, joint or symmetric-and-single)");
       model.validate(world);  // exit 2 before any work
-      // Values reach F / (1 - gamma) (F = the stock bound): ask for 1e-12 of that scale, as
-      // an absolute 1e-9 is below double resolution at the paper's scale (V* ~ 3e5).
-      OptimalOptions solver;
-      solver.tolerance =
-          1e-12 * static_cast<double>(fishery_stock_bound(world)) / (1 - world.gamma);
-      // the references' independent solves on the same threads (all_references; the values do
-      // not depend on it)
+      // the references' independent solves side by side on the model's threads, and the
+      // evaluations after them too (the values do not depend on it)
       set_solver_threads(model.thread_count());
-      const experiments::FisheryReference r = experiments::fishery_reference(world, model, solver);
+      const experiments::FisheryReference r = experiments::fishery_reference(
+          world, model, experiments::fishery_reference_request(world, model.thread_count()));
       std::string text = "# Fishery references (" + a->world +
                          " world, n = " + std::to_string(world.boats) + ")\n\n" +
                          r.summary_markdown();

@@ -288,7 +288,7 @@ int run_learn(const LearnCommandArgs& args) {
                       {"max_episode_steps", lo.max_episode_steps},
                       {"truncation_bootstraps", lo.truncation_bootstraps}};
     json certs = json::array();
-    for (const auto& c : ref.certificates) certs.push_back(ex::certificate_json(c));
+    for (const auto& c : ref.certificates) certs.push_back(to_json(c));
     j["reference"] = {{"target", ref.target}, {"solver", ref.solver}, {"certificates", certs}};
     j["t_quantile"] = runs >= 2 ? json(tq) : json(nullptr);
     json entries = json::array();

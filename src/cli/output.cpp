@@ -18,7 +18,7 @@ std::string show_with_decimal(const Rational& x) {
 }
 
 std::string show_bound(double x) {
-  return experiments::format_bound(x);
+  return qdecomp::format_bound(x);
 }
 
 std::string Table::render() const {
@@ -44,32 +44,6 @@ std::string Table::render() const {
 
 std::string csv_line(const std::vector<std::string>& fields) {
   return experiments::csv_row(fields);
-}
-
-nlohmann::json to_json(const Certificate& c) {
-  return experiments::certificate_json(c);
-}
-
-std::string describe(const Certificate& c) {
-  std::string d = std::string(to_string(c.status)) + ", " + to_string(c.accuracy);
-  if (c.accuracy == Accuracy::certified_bound)
-    d += ", bound " + show_bound(c.bound);
-  else if (c.accuracy == Accuracy::estimated)
-    d += std::isfinite(c.bound) ? ", no proven bound (estimate " + show_bound(c.bound) + ")"
-                                : ", no proven bound";
-  if (std::isfinite(c.residual) && c.accuracy != Accuracy::exact)
-    d += ", residual " + show_bound(c.residual);
-  d += ", " + std::to_string(c.iterations) + " iterations, " + c.method;
-  if (c.worst_state >= 0 && c.accuracy != Accuracy::exact)
-    d += ", worst state " + std::to_string(c.worst_state);
-  if (!c.improper_states.empty()) {
-    d += c.status == SolveStatus::unbounded ? ", +infinity at states" : ", improper at states";
-    for (std::size_t i = 0; i < c.improper_states.size() && i < 10; ++i)
-      d += " " + std::to_string(c.improper_states[i]);
-    if (c.improper_states.size() > 10) d += " ...";
-  }
-  if (!c.message.empty()) d += "\n    note: " + c.message;
-  return d;
 }
 
 namespace {

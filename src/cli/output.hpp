@@ -65,9 +65,6 @@ struct Table {
 /// One CSV line (RFC 4180 quoting), shared with src/experiments.
 std::string csv_line(const std::vector<std::string>& fields);
 
-nlohmann::json to_json(const Certificate& c);
-std::string describe(const Certificate& c);  ///< one line for tables
-
 /// Writes `content` to `path` atomically, or to stdout when path is empty or "-".
 void emit(const std::string& path, const std::string& content);
 

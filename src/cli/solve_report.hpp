@@ -131,9 +131,9 @@ class SolveReport {
     if (format_ == Format::table) {
       text_ << "\n== Q* (total reward, eq. 1) and Q*_j = Q_j^{pi*} (eq. 4; the limit of local "
                "Sarsa) ==\n";
-      text_ << "certificate (Q*): " << describe(r.total.certificate) << "\n";
+      text_ << "certificate (Q*): " << full_report(r.total.certificate) << "\n";
       if (!have_total) return;
-      text_ << "certificate (Q*_j): " << describe(r.components.certificate) << "\n";
+      text_ << "certificate (Q*_j): " << full_report(r.components.certificate) << "\n";
       text_ << "tie rule: " << r.total.tie_rule
             << (r.total.policy_certified_optimal ? " (no ties: pi* is unique)\n" : "\n");
     }
@@ -237,7 +237,7 @@ class SolveReport {
                "and pi~ = argmax sum_j Q~_j ==\n";
       for (int c = 0; c < static_cast<int>(r.selfish.size()); ++c)
         text_ << "certificate (Q~_" << mdp_.component_names()[c]
-              << "): " << describe(r.selfish[c].certificate) << "\n";
+              << "): " << full_report(r.selfish[c].certificate) << "\n";
       if (!complete) return;
     }
     if (format_ == Format::json) {
@@ -331,7 +331,7 @@ class SolveReport {
         text_ << t.render();
         text_ << "pi~:" << policy_line(r.policy) << " (tie rule: " << r.tie_rule << ")\n";
         text_ << "value of pi~ per component (what local Q-learning really earns): "
-              << describe(r.policy_values.certificate) << "\n";
+              << full_report(r.policy_values.certificate) << "\n";
         break;
       case Format::csv:
         break;
@@ -351,7 +351,7 @@ class SolveReport {
     const bool have = r.certificate.has_values();
     if (format_ == Format::table) {
       text_ << "\n== Q_j^pi for the policy in " << policy_path << " ==\n";
-      text_ << "certificate: " << describe(r.certificate) << "\n";
+      text_ << "certificate: " << full_report(r.certificate) << "\n";
     }
     if (format_ == Format::json) {
       *sink_ << ",\n\"evaluate\": {\"certificate\": " << to_json(r.certificate).dump()

@@ -119,7 +119,7 @@ DeMapRow dollars_euros_map_row(const DeMapOptions& options, int k) {
           r.certificate.accuracy != Accuracy::exact || r.policy.empty()) {
         row.internal_errors.push_back(fmt::format("eps={}, gamma={}: exact solver: {}",
                                                   exact_text(pt.epsilon), exact_text(pt.gamma),
-                                                  certificate_line(r.certificate)));
+                                                  brief_report(r.certificate)));
       } else {
         de::ActionSet s;
         for (int a : r.tied[kDollarsEurosS0]) s.insert(static_cast<Action>(a));

@@ -430,7 +430,7 @@ std::string render_markdown(const DeTable& t, int h) {
   }
   os << H << "# Certificates\n\n";
   for (const auto& [name, c] : t.certificates)
-    os << "- " << name << ": " << certificate_line(c) << "\n";
+    os << "- " << name << ": " << brief_report(c) << "\n";
   os << "\n";
   if (!t.internal_errors.empty()) {
     os << "INTERNAL ERRORS (closed form, exact and double solvers disagree):\n\n";
@@ -548,7 +548,7 @@ std::string render_json(const DeTable& t) {
   j["rows"] = rows;
   json certs = json::array();
   for (const auto& [name, c] : t.certificates) {
-    json cj = certificate_json(c);
+    json cj = to_json(c);
     cj["what"] = name;
     certs.push_back(cj);
   }

@@ -25,17 +25,24 @@ std::string efforts(const FisheryModel& m, int action) {
 
 }  // namespace
 
+ReferenceRequest fishery_reference_request(const FisheryOptions& world, int threads) {
+  return every_reference_request(
+      1e-12 * static_cast<double>(fishery_stock_bound(world)) / (1 - world.gamma), threads);
+}
+
 FisheryReference fishery_reference(const FisheryOptions& world,
                                    const FisheryModelOptions& model_options,
-                                   const OptimalOptions& solver) {
+                                   const ReferenceRequest& request) {
   FisheryReference r;
   r.model = fishery_model(world, model_options);
   const auto start = std::chrono::steady_clock::now();
   const DecomposedMdp<double>& mdp = r.model.mdp;
   {
-    AllReferences both = all_references(mdp, solver);  // side by side with --threads >= 2
-    r.optimal = std::move(both.optimal);
-    r.selfish = std::move(both.selfish);
+    ReferenceRequest every = request;
+    every.optimal = every.selfish = every.selfish_policy_values = true;
+    References<double> both = solve_references(mdp, every);  // side by side, threads >= 2
+    r.optimal = std::move(*both.optimal);
+    r.selfish = std::move(*both.selfish);
   }
   r.initial_state = r.model.state_of(world.initial_stock);
   // Independent selfish: boat j executes its own coordinate of its selfish maximiser.
@@ -51,7 +58,7 @@ FisheryReference fishery_reference(const FisheryOptions& world,
   if (representable) {
     r.independent_policy = independent;
     r.independent =
-        evaluate_policy(mdp, Policy<double>::deterministic(mdp, independent), solver.evaluation);
+        evaluate_policy(mdp, Policy<double>::deterministic(mdp, independent), EvaluationOptions{});
   }
   // pi*_sym: uniform over the tied permutations of pi*(s)'s profile
   {
@@ -77,7 +84,7 @@ FisheryReference fishery_reference(const FisheryOptions& world,
       }
       p.offset[static_cast<std::size_t>(s) + 1] = static_cast<std::int64_t>(p.action.size());
     }
-    r.symmetric = evaluate_policy(mdp, p, solver.evaluation);
+    r.symmetric = evaluate_policy(mdp, p, EvaluationOptions{});
   }
   r.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;

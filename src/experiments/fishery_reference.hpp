@@ -11,6 +11,7 @@
 
 #include "qdecomp/mdp/policy.hpp"
 #include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/references.hpp"
 #include "qdecomp/worlds/fishery_model.hpp"
 
 namespace qdecomp::experiments {
@@ -48,8 +49,16 @@ struct FisheryReference {
   std::string summary_markdown() const;
 };
 
+/// The reference model of `world` and its references; `request` (solvers/references.hpp): its
+/// method, tolerance and threads are used, and every part is solved. The other policies
+/// (independent selfish, pi*_sym) are evaluated with the default EvaluationOptions.
 FisheryReference fishery_reference(const FisheryOptions& world,
                                    const FisheryModelOptions& model_options = {},
-                                   const OptimalOptions& solver = {});
+                                   const ReferenceRequest& request = every_reference_request());
+
+/// The request of the fishery's references: every part by policy iteration, to 1e-12 of the
+/// value scale F / (1 - gamma) (F = the stock bound: an absolute 1e-9 is below double
+/// resolution at the paper's scale, V* ~ 3e5), on `threads` threads.
+ReferenceRequest fishery_reference_request(const FisheryOptions& world, int threads = 0);
 
 }  // namespace qdecomp::experiments

@@ -114,11 +114,10 @@ FisheryRuns fishery_shard(const FisheryReportOptions& options, const std::filesy
   exp.run_dir = dir / (options.prefix + options.runs_dir);
   exp.shard = shard;
   exp.shards = shards;
-  OptimalOptions solver;  // as fishery_section: the probes come from the same reference
-  solver.tolerance =
-      1e-12 * static_cast<double>(fishery_stock_bound(exp.world)) / (1 - exp.world.gamma);
+  // as fishery_section: the probes come from the same reference
   if (exp.progress) exp.progress("fishery: building and solving the reference model");
-  const FisheryReference ref = fishery_reference(exp.world, options.reference, solver);
+  const FisheryReference ref = fishery_reference(exp.world, options.reference,
+                                                 fishery_reference_request(exp.world, exp.threads));
   const auto probes = fishery_probes(exp.world, &ref, exp.protocol.root_seed);
   return reproduce_fishery_runs(exp, probes);
 }
@@ -140,10 +139,9 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
   };
 
   // ---- references ----
-  OptimalOptions solver;
-  solver.tolerance = 1e-12 * static_cast<double>(fishery_stock_bound(world)) / (1 - world.gamma);
   say("fishery: building and solving the reference model");
-  const FisheryReference ref = fishery_reference(world, options.reference, solver);
+  const FisheryReference ref =
+      fishery_reference(world, options.reference, fishery_reference_request(world, exp.threads));
   if (ref.optimal.total.certificate.status != SolveStatus::converged) sec.converged = false;
   const auto mc = fishery_reference_check(ref, options.monte_carlo_episodes, exp.protocol.root_seed,
                                           options.monte_carlo_level);

@@ -24,20 +24,6 @@ std::string csv_row(const std::vector<std::string>& fields) {
   return line + "\n";
 }
 
-std::string format_bound(double bound) {
-  return qdecomp::format_bound(bound);
-}
-
-std::string certificate_line(const Certificate& c) {
-  std::string d = std::string(to_string(c.status)) + ", " + to_string(c.accuracy);
-  if (c.accuracy != Accuracy::exact) {
-    d += ", bound " + format_bound(c.bound);
-    if (std::isfinite(c.residual)) d += ", residual " + format_bound(c.residual);
-  }
-  d += ", " + std::to_string(c.iterations) + " iterations, method " + c.method;
-  return d;
-}
-
 std::string escape_markdown(const std::string& s) {
   std::string o;
   for (char c : s) {
@@ -45,20 +31,6 @@ std::string escape_markdown(const std::string& s) {
     o += c;
   }
   return o;
-}
-
-nlohmann::json certificate_json(const Certificate& c) {
-  nlohmann::json j;
-  j["status"] = to_string(c.status);
-  j["accuracy"] = to_string(c.accuracy);
-  j["bound"] = std::isfinite(c.bound) ? nlohmann::json(c.bound) : nlohmann::json("inf");
-  j["iterations"] = c.iterations;
-  j["residual"] = std::isfinite(c.residual) ? nlohmann::json(c.residual) : nlohmann::json(nullptr);
-  j["method"] = c.method;
-  j["worst_state"] = c.worst_state;
-  j["message"] = c.message;
-  if (!c.improper_states.empty()) j["improper_states"] = c.improper_states;
-  return j;
 }
 
 }  // namespace qdecomp::experiments

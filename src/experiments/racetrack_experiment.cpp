@@ -171,7 +171,7 @@ RacetrackPolicyValue racetrack_policy_value(const RacetrackWorld& world,
 
 RacetrackReferences racetrack_references(const RacetrackWorld& world,
                                          const DecomposedMdp<double>& model,
-                                         const OptimalOptions& solver) {
+                                         const ReferenceRequest& request) {
   const auto t0 = std::chrono::steady_clock::now();
   RacetrackReferences r;
   r.stats.states = model.num_states();
@@ -179,9 +179,11 @@ RacetrackReferences racetrack_references(const RacetrackWorld& world,
   r.stats.pairs = model.num_pairs();
   r.stats.entries = model.num_entries();
   {
-    AllReferences both = all_references(model, solver);  // side by side with --threads >= 2
-    r.optimal = std::move(both.optimal);
-    r.selfish = std::move(both.selfish);
+    ReferenceRequest every = request;
+    every.optimal = every.selfish = every.selfish_policy_values = true;
+    References<double> both = solve_references(model, every);  // side by side, threads >= 2
+    r.optimal = std::move(*both.optimal);
+    r.selfish = std::move(*both.selfish);
   }
   const ValueContext c = value_context(world);
   if (r.optimal.total.certificate.has_values())

@@ -41,6 +41,7 @@
 #include "qdecomp/mdp/decomposed_mdp.hpp"
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/solvers/finite_horizon.hpp"
+#include "qdecomp/solvers/references.hpp"
 #include "qdecomp/worlds/racetrack.hpp"
 
 namespace qdecomp::experiments {
@@ -89,10 +90,11 @@ struct RacetrackReferences {
   double seconds = 0;  ///< wall clock of the solves and evaluations
 };
 
-/// All references of a world. `model` = racetrack_mdp_double(world).
-RacetrackReferences racetrack_references(const RacetrackWorld& world,
-                                         const DecomposedMdp<double>& model,
-                                         const OptimalOptions& solver = {});
+/// All references of a world. `model` = racetrack_mdp_double(world); `request` (solvers/
+/// references.hpp): its method, tolerance and threads are used, and every part is solved.
+RacetrackReferences racetrack_references(
+    const RacetrackWorld& world, const DecomposedMdp<double>& model,
+    const ReferenceRequest& request = every_reference_request());
 
 // ---------------------------------------------------------------------------------------
 // Figure 2

@@ -100,7 +100,8 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
   std::optional<RacetrackReferences> refs;
   if (options.references) {
     say("racetrack: exact references (V*, Q*_j, Q~_j, pi~, truncated values)");
-    refs = racetrack_references(world, model);
+    refs =
+        racetrack_references(world, model, every_reference_request(1e-9, options.protocol.threads));
     const auto& r = *refs;
     ctx.write(pre + "references.csv", references_csv(r));
     sec.converged = sec.converged && r.optimal.certificate.has_values() &&
@@ -114,17 +115,17 @@ ReportSection racetrack_section(ReportContext& ctx, const RacetrackReportOptions
           "global Sarsa and global Q converge to pi* (Theorem 2 and Watkins); local Q to the "
           "selfish pi~ (Theorem 1). Values are ± certified bounds.\n\n"
        << references_markdown(r, world) << "\n"
-       << "Certificates. pi*, Q*_j: " << certificate_line(r.optimal.certificate) << ".";
+       << "Certificates. pi*, Q*_j: " << brief_report(r.optimal.certificate) << ".";
     for (std::size_t j = 0; j < r.selfish.selfish.size(); ++j)
       md << " Q~_" << model.component_names()[j] << ": "
-         << certificate_line(r.selfish.selfish[j].certificate) << ".";
+         << brief_report(r.selfish.selfish[j].certificate) << ".";
     const Certificate& pv = r.selfish.policy_values.certificate;
     if (pv.status == SolveStatus::improper_policy)
       md << " pi~ is improper (it never finishes from " << pv.improper_states.size()
          << " states), so its untruncated per-component values do not exist; its truncated "
             "values above do.";
     else
-      md << " Q_j^{pi~}: " << certificate_line(pv) << ".";
+      md << " Q_j^{pi~}: " << brief_report(pv) << ".";
     md << " Data: `" << pre << "references.csv`.\n\n";
     sec.timings.push_back(fmt::format("racetrack references solved in {:.1f} s", r.seconds));
     // Theorem (optimism, Section 3.3): sum_j Q~_j >= Q* everywhere, since each Q~_j is the best

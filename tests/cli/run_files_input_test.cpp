@@ -116,7 +116,7 @@ TEST_CASE("CLI: shards and manifests are read strictly", "[cli]") {
 }
 
 TEST_CASE("CLI: an interrupted reproduce leaves a folder marked incomplete - no stale report.md",
-          "[cli]") {
+          "[cli][heavy]") {
   // a full run interrupted over a --quick report once left the quick report.md
   // beside the full run's map.csv and figures
   const fs::path d = fresh("reproduce");

@@ -87,7 +87,7 @@ TEST_CASE("CLI: racetrack shards run by GNU parallel and merged equal the one-ma
   fs::remove_all(dir);
 }
 
-TEST_CASE("CLI: fishery shards merged equal the one-machine run", "[cli]") {
+TEST_CASE("CLI: fishery shards merged equal the one-machine run", "[cli][heavy]") {
   const fs::path dir =
       fs::temp_directory_path() / ("qdecomp_fishery_shards_" + std::to_string(::getpid()));
   single_and_merged(dir,

@@ -147,7 +147,7 @@ TEST_CASE("solve: the streamed file holds the same bytes as stdout - --states re
   CHECK(j["optimal"]["q"].empty());  // T is terminal
 }
 
-TEST_CASE("solve --threads: the same bytes for 1 and 2 threads", "[cli]") {
+TEST_CASE("solve --threads: the same bytes for 1 and 2 threads", "[cli][heavy]") {
   // 20,000 states x 4 actions: the solvers' loops are split between the threads
   const fs::path model =
       fs::temp_directory_path() / ("qdecomp_threads_" + std::to_string(::getpid()) + ".qdm");

@@ -188,7 +188,7 @@ TEST_CASE("fishery experiment: the references agree with Monte Carlo in the simu
 TEST_CASE(
     "fishery learners: local Q's values are optimistic against local Sarsa's - as their "
     "limits are",
-    "[fishery][learn]") {
+    "[fishery][learn][heavy]") {
   // Q~_j >= Q*_j entrywise (eq. 7): a local Q learner bootstraps on its own maximum, a local
   // Sarsa learner on the action taken, so on the same random numbers local Q's fleet total
   // sum_j Q_j is the larger one wherever both have learned. Neither learner is near its limit

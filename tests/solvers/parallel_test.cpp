@@ -102,7 +102,7 @@ Fingerprint fingerprint(const OptimalComponents<double>& o, const SelfishCompone
 }  // namespace
 
 TEST_CASE("all_references: bitwise optimal_components then selfish_components - any threads",
-          "[solvers]") {
+          "[solvers][heavy]") {
   // discounted (K = 2 and 3) and undiscounted with terminal states (the SSP solvers, pi~ made
   // proper or improper); 3 and 4 threads exceed the K + 1 first tasks for K = 2
   std::vector<DecomposedMdp<double>> models;
@@ -143,7 +143,7 @@ TEST_CASE("all_references: bitwise optimal_components then selfish_components - 
 }
 
 TEST_CASE("solver threads: iterative policy evaluation and its certificate bitwise the same",
-          "[solvers]") {
+          "[solvers][heavy]") {
   // without terminal states (no all-ones column: one or three columns) and with them (ones
   // column: two or four columns, the last the general loop), one and three components; 40000 rows:
   // the sweep is split into blocks of 8192 rows and more, and the certificate's per-state passes

@@ -144,3 +144,45 @@ TEST_CASE("references: side by side gives the sequential values bitwise - Q~_j a
   CHECK(values.selfish->policy == sequential.selfish->policy);
   CHECK(values.selfish->loss.empty());
 }
+
+TEST_CASE(
+    "references: every reference side by side - a fixed method gives the serial values "
+    "bitwise on 1 and 3 threads",
+    "[solvers][references]") {
+  // the worlds' request (every_reference_request): policy iteration, every part, side by side
+  // through all_references' tasks; the same numbers and certificates as one part after the
+  // other (optimal_components, then selfish_components with its V*), whatever the threads
+  for (const char* model : {"three_components", "chain_terminal", "tie_below_double"}) {
+    for (const ReferenceMethod method :
+         {ReferenceMethod::policy_iteration, ReferenceMethod::value_iteration}) {
+      INFO(model << ", method " << to_string(method));
+      const auto mdp =
+          read_model_file(data_path(std::string("models/") + model + ".qdm")).convert<double>();
+      OptimalOptions serial;
+      serial.method = method == ReferenceMethod::policy_iteration ? OptimalMethod::policy_iteration
+                                                                  : OptimalMethod::value_iteration;
+      const auto star = optimal_components(mdp, serial);
+      const auto selfish = selfish_components(mdp, serial, &star.total);
+      for (const int threads : {1, 3}) {
+        INFO("threads " << threads);
+        ReferenceRequest request = every_reference_request(serial.tolerance, threads);
+        request.method = method;
+        const auto refs = solve_references(mdp, request);
+        REQUIRE(refs.optimal);
+        REQUIRE(refs.selfish);
+        CHECK(refs.optimal_method_used == serial.method);
+        CHECK(refs.selfish_method_used == serial.method);
+        CHECK(refs.optimal->total.q == star.total.q);
+        CHECK(refs.optimal->components.q == star.components.q);
+        CHECK(full_report(refs.optimal->certificate) == full_report(star.certificate));
+        REQUIRE(refs.selfish->selfish.size() == selfish.selfish.size());
+        for (std::size_t j = 0; j < selfish.selfish.size(); ++j)
+          CHECK(refs.selfish->selfish[j].q == selfish.selfish[j].q);
+        CHECK(refs.selfish->policy == selfish.policy);
+        CHECK(refs.selfish->policy_values.q == selfish.policy_values.q);
+        CHECK(refs.selfish->loss == selfish.loss);
+        CHECK(full_report(refs.selfish->certificate) == full_report(selfish.certificate));
+      }
+    }
+  }
+}

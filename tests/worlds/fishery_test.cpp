@@ -310,7 +310,7 @@ TEST_CASE("fishery: the Fourier-domain n = 2 law equals the direct mixture withi
 }
 
 TEST_CASE("fishery: the model's values do not depend on how the n = 2 law is computed",
-          "[fishery]") {
+          "[fishery][heavy]") {
   // Both models are exact up to their law errors; by the simulation lemma of
   // fishery_model.hpp two models whose rows are within delta_1 + delta_2 give V* within
   // gamma (delta_1 + delta_2) span / (1 - gamma), span <= (F + 2 zeta) / (1 - gamma).
