@@ -8,3 +8,8 @@ foreach(src ${QDECOMP_BENCH_SOURCES})
     target_link_libraries(${name} PRIVATE benchmark::benchmark)
   endif()
 endforeach()
+
+# the accuracy table of docs/solvers.md is what accuracy_table prints (scripts/accuracy-table.sh)
+add_test(NAME accuracy_table COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/accuracy-table.sh
+  ${CMAKE_BINARY_DIR})
+set_tests_properties(accuracy_table PROPERTIES LABELS "docs")
