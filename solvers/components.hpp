@@ -12,24 +12,22 @@
 ///   reported, and range_lo/range_hi give, at each state s and component j, the range of
 ///   Q*_j(s, a) over the tied actions a at s.
 ///
-///   Certificate with ties (double). For any optimal policy pi* (proper, see optimal.hpp),
-///     V_j^{pi*} - V_j^{pi_c} = N_{pi*} d_j,
-///     d_j(s) = Q_j^{pi_c}(s, pi*(s)) - Q_j^{pi_c}(s, pi_c(s)),
-///   N_{pi*} = (I - gamma P_{pi*})^{-1} >= 0 (check: N (r_{pi*} + gamma P_{pi*} V^{pi_c} -
-///   V^{pi_c}) = V^{pi*} - V^{pi_c}). pi*(s) lies in total.tie_certificate.candidates[s]; d_j(s)
-///   = 0 where pi*(s) = pi_c(s) (so outside the tie states, where candidates[s] = {pi_c(s)}),
-///   and |d_j(s)| <= identical_row_gap (0 in an exact model) where the rows of pi*(s) and
-///   pi_c(s) are identical; elsewhere |d_j(s)| <= |Q_j(s,a) - Q_j(s,pi_c(s))| + 2 e_j with the
-///   evaluation's bound e_j. With D_j the maximum of these bounds over states and candidates,
-///   and visits_bound >= N_{pi*} 1_{tie states} (expected visits, or 1/(1 - gamma)),
-///     |V_j^{pi*} - V_j^{pi_c}| <= visits_bound D_j =: tie_gap[j],   and the same for Q_j
-///   (Q_j^{pi*}(s,a) - Q_j^{pi_c}(s,a) = gamma P_a (V_j^{pi*} - V_j^{pi_c})). So
-///   components.component_bound[j] = e_j + tie_gap[j] holds for *every* optimal policy, in
-///   particular the lowest-index convention, which double arithmetic cannot decide. It is large
-///   when tied actions genuinely differ in their components (then distinct_candidate_states > 0 and
-///   the message says so); with no candidates besides pi_c (or only identical rows in an exact
-///   model) it is the evaluation bound. If the candidates are not proven (total estimated), or
-///   a needed visits bound is not, the accuracy is `estimated`.
+///   Certificate with ties (double). With Q_j = components.Q (pi_c's evaluation), e_j its bound
+///   (evaluation_bound[j]) and
+///     D_j >= max over states s and candidates a in total.tie_certificate.candidates[s] of
+///            |Q_j(s,a) - Q_j(s,pi_c(s))| + 2 e_j  (identical_row_gap where the rows of a and
+///            pi_c(s) are identical, 0 in an exact model; 0 for a = pi_c(s)),
+///   tie_gap[j] = visits_bound D_j (visits_bound = total.tie_certificate.visits_bound), and
+///     |components.Q(j,s,a) - Q_j^{pi*}(s,a)|, |components.V(j,s) - V_j^{pi*}(s)|
+///        <= components.component_bound[j] = e_j + tie_gap[j]
+///   for *every* optimal policy pi* (proper, see optimal.hpp), in particular the lowest-index
+///   convention, which double arithmetic cannot decide. It is large when tied actions
+///   genuinely differ in their components (then distinct_candidate_states > 0 and the message
+///   says so); with no candidates besides pi_c (or only identical rows in an exact model) it is
+///   the evaluation bound. If the candidates are not proven (total estimated), or a needed
+///   visits bound is not, the accuracy is `estimated` (component_bound infinite).
+///   Proof: docs/solvers.md, "Ties: certifying V*, Q* and Q*_j when the optimal action is not
+///   unique", paragraphs "Q*_j = Q_j^{pi*} (optimal_components)" and "gamma < 1".
 ///
 ///   One component (K = 1). r_1 = r, so Q_1^pi = Q^pi for every policy and Q*_1 = Q* for
 ///   every optimal policy, whichever the tie rule picks: Q*'s values and certificate are also
@@ -50,9 +48,11 @@
 ///   so no optimality argument applies, but the same identity bounds V_j of the exact pi~
 ///   against the evaluated pi~: every policy choosing from `tied` is proven proper, visiting
 ///   the states with several tied actions at most visits_bound times in expectation
-///   (expected_visits_bound; 1/(1 - gamma) for gamma < 1), and policy_values.component_bound[j] =
-///   e_j + visits_bound D_j as above. Without that proof (a policy choosing among tied actions may
-///   be improper), the accuracy is `estimated`.
+///   (expected_visits_bound; for gamma < 1 the discounted visits, discounted_visits_bound, at
+///   most 1/(1 - gamma')), and policy_values.component_bound[j] = e_j + tie_gap[j], tie_gap[j] =
+///   visits_bound D_j, D_j as above over `tied`. Without that proof (a policy choosing among
+///   tied actions may be improper), the accuracy is `estimated`.
+///   Proof: docs/solvers.md, "Selfish components", paragraph "Ties of pi~".
 #include <limits>
 #include <string>
 #include <vector>

@@ -26,43 +26,30 @@
 /// potential, see docs/solvers.md).
 ///
 /// gamma = 1, double: V* despite ties (`TieCertificate`). Let pi be the policy evaluated
-/// last by policy iteration, V its certified value (|V - V^pi| <= e_V; not necessarily
-/// `policy`, which is chosen from `tied`), and
-///   h(s) >= max_a Q^pi(s,a) - V^pi(s) >= 0,   Q^pi(s,a) = R(s,a) + P_a V^pi  (exact model),
-/// a certified upper bound: 0 where every other action is certified worse than pi(s) (because
-/// Q^pi(s,pi(s)) = V^pi(s) exactly), the identical_row_gap (0 without representation error)
-/// for an action whose row is identical to pi(s)'s, and q_hi(s,a) - q_lo(s,pi(s)) otherwise
-/// (q_hi/lo bound Q^pi: the reported Q with its certified error).
-/// Assume the SSP assumption holds (ssp_certified): a proper policy exists and every improper
-/// stationary policy earns -infinity from some state; then (Bertsekas & Tsitsiklis 1991,
-/// Prop. 2) V* is the unique fixed point of the optimality operator T*, and every optimal
-/// stationary policy is proper. Guess Delta_0 >= 0 and let
-///   C_0(s) = { pi(s) } u { a : q_hi(s,a) + Delta_0 >= q_lo(s,pi(s)) },
-///   M = { s : C_0(s) != { policy(s) } }  (the tie states; h = 0 outside M),
-/// and Z a certified supersolution of Z >= 1_M + max_{a in C_0(s)} P_a Z (plus a tiny cost
-/// off M; expected_visits_bound, solvers/bellman.hpp): every policy choosing from C_0 is
-/// proper and visits M at most Z times in expectation.
-/// (i) The MDP restricted to C_0 satisfies the SSP assumption too (it contains pi, and its
-/// improper policies are improper policies of the full MDP), so its optimum V*_0 is attained
-/// by a proper policy mu choosing from C_0, and V*_0 >= V^pi. Then
-///   V*_0 - V^pi = N_mu (T_mu V^pi - V^pi) <= N_mu h <= max(h) N_mu 1_M <= max(h) max(Z) =: Delta
-/// with N_mu = (I - P_mu)^{-1} = sum_k P_mu^k >= 0 the expected visits (check: N_mu (r_mu +
-/// P_mu V^pi - V^pi) = V^mu - V^pi).
-/// (ii) If Delta <= Delta_0, V*_0 is also a fixed point of the unrestricted T*: for a not in
-/// C_0, R_a + P_a V*_0 <= Q^pi(s,a) + Delta < Q^pi(s,pi(s)) - Delta_0 + Delta <= V^pi(s) <=
-/// V*_0(s). By uniqueness V*_0 = V*, so  0 <= V* - V^pi <= Delta  (one-sided), and
-/// |Q - Q*| <= |Q - Q^pi| + P_a (V* - V^pi) <= e_Q + Delta.
-/// If max(h) = 0 (no ties, or only identical rows in an exact model), T* V^pi = V^pi, so V^pi
-/// is V* itself and Z is not needed. Delta_0 starts at 16 max(h) and is raised (to 4 max(h)
-/// max(Z)) at most 5 times while Delta > Delta_0. If Z cannot be certified or the SSP
-/// assumption is not proven, the accuracy stays `estimated` and the message says why. The
-/// candidate set
-///   candidates[s] = { pi(s) } u { a : q_hi(s,a) + Delta >= q_lo(s,pi(s)) }  (a subset of C_0)
-/// contains pi*(s) for *every* optimal policy pi* (Q*(s,pi*(s)) >= Q*(s,pi(s)) >= Q^pi(s,pi(s))
-/// and Q* <= Q^pi + Delta), and visits_bound = max(Z) bounds the expected visits of pi* to the
-/// states where candidates[s] != {policy(s)}; optimal_components uses both for Q*_j
-/// (solvers/components.hpp). For gamma < 1, candidates = tied (Q* is certified directly) and
-/// visits_bound = 1/(1 - gamma) >= ||(I - gamma P_mu)^{-1}||.
+/// last by policy iteration (not necessarily `policy`, which is chosen from `tied`); the
+/// reported V and Q are pi's, certified: |V - V^pi| <= e_V, |Q - Q^pi| <= e_Q (exact model).
+/// If the SSP assumption is proven (ssp_certified) and policy iteration converged:
+///   0 <= V* - V^pi <= value_gap  (one-sided: the reported V is not shifted),
+///   |Q - Q*| <= e_Q + value_gap;  accuracy certified_bound, bound max(e_V, e_Q) + value_gap.
+/// value_gap = max_gain * visits_bound (rounded up): max_gain = max_s h(s), h(s) >= max_a
+/// Q^pi(s,a) - V^pi(s) a certified gain (0 where every other action is certified worse than
+/// pi(s); identical_row_gap for an action whose row is identical to pi(s)'s), and visits_bound
+/// a certified bound on the expected visits to the tie states (tie_states of them) of every
+/// policy choosing among the actions within a guess Delta_0 of pi(s), all proven proper
+/// (expected_visits_bound, solvers/bellman.hpp; Delta_0 is raised at most 5 times). If
+/// max_gain = 0 (no ties, or only identical rows in an exact model), value_gap = 0: V^pi = V*.
+/// If the visits bound is not proven, the guess is never met, policy iteration did not
+/// converge or the SSP assumption is not proven: accuracy `estimated`, candidates empty, and
+/// the message says why. Otherwise
+///   candidates[s] = { pi(s) } u { a : q_hi(s,a) + value_gap >= q_lo(s,pi(s)) }
+/// (q_hi/lo: the reported Q with its certified error) contains pi*(s) for *every* optimal
+/// policy pi*, and visits_bound bounds the expected visits of every policy choosing from
+/// candidates to the states where candidates[s] != {policy(s)}; optimal_components uses both
+/// for Q*_j (solvers/components.hpp). gamma < 1: candidates = tied (Q* is certified directly);
+/// visits_bound bounds the discounted visits to those states: 1/(1 - gamma'), gamma rounded up
+/// by the representation error, or discounted_visits_bound where a candidate's row may differ.
+/// Proof: docs/solvers.md, "Ties: certifying V*, Q* and Q*_j when the optimal action is not
+/// unique", paragraphs "V* at gamma = 1" and "gamma < 1".
 #include <limits>
 #include <string>
 #include <utility>
@@ -107,10 +94,13 @@ struct TieCertificate {
   /// Rational solver: = tied.
   std::vector<std::vector<int>> candidates;
   /// An upper bound on the expected number of visits to the tie states (candidates[s] !=
-  /// {policy[s]}) of every policy that chooses from `candidates` (gamma = 1), or 1/(1 - gamma)
-  /// (gamma < 1); infinity if not proven (or not needed: no candidate whose row differs).
+  /// {policy[s]}) of every policy that chooses from `candidates` (gamma = 1; infinity if not
+  /// proven, or not needed: no candidate whose row differs), or on their discounted visits, at
+  /// most 1/(1 - gamma') (gamma < 1).
   double visits_bound = std::numeric_limits<double>::infinity();
-  int tie_states = 0;  ///< gamma = 1: the states M of the visits bound (see above)
+  /// gamma = 1: the number of tie states M of the visits bound (those where some action within
+  /// Delta_0 of pi(s) is not policy[s]; a superset of candidates[s] != {policy[s]}; see above)
+  int tie_states = 0;
   /// gamma = 1: 0 <= V* - V^pi <= value_gap, included in certificate.bound (0 for gamma < 1).
   double value_gap = 0;
   /// gamma = 1: max over states of the bound h(s) on max_a Q^pi(s,a) - V^pi(s).
