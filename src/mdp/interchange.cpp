@@ -544,22 +544,22 @@ DecomposedMdp<Rational> read_drn(std::istream& in, const std::string& source,
           fail("@value_type: '" + abbreviated(v) + "' is not read (double or rational)");
       } else if (t == "@parameters") {
         std::string p;
-        if (std::getline(in, p)) ++line_no;
+        next_line(in, p, line_no, source);
         if (!trim(p).empty()) fail("@parameters: parametric models are not read");
       } else if (t == "@placeholders") {
         fail("@placeholders: not read (write the numbers in place)");
       } else if (t == "@reward_models") {
         std::string p;
-        if (std::getline(in, p)) ++line_no;
+        next_line(in, p, line_no, source);
         reward_names = split_ws(p);
       } else if (t == "@nr_states") {
         std::string p;
-        if (std::getline(in, p)) ++line_no;
+        next_line(in, p, line_no, source);
         nr_states = count(p, "@nr_states");
         if (nr_states == 0) fail("@nr_states: a model needs at least one state");
       } else if (t == "@nr_choices") {
         std::string p;
-        if (std::getline(in, p)) ++line_no;
+        next_line(in, p, line_no, source);
         nr_choices = count(p, "@nr_choices");
       } else if (t == "@model") {
         if (!saw_type) fail("@model before @type");

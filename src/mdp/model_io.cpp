@@ -2,6 +2,7 @@
 
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/decimal.hpp"
+#include "qdecomp/mdp/line_reader.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -70,32 +71,25 @@ std::string hex_byte(unsigned char c) {
   return std::string("0x") + d[c >> 4] + d[c & 15];
 }
 
-/// Reads lines, checks their bytes, strips comments and splits them into tokens. Every error it
-/// raises starts with SOURCE:LINE.
-class LineReader {
+/// Reads lines (LineReader: CRLF line ends read as LF), checks their bytes, strips comments and
+/// splits them into tokens. Every error it raises starts with SOURCE:LINE.
+class QdmLines {
  public:
-  LineReader(std::istream& in, std::string source) : in_(in), source_(std::move(source)) {}
+  QdmLines(std::istream& in, std::string source)
+      : lines_(in, std::move(source), ModelFileLimits::max_line_bytes) {}
 
   [[noreturn]] void fail(int line, const std::string& message) const {
-    throw InputError(source_ + ":" + std::to_string(line) + ": " + message);
+    throw lines_.error(line, message);
   }
-  [[noreturn]] void fail(const std::string& message) const { fail(std::max(line_, 1), message); }
+  [[noreturn]] void fail(const std::string& message) const { fail(lines_.line_number(), message); }
 
-  /// The next raw line (without '\n'), byte-checked; false at end of input.
+  /// The next raw line (without its line end), byte-checked; false at end of input.
   bool next_raw(std::string& raw) {
-    // std::getline, then the format's line limit. Reading the line first costs at most the
-    // file's size in memory: files are regular files (require_regular_input), so an endless
-    // line (/dev/zero) never reaches here; a bounded character-by-character read would make
-    // every file 4x slower to split into lines.
-    if (!std::getline(in_, raw)) {
-      if (in_.bad()) fail(std::max(line_, 1), "read error");
-      return false;
-    }
-    if (raw.size() > ModelFileLimits::max_line_bytes)
-      fail(line_ + 1, "line longer than " + std::to_string(ModelFileLimits::max_line_bytes) +
-                          " bytes (the limit of the format)");
-    if (line_ == INT_MAX) fail("too many lines");
-    ++line_;
+    // std::getline, then the format's line limit (LineReader). Reading the line first costs at
+    // most the file's size in memory: files are regular files (require_regular_input), so an
+    // endless line (/dev/zero) never reaches here; a bounded character-by-character read
+    // would make every file 4x slower to split into lines.
+    if (!lines_.next(raw)) return false;
     check_bytes(raw);
     return true;
   }
@@ -118,39 +112,32 @@ class LineReader {
     }
   }
 
-  int line() const { return line_; }
+  int line() const { return lines_.line_number(); }
   /// Line for errors about the whole file (reported at its last line).
-  int last_line() const { return std::max(line_, 1); }
-  const std::string& source() const { return source_; }
+  int last_line() const { return std::max(lines_.line_number(), 1); }
+  const std::string& source() const { return lines_.source(); }
 
  private:
   void check_bytes(const std::string& raw) const {
-    if (!raw.empty() && raw.back() == '\r')
-      fail(line_,
-           "line ends with a carriage return (CRLF line endings are not accepted; convert the file "
-           "to "
-           "LF line endings)");
     bool in_comment = false;
     for (std::size_t i = 0; i < raw.size(); ++i) {
       const auto c = static_cast<unsigned char>(raw[i]);
       if (c == '#') in_comment = true;
       if ((c < 0x20 && c != '\t') || c == 0x7F)
-        fail(line_, "control character " + hex_byte(c) + " at column " + std::to_string(i + 1) +
-                        " (binary data? the format is ASCII text)");
+        fail(line(), "control character " + hex_byte(c) + " at column " + std::to_string(i + 1) +
+                         " (binary data? the format is ASCII text)");
       if (c >= 0x80 && !in_comment)
-        fail(line_, "non-ASCII byte " + hex_byte(c) + " at column " + std::to_string(i + 1) +
-                        " (only comments may contain non-ASCII text)");
+        fail(line(), "non-ASCII byte " + hex_byte(c) + " at column " + std::to_string(i + 1) +
+                         " (only comments may contain non-ASCII text)");
     }
   }
 
-  std::istream& in_;
-  std::string source_;
+  LineReader lines_;
   std::string raw_;
-  int line_ = 0;
 };
 
 /// A non-negative integer token in [lo, hi], or an error naming `field`.
-long long parse_count(const LineReader& r, std::string_view tok, const std::string& field,
+long long parse_count(const QdmLines& r, std::string_view tok, const std::string& field,
                       long long lo, long long hi) {
   if (!is_digits(tok)) r.fail(field + ": expected a non-negative integer, got " + quote(tok));
   std::size_t first = tok.find_first_not_of('0');
@@ -166,7 +153,7 @@ long long parse_count(const LineReader& r, std::string_view tok, const std::stri
   return v;
 }
 
-Rational parse_number(const LineReader& r, std::string_view tok, const std::string& field) {
+Rational parse_number(const QdmLines& r, std::string_view tok, const std::string& field) {
   std::string why;
   auto q = parse_rational(tok, &why);
   if (!q) {
@@ -185,7 +172,7 @@ struct NameTable {
 
 /// A state or action token: an index (digits) or a declared name.
 /// Errors are reported at `line` (default: the current line).
-int resolve(const LineReader& r, std::string_view tok, const NameTable& names,
+int resolve(const QdmLines& r, std::string_view tok, const NameTable& names,
             const std::string& field, int line = 0) {
   auto fail = [&](const std::string& m) {
     if (line > 0) r.fail(line, m);
@@ -212,7 +199,7 @@ int resolve(const LineReader& r, std::string_view tok, const NameTable& names,
 }
 
 /// Rethrows a builder error with SOURCE:LINE (the builder writes "line N: " when it knows it).
-[[noreturn]] void rethrow_builder_error(const LineReader& r, const InputError& e) {
+[[noreturn]] void rethrow_builder_error(const QdmLines& r, const InputError& e) {
   std::string_view m = e.what();
   if (m.substr(0, 5) == "line ") {
     std::size_t colon = m.find(": ");
@@ -789,7 +776,7 @@ class ModelReader {
     }
   }
 
-  LineReader r_;
+  QdmLines r_;
   bool header_done_ = false;
   int key_line_[6] = {0, 0, 0, 0, 0, 0};
   std::string name_;
@@ -951,7 +938,7 @@ struct PolicyRecord {
 
 Policy<Rational> read_policy_impl(std::istream& in, const std::string& source,
                                   const DecomposedMdp<Rational>& mdp) {
-  LineReader r(in, source);
+  QdmLines r(in, source);
   std::string raw;
   if (!r.next_raw(raw))
     r.fail(1, std::string("empty file (expected first line '") + kPolicyVersionLine + "')");

@@ -21,6 +21,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "qdecomp/mdp/line_reader.hpp"
 #include "qdecomp/mdp/model_io.hpp"
 #include "qdecomp/oracle/npy.hpp"
 #include "qdecomp/solvers/components.hpp"
@@ -276,10 +277,10 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
   const bool total_free = std::find(mdp.component_names().begin(), mdp.component_names().end(),
                                     "total") == mdp.component_names().end();
   int total_rows = 0, component_rows = 0;
-  while (std::getline(in, line)) {
-    ++lineno;
+  LineReader lines(in, source, ModelFileLimits::max_line_bytes);  // CRLF reads as LF
+  while (lines.next(line)) {
+    lineno = lines.line_number();
     if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 BOM
-    if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     const std::string where = source + ":" + std::to_string(lineno);
     for (std::size_t i = 0; i < line.size(); ++i) {

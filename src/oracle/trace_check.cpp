@@ -12,6 +12,8 @@
 #include "qdecomp/learn/schedule.hpp"
 #include "qdecomp/learn/schedule_text.hpp"
 #include "qdecomp/mdp/integer_text.hpp"
+#include "qdecomp/mdp/line_reader.hpp"
+#include "qdecomp/mdp/model_io.hpp"
 #include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp::oracle {
@@ -309,9 +311,8 @@ struct TraceChecker::Impl {
   }
 
   // ---- header
-  void read_header(const std::string& line) {
-    if (!line.empty() && line.back() == '\r')
-      fail("the line ends in a carriage return (CRLF line ends): trace lines end in LF only");
+  void read_header(std::string line) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();  // CRLF line ends (LineReader)
     const auto hf = split(line, '\t');
     if (hf.empty() || hf[0] != "qdecomp-trace 1") {
       if (line.rfind("qdecomp-trace 1 ", 0) == 0)
@@ -530,11 +531,10 @@ struct TraceChecker::Impl {
     return mismatch(step, "action", "a", std::to_string(a), list(d.greedy), why, cause);
   }
   // ---- lines
-  bool feed(const std::string& line) {
+  bool feed(std::string line) {
     ++lineno;
     if (stopped) return false;
-    if (!line.empty() && line.back() == '\r')
-      fail("the line ends in a carriage return (CRLF line ends): trace lines end in LF only");
+    if (!line.empty() && line.back() == '\r') line.pop_back();  // CRLF line ends (LineReader)
     if (line.empty() || line[0] == '#') return true;
     const auto f = split(line, ' ');
     if (f.empty()) return true;  // a line of spaces only is blank, as an empty one
@@ -990,10 +990,11 @@ const TraceCheckResult& TraceChecker::result() const {
 TraceCheckResult check_trace(const DecomposedMdp<Rational>& mdp, const std::string& text,
                              const std::string& source, const TraceCheckOptions& o) {
   std::istringstream in(text);
+  LineReader lines(in, source, ModelFileLimits::max_line_bytes);  // CRLF reads as LF
   std::string line;
-  if (!std::getline(in, line)) throw InputError(source + ": empty (expected 'qdecomp-trace 1')");
+  if (!lines.next(line)) throw InputError(source + ": empty (expected 'qdecomp-trace 1')");
   TraceChecker checker(mdp, line, source, o);
-  while (std::getline(in, line))
+  while (lines.next(line))
     if (!checker.feed(line)) break;
   return checker.finish();
 }
@@ -1024,8 +1025,9 @@ struct DiffTrace {
 
 DiffTrace read_for_diff(const std::string& text, const std::string& src) {
   std::istringstream in(text);
+  LineReader lines(in, src, ModelFileLimits::max_line_bytes);  // CRLF reads as LF
   std::string line;
-  if (!std::getline(in, line)) throw InputError(src + ": empty");
+  if (!lines.next(line)) throw InputError(src + ": empty");
   DiffTrace t;
   const auto f = split(line, '\t');
   if (f.empty() || f[0] != "qdecomp-trace 1")
@@ -1037,9 +1039,8 @@ DiffTrace read_for_diff(const std::string& text, const std::string& src) {
     if (!t.header.emplace(f[i].substr(0, eq), f[i].substr(eq + 1)).second)
       throw InputError(src + ":1: header: the key '" + f[i].substr(0, eq) + "' is given twice");
   }
-  int lineno = 1;
-  while (std::getline(in, line)) {
-    ++lineno;
+  while (lines.next(line)) {
+    const int lineno = lines.line_number();
     if (!line.empty() && line[0] == '#') {
       if (t.lines.empty()) t.columns = split(line.substr(1), ' ');
       continue;

@@ -143,8 +143,9 @@ class TraceChecker {
   ~TraceChecker();
   TraceChecker(TraceChecker&&) noexcept;
   TraceChecker& operator=(TraceChecker&&) noexcept;
-  /// The next line after the header, without its line end: a step line, a snapshot line, a
-  /// comment (`#...`) or a blank line. Returns false once the replay has stopped (a mismatch
+  /// The next line after the header, without its line end ("\n"; a trailing '\r' is taken for
+  /// the rest of a CRLF line end, as by LineReader): a step line, a snapshot line, a comment
+  /// (`#...`) or a blank line. Returns false once the replay has stopped (a mismatch
   /// without keep_going); later lines are then ignored.
   bool feed(const std::string& line);
   /// The end checks (step count, a missing last snapshot, the exploration test) and the

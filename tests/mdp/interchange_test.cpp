@@ -485,3 +485,23 @@ TEST_CASE("DRN: an unlabelled choice beside one labelled c0 is its own action",
   CHECK(o.total.Q(0, 1) == 3);               // c0: 3 into the terminal state
   CHECK(o.total.Q(0, 0) == Rational(5, 2));  // c0~: 1 + 1/2 * 3
 }
+
+TEST_CASE("DRN: CRLF line ends read as LF ones - header lines included", "[mdp][interchange]") {
+  // every line through the one line reader: the lines after @reward_models, @nr_states and
+  // @nr_choices too, which were once read raw (a reward model named "r\r")
+  const std::string lf =
+      "// qdecomp-gamma 1/2\n@type: MDP\n@parameters\n\n@reward_models\nr s\n@nr_states\n2\n"
+      "@nr_choices\n3\n@model\nstate 0\n\taction 0 [1, 0]\n\t\t1 : 1\n\taction 1 [2, 1]\n\t\t0 : "
+      "1\n"
+      "state 1 terminal\n\taction 0 [0, 0]\n\t\t1 : 1\n";
+  std::string crlf;
+  for (char c : lf) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  std::istringstream a(lf), b(crlf);
+  const auto from_lf = read_drn(a, "lf.drn");
+  const auto from_crlf = read_drn(b, "crlf.drn");
+  CHECK(from_crlf.component_names() == std::vector<std::string>{"r", "s"});
+  std::ostringstream x, y;
+  write_model(x, from_lf);
+  write_model(y, from_crlf);
+  CHECK(x.str() == y.str());
+}

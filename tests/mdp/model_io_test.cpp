@@ -446,3 +446,26 @@ TEST_CASE("policies: read - shorthand - canonical write - round trip", "[io]") {
   write_policy(dout, m, det);
   CHECK(dout.str() == "qdecomp-policy 1\nstates 3\nactions 2\nd 0 1\nd 1 0\n");
 }
+
+TEST_CASE("CRLF line ends: a .qdm file reads as its LF twin (LineReader)", "[io]") {
+  // tests/data/crlf/model_crlf.qdm is byte-exact (.gitattributes): every line ends in CRLF
+  std::ifstream f(kData + "/crlf/model_crlf.qdm", std::ios::binary);
+  std::stringstream raw;
+  raw << f.rdbuf();
+  const std::string crlf = raw.str();
+  REQUIRE(crlf.find("\r\n") != std::string::npos);
+  std::string lf;
+  for (char c : crlf)
+    if (c != '\r') lf += c;
+  const auto from_crlf = read_model_file(kData + "/crlf/model_crlf.qdm");
+  std::istringstream in(lf);
+  const auto from_lf = read_model(in, "lf.qdm");
+  std::ostringstream a, b;
+  write_model(a, from_crlf);
+  write_model(b, from_lf);
+  CHECK(a.str() == b.str());
+  CHECK(from_crlf.num_states() == 2);
+  // a '\r' inside a line is still a control character, named with its column
+  std::istringstream inner("qdecomp-model 1\nname ba\rse\n");
+  CHECK_THROWS_WITH(read_model(inner, "m.qdm"), Catch::Contains("m.qdm:2: control character 0x0D"));
+}

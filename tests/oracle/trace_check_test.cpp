@@ -216,13 +216,32 @@ TEST_CASE("trace check: every header field is read - once", "[oracle][trace]") {
   std::string no_run = l[0];
   no_run.erase(no_run.find("\trun=0"), 6);
   CHECK_THROWS_WITH(check(mdp, join({no_run, l[1]})), Catch::Contains("no 'run'"));
-  // spaces instead of TABs, CRLF line ends: the message says so
+  // spaces instead of TABs: the message says so
   std::string spaced = l[0];
   for (auto& c : spaced)
     if (c == '\t') c = ' ';
   CHECK_THROWS_WITH(check(mdp, join({spaced})), Catch::Contains("TAB"));
-  CHECK_THROWS_WITH(check(mdp, l[0] + "\r\n"), Catch::Contains("CRLF"));
-  CHECK_THROWS_WITH(check(mdp, l[0] + "\n" + l[2] + "\r\n"), Catch::Contains("CRLF"));
+}
+
+TEST_CASE("trace check: CRLF line ends read as LF ones (LineReader)", "[oracle][trace]") {
+  // the same trace with CRLF line ends: the same verdict and counts, line for line; a '\r'
+  // inside a line stays a byte of it (refused where the grammar has no room for it)
+  const auto mdp = model_file("three_components.qdm");
+  const auto o = options<Rational>(LearnMethod::local_q, "visit-count:1:1", "glie:10");
+  const std::string good = exact_trace(mdp, o, 30, 2, 0);
+  std::string crlf;
+  for (char c : good) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  REQUIRE(crlf != good);
+  const TraceCheckResult lf_result = check(mdp, good);
+  const TraceCheckResult crlf_result = check(mdp, crlf);
+  CHECK(lf_result.pass);
+  CHECK(crlf_result.pass);
+  CHECK(crlf_result.steps == 30);
+  CHECK(crlf_result.steps == lf_result.steps);
+  CHECK(crlf_result.report() == lf_result.report());
+  auto l = lines_of(good);
+  l[2].insert(l[2].size() / 2, "\r");
+  CHECK_THROWS_AS(check(mdp, join(l)), InputError);
 }
 
 TEST_CASE("trace check: numbering - episodes - truncations and length", "[oracle][trace]") {
