@@ -147,22 +147,13 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* e
           "--save-pi-tilde: no arbitrated policy was computed (--what selfish or all)");
     save_policy(o.save_pi_tilde, mdp, selfish->policy);
   }
-  if (o.format == "npz") {
-    SolveNpz<Scalar> npz(mdp);
-    npz.header(o.model);
-    if (optimal) npz.optimal(*optimal);
-    if (selfish) npz.selfish(*selfish);
-    if (evaluated) npz.evaluation(*evaluated, o.policy);
-    npz.finish(o.output);
-  } else {
-    SolveReport<Scalar> rep(mdp, f, states, o.output);
-    rep.header(o.model);
-    rep.note(note);
-    if (optimal) rep.optimal(*optimal);
-    if (selfish) rep.selfish(*selfish);
-    if (evaluated) rep.evaluation(*evaluated, o.policy);
-    rep.finish();
-  }
+  const auto writer = make_solve_writer(mdp, o.format, states, o.output);
+  writer->header(o.model);
+  writer->note(note);
+  if (optimal) writer->optimal(*optimal);
+  if (selfish) writer->selfish(*selfish);
+  if (evaluated) writer->evaluation(*evaluated, o.policy);
+  writer->finish();
   times.mark("write");
   times.print();
   return all_ok ? 0 : 1;

@@ -9,9 +9,11 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "qdecomp/cli/output.hpp"
+#include "qdecomp/cli/solve_writer.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/decomposed_mdp.hpp"
 #include "qdecomp/oracle/npy_write.hpp"
@@ -23,12 +25,17 @@ namespace qdecomp::cli {
 inline constexpr int kSolveNpzSchemaVersion = 1;
 
 template <class Scalar>
-class SolveNpz {
+class SolveNpz final : public SolveWriter<Scalar> {
  public:
-  explicit SolveNpz(const DecomposedMdp<Scalar>& mdp)
-      : mdp_(mdp), S_(mdp.num_states()), A_(mdp.num_actions()), K_(mdp.num_components()) {}
+  /// Writes to the file `path` (finish).
+  SolveNpz(const DecomposedMdp<Scalar>& mdp, std::string path)
+      : mdp_(mdp),
+        path_(std::move(path)),
+        S_(mdp.num_states()),
+        A_(mdp.num_actions()),
+        K_(mdp.num_components()) {}
 
-  void header(const std::string& model_path) {
+  void header(const std::string& model_path) override {
     npz_.add("schema", oracle::npy_unicode(
                            {}, {"qdecomp-solve-npz " + std::to_string(kSolveNpzSchemaVersion)}));
     npz_.add("model_file", oracle::npy_unicode({}, {model_path}));
@@ -51,7 +58,7 @@ class SolveNpz {
     npz_.add("available", oracle::npy_bool({S_, A_}, available));
   }
 
-  void optimal(const OptimalComponents<Scalar>& r) {
+  void optimal(const OptimalComponents<Scalar>& r) override {
     certificates_["optimal"] = {{"certificate", to_json(r.certificate)},
                                 {"certificate_total", to_json(r.total.certificate)}};
     if (!r.total.certificate.has_values()) return;
@@ -66,7 +73,7 @@ class SolveNpz {
     npz_.add("Q_star_j_bound", component_bounds(r.components));
   }
 
-  void selfish(const SelfishComponents<Scalar>& r) {
+  void selfish(const SelfishComponents<Scalar>& r) override {
     nlohmann::json c = {{"certificate", to_json(r.certificate)},
                         {"certificates_selfish", nlohmann::json::array()}};
     for (const auto& x : r.selfish) c["certificates_selfish"].push_back(to_json(x.certificate));
@@ -91,7 +98,7 @@ class SolveNpz {
     npz_.add("loss", v_array([&](int, int s) { return r.loss[s]; }, 0));
   }
 
-  void evaluation(const ComponentValues<Scalar>& r, const std::string& policy_path) {
+  void evaluation(const ComponentValues<Scalar>& r, const std::string& policy_path) override {
     certificates_["evaluate"] = {{"certificate", to_json(r.certificate)},
                                  {"policy_file", policy_path}};
     if (!r.certificate.has_values()) return;
@@ -100,10 +107,10 @@ class SolveNpz {
     npz_.add("Q_pi_j_bound", component_bounds(r));
   }
 
-  /// Writes the archive atomically to `path`.
-  void finish(const std::string& path) {
+  /// Writes the archive atomically to the file.
+  void finish() override {
     npz_.add("certificates", oracle::npy_unicode({}, {certificates_.dump()}));
-    write_file_atomically(path, npz_.bytes());
+    write_file_atomically(path_, npz_.bytes());
   }
 
  private:
@@ -161,6 +168,7 @@ class SolveNpz {
   }
 
   const DecomposedMdp<Scalar>& mdp_;
+  std::string path_;
   std::int64_t S_, A_, K_;
   oracle::NpzArchive npz_;
   nlohmann::json certificates_ = nlohmann::json::object();
