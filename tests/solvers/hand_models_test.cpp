@@ -4,6 +4,7 @@
 
 #include "qdecomp/mdp/decomposed_mdp.hpp"
 #include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/references.hpp"
 #include "support/random_models.hpp"
 
 using namespace qdecomp;
@@ -116,7 +117,10 @@ TEST_CASE("illusion of control: exact references by hand", "[solvers][exact]") {
 TEST_CASE("illusion of control: double solvers contain the exact values", "[solvers]") {
   const auto exact = illusion_model();
   const auto mdp = exact.convert<double>();
-  for (auto method : {OptimalMethod::policy_iteration, OptimalMethod::value_iteration}) {
+  {
+    const OptimalMethod method =
+        GENERATE(OptimalMethod::policy_iteration, OptimalMethod::value_iteration);
+    INFO("method: " << to_string(method));
     OptimalOptions o;
     o.method = method;
     const auto opt = optimal_components(mdp, o);
@@ -142,7 +146,9 @@ TEST_CASE("stochastic chain evaluation by hand", "[solvers][exact]") {
   CHECK(ev.V(0, 2) == Rational(0));
   const auto md = mdp.convert<double>();
   CHECK(md.representation_error() > 0);  // 1/3, 2/3 and 9/10 are not doubles
-  for (auto method : {LinearMethod::sparse_lu, LinearMethod::iterative}) {
+  {
+    const LinearMethod method = GENERATE(LinearMethod::sparse_lu, LinearMethod::iterative);
+    INFO("linear method: " << (method == LinearMethod::sparse_lu ? "sparse LU" : "iterative"));
     EvaluationOptions eo;
     eo.method = method;
     const auto evd = evaluate_policy(md, Policy<double>::deterministic(md, {0, 0, -1}), eo);

@@ -10,6 +10,7 @@
 
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/solvers/parallel.hpp"
+#include "qdecomp/solvers/references.hpp"
 #include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
@@ -38,7 +39,11 @@ TEST_CASE("solver threads: bitwise the same values - policies and certificates",
   ro.seed = 7;
   ro.gamma = Rational(95, 100);
   const auto mdp = random_mdp_double(ro);
-  for (auto method : {OptimalMethod::value_iteration, OptimalMethod::policy_iteration}) {
+  {
+    // a generated parameter: a failure names the method
+    const OptimalMethod method =
+        GENERATE(OptimalMethod::value_iteration, OptimalMethod::policy_iteration);
+    INFO("method: " << to_string(method));
     OptimalOptions o;
     o.method = method;
     o.tolerance = 1e-8;

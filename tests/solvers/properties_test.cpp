@@ -2,6 +2,8 @@
 #include <rapidcheck/catch.h>
 #include <catch2/catch.hpp>
 
+#include <string>
+
 #include "qdecomp/solvers/components.hpp"
 #include "support/random_models.hpp"
 
@@ -21,25 +23,33 @@ TEST_CASE("decomposition identity: sum_j Q_j^pi = Q^pi", "[solvers][property]") 
       for (int a = 0; a < mdp.num_actions(); ++a) RC_ASSERT(per.total_q(s, a) == total.Q(0, s, a));
     }
   });
-  rc::prop("double: every certificate contains the exact value", [] {
+}
+
+TEST_CASE(
+    "decomposition identity: every double evaluation's certificate contains the exact "
+    "value",
+    "[solvers][property]") {
+  // one property per linear method (a generated parameter: a failure names it)
+  const LinearMethod method = GENERATE(LinearMethod::sparse_lu, LinearMethod::iterative);
+  const std::string name =
+      method == LinearMethod::sparse_lu ? "sparse LU" : "iterative (Gauss-Seidel)";
+  rc::prop("evaluation by " + name + ": every certificate contains the exact value", [method] {
     const auto mdp = *gen_model();
     const auto pol = *gen_policy(mdp);
     const auto exact = evaluate_policy(mdp, pol);
     const auto md = mdp.convert<double>();
     const auto pd = to_double(pol);
-    for (auto method : {LinearMethod::sparse_lu, LinearMethod::iterative}) {
-      EvaluationOptions eo;
-      eo.method = method;
-      const auto ev = evaluate_policy(md, pd, eo);
-      RC_ASSERT(ev.certificate.accuracy == Accuracy::certified_bound);
-      for (int j = 0; j < mdp.num_components(); ++j)
-        for (int s = 0; s < mdp.num_states(); ++s) {
-          RC_ASSERT(within(ev.V(j, s), exact.V(j, s), ev.component_bound[j]));
-          for (int a = 0; a < mdp.num_actions(); ++a)
-            if (mdp.is_available(s, a))
-              RC_ASSERT(within(ev.Q(j, s, a), exact.Q(j, s, a), ev.component_bound[j]));
-        }
-    }
+    EvaluationOptions eo;
+    eo.method = method;
+    const auto ev = evaluate_policy(md, pd, eo);
+    RC_ASSERT(ev.certificate.accuracy == Accuracy::certified_bound);
+    for (int j = 0; j < mdp.num_components(); ++j)
+      for (int s = 0; s < mdp.num_states(); ++s) {
+        RC_ASSERT(within(ev.V(j, s), exact.V(j, s), ev.component_bound[j]));
+        for (int a = 0; a < mdp.num_actions(); ++a)
+          if (mdp.is_available(s, a))
+            RC_ASSERT(within(ev.Q(j, s, a), exact.Q(j, s, a), ev.component_bound[j]));
+      }
   });
 }
 
@@ -65,34 +75,43 @@ TEST_CASE("optimal and selfish references: identities and bounds", "[solvers][pr
 }
 
 TEST_CASE("solvers agree: PI - VI and exact - within their certificates", "[solvers][property]") {
-  rc::prop("every double certificate contains the exact rational value", [] {
-    const auto mdp = *gen_model();
-    const auto exact = solve_optimal_total(mdp);
-    RC_ASSERT(exact.certificate.accuracy == Accuracy::exact);
-    const auto md = mdp.convert<double>();
-    for (auto method : {OptimalMethod::policy_iteration, OptimalMethod::value_iteration}) {
-      for (auto scheme : {ValueIterationScheme::jacobi, ValueIterationScheme::gauss_seidel}) {
-        OptimalOptions o;
-        o.method = method;
-        o.scheme = scheme;
-        const auto r = solve_optimal_total(md, o);
-        RC_ASSERT(r.certificate.accuracy == Accuracy::certified_bound);
-        RC_ASSERT(r.certificate.bound <= 1e-8);
-        for (int s = 0; s < mdp.num_states(); ++s) {
-          RC_ASSERT(within(r.v[s], exact.v[s], r.certificate.bound));
-          for (int a = 0; a < mdp.num_actions(); ++a)
-            if (mdp.is_available(s, a))
-              RC_ASSERT(within(r.Q(s, a), exact.Q(s, a), r.certificate.bound));
-          if (mdp.is_terminal(s)) continue;
-          // the exact optimal actions are all among the double solver's tied actions
-          for (int a : exact.tied[s])
-            RC_ASSERT(std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end());
-          if (exact.tied[s].size() == 1 && r.tied[s].size() == 1)
-            RC_ASSERT(r.policy[s] == exact.policy[s]);
-        }
-      }
-    }
-  });
+  // one property per solver configuration (generated parameters: a failure names it); the
+  // scheme is value iteration's (policy iteration does not read it)
+  const auto [method, scheme, name] =
+      GENERATE(table<OptimalMethod, ValueIterationScheme, const char*>(
+          {{OptimalMethod::policy_iteration, ValueIterationScheme::jacobi, "policy iteration"},
+           {OptimalMethod::value_iteration, ValueIterationScheme::jacobi,
+            "value iteration, Jacobi"},
+           {OptimalMethod::value_iteration, ValueIterationScheme::gauss_seidel,
+            "value iteration, Gauss-Seidel"}}));
+  rc::prop(std::string(name) + ": every double certificate contains the exact rational value",
+           [method = method, scheme = scheme] {
+             const auto mdp = *gen_model();
+             const auto exact = solve_optimal_total(mdp);
+             RC_ASSERT(exact.certificate.accuracy == Accuracy::exact);
+             const auto md = mdp.convert<double>();
+             OptimalOptions o;
+             o.method = method;
+             o.scheme = scheme;
+             const auto r = solve_optimal_total(md, o);
+             RC_ASSERT(r.certificate.accuracy == Accuracy::certified_bound);
+             RC_ASSERT(r.certificate.bound <= 1e-8);
+             for (int s = 0; s < mdp.num_states(); ++s) {
+               RC_ASSERT(within(r.v[s], exact.v[s], r.certificate.bound));
+               for (int a = 0; a < mdp.num_actions(); ++a)
+                 if (mdp.is_available(s, a))
+                   RC_ASSERT(within(r.Q(s, a), exact.Q(s, a), r.certificate.bound));
+               if (mdp.is_terminal(s)) continue;
+               // the exact optimal actions are all among the double solver's tied actions
+               for (int a : exact.tied[s])
+                 RC_ASSERT(std::find(r.tied[s].begin(), r.tied[s].end(), a) != r.tied[s].end());
+               if (exact.tied[s].size() == 1 && r.tied[s].size() == 1)
+                 RC_ASSERT(r.policy[s] == exact.policy[s]);
+             }
+           });
+}
+
+TEST_CASE("policy iteration: monotone improvement", "[solvers][property]") {
   rc::prop("policy iteration improves monotonically", [] {
     const auto mdp = *gen_model();
     OptimalOptions o;

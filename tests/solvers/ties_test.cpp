@@ -9,6 +9,7 @@
 
 #include "qdecomp/mdp/decomposed_mdp.hpp"
 #include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/references.hpp"
 #include "qdecomp/worlds/random_mdp.hpp"
 #include "support/random_models.hpp"
 
@@ -160,19 +161,23 @@ TEST_CASE("ties: identical rows at gamma = 1 are certified", "[solvers][ties]") 
   // p = q = 1/2: every number is a double (no representation error): the identical rows are
   // identical in the exact model too, and V* = V^pi is proven with no visits bound at all.
   // p = 1/3, q = 2/3: rounded, so the rows are identical only up to the representation error.
-  for (const auto& [p, q] :
-       {std::pair{Rational(1, 2), Rational(1, 2)}, std::pair{Rational(1, 3), Rational(2, 3)}}) {
+  // generated parameters: a failure names the model and the method
+  const int p_denominator = GENERATE(2, 3);
+  const OptimalMethod method =
+      GENERATE(OptimalMethod::policy_iteration, OptimalMethod::value_iteration);
+  const Rational p(1, p_denominator), q = 1 - p;
+  {
     const auto mdp = identical_rows_model(p, q);
     const auto exact = optimal_components(mdp);
     REQUIRE(exact.certificate.accuracy == Accuracy::exact);
     REQUIRE(exact.total.tied[0] == std::vector<int>{0, 1});
     const auto md = mdp.convert<double>();
     CHECK((md.representation_error() == 0) == (p == Rational(1, 2)));
-    for (auto method : {OptimalMethod::policy_iteration, OptimalMethod::value_iteration}) {
+    {
       OptimalOptions o;
       o.method = method;
       const auto d = optimal_components(md, o);
-      INFO("p = " << p.get_str() << ", method " << static_cast<int>(method) << ": "
+      INFO("p = " << p.get_str() << ", method " << to_string(method) << ": "
                   << d.certificate.message);
       CHECK_FALSE(d.total.policy_certified_optimal);  // the ties are still reported
       CHECK(d.total.tied[0] == std::vector<int>{0, 1});
