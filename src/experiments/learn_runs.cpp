@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <limits>
 #include <sstream>
 
 #include "qdecomp/experiments/learned_columns.hpp"
@@ -9,6 +10,7 @@
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
 
 namespace qdecomp::experiments {
 
@@ -58,13 +60,10 @@ std::optional<LearnResult<double>> parse_learn_run(const std::string& text,
     return std::nullopt;
   }
   // the root seed is 0 .. 2^64 - 1: written as an unsigned number
-  try {
-    std::size_t used = 0;
-    r.root_seed = std::stoull(h[2], &used);
-    if (used != h[2].size()) return std::nullopt;
-  } catch (...) {
+  if (const auto seed = decimal_integer_value(h[2], 0, std::numeric_limits<std::uint64_t>::max()))
+    r.root_seed = static_cast<std::uint64_t>(*seed);
+  else
     return std::nullopt;
-  }
   r.run = static_cast<std::uint64_t>(run);
   const int S = r.num_states, A = r.num_actions, T = r.num_tables;
   r.q.assign(static_cast<std::size_t>(S) * T * A, 0.0);

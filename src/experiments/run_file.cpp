@@ -16,16 +16,19 @@
 #include <thread>
 
 #include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
 
 namespace qdecomp::experiments {
 namespace {
 constexpr std::string_view kChecksumPrefix = "# checksum fnv1a64=";
 
+/// The one grammar of integers (mdp/integer_text.hpp), in the range of I.
 template <class I>
 bool parse_integer(const std::string& t, I& x) {
-  const char* b = t.data();
-  const auto r = std::from_chars(b, b + t.size(), x);
-  return r.ec == std::errc() && r.ptr == b + t.size();
+  const auto v =
+      decimal_integer_value(t, std::numeric_limits<I>::min(), std::numeric_limits<I>::max());
+  if (v) x = static_cast<I>(*v);
+  return v.has_value();
 }
 }  // namespace
 

@@ -2,6 +2,7 @@
 
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/decimal.hpp"
+#include "qdecomp/mdp/integer_text.hpp"
 #include "qdecomp/mdp/line_reader.hpp"
 
 #include <fcntl.h>
@@ -18,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <istream>
+#include <limits>
 #include <optional>
 #include <ostream>
 #include <sstream>
@@ -139,14 +141,11 @@ class QdmLines {
 /// A non-negative integer token in [lo, hi], or an error naming `field`.
 long long parse_count(const QdmLines& r, std::string_view tok, const std::string& field,
                       long long lo, long long hi) {
+  // the one grammar of integers (integer_text.hpp), without a sign: counts are never negative
   if (!is_digits(tok)) r.fail(field + ": expected a non-negative integer, got " + quote(tok));
-  std::size_t first = tok.find_first_not_of('0');
-  std::string_view sig =
-      first == std::string_view::npos ? std::string_view("0") : tok.substr(first);
-  if (sig.size() > 18)
-    r.fail(field + ": " + quote(tok) + " exceeds the limit " + std::to_string(hi));
-  long long v = 0;
-  for (char c : sig) v = v * 10 + (c - '0');
+  const auto value = decimal_integer_value(tok, 0, std::numeric_limits<long long>::max());
+  if (!value) r.fail(field + ": " + quote(tok) + " exceeds the limit " + std::to_string(hi));
+  const long long v = static_cast<long long>(*value);
   if (v < lo)
     r.fail(field + ": must be at least " + std::to_string(lo) + ", got " + std::to_string(v));
   if (v > hi) r.fail(field + ": " + std::to_string(v) + " exceeds the limit " + std::to_string(hi));

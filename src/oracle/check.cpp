@@ -21,6 +21,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "qdecomp/mdp/integer_text.hpp"
 #include "qdecomp/mdp/line_reader.hpp"
 #include "qdecomp/mdp/model_io.hpp"
 #include "qdecomp/oracle/npy.hpp"
@@ -78,9 +79,7 @@ class NameIndex {
   }
   int find(const std::string& text, const std::string& where, const char* what) const {
     if (auto it = index_.find(text); it != index_.end()) return it->second;
-    int v = -1;
-    const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
-    if (r.ec == std::errc() && r.ptr == text.data() + text.size() && v >= 0 && v < n_) return v;
+    if (const auto v = decimal_integer_value(text, 0, n_ - 1)) return static_cast<int>(*v);
     throw InputError(where + ": " + what + " '" + text +
                      "' is neither a name of the model nor an " + "index in [0, " +
                      std::to_string(n_) + ")");
@@ -314,9 +313,10 @@ LearnedTables read_tables_csv(const std::string& text, const std::string& source
     long long run = 0;
     {
       const std::string& t = f[col[0]];
-      const auto r = std::from_chars(t.data(), t.data() + t.size(), run);
-      if (t.empty() || r.ec != std::errc() || r.ptr != t.data() + t.size())
-        throw InputError(where + ": run '" + abbreviated(t) + "' is not an integer");
+      const auto v = decimal_integer_value(t, std::numeric_limits<long long>::min(),
+                                           std::numeric_limits<long long>::max());
+      if (!v) throw InputError(where + ": run '" + abbreviated(t) + "' is not an integer");
+      run = static_cast<long long>(*v);
     }
     const bool total = total_free && f[col[1]] == "total";
     (total ? total_rows : component_rows) += 1;
