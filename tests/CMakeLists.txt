@@ -19,6 +19,13 @@ target_compile_definitions(qdecomp_tests PRIVATE
   QDECOMP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   QDECOMP_CLI_PATH="$<TARGET_FILE:qdecomp>")
 add_dependencies(qdecomp_tests qdecomp)
+# Catch2's single header, RapidCheck's and the standard headers every test file includes are
+# parsed once (precompiled) instead of once per test file: docs/testing.md, "Build time".
+# main.cpp defines Catch2's and RapidCheck's main, so it includes the headers itself.
+target_precompile_headers(qdecomp_tests PRIVATE <catch2/catch.hpp> <rapidcheck.h>
+  <rapidcheck/catch.h> <cmath> <filesystem> <fstream> <sstream> <string> <vector>
+  "${PROJECT_SOURCE_DIR}/src/mdp/decomposed_mdp.hpp")
+set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 
 # RapidCheck draws its seed at random unless told: pin it so that every run is the same.
 # Override with RC_PARAMS="seed=N max_success=M" when exploring.
