@@ -15,6 +15,11 @@
 #include <utility>
 #include <vector>
 
+namespace qdecomp::experiments {
+class ReportContext;
+struct ReportSection;
+}  // namespace qdecomp::experiments
+
 namespace qdecomp::cli {
 
 using Runner = std::function<int()>;
@@ -69,6 +74,13 @@ void add_runs_dir_options(CLI::App* cmd, RunsDirArgs& a, const std::string& pref
 /// output/runs/: exit 130 if interrupted, else the manifest and one line on stdout, exit 0.
 int finish_shard(const std::string& command, const std::string& output, int shard, int shards,
                  std::size_t runs, int computed, int resumed, bool interrupted);
+/// The end of `reproduce racetrack|fishery` (command "reproduce racetrack", page
+/// "racetrack.md"): exit 130 if interrupted (the runs kept say how to resume); else
+/// timings.txt and the section's page into the output folder, one line on stdout, and exit 3 if
+/// the section found internal errors, 1 if a solve did not converge, 0 otherwise.
+int finish_section(const std::string& command, const std::string& page,
+                   experiments::ReportContext& ctx, const experiments::ReportSection& section,
+                   bool interrupted);
 
 /// Every command above, in the order of `qdecomp --help` (main.cpp, tests/fuzz/fuzz_options.cpp).
 inline void add_all_commands(CLI::App& app, Runner& run) {

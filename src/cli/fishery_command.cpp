@@ -378,23 +378,7 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
       bool interrupted = false;
       const experiments::ReportSection s = experiments::fishery_section(ctx, o, &interrupted);
       release_interrupts();
-      if (interrupted) {
-        std::cerr << "qdecomp: interrupted; finished runs are kept in " << r->output
-                  << "/runs/: rerun the same command to resume\n";
-        return 130;
-      }
-      std::string timings;
-      for (const auto& t : s.timings) timings += t + "\n";
-      ctx.write("timings.txt", timings);
-      ctx.write("fishery.md", "# " + s.title + "\n\n" + s.markdown);
-      std::cout << "qdecomp reproduce fishery: wrote " << ctx.files().size() << " files to "
-                << r->output << "/; see " << r->output << "/fishery.md\n";
-      if (!s.internal_errors.empty()) {
-        for (const auto& err : s.internal_errors)
-          std::cerr << "qdecomp: internal error: " << err << "\n";
-        return 3;
-      }
-      return s.converged ? 0 : 1;
+      return finish_section("reproduce fishery", "fishery.md", ctx, s, interrupted);
     };
   });
 }

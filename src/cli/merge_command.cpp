@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "qdecomp/cli/commands.hpp"
+#include "qdecomp/experiments/report.hpp"
 #include "qdecomp/experiments/run_file.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/error.hpp"
@@ -230,6 +231,29 @@ int finish_shard(const std::string& command, const std::string& output, int shar
             << " runs (" << computed << " computed, " << resumed << " kept) in " << output
             << "/runs/; finish with 'qdecomp merge OUT DIR...' over every shard's folder\n";
   return 0;
+}
+
+int finish_section(const std::string& command, const std::string& page,
+                   experiments::ReportContext& ctx, const experiments::ReportSection& section,
+                   bool interrupted) {
+  const std::string& output = ctx.output_arg;
+  if (interrupted) {
+    std::cerr << "qdecomp: interrupted; finished runs are kept in " << output
+              << "/runs/: rerun the same command to resume\n";
+    return 130;
+  }
+  std::string timings;
+  for (const auto& t : section.timings) timings += t + "\n";
+  ctx.write("timings.txt", timings);
+  ctx.write(page, "# " + section.title + "\n\n" + section.markdown);
+  std::cout << "qdecomp " << command << ": wrote " << ctx.files().size() << " files to " << output
+            << "/; see " << output << "/" << page << "\n";
+  if (!section.internal_errors.empty()) {
+    for (const auto& e : section.internal_errors)
+      std::cerr << "qdecomp: internal error: " << e << "\n";
+    return 3;
+  }
+  return section.converged ? 0 : 1;
 }
 
 void add_merge_command(CLI::App& app, Runner& run) {

@@ -173,23 +173,7 @@ void add_reproduce_racetrack_command(CLI::App* reproduce, Runner& run) {
       bool interrupted = false;
       const experiments::ReportSection s = experiments::racetrack_section(ctx, o, &interrupted);
       release_interrupts();
-      if (interrupted) {
-        std::cerr << "qdecomp: interrupted; finished runs are kept in " << a->output
-                  << "/runs/: rerun the same command to resume\n";
-        return 130;
-      }
-      std::string timings;
-      for (const auto& t : s.timings) timings += t + "\n";
-      ctx.write("timings.txt", timings);
-      ctx.write("racetrack.md", "# " + s.title + "\n\n" + s.markdown);
-      std::cout << "qdecomp reproduce racetrack: wrote " << ctx.files().size() << " files to "
-                << a->output << "/; see " << a->output << "/racetrack.md\n";
-      if (!s.internal_errors.empty()) {
-        for (const auto& e : s.internal_errors)
-          std::cerr << "qdecomp: internal error: " << e << "\n";
-        return 3;
-      }
-      return s.converged ? 0 : 1;
+      return finish_section("reproduce racetrack", "racetrack.md", ctx, s, interrupted);
     };
   });
 }
