@@ -39,8 +39,9 @@ int main(int argc, char** argv) {
   int seeds = 1;
   bool symmetric_with_grid = false;
   double xtol = learn::ArbitrationOptions{}.xtol;
-  std::vector<LearnMethod> methods{LearnMethod::local_q, LearnMethod::local_sarsa,
-                                   LearnMethod::global_q, LearnMethod::global_sarsa};
+  std::vector<learn::LearnMethod> methods{
+      learn::LearnMethod::local_q, learn::LearnMethod::local_sarsa, learn::LearnMethod::global_q,
+      learn::LearnMethod::global_sarsa};
   auto split = [](const std::string& list) {
     std::vector<std::string> out;
     std::stringstream in(list);
@@ -72,7 +73,7 @@ int main(int argc, char** argv) {
       seeds = std::stoi(next());
     } else if (a == "--methods") {
       methods.clear();
-      for (const auto& m : split(next())) methods.push_back(parse_method(m));
+      for (const auto& m : split(next())) methods.push_back(learn::parse_method(m));
     } else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
       return 2;
@@ -91,7 +92,7 @@ int main(int argc, char** argv) {
   // 1. arbitration
   if (decisions > 0) {
     Rng init = derive_stream(2003, 0, Purpose::kLearner), env(1), explore(2);
-    learn::FisheryAgent agent(world, options, LearnMethod::local_sarsa, init);
+    learn::FisheryAgent agent(world, options, learn::LearnMethod::local_sarsa, init);
     for (std::int64_t e = 0; e < episodes; ++e) {
       std::int64_t f = world.initial_stock;
       std::vector<double> a = agent.decide(static_cast<double>(f), 0.4, explore);
@@ -143,7 +144,7 @@ int main(int argc, char** argv) {
   }
 
   // 2. seasons per second (and, with --check-every, the arbitrator against the grid)
-  for (LearnMethod m : methods) {
+  for (learn::LearnMethod m : methods) {
     double s = 0, seasons = 0, decided = 0, evaluations = 0, checks = 0, below = 0, short_by = 0;
     for (int seed = 0; seed < seeds; ++seed) {
       const auto t0 = std::chrono::steady_clock::now();
@@ -156,7 +157,7 @@ int main(int argc, char** argv) {
       below += static_cast<double>(run->checks.misses);
       short_by = std::max(short_by, run->checks.max_shortfall);
     }
-    const std::string n(method_name(m));
+    const std::string n(learn::method_name(m));
     fmt::print("{}.seconds: {:.2f}\n{}.seasons: {:.0f}\n{}.seasons_per_second: {:.0f}\n", n, s, n,
                seasons, n, seasons / s);
     if (decided > 0) fmt::print("{}.evaluations_per_decision: {:.1f}\n", n, evaluations / decided);

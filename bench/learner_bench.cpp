@@ -34,6 +34,15 @@
 namespace {
 
 using namespace qdecomp;
+using learn::Exploration;
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::run_seeds;
+using learn::RunSeedsOptions;
+using learn::Simulator;
+using learn::StepSize;
 
 double thread_cpu_seconds() {
   timespec ts{};

@@ -46,26 +46,27 @@ int main(int argc, char** argv) {
   try {
     const RacetrackWorld world(o);
     auto t0 = std::chrono::steady_clock::now();
-    const Simulator<double> sim = racetrack_learning_simulator(world);
+    const learn::Simulator<double> sim = learn::racetrack_learning_simulator(world);
     fmt::print("simulator.build_seconds: {:.3f}\n", qdecomp::bench::seconds_since(t0));
     fmt::print("simulator.peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
-    for (LearnMethod m : {LearnMethod::local_q, LearnMethod::local_sarsa, LearnMethod::global_q,
-                          LearnMethod::global_sarsa}) {
-      if (!only.empty() && only != method_name(m)) continue;
-      LearnerOptions<double> lo;
+    for (learn::LearnMethod m : {learn::LearnMethod::local_q, learn::LearnMethod::local_sarsa,
+                                 learn::LearnMethod::global_q, learn::LearnMethod::global_sarsa}) {
+      if (!only.empty() && only != learn::method_name(m)) continue;
+      learn::LearnerOptions<double> lo;
       lo.method = m;
-      lo.step_size = StepSize<double>::linear(0.3, 0.01, 4000);
-      lo.exploration = Exploration<double>::linear(0.25, 0.0625, 2500);
+      lo.step_size = learn::StepSize<double>::linear(0.3, 0.01, 4000);
+      lo.exploration = learn::Exploration<double>::linear(0.25, 0.0625, 2500);
       lo.max_episode_steps = o.max_episode_steps;
       for (const auto& s : world.start_states()) lo.start_states.push_back(world.encode(s));
-      Learner<double> learner(sim, lo, 2003, 0);
+      learn::Learner<double> learner(sim, lo, 2003, 0);
       t0 = std::chrono::steady_clock::now();
       learner.run_episodes(episodes);
       const double secs = qdecomp::bench::seconds_since(t0);
-      fmt::print("{}.episodes: {}\n", method_name(m), episodes);
-      fmt::print("{}.steps: {}\n", method_name(m), learner.steps());
-      fmt::print("{}.seconds: {:.3f}\n", method_name(m), secs);
-      fmt::print("{}.msteps_per_second: {:.2f}\n", method_name(m), learner.steps() / secs / 1e6);
+      fmt::print("{}.episodes: {}\n", learn::method_name(m), episodes);
+      fmt::print("{}.steps: {}\n", learn::method_name(m), learner.steps());
+      fmt::print("{}.seconds: {:.3f}\n", learn::method_name(m), secs);
+      fmt::print("{}.msteps_per_second: {:.2f}\n", learn::method_name(m),
+                 learner.steps() / secs / 1e6);
     }
     fmt::print("peak_rss_mib: {:.1f}\n", qdecomp::bench::peak_rss_kib() / 1024.0);
   } catch (const std::exception& e) {

@@ -36,6 +36,20 @@
 
 namespace py = pybind11;
 using namespace qdecomp;
+using learn::describe_options;
+using learn::is_local;
+using learn::kMaxSeeds;
+using learn::kMaxSteps;
+using learn::kMaxThreads;
+using learn::learner_options;
+using learn::LearnerOptions;
+using learn::LearnerSpec;
+using learn::parse_exploration;
+using learn::parse_seed;
+using learn::parse_step_size;
+using learn::set_start_states;
+using learn::SettingNames;
+using learn::Simulator;
 
 namespace {
 

@@ -19,6 +19,19 @@
 #include "qdecomp/oracle/compare.hpp"
 
 namespace qdecomp::cli {
+
+using learn::describe_options;
+using learn::is_local;
+using learn::kMaxSeeds;
+using learn::kMaxSteps;
+using learn::kMaxThreads;
+using learn::learner_options;
+using learn::LearnerOptions;
+using learn::method_name;
+using learn::parse_seed;
+using learn::set_start_states;
+using learn::Simulator;
+
 namespace {
 
 struct CheckFiniteArgs {

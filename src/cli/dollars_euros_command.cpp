@@ -20,6 +20,12 @@
 #include "qdecomp/worlds/dollars_euros.hpp"
 
 namespace qdecomp::cli {
+
+using learn::kMaxSeeds;
+using learn::kMaxSteps;
+using learn::kMaxThreads;
+using learn::parse_exact_number;
+
 namespace {
 
 namespace ex = qdecomp::experiments;

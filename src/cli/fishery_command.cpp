@@ -23,6 +23,12 @@
 #include "qdecomp/solvers/parallel.hpp"
 
 namespace qdecomp::cli {
+
+using learn::kMaxThreads;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::parse_method;
+
 namespace {
 
 struct FisheryArgs {

@@ -26,7 +26,7 @@ namespace qdecomp::cli {
 
 /// The options common to learn and trace, as typed: the learner's settings
 /// (learn/learner_spec.hpp) and the model's.
-struct LearnArgs : LearnerSpec {
+struct LearnArgs : learn::LearnerSpec {
   std::string model;
   std::int64_t steps = 0;
   std::string epsilon, gamma;  ///< dollars-euros only; empty = the world's default
@@ -58,7 +58,7 @@ inline void add_learn_args(CLI::App* cmd, LearnArgs& a, const std::string& step_
       ->capture_default_str();
   cmd->add_option("--max-episode-steps", a.max_episode_steps,
                   "time limit per episode (0 = none); a truncation bootstraps through s'")
-      ->transform(decimal_integer(0, kMaxSteps))
+      ->transform(decimal_integer(0, learn::kMaxSteps))
       ->capture_default_str();
   cmd->add_flag("--truncation-terminal", a.truncation_terminal,
                 "treat a time-limit truncation as terminal (bootstrap 0)");
@@ -79,12 +79,12 @@ inline DollarsEurosOptions dollars_euros_args(const std::string& epsilon,
                                               const std::string& gamma) {
   DollarsEurosOptions o;
   if (!epsilon.empty()) {
-    o.epsilon = parse_exact_number("--epsilon", epsilon);
+    o.epsilon = learn::parse_exact_number("--epsilon", epsilon);
     if (!(o.epsilon >= 0 && o.epsilon <= 1))
       throw InputError("--epsilon: must be in [0, 1], got " + format_rational(o.epsilon));
   }
   if (!gamma.empty()) {
-    o.gamma = parse_exact_number("--gamma", gamma);
+    o.gamma = learn::parse_exact_number("--gamma", gamma);
     if (!(o.gamma > 0 && o.gamma < 1))
       throw InputError("--gamma: must be in (0, 1) (0 and 1 excluded), got " +
                        format_rational(o.gamma));

@@ -13,6 +13,11 @@
 #include "qdecomp/mdp/error.hpp"
 
 namespace qdecomp::cli {
+
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::Simulator;
+
 namespace {
 
 // Bytes per number: a small GMP rational (two mpz_t with one limb each, plus malloc overhead)

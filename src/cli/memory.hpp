@@ -43,8 +43,8 @@ MemoryEstimate estimate_generate(std::int64_t states, std::int64_t actions, std:
 /// first min(steps, 2^16) steps of run 0 of `options` on `sim`, timed. When it is over 10
 /// minutes, a note on stderr says so before the work starts (the command runs on: the counts
 /// are within its documented range; Ctrl-C stops it). Returns the estimate in seconds.
-double note_learning_time(const std::string& command, const Simulator<double>& sim,
-                          const LearnerOptions<double>& options, std::int64_t steps,
+double note_learning_time(const std::string& command, const learn::Simulator<double>& sim,
+                          const learn::LearnerOptions<double>& options, std::int64_t steps,
                           std::int64_t runs, int threads);
 
 /// Throws an InputError naming `command`, the estimate and the limit if bytes > limit.

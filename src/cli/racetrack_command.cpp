@@ -20,6 +20,12 @@
 
 namespace qdecomp::cli {
 
+using learn::kMaxEpisodes;
+using learn::kMaxSeeds;
+using learn::kMaxThreads;
+using learn::parse_method;
+using learn::parse_seed;
+
 namespace {
 
 struct RacetrackArgs {

@@ -5,6 +5,9 @@
 #include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp::cli {
+
+using learn::kMaxSteps;
+
 namespace {
 
 Rational exact_option(const std::string& text, const std::string& option) {

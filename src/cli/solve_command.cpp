@@ -23,6 +23,9 @@
 #include "qdecomp/solvers/references.hpp"
 
 namespace qdecomp::cli {
+
+using learn::kMaxThreads;
+
 namespace {
 
 struct SolveOptions {

@@ -23,6 +23,17 @@
 #include "qdecomp/oracle/trace_write.hpp"
 
 namespace qdecomp::cli {
+
+using learn::kMaxSteps;
+using learn::Learner;
+using learn::learner_options;
+using learn::LearnerOptions;
+using learn::parse_method;
+using learn::parse_seed;
+using learn::set_start_states;
+using learn::Simulator;
+using learn::StepRecord;
+
 namespace {
 
 struct TraceArgs {

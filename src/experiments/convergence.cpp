@@ -21,6 +21,11 @@
 
 namespace qdecomp::experiments {
 
+using learn::Learner;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::Simulator;
+
 void ConvergenceOptions::validate() const {
   world.validate();
   if (checkpoints.empty()) throw InputError("ConvergenceOptions.checkpoints: empty");

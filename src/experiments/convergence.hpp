@@ -32,7 +32,7 @@ struct ConvergenceOptions {
 std::vector<std::int64_t> log_checkpoints(int lo_decade, int hi_decade, int per_decade);
 
 struct ConvergenceSeries {
-  LearnMethod method{};
+  learn::LearnMethod method{};
   int component = 0;               ///< j (0 dollars, 1 euros)
   std::string target;              ///< "Q~_j" or "Q*_j"
   std::vector<SeedSummary> error;  ///< per checkpoint, over runs

@@ -13,6 +13,14 @@
 
 namespace qdecomp::experiments {
 
+using learn::Exploration;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::LearnResult;
+using learn::method_name;
+using learn::Simulator;
+using learn::StepSize;
+
 void DeLearnOptions::validate() const {
   if (!(steps >= 0))
     throw InputError("--learn-steps: " + std::to_string(steps) + " must be >= 0 (0 = off)");

@@ -13,6 +13,9 @@
 #include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp::experiments {
+
+using learn::LearnMethod;
+
 namespace {
 
 namespace de = analytic::dollars_euros;

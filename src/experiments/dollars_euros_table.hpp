@@ -53,7 +53,7 @@ struct DeLearnOptions {
 /// The runs of the learned columns (local Q, then local Sarsa): every run, or only the shard's
 /// (then `computed + resumed` of them), kept in runs_dir when given.
 struct DeLearnRuns {
-  std::vector<std::optional<LearnResult<double>>> local_q, local_sarsa;
+  std::vector<std::optional<learn::LearnResult<double>>> local_q, local_sarsa;
   int computed = 0, resumed = 0;
 };
 DeLearnRuns de_learned_runs(const DollarsEurosOptions& world, const DeLearnOptions& learn);
@@ -61,7 +61,7 @@ DeLearnRuns de_learned_runs(const DollarsEurosOptions& world, const DeLearnOptio
 /// The learners' schedules for the learned columns and the convergence figure: alpha =
 /// n(s,a)^-0.7 (visit_count(1, 0.7)) and epsilon = 100 / (100 + n(s)) (glie(100)), the
 /// schedules of tests/learn/convergence_test.cpp.
-LearnerOptions<double> de_learn_options(LearnMethod method);
+learn::LearnerOptions<double> de_learn_options(learn::LearnMethod method);
 
 /// A learned cell of a row (present only for the rows named in DeLearnOptions).
 struct DeLearnedCell {

@@ -27,6 +27,9 @@ namespace qdecomp::experiments {
 using learn::FisheryCheckpoint;
 using learn::FisheryProbe;
 using learn::FisheryRun;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::run_jobs;
 
 // ---------------------------------------------------------------------------------------
 // Options and run files

@@ -32,8 +32,9 @@ struct FisheryExperimentOptions {
   FisheryOptions world = small_fishery_options();
   learn::FisheryLearnerOptions learner;
   learn::FisheryProtocol protocol;
-  std::vector<LearnMethod> methods{LearnMethod::local_q, LearnMethod::local_sarsa,
-                                   LearnMethod::global_q, LearnMethod::global_sarsa};
+  std::vector<learn::LearnMethod> methods{
+      learn::LearnMethod::local_q, learn::LearnMethod::local_sarsa, learn::LearnMethod::global_q,
+      learn::LearnMethod::global_sarsa};
   int seeds = 10;                 ///< seeds 0 .. seeds-1
   int threads = 2;                ///< runs in parallel (results independent of it)
   std::filesystem::path run_dir;  ///< per-run CSV files (created)
@@ -45,7 +46,7 @@ struct FisheryExperimentOptions {
   std::function<bool()> interrupted;
   void validate() const;  ///< InputError naming the field
   /// Every setting of a run, written as its file's first line.
-  std::string fingerprint(LearnMethod method, int seed) const;
+  std::string fingerprint(learn::LearnMethod method, int seed) const;
 };
 
 struct FisheryRuns {
@@ -71,7 +72,7 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& options,
 std::string fishery_run_csv(const learn::FisheryRun& run, const std::string& fingerprint);
 std::optional<learn::FisheryRun> parse_fishery_run_csv(const std::string& text,
                                                        const std::string& fingerprint,
-                                                       LearnMethod method, int seed);
+                                                       learn::LearnMethod method, int seed);
 
 /// A policy of the reference model as a function of the stock (the grid stock nearest to f,
 /// the lower one on a tie), for the simulator.

@@ -19,6 +19,9 @@ namespace qdecomp::experiments {
 namespace {
 
 using learn::FisheryRun;
+using learn::is_local;
+using learn::LearnMethod;
+using learn::method_name;
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

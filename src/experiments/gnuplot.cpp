@@ -11,6 +11,8 @@
 
 namespace qdecomp::experiments {
 
+using learn::LearnMethod;
+
 std::pair<const char*, const char*> learner_line_style(LearnMethod m) {
   switch (m) {
     case LearnMethod::local_q:

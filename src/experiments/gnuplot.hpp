@@ -21,7 +21,7 @@ class ToolError : public std::runtime_error {
 /// The line style of a learner in every learning-curve figure (Figures 2, 3 and 4): a colour
 /// and a dash type ("#d95f02", "dt 2" for local Q, ...), so that one learner looks the same
 /// everywhere.
-std::pair<const char*, const char*> learner_line_style(LearnMethod m);
+std::pair<const char*, const char*> learner_line_style(learn::LearnMethod m);
 
 /// The gnuplot executable: $QDECOMP_GNUPLOT if set, else "gnuplot" found on PATH.
 /// Throws ToolError with installation advice if it cannot be found.

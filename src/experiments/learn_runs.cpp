@@ -14,6 +14,15 @@
 
 namespace qdecomp::experiments {
 
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::LearnResult;
+using learn::method_name;
+using learn::parse_method;
+using learn::run_in_chunks;
+using learn::run_jobs;
+using learn::Simulator;
+
 std::string learn_run_fingerprint(const RunFileOptions& files, int run) {
   return files.kind + " v1; run=" + std::to_string(run) + "; " + files.settings;
 }

@@ -50,11 +50,12 @@ struct RunFileOptions {
 /// The runs of run_seeds_with_progress, each loaded from its run file when one matches and
 /// computed (then written atomically) otherwise.
 struct KeptRuns {
-  std::vector<std::optional<LearnResult<double>>> runs;  ///< [i]; nullopt outside the shard
+  std::vector<std::optional<learn::LearnResult<double>>> runs;  ///< [i]; nullopt outside the shard
   int computed = 0, resumed = 0;
 };
-KeptRuns run_seeds_kept(const Simulator<double>& sim, const LearnerOptions<double>& options,
-                        std::uint64_t root_seed, int runs, std::int64_t steps, int threads,
+KeptRuns run_seeds_kept(const learn::Simulator<double>& sim,
+                        const learn::LearnerOptions<double>& options, std::uint64_t root_seed,
+                        int runs, std::int64_t steps, int threads,
                         std::atomic<std::int64_t>* progress, const RunFileOptions& files);
 
 /// The (file name, fingerprint) of every run, for prepare_run_files: of every shard, so that
@@ -64,9 +65,9 @@ std::vector<std::pair<std::string, std::string>> planned_run_files(const RunFile
 
 /// The text of a run file, and its inverse (nullopt unless the checksum holds, the fingerprint
 /// is `fingerprint` and every line parses).
-std::string learn_run_text(const LearnResult<double>& run, const std::string& fingerprint);
-std::optional<LearnResult<double>> parse_learn_run(const std::string& text,
-                                                   const std::string& fingerprint);
+std::string learn_run_text(const learn::LearnResult<double>& run, const std::string& fingerprint);
+std::optional<learn::LearnResult<double>> parse_learn_run(const std::string& text,
+                                                          const std::string& fingerprint);
 /// "<kind> v1; run=<i>; <settings>".
 std::string learn_run_fingerprint(const RunFileOptions& files, int run);
 /// "<name>-seed<NNN>.csv".

@@ -11,6 +11,11 @@
 
 namespace qdecomp::experiments {
 
+using learn::is_local;
+using learn::LearnMethod;
+using learn::LearnResult;
+using learn::Simulator;
+
 double t_quantile_95(int dof) {
   if (!(dof >= 1)) throw InputError("t_quantile_95: dof " + std::to_string(dof) + " < 1");
   boost::math::students_t dist(static_cast<double>(dof));

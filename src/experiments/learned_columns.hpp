@@ -54,7 +54,7 @@ SeedSummary summarize(std::span<const double> values);
 
 /// The runs (any type with `method` and `seed`) of one method, in their order.
 template <class Run>
-std::vector<const Run*> runs_of(const std::vector<Run>& runs, LearnMethod m) {
+std::vector<const Run*> runs_of(const std::vector<Run>& runs, learn::LearnMethod m) {
   std::vector<const Run*> out;
   for (const auto& run : runs)
     if (run.method == m) out.push_back(&run);
@@ -62,8 +62,8 @@ std::vector<const Run*> runs_of(const std::vector<Run>& runs, LearnMethod m) {
 }
 /// The methods present, in order of first appearance.
 template <class Run>
-std::vector<LearnMethod> methods_in(const std::vector<Run>& runs) {
-  std::vector<LearnMethod> out;
+std::vector<learn::LearnMethod> methods_in(const std::vector<Run>& runs) {
+  std::vector<learn::LearnMethod> out;
   for (const auto& run : runs)
     if (std::find(out.begin(), out.end(), run.method) == out.end()) out.push_back(run.method);
   return out;
@@ -102,8 +102,8 @@ struct LearnReference {
     return q_text[(static_cast<std::size_t>(s) * num_tables + t) * num_actions + a];
   }
 };
-LearnReference learn_reference(const DecomposedMdp<Rational>& mdp, LearnMethod method);
-LearnReference learn_reference(const DecomposedMdp<double>& mdp, LearnMethod method);
+LearnReference learn_reference(const DecomposedMdp<Rational>& mdp, learn::LearnMethod method);
+LearnReference learn_reference(const DecomposedMdp<double>& mdp, learn::LearnMethod method);
 
 /// One reported (state, table, action).
 struct LearnedEntry {
@@ -127,8 +127,8 @@ struct LearnSummary {
 };
 
 /// Statistics at `states` (every available action, every table), in state, action, table order.
-LearnSummary summarize_learners(const std::vector<LearnResult<double>>& results,
-                                const LearnReference& ref, const Simulator<double>& sim,
+LearnSummary summarize_learners(const std::vector<learn::LearnResult<double>>& results,
+                                const LearnReference& ref, const learn::Simulator<double>& sim,
                                 const std::vector<int>& states);
 
 }  // namespace qdecomp::experiments

@@ -27,6 +27,16 @@
 
 namespace qdecomp::experiments {
 
+using learn::Exploration;
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::run_jobs;
+using learn::ScheduleUnit;
+using learn::Simulator;
+using learn::StepSize;
+
 namespace {
 
 constexpr double kUnit = 0x1p-53;

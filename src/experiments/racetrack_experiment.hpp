@@ -118,8 +118,9 @@ struct RacetrackProtocol {
   /// tail_tolerance of those evaluations (solvers/finite_horizon.hpp): their certified bounds
   /// grow by at most about K times this, and the pruning it allows saves time.
   double exact_tolerance = 1e-6;
-  std::vector<LearnMethod> methods{LearnMethod::local_q, LearnMethod::local_sarsa,
-                                   LearnMethod::global_q, LearnMethod::global_sarsa};
+  std::vector<learn::LearnMethod> methods{
+      learn::LearnMethod::local_q, learn::LearnMethod::local_sarsa, learn::LearnMethod::global_q,
+      learn::LearnMethod::global_sarsa};
   int seeds = 10;                  ///< seeds 0 .. seeds-1
   std::uint64_t root_seed = 2003;  ///< root of every stream
   int threads = 2;                 ///< runs in parallel (results independent of it)
@@ -129,7 +130,7 @@ struct RacetrackProtocol {
   void validate() const;
   /// One line naming every field (with the world's description), written into each run's
   /// CSV: a run file is resumed only if its line matches.
-  std::string fingerprint(const RacetrackWorld& world, LearnMethod method, int seed) const;
+  std::string fingerprint(const RacetrackWorld& world, learn::LearnMethod method, int seed) const;
 };
 
 /// One test block (after `episode` training episodes).
@@ -147,7 +148,7 @@ struct RacetrackCheckpoint {
 };
 
 struct RacetrackRun {
-  LearnMethod method = LearnMethod::local_q;
+  learn::LearnMethod method = learn::LearnMethod::local_q;
   int seed = 0;
   std::vector<RacetrackCheckpoint> checkpoints;
   std::int64_t train_steps = 0, test_steps = 0;
@@ -159,10 +160,10 @@ struct RacetrackRun {
 /// the exact greedy evaluations) = racetrack_mdp_double(world), or null to skip them.
 /// `stop()` is polled between blocks: if it returns true the run is abandoned (nullopt).
 std::optional<RacetrackRun> run_racetrack_learner(const RacetrackWorld& world,
-                                                  const Simulator<double>& learning,
+                                                  const learn::Simulator<double>& learning,
                                                   const DecomposedMdp<double>* model,
                                                   const RacetrackProtocol& protocol,
-                                                  LearnMethod method, int seed,
+                                                  learn::LearnMethod method, int seed,
                                                   const std::function<bool()>& stop = {});
 
 /// A run as CSV: the fingerprint as the first line "# ...", the checkpoints, "# end ...", and
@@ -172,7 +173,7 @@ std::optional<RacetrackRun> run_racetrack_learner(const RacetrackWorld& world,
 std::string racetrack_run_csv(const RacetrackRun& run, const std::string& fingerprint);
 std::optional<RacetrackRun> parse_racetrack_run_csv(const std::string& text,
                                                     const std::string& fingerprint,
-                                                    LearnMethod method, int seed);
+                                                    learn::LearnMethod method, int seed);
 /// Whether an existing run file can be resumed: check_run_file (experiments/run_file.hpp).
 
 struct Figure2Options {
@@ -202,7 +203,7 @@ struct Figure2Result {
 };
 
 /// The file name of a run in Figure2Options::run_dir: "<method>-seed<NNN>.csv".
-std::string run_file_name(LearnMethod method, int seed);
+std::string run_file_name(learn::LearnMethod method, int seed);
 
 /// Before any work (also called by reproduce_figure2): creates run_dir, removes the run files
 /// that are not part of the protocol, and throws an InputError naming the first existing run
@@ -210,7 +211,8 @@ std::string run_file_name(LearnMethod method, int seed);
 void prepare_run_files(const RacetrackWorld& world, const Figure2Options& options);
 
 /// Every (method, seed) run of the protocol, in parallel.
-Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<double>& learning,
+Figure2Result reproduce_figure2(const RacetrackWorld& world,
+                                const learn::Simulator<double>& learning,
                                 const DecomposedMdp<double>* model, const Figure2Options& options);
 
 /// Across-seed curves: one row per (checkpoint, method) with the mean and sample sd of the

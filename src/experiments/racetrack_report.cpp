@@ -11,6 +11,9 @@
 
 namespace qdecomp::experiments {
 
+using learn::racetrack_learning_simulator;
+using learn::Simulator;
+
 namespace {
 
 double since(std::chrono::steady_clock::time_point t0) {

@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 const char* method_name(LearnMethod m) {
   switch (m) {
@@ -74,4 +74,4 @@ std::uint64_t hash_result(const LearnResult<Rational>& r) {
   });
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

@@ -53,7 +53,7 @@
 #include "qdecomp/mdp/scalar.hpp"
 #include "qdecomp/random/rng.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 enum class LearnMethod { local_q, local_sarsa, global_q, global_sarsa };
 
@@ -456,4 +456,4 @@ class Learner {
   int s_ = -1, a_ = -1;
 };
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

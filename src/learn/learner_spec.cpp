@@ -1,7 +1,7 @@
 // Learner settings as text (learn/learner_spec.hpp).
 #include "qdecomp/learn/learner_spec.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 std::string setting_name(SettingNames names, std::string_view field) {
   std::string out(field);
@@ -26,4 +26,4 @@ Rational parse_exact_number(const std::string& what, const std::string& text) {
   return *q;
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

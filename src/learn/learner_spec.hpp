@@ -25,7 +25,7 @@
 #include "qdecomp/mdp/scalar.hpp"
 #include "qdecomp/mdp/state_text.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 /// How refusals name a setting.
 enum class SettingNames { command_line, python };
@@ -109,4 +109,4 @@ std::string describe_options(const LearnerOptions<Scalar>& o) {
          " truncation_bootstraps=" + (o.truncation_bootstraps ? "1" : "0");
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

@@ -7,7 +7,7 @@
 
 #include "qdecomp/mdp/rational.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 Simulator<double> racetrack_learning_simulator(const RacetrackWorld& world) {
   const int S = world.num_states(), N = world.num_nonterminal_states();
@@ -54,4 +54,4 @@ Simulator<double> racetrack_learning_simulator(const RacetrackWorld& world) {
   return Simulator<double>(rows);
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

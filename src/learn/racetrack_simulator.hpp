@@ -5,7 +5,7 @@
 #include "qdecomp/learn/simulator.hpp"
 #include "qdecomp/worlds/racetrack.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 /// The learners' simulator of a world (src/learn/simulator.hpp), built from THE enumeration
 /// without merging: every raw outcome of every (s, a) is its own entry, in RacetrackNoise
@@ -17,4 +17,4 @@ namespace qdecomp {
 /// about 24M entries (~1 GB).
 Simulator<double> racetrack_learning_simulator(const RacetrackWorld& world);
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

@@ -7,7 +7,7 @@
 #include <mutex>
 #include <thread>
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 void run_jobs(std::size_t count, int threads,
               const std::function<void(std::size_t, const std::function<bool()>&)>& job,
@@ -44,4 +44,4 @@ void run_jobs(std::size_t count, int threads,
   if (error) std::rethrow_exception(error);
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

@@ -14,7 +14,7 @@
 
 #include "qdecomp/learn/learner.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 /// Calls job(i, should_stop) for i = 0..count-1 on min(threads, count) threads, handing out
 /// indices in order. should_stop() is true once stop() returned true or some job threw (a
@@ -109,4 +109,4 @@ std::vector<LearnResult<Scalar>> run_seeds_with_progress(
   return out;
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

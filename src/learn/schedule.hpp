@@ -35,7 +35,7 @@
 #include "qdecomp/mdp/rational.hpp"
 #include "qdecomp/mdp/scalar.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 /// Whether a linear schedule counts episodes or steps.
 enum class ScheduleUnit { episodes, steps };
@@ -254,4 +254,4 @@ struct Exploration {
   }
 };
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

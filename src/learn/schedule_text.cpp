@@ -5,7 +5,7 @@
 
 #include "qdecomp/mdp/integer_text.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 const char* const kStepSizeGrammar =
     "constant:V | linear:F:T:N[:steps|:episodes] | visit-count[:C[:W]], or as a trace header "
@@ -130,4 +130,4 @@ Exploration<Rational> parse_exploration_exact(std::string_view text, const std::
   throw r.refuse();
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

@@ -27,7 +27,7 @@
 #include "qdecomp/learn/schedule.hpp"
 #include "qdecomp/mdp/rational.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 /// The accepted forms, for messages and help texts.
 extern const char* const kStepSizeGrammar;
@@ -74,4 +74,4 @@ Exploration<Scalar> parse_exploration(std::string_view text, const std::string& 
   return detail::schedule_in<Exploration<Scalar>>(parse_exploration_exact(text, what), what);
 }
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

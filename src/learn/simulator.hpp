@@ -39,7 +39,7 @@
 #include "qdecomp/mdp/scalar.hpp"
 #include "qdecomp/random/rng.hpp"
 
-namespace qdecomp {
+namespace qdecomp::learn {
 
 /// Entries of a simulator given directly (see the file comment). Pair p = s * A + a owns
 /// entries [row_offset[p], row_offset[p+1]); entry i has threshold[i] (non-decreasing within
@@ -253,4 +253,4 @@ class Simulator {
   bool has_terminal_ = false;
 };
 
-}  // namespace qdecomp
+}  // namespace qdecomp::learn

@@ -10,6 +10,11 @@
 
 namespace qdecomp::oracle {
 
+using learn::is_local;
+using learn::LearnerOptions;
+using learn::run_seeds_with_progress;
+using learn::Simulator;
+
 LearnedTables own_runs(const Simulator<double>& sim, const LearnerOptions<double>& options,
                        std::uint64_t root, int runs, std::int64_t steps, int threads,
                        const std::atomic<bool>* cancel) {

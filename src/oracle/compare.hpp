@@ -55,9 +55,9 @@ struct CompareResult {
 /// does not depend on `threads`.
 /// `cancel` (optional): set it to stop the runs early (Ctrl-C in Python); the function then
 /// throws Interrupted instead of returning partial tables.
-LearnedTables own_runs(const Simulator<double>& sim, const LearnerOptions<double>& options,
-                       std::uint64_t root, int runs, std::int64_t steps, int threads,
-                       const std::atomic<bool>* cancel = nullptr);
+LearnedTables own_runs(const learn::Simulator<double>& sim,
+                       const learn::LearnerOptions<double>& options, std::uint64_t root, int runs,
+                       std::int64_t steps, int threads, const std::atomic<bool>* cancel = nullptr);
 /// own_runs stopped by its cancel flag.
 struct Interrupted : std::runtime_error {
   Interrupted() : std::runtime_error("interrupted") {}

@@ -17,6 +17,14 @@
 #include "qdecomp/mdp/rational.hpp"
 
 namespace qdecomp::oracle {
+
+using learn::Exploration;
+using learn::parse_exploration;
+using learn::parse_step_size;
+using learn::parse_step_size_exact;
+using learn::ScheduleUnit;
+using learn::StepSize;
+
 namespace {
 
 std::vector<std::string> split(const std::string& line, char sep) {

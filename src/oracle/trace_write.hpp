@@ -72,18 +72,19 @@ struct TraceHeader {
 
 /// The header of a qdecomp learner's run `run` of `seed` with options `o` on `mdp`.
 template <class Scalar>
-TraceHeader learner_trace_header(const LearnerOptions<Scalar>& o, const DecomposedMdp<Scalar>& mdp,
-                                 std::uint64_t seed, const std::string& model, std::int64_t steps,
+TraceHeader learner_trace_header(const learn::LearnerOptions<Scalar>& o,
+                                 const DecomposedMdp<Scalar>& mdp, std::uint64_t seed,
+                                 const std::string& model, std::int64_t steps,
                                  std::int64_t snapshot_every = 0) {
   TraceHeader h;
   h.seed = seed;
-  h.method = method_name(o.method);
+  h.method = learn::method_name(o.method);
   h.model = model;
   h.arithmetic = ScalarTraits<Scalar>::is_exact ? "exact" : "double";
   h.states = mdp.num_states();
   h.actions = mdp.num_actions();
   h.components = mdp.num_components();
-  h.tables = is_local(o.method) ? h.components : 1;
+  h.tables = learn::is_local(o.method) ? h.components : 1;
   h.gamma = ScalarTraits<Scalar>::format(mdp.gamma());
   h.step_size = o.step_size.describe();
   h.exploration = o.exploration.describe();
@@ -98,7 +99,7 @@ TraceHeader learner_trace_header(const LearnerOptions<Scalar>& o, const Decompos
 
 /// One step line.
 template <class Scalar>
-void append_trace_line(std::string& out, const StepRecord<Scalar>& r) {
+void append_trace_line(std::string& out, const learn::StepRecord<Scalar>& r) {
   auto v = [](const Scalar& x) { return ScalarTraits<Scalar>::format(x); };
   out += fmt::format("{} {} {} {}", r.step, r.episode, r.state, r.action);
   for (const auto& x : r.rewards) {
@@ -139,13 +140,14 @@ void append_trace_snapshot(std::string& out, const DecomposedMdp<Scalar>& mdp, i
 /// The trace of qdecomp's own learner: `steps` steps of run 0 of `seed` (snapshots every
 /// `snapshot_every` steps when > 0), as `qdecomp trace` writes it.
 template <class Scalar>
-std::string learner_trace(const DecomposedMdp<Scalar>& mdp, const LearnerOptions<Scalar>& options,
-                          std::uint64_t seed, const std::string& model, std::int64_t steps,
+std::string learner_trace(const DecomposedMdp<Scalar>& mdp,
+                          const learn::LearnerOptions<Scalar>& options, std::uint64_t seed,
+                          const std::string& model, std::int64_t steps,
                           std::int64_t snapshot_every = 0) {
-  Simulator<Scalar> sim(mdp);
-  Learner<Scalar> learner(sim, options, seed, 0);
+  learn::Simulator<Scalar> sim(mdp);
+  learn::Learner<Scalar> learner(sim, options, seed, 0);
   std::string out = learner_trace_header(options, mdp, seed, model, steps, snapshot_every).text();
-  const auto observe = [&](const StepRecord<Scalar>& r) { append_trace_line(out, r); };
+  const auto observe = [&](const learn::StepRecord<Scalar>& r) { append_trace_line(out, r); };
   const std::int64_t block = snapshot_every > 0 ? snapshot_every : steps;
   for (std::int64_t done = 0; done < steps;) {
     const std::int64_t n = std::min(block, steps - done);

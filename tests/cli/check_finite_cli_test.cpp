@@ -20,6 +20,14 @@
 using qdecomp::testing::run_cli;
 namespace fs = std::filesystem;
 using namespace qdecomp;
+using learn::Exploration;
+using learn::is_local;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::run_seeds;
+using learn::RunSeedsOptions;
+using learn::Simulator;
+using learn::StepSize;
 
 namespace {
 

@@ -21,6 +21,13 @@ using qdecomp::testing::run_cli;
 using qdecomp::testing::slurp;
 namespace fs = std::filesystem;
 using namespace qdecomp;
+using learn::Exploration;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::run_seeds;
+using learn::RunSeedsOptions;
+using learn::Simulator;
+using learn::StepSize;
 
 namespace {
 

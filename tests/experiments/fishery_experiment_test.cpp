@@ -16,6 +16,7 @@
 using namespace qdecomp;
 using namespace qdecomp::experiments;
 using learn::FisheryRun;
+using learn::LearnMethod;
 namespace fs = std::filesystem;
 
 namespace {

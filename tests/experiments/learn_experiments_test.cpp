@@ -16,6 +16,14 @@
 #include "qdecomp/worlds/dollars_euros.hpp"
 
 using namespace qdecomp;
+using learn::hash_result;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::run_seeds;
+using learn::run_seeds_with_progress;
+using learn::RunSeedsOptions;
+using learn::Simulator;
 using namespace qdecomp::experiments;
 namespace de = qdecomp::analytic::dollars_euros;
 

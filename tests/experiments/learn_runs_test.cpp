@@ -14,6 +14,12 @@
 #include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::LearnResult;
+using learn::run_seeds;
+using learn::RunSeedsOptions;
+using learn::Simulator;
 using namespace qdecomp::experiments;
 namespace fs = std::filesystem;
 

@@ -20,6 +20,13 @@
 #include "support/run_cli.hpp"
 
 using namespace qdecomp;
+using learn::Exploration;
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::racetrack_learning_simulator;
+using learn::Simulator;
+using learn::StepSize;
 using namespace qdecomp::experiments;
 namespace fs = std::filesystem;
 

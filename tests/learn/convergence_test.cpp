@@ -34,6 +34,15 @@
 #include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
+using learn::Exploration;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::LearnResult;
+using learn::method_name;
+using learn::run_seeds;
+using learn::RunSeedsOptions;
+using learn::Simulator;
+using learn::StepSize;
 using qdecomp::testing::band;
 using qdecomp::testing::seed_stats;
 

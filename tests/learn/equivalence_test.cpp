@@ -13,6 +13,13 @@
 #include "support/random_models.hpp"
 
 using namespace qdecomp;
+using learn::Exploration;
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::Simulator;
+using learn::StepRecord;
+using learn::StepSize;
 using qdecomp::testing::gen_model;
 
 TEST_CASE("local Sarsa = global Sarsa at every step - exactly", "[learn][property]") {

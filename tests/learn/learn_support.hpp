@@ -29,7 +29,7 @@ struct SeedStats {
   double se() const { return sd / std::sqrt(static_cast<double>(runs)); }
 };
 template <class F>
-SeedStats seed_stats(const std::vector<LearnResult<double>>& results, F&& value) {
+SeedStats seed_stats(const std::vector<learn::LearnResult<double>>& results, F&& value) {
   SeedStats st;
   st.runs = static_cast<int>(results.size());
   for (const auto& r : results) st.mean += value(r);

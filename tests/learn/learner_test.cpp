@@ -11,6 +11,19 @@
 #include "qdecomp/worlds/random_mdp.hpp"
 
 using namespace qdecomp;
+using learn::Exploration;
+using learn::hash_result;
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::parse_method;
+using learn::run_seeds;
+using learn::RunSeedsOptions;
+using learn::ScheduleUnit;
+using learn::Simulator;
+using learn::StepRecord;
+using learn::StepSize;
 using Q = Rational;
 
 namespace {

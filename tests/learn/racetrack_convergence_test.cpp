@@ -130,6 +130,16 @@
 #include "qdecomp/worlds/racetrack.hpp"
 
 using namespace qdecomp;
+using learn::Exploration;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::LearnResult;
+using learn::method_name;
+using learn::racetrack_learning_simulator;
+using learn::run_seeds;
+using learn::RunSeedsOptions;
+using learn::Simulator;
+using learn::StepSize;
 using qdecomp::testing::seed_stats;
 using qdecomp::testing::SeedStats;
 

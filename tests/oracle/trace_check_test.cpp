@@ -18,6 +18,12 @@
 #include "qdecomp/worlds/dollars_euros.hpp"
 
 using namespace qdecomp;
+using learn::is_local;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::method_name;
+using learn::parse_exploration;
+using learn::parse_step_size;
 using namespace qdecomp::oracle;
 
 namespace {

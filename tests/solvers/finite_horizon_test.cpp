@@ -18,6 +18,7 @@
 #include "support/random_models.hpp"
 
 using namespace qdecomp;
+using learn::Simulator;
 using qdecomp::testing::within;
 
 namespace {

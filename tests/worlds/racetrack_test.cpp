@@ -25,6 +25,13 @@
 #include "qdecomp/worlds/racetrack.hpp"
 
 using namespace qdecomp;
+using learn::Exploration;
+using learn::Learner;
+using learn::LearnerOptions;
+using learn::LearnMethod;
+using learn::racetrack_learning_simulator;
+using learn::Simulator;
+using learn::StepSize;
 
 namespace {
 
