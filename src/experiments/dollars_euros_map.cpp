@@ -8,6 +8,7 @@
 #include "qdecomp/experiments/dollars_euros_table.hpp"
 #include "qdecomp/experiments/format.hpp"
 #include "qdecomp/experiments/gnuplot.hpp"
+#include "qdecomp/experiments/resumable_runs.hpp"
 #include "qdecomp/experiments/run_file.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/error.hpp"
@@ -236,22 +237,24 @@ std::optional<DeMap> dollars_euros_map_kept(const DeMapOptions& options, const M
   for (int k = 1; k <= N; ++k)  // every row: shards sharing the folder keep each other's
     planned.emplace_back(map_row_file_name(k), map_row_fingerprint(options, k));
   prepare_run_files(files.dir, planned, files.force, {}, "--runs-dir");
+  std::vector<int> jobs;  // the shard's rows, in order, one at a time
+  for (int k = 1; k <= N; ++k)
+    if ((k - 1) % files.shards == files.shard) jobs.push_back(k);
+  ResumableRunSpec<int, DeMapRow> spec;
+  spec.path = [&](int k) { return files.dir / map_row_file_name(k); };
+  spec.fingerprint = [&](int k) { return map_row_fingerprint(options, k); };
+  spec.parse = [&](const std::string& text, const std::string& fp, int k) {
+    return parse_map_row(text, fp, options, k);
+  };
+  spec.compute = [&](int k, const std::function<bool()>&) {
+    return std::optional<DeMapRow>(dollars_euros_map_row(options, k));
+  };
+  spec.text = [](const DeMapRow& row, const std::string& fp) { return map_row_text(row, fp); };
+  auto done = run_resumable(jobs, 1, spec);
+  *computed += done.computed;
+  *resumed += done.resumed;
   std::vector<DeMapRow> rows;
-  for (int k = 1; k <= N; ++k) {
-    if ((k - 1) % files.shards != files.shard) continue;
-    const auto path = files.dir / map_row_file_name(k);
-    std::optional<DeMapRow> row;
-    if (const auto text = read_run_file(path))
-      row = parse_map_row(*text, map_row_fingerprint(options, k), options, k);
-    if (row) {
-      ++*resumed;
-    } else {
-      row = dollars_euros_map_row(options, k);
-      write_file_atomically(path.string(), map_row_text(*row, map_row_fingerprint(options, k)));
-      ++*computed;
-    }
-    rows.push_back(std::move(*row));
-  }
+  for (auto& row : done.runs) rows.push_back(std::move(*row));
   if (files.shards > 1) return std::nullopt;
   return assemble_map(options, std::move(rows));
 }

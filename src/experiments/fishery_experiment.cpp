@@ -17,6 +17,7 @@
 
 #include "qdecomp/approx/rbf.hpp"
 #include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/experiments/resumable_runs.hpp"
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/error.hpp"
@@ -226,20 +227,8 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
   auto say = [&](const std::string& m) {
     if (o.progress) o.progress(m);
   };
-  struct Job {
-    LearnMethod method;
-    int seed;
-  };
-  if (o.shards < 1 || o.shard < 0 || o.shard >= o.shards)
-    throw InputError("--shard: shard " + std::to_string(o.shard + 1) + " of " +
-                     std::to_string(o.shards));
-  std::vector<Job> jobs;
-  std::size_t index = 0;
-  for (LearnMethod m : o.methods)
-    for (int s = 0; s < o.seeds; ++s, ++index)
-      if (static_cast<int>(index % static_cast<std::size_t>(o.shards)) == o.shard)
-        jobs.push_back({m, s});
-  auto path_of = [&](const Job& j) {
+  const std::vector<MethodSeed> jobs = shard_jobs(o.methods, o.seeds, o.shard, o.shards);
+  auto path_of = [&](const MethodSeed& j) {
     return o.run_dir / fmt::format("{}-seed{:03d}.csv", method_name(j.method), j.seed);
   };
   // the probes are part of what a run file holds: a file written for other probes is rerun
@@ -248,65 +237,41 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
     for (const auto& p : probes) all += g17(p.stock) + ":" + join(p.efforts, ",") + ";";
     return fnv1a64(all);
   }());
-  auto fp_of = [&](const Job& j) {
+  auto fp_of = [&](const MethodSeed& j) {
     return o.fingerprint(j.method, j.seed) + " probes=" + probe_tag;
   };
   {
     std::vector<std::pair<std::string, std::string>> planned_files;
-    for (const Job& j : jobs) planned_files.emplace_back(path_of(j).filename().string(), fp_of(j));
+    for (const MethodSeed& j : jobs)
+      planned_files.emplace_back(path_of(j).filename().string(), fp_of(j));
     prepare_run_files(o.run_dir, planned_files, o.force, say);
   }
-  std::vector<std::optional<FisheryRun>> done(jobs.size());
-  std::mutex mutex;
-  int computed = 0, resumed = 0, finished = 0;
-  bool stopped = false;
-  auto stop = [&] {
-    if (o.interrupted && o.interrupted()) {
-      std::lock_guard<std::mutex> lock(mutex);
-      stopped = true;
-      return true;
-    }
-    return false;
+  ResumableRunSpec<MethodSeed, FisheryRun> spec;
+  spec.path = path_of;
+  spec.fingerprint = fp_of;
+  spec.parse = [](const std::string& text, const std::string& fp, const MethodSeed& j) {
+    return parse_fishery_run_csv(text, fp, j.method, j.seed);
   };
-  run_jobs(
-      jobs.size(), o.threads,
-      [&](std::size_t i, const std::function<bool()>& should_stop) {
-        const Job& job = jobs[i];
-        const auto path = path_of(job);
-        const std::string fp = fp_of(job);
-        std::optional<FisheryRun> run;
-        if (const auto text = read_run_file(path))
-          run = parse_fishery_run_csv(*text, fp, job.method, job.seed);
-        if (run) {
-          std::lock_guard<std::mutex> lock(mutex);
-          ++resumed;
-          say(fmt::format("[{}/{}] {} seed {}: kept from {}", ++finished, jobs.size(),
-                          method_name(job.method), job.seed, path.string()));
-          done[i] = std::move(run);
-          return;
-        }
-        run = learn::run_fishery_learner(o.world, o.learner, o.protocol, job.method, job.seed,
-                                         should_stop, probes);
-        if (!run) return;
-        write_file_atomically(path.string(), fishery_run_csv(*run, fp));
-        std::lock_guard<std::mutex> lock(mutex);
-        ++computed;
-        say(
-            fmt::format("[{}/{}] {} seed {}: {:.1f} s, {} training + {} test seasons, final test "
-                        "value {:.6g}",
-                        ++finished, jobs.size(), method_name(job.method), job.seed, run->seconds,
-                        run->train_seasons, run->test_seasons, run->checkpoints.back().value));
-        done[i] = std::move(run);
-      },
-      stop);
+  spec.compute = [&](const MethodSeed& j, const std::function<bool()>& should_stop) {
+    return learn::run_fishery_learner(o.world, o.learner, o.protocol, j.method, j.seed, should_stop,
+                                      probes);
+  };
+  spec.text = [](const FisheryRun& run, const std::string& fp) { return fishery_run_csv(run, fp); };
+  spec.name = [](const MethodSeed& j) {
+    return fmt::format("{} seed {}", method_name(j.method), j.seed);
+  };
+  spec.describe = [](const FisheryRun& run) {
+    return fmt::format("{:.1f} s, {} training + {} test seasons, final test value {:.6g}",
+                       run.seconds, run.train_seasons, run.test_seasons,
+                       run.checkpoints.back().value);
+  };
+  auto done = run_resumable(jobs, o.threads, spec, o.progress, o.interrupted);
   FisheryRuns r;
-  r.computed = computed;
-  r.resumed = resumed;
-  r.interrupted = stopped;
-  for (auto& d : done)
+  r.computed = done.computed;
+  r.resumed = done.resumed;
+  r.interrupted = done.interrupted;
+  for (auto& d : done.runs)
     if (d) r.runs.push_back(std::move(*d));
-  if (!r.interrupted && r.runs.size() != jobs.size())
-    throw std::logic_error("reproduce_fishery_runs: a run is missing without an interruption");
   return r;
 }
 

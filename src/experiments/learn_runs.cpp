@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/experiments/resumable_runs.hpp"
 #include "qdecomp/experiments/run_file.hpp"
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
@@ -116,44 +117,43 @@ KeptRuns run_seeds_kept(const Simulator<double>& sim, const LearnerOptions<doubl
   std::vector<int> planned;
   for (int i = 0; i < runs; ++i)
     if (i % files.shards == files.shard) planned.push_back(i);
+  if (keep && !files.prepared)
+    prepare_run_files(files.dir, planned_run_files(files, runs), files.force, files.say,
+                      "--runs-dir");
+  ResumableRunSpec<int, LearnResult<double>> spec;
+  spec.path = [&](int i) {
+    return keep ? files.dir / learn_run_file_name(files, i) : std::filesystem::path();
+  };
+  spec.fingerprint = [&](int i) { return learn_run_fingerprint(files, i); };
+  spec.parse = [&](const std::string& text, const std::string& fp,
+                   int i) -> std::optional<LearnResult<double>> {
+    auto r = parse_learn_run(text, fp);
+    // a checksummed file of these settings that does not parse is not one this version
+    // wrote: recomputed (prepare_run_files refused the altered ones)
+    if (!(r && r->run == static_cast<std::uint64_t>(i) && r->root_seed == root_seed &&
+          r->steps == steps && r->method == options.method && r->num_states == sim.num_states() &&
+          r->num_actions == sim.num_actions()))
+      return std::nullopt;
+    if (progress) progress->fetch_add(steps);
+    return r;
+  };
+  spec.compute =
+      [&](int i, const std::function<bool()>& should_stop) -> std::optional<LearnResult<double>> {
+    learn::Learner<double> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
+    // another run failed: this one is not finished, and not kept
+    if (!learn::run_in_chunks(learner, steps, progress, should_stop)) return std::nullopt;
+    return learner.result();
+  };
+  spec.text = [](const LearnResult<double>& r, const std::string& fp) {
+    return learn_run_text(r, fp);
+  };
+  auto done = run_resumable(planned, threads, spec);
   KeptRuns out;
   out.runs.resize(static_cast<std::size_t>(runs));
-  std::vector<int> todo;
-  if (keep) {
-    if (!files.prepared)
-      prepare_run_files(files.dir, planned_run_files(files, runs), files.force, files.say,
-                        "--runs-dir");
-    for (int i : planned) {
-      if (const auto text = read_run_file(files.dir / learn_run_file_name(files, i))) {
-        auto r = parse_learn_run(*text, learn_run_fingerprint(files, i));
-        // a checksummed file of these settings that does not parse is not one this version
-        // wrote: recomputed (prepare_run_files refused the altered ones)
-        if (r && r->run == static_cast<std::uint64_t>(i) && r->root_seed == root_seed &&
-            r->steps == steps && r->method == options.method && r->num_states == sim.num_states() &&
-            r->num_actions == sim.num_actions()) {
-          out.runs[static_cast<std::size_t>(i)] = std::move(*r);
-          ++out.resumed;
-          if (progress) progress->fetch_add(steps);
-          continue;
-        }
-      }
-      todo.push_back(i);
-    }
-  } else {
-    todo = planned;
-  }
-  run_jobs(todo.size(), threads, [&](std::size_t k, const std::function<bool()>& should_stop) {
-    const int i = todo[k];
-    Learner<double> learner(sim, options, root_seed, static_cast<std::uint64_t>(i));
-    // another run failed: this one is not finished, and not kept
-    if (!run_in_chunks(learner, steps, progress, should_stop)) return;
-    LearnResult<double> r = learner.result();
-    if (keep)
-      write_file_atomically((files.dir / learn_run_file_name(files, i)).string(),
-                            learn_run_text(r, learn_run_fingerprint(files, i)));
-    out.runs[static_cast<std::size_t>(i)] = std::move(r);
-  });
-  out.computed = static_cast<int>(todo.size());
+  for (std::size_t k = 0; k < planned.size(); ++k)
+    out.runs[static_cast<std::size_t>(planned[k])] = std::move(done.runs[k]);
+  out.computed = done.computed;
+  out.resumed = done.resumed;
   return out;
 }
 

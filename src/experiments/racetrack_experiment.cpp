@@ -16,6 +16,7 @@
 #include "qdecomp/experiments/format.hpp"
 #include "qdecomp/experiments/gnuplot.hpp"
 #include "qdecomp/experiments/learned_columns.hpp"
+#include "qdecomp/experiments/resumable_runs.hpp"
 #include "qdecomp/experiments/run_file.hpp"
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
@@ -510,73 +511,38 @@ Figure2Result reproduce_figure2(const RacetrackWorld& world, const Simulator<dou
   const RacetrackProtocol& p = options.protocol;
   p.validate();
   std::filesystem::create_directories(options.run_dir);
-  struct Job {
-    LearnMethod method;
-    int seed;
-  };
-  if (options.shards < 1 || options.shard < 0 || options.shard >= options.shards)
-    throw InputError("--shard: shard " + std::to_string(options.shard + 1) + " of " +
-                     std::to_string(options.shards));
-  std::vector<Job> jobs;
-  std::size_t index = 0;
-  for (LearnMethod m : p.methods)
-    for (int s = 0; s < p.seeds; ++s, ++index)
-      if (static_cast<int>(index % static_cast<std::size_t>(options.shards)) == options.shard)
-        jobs.push_back({m, s});
-  std::vector<std::optional<RacetrackRun>> done(jobs.size());
-  std::atomic<bool> stopped{false};
-  std::mutex mutex;
-  int computed = 0, resumed = 0, finished = 0;
-  auto path_of = [&](const Job& j) { return options.run_dir / run_file_name(j.method, j.seed); };
-  auto say = [&](const std::string& m) {
-    if (options.progress) options.progress(m);
-  };
+  const std::vector<MethodSeed> jobs =
+      shard_jobs(p.methods, p.seeds, options.shard, options.shards);
   prepare_run_files(world, options);
-  auto interrupted = [&] {
-    if (options.interrupted && options.interrupted()) {
-      stopped.store(true);
-      return true;
-    }
-    return false;
+  ResumableRunSpec<MethodSeed, RacetrackRun> spec;
+  spec.path = [&](const MethodSeed& j) {
+    return options.run_dir / run_file_name(j.method, j.seed);
   };
-  run_jobs(
-      jobs.size(), p.threads,
-      [&](std::size_t i, const std::function<bool()>& should_stop) {
-        const Job& job = jobs[i];
-        const std::string fp = p.fingerprint(world, job.method, job.seed);
-        const auto path = path_of(job);
-        std::optional<RacetrackRun> run;
-        if (const auto text = read_run_file(path))
-          run = parse_racetrack_run_csv(*text, fp, job.method, job.seed);
-        if (run) {
-          std::lock_guard<std::mutex> lock(mutex);
-          ++resumed;
-          done[i] = std::move(run);
-          say(fmt::format("[{}/{}] {} seed {}: kept from {}", ++finished, jobs.size(),
-                          method_name(job.method), job.seed, path.string()));
-          return;
-        }
-        run = run_racetrack_learner(world, learning, model, p, job.method, job.seed, should_stop);
-        if (!run) return;  // interrupted: nothing written for this run
-        write_file_atomically(path.string(), racetrack_run_csv(*run, fp));
-        std::lock_guard<std::mutex> lock(mutex);
-        ++computed;
-        say(
-            fmt::format("[{}/{}] {} seed {}: {:.1f} s, {} training + {} test steps, final test "
-                        "return {:.3f}",
-                        ++finished, jobs.size(), method_name(job.method), job.seed, run->seconds,
-                        run->train_steps, run->test_steps, run->checkpoints.back().unshaped));
-        done[i] = std::move(run);
-      },
-      interrupted);
+  spec.fingerprint = [&](const MethodSeed& j) { return p.fingerprint(world, j.method, j.seed); };
+  spec.parse = [](const std::string& text, const std::string& fp, const MethodSeed& j) {
+    return parse_racetrack_run_csv(text, fp, j.method, j.seed);
+  };
+  spec.compute = [&](const MethodSeed& j, const std::function<bool()>& should_stop) {
+    return run_racetrack_learner(world, learning, model, p, j.method, j.seed, should_stop);
+  };
+  spec.text = [](const RacetrackRun& run, const std::string& fp) {
+    return racetrack_run_csv(run, fp);
+  };
+  spec.name = [](const MethodSeed& j) {
+    return fmt::format("{} seed {}", method_name(j.method), j.seed);
+  };
+  spec.describe = [](const RacetrackRun& run) {
+    return fmt::format("{:.1f} s, {} training + {} test steps, final test return {:.3f}",
+                       run.seconds, run.train_steps, run.test_steps,
+                       run.checkpoints.back().unshaped);
+  };
+  auto done = run_resumable(jobs, p.threads, spec, options.progress, options.interrupted);
   Figure2Result r;
-  r.computed = computed;
-  r.resumed = resumed;
-  r.interrupted = stopped.load();
-  for (auto& d : done)
+  r.computed = done.computed;
+  r.resumed = done.resumed;
+  r.interrupted = done.interrupted;
+  for (auto& d : done.runs)
     if (d) r.runs.push_back(std::move(*d));
-  if (!r.interrupted && r.runs.size() != jobs.size())
-    throw std::logic_error("reproduce_figure2: a run is missing without an interruption");
   return r;
 }
 
