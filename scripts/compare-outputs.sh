@@ -5,7 +5,7 @@
 # Lines that hold wall times (which differ between any two runs) are dropped before comparing
 # (see `strip` below), and stderr is compared sorted (worker threads print progress in any
 # order). Exit 0 if every output agrees, 1 with the differing files listed otherwise. About a
-# minute and a half on 2 cores.
+# two minutes on 2 cores.
 set -uo pipefail
 old=$(realpath "$1") new=$(realpath "$2")
 work=${3:-$(mktemp -d)}
@@ -59,6 +59,7 @@ commands() {
   echo "{Q} reproduce racetrack --track tiny --seeds 1 --episodes 20 --threads 1 --output {O}/rt-ref1"
   echo "{Q} reproduce racetrack --track tiny --seeds 1 --episodes 20 --threads 2 --output {O}/rt-ref2"
   echo "{Q} fishery reference --world small --threads 2 --csv {O}/fishery-small.csv"
+  echo "{Q} reproduce fishery --seeds 2 --episodes 20 --output {O}/fishery-report"
   if [ -f "$work/w2.qdm" ]; then
     echo "{Q} solve $work/w2.qdm --what optimal --format json"
     echo "{Q} solve $work/w2.qdm --what selfish --format csv"

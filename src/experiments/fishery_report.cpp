@@ -125,6 +125,147 @@ FisheryRuns fishery_shard(const FisheryReportOptions& options, const std::filesy
   return reproduce_fishery_runs(exp, probes);
 }
 
+namespace {
+
+/// Figure 3: the learning curves (mean and sd over seeds per checkpoint) in
+/// figure3_curves.csv and figure3.png/.svg, with the references' values as lines.
+void write_figure3(ReportContext& ctx, const std::string& pre, const FisheryReportOptions& options,
+                   const FisheryExperimentOptions& exp, const FisheryRuns& runs,
+                   const std::vector<LearnMethod>& methods, const FisheryReference& ref) {
+  const FisheryOptions& world = exp.world;
+  const auto& p = exp.protocol;
+  const int s0 = ref.initial_state;
+  const double v_star = ref.optimal.total.v[static_cast<std::size_t>(s0)];
+  const double v_selfish = ref.selfish.policy_values.total_v(s0);
+  const bool has_independent = !ref.independent_policy.empty();
+  const double v_independent = has_independent ? ref.independent.total_v(s0) : 0;
+  std::string curves = "episode,method,seeds,value_mean,value_sd,seasons_mean,final_stock_mean\n";
+  std::ostringstream dat;
+  for (LearnMethod m : methods) {
+    const auto rs = runs_of(runs.runs, m);
+    for (std::size_t c = 0; c < rs.front()->checkpoints.size(); ++c) {
+      const auto v = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].value; });
+      const auto s = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].seasons; });
+      const auto f =
+          per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].final_stock; });
+      const auto e = rs.front()->checkpoints[c].episode;
+      curves += fmt::format("{},{},{},{},{},{},{}\n", e, method_name(m), v.runs, g(v.mean), g(v.sd),
+                            g(s.mean), g(f.mean));
+      dat << e << ' ' << fmt::format("{:.9g} {:.9g}", v.mean, v.sd) << '\n';
+    }
+    dat << "\n\n";
+  }
+  ctx.write(pre + "figure3_curves.csv", curves);
+  {
+    std::string plot = "plot ";
+    bool first = true;
+    auto add = [&](const std::string& x) {
+      plot += (first ? "" : ", \\\n     ") + x;
+      first = false;
+    };
+    for (std::size_t i = 0; i < methods.size(); ++i)
+      if (is_local(methods[i]))
+        add(
+            fmt::format("\"curves.dat\" index {} using 1:($2-$3):($2+$3) with filledcurves fs "
+                        "transparent solid 0.15 lc rgb \"{}\" title \"{} ± 1 sd\"",
+                        i, colour(methods[i]), method_name(methods[i])));
+    for (std::size_t i = 0; i < methods.size(); ++i)
+      add(
+          fmt::format("\"curves.dat\" index {} using 1:2 with lines lw 2 {} lc rgb \"{}\" title "
+                      "\"{}\"",
+                      i, dash(methods[i]), colour(methods[i]), method_name(methods[i])));
+    add(
+        fmt::format("{:.9g} with lines lw 1.5 lc rgb \"#000000\" title \"V* (reference, {} "
+                    "levels): {:.6g}\"",
+                    v_star, options.reference.effort_levels, v_star));
+    add(
+        fmt::format("{:.9g} with lines lw 1.5 dt 2 lc rgb \"#555555\" title \"V^{{pi\\\\~}} "
+                    "(arbitrated selfish): {:.6g}\"",
+                    v_selfish, v_selfish));
+    if (has_independent)
+      add(
+          fmt::format("{:.9g} with lines lw 1 dt 3 lc rgb \"#999999\" title \"independent "
+                      "selfish: {:.6g}\"",
+                      v_independent, v_independent));
+    const std::string body = fmt::format(
+        R"GP(set xlabel "training episodes"
+set ylabel "discounted return of greedy test episodes"
+set title "Fishery (paper Figure 3): {} boats, mean over {} seeds"
+set key outside right top vertical box opaque font ",10"
+set grid lc rgb "#c0c0c0" lw 0.5
+set xrange [0:{}]
+)GP",
+        world.boats, exp.seeds, p.episodes);
+    auto out = plot_png_and_svg("figure3", 1300, 800, body + plot, {{"curves.dat", dat.str()}});
+    ctx.write(pre + "figure3.png", out.png);
+    ctx.write(pre + "figure3.svg", out.svg);
+  }
+}
+
+/// Figure 4: one greedy episode's stock after training (seed 0 of each learner) beside the
+/// references' episodes on the same random numbers: figure4.csv and figure4.png/.svg.
+void write_figure4(ReportContext& ctx, const std::string& pre, const FisheryExperimentOptions& exp,
+                   const FisheryRuns& runs, const std::vector<LearnMethod>& methods,
+                   const FisheryReference& ref) {
+  const FisheryOptions& world = exp.world;
+  const auto& p = exp.protocol;
+  std::vector<ReferenceTrajectory> refs;
+  {
+    auto episode = [&](const std::vector<int>& policy) {
+      Rng stream = derive_stream(p.root_seed, 0, "fishery-trajectory");
+      return learn::fishery_episode(world, reference_policy(ref.model, policy), stream, true);
+    };
+    refs.push_back({"pi* (reference)", episode(ref.optimal.total.policy)});
+    refs.push_back({"pi~ (arbitrated selfish)", episode(ref.selfish.policy)});
+    if (!ref.independent_policy.empty())
+      refs.push_back({"independent selfish", episode(ref.independent_policy)});
+  }
+  {
+    std::string csv = "series,season,stock,total_effort\n";
+    std::ostringstream d;
+    std::string plot = "plot ";
+    int index = 0;
+    bool first = true;
+    auto series = [&](const std::string& name, const std::vector<double>& stock,
+                      const std::vector<double>& effort, const std::string& style) {
+      for (std::size_t t = 0; t < stock.size(); ++t) {
+        csv += csv_row({name, std::to_string(t), g(stock[t]),
+                        t < effort.size() ? g(effort[t]) : std::string()});
+        d << t << ' ' << fmt::format("{:.9g}", stock[t]) << '\n';
+      }
+      d << "\n\n";
+      plot += (first ? "" : ", \\\n     ") +
+              fmt::format("\"stock.dat\" index {} using 1:2 with lines {} title \"{}\"", index++,
+                          style, gp_title(name));
+      first = false;
+    };
+    for (LearnMethod m : methods) {
+      const auto rs = runs_of(runs.runs, m);
+      series(std::string(method_name(m)) + " (seed 0)", rs.front()->trajectory_stock,
+             rs.front()->trajectory_effort,
+             fmt::format("lw 2 {} lc rgb \"{}\"", dash(m), colour(m)));
+    }
+    const char* ref_styles[] = {"lw 1.5 lc rgb \"#000000\"", "lw 1.5 dt 2 lc rgb \"#555555\"",
+                                "lw 1 dt 3 lc rgb \"#999999\""};
+    for (std::size_t i = 0; i < refs.size(); ++i)
+      series(refs[i].name, refs[i].episode.stock, refs[i].episode.effort, ref_styles[i]);
+    ctx.write(pre + "figure4.csv", csv);
+    const std::string body = fmt::format(
+        R"GP(set xlabel "season"
+set ylabel "fish stock at the start of the season"
+set title "Fishery (paper Figure 4): one greedy episode after training (seed 0; references on the same random numbers)"
+set key outside right top vertical box opaque font ",10"
+set grid lc rgb "#c0c0c0" lw 0.5
+set yrange [0:*]
+)GP");
+    auto out = plot_png_and_svg("figure4", 1300, 800, body + plot, {{"stock.dat", d.str()}});
+    ctx.write(pre + "figure4.png", out.png);
+    ctx.write(pre + "figure4.svg", out.svg);
+  }
+}
+
+}  // namespace
+
 ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& options,
                               bool* interrupted) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -197,122 +338,8 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
   const auto methods = methods_in(runs.runs);
   const auto& p = exp.protocol;
 
-  // ---- Figure 3: curves ----
-  std::string curves = "episode,method,seeds,value_mean,value_sd,seasons_mean,final_stock_mean\n";
-  std::ostringstream dat;
-  for (LearnMethod m : methods) {
-    const auto rs = runs_of(runs.runs, m);
-    for (std::size_t c = 0; c < rs.front()->checkpoints.size(); ++c) {
-      const auto v = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].value; });
-      const auto s = per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].seasons; });
-      const auto f =
-          per_seed(rs, [&](const FisheryRun& r) { return r.checkpoints[c].final_stock; });
-      const auto e = rs.front()->checkpoints[c].episode;
-      curves += fmt::format("{},{},{},{},{},{},{}\n", e, method_name(m), v.runs, g(v.mean), g(v.sd),
-                            g(s.mean), g(f.mean));
-      dat << e << ' ' << fmt::format("{:.9g} {:.9g}", v.mean, v.sd) << '\n';
-    }
-    dat << "\n\n";
-  }
-  ctx.write(pre + "figure3_curves.csv", curves);
-  {
-    std::string plot = "plot ";
-    bool first = true;
-    auto add = [&](const std::string& x) {
-      plot += (first ? "" : ", \\\n     ") + x;
-      first = false;
-    };
-    for (std::size_t i = 0; i < methods.size(); ++i)
-      if (is_local(methods[i]))
-        add(
-            fmt::format("\"curves.dat\" index {} using 1:($2-$3):($2+$3) with filledcurves fs "
-                        "transparent solid 0.15 lc rgb \"{}\" title \"{} ± 1 sd\"",
-                        i, colour(methods[i]), method_name(methods[i])));
-    for (std::size_t i = 0; i < methods.size(); ++i)
-      add(
-          fmt::format("\"curves.dat\" index {} using 1:2 with lines lw 2 {} lc rgb \"{}\" title "
-                      "\"{}\"",
-                      i, dash(methods[i]), colour(methods[i]), method_name(methods[i])));
-    add(
-        fmt::format("{:.9g} with lines lw 1.5 lc rgb \"#000000\" title \"V* (reference, {} "
-                    "levels): {:.6g}\"",
-                    v_star, options.reference.effort_levels, v_star));
-    add(
-        fmt::format("{:.9g} with lines lw 1.5 dt 2 lc rgb \"#555555\" title \"V^{{pi\\\\~}} "
-                    "(arbitrated selfish): {:.6g}\"",
-                    v_selfish, v_selfish));
-    if (has_independent)
-      add(
-          fmt::format("{:.9g} with lines lw 1 dt 3 lc rgb \"#999999\" title \"independent "
-                      "selfish: {:.6g}\"",
-                      v_independent, v_independent));
-    const std::string body = fmt::format(
-        R"GP(set xlabel "training episodes"
-set ylabel "discounted return of greedy test episodes"
-set title "Fishery (paper Figure 3): {} boats, mean over {} seeds"
-set key outside right top vertical box opaque font ",10"
-set grid lc rgb "#c0c0c0" lw 0.5
-set xrange [0:{}]
-)GP",
-        world.boats, exp.seeds, p.episodes);
-    auto out = plot_png_and_svg("figure3", 1300, 800, body + plot, {{"curves.dat", dat.str()}});
-    ctx.write(pre + "figure3.png", out.png);
-    ctx.write(pre + "figure3.svg", out.svg);
-  }
-
-  // ---- Figure 4: one greedy episode's stock ----
-  std::vector<ReferenceTrajectory> refs;
-  {
-    auto episode = [&](const std::vector<int>& policy) {
-      Rng stream = derive_stream(p.root_seed, 0, "fishery-trajectory");
-      return learn::fishery_episode(world, reference_policy(ref.model, policy), stream, true);
-    };
-    refs.push_back({"pi* (reference)", episode(ref.optimal.total.policy)});
-    refs.push_back({"pi~ (arbitrated selfish)", episode(ref.selfish.policy)});
-    if (has_independent) refs.push_back({"independent selfish", episode(ref.independent_policy)});
-  }
-  {
-    std::string csv = "series,season,stock,total_effort\n";
-    std::ostringstream d;
-    std::string plot = "plot ";
-    int index = 0;
-    bool first = true;
-    auto series = [&](const std::string& name, const std::vector<double>& stock,
-                      const std::vector<double>& effort, const std::string& style) {
-      for (std::size_t t = 0; t < stock.size(); ++t) {
-        csv += csv_row({name, std::to_string(t), g(stock[t]),
-                        t < effort.size() ? g(effort[t]) : std::string()});
-        d << t << ' ' << fmt::format("{:.9g}", stock[t]) << '\n';
-      }
-      d << "\n\n";
-      plot += (first ? "" : ", \\\n     ") +
-              fmt::format("\"stock.dat\" index {} using 1:2 with lines {} title \"{}\"", index++,
-                          style, gp_title(name));
-      first = false;
-    };
-    for (LearnMethod m : methods) {
-      const auto rs = runs_of(runs.runs, m);
-      series(std::string(method_name(m)) + " (seed 0)", rs.front()->trajectory_stock,
-             rs.front()->trajectory_effort,
-             fmt::format("lw 2 {} lc rgb \"{}\"", dash(m), colour(m)));
-    }
-    const char* ref_styles[] = {"lw 1.5 lc rgb \"#000000\"", "lw 1.5 dt 2 lc rgb \"#555555\"",
-                                "lw 1 dt 3 lc rgb \"#999999\""};
-    for (std::size_t i = 0; i < refs.size(); ++i)
-      series(refs[i].name, refs[i].episode.stock, refs[i].episode.effort, ref_styles[i]);
-    ctx.write(pre + "figure4.csv", csv);
-    const std::string body = fmt::format(
-        R"GP(set xlabel "season"
-set ylabel "fish stock at the start of the season"
-set title "Fishery (paper Figure 4): one greedy episode after training (seed 0; references on the same random numbers)"
-set key outside right top vertical box opaque font ",10"
-set grid lc rgb "#c0c0c0" lw 0.5
-set yrange [0:*]
-)GP");
-    auto out = plot_png_and_svg("figure4", 1300, 800, body + plot, {{"stock.dat", d.str()}});
-    ctx.write(pre + "figure4.png", out.png);
-    ctx.write(pre + "figure4.svg", out.svg);
-  }
+  write_figure3(ctx, pre, options, exp, runs, methods, ref);
+  write_figure4(ctx, pre, exp, runs, methods, ref);
 
   // ---- final values ----
   auto late_value = [](const FisheryRun& r) {
