@@ -109,7 +109,7 @@ while IFS= read -r f; do
   rel=${f#"$work/old/"}
   if [ ! -f "$work/new/$rel" ]; then echo "only in old: $rel"; status=1; continue; fi
   if ! cmp -s <(strip "$f") <(strip "$work/new/$rel"); then echo "differs: $rel"; status=1; fi
-done < <(find "$work/old" -type f | sort)
+done < <(find "$work/old" -type f ! -name timings.txt | sort)  # timings.txt: wall times only
 while IFS= read -r f; do
   rel=${f#"$work/new/"}
   [ -f "$work/old/$rel" ] || { echo "only in new: $rel"; status=1; }

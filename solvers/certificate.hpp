@@ -10,6 +10,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/mdp/scalar.hpp"
 
 namespace qdecomp {
@@ -156,7 +157,8 @@ inline Certificate overflow_certificate(const std::string& what) {
   c.method = "range check";
   c.message = "values exceed the range of double arithmetic (" + what +
               "; the limit is 1.07e+301): rescale the rewards, or solve in exact arithmetic "
-              "(--exact, small models)";
+              "(" +
+              option_names().exact + ", small models)";
   return c;
 }
 

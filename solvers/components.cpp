@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "qdecomp/mdp/graph.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/mdp/transform.hpp"
 #include "qdecomp/solvers/bellman.hpp"
 #include "qdecomp/solvers/parallel.hpp"
@@ -117,10 +118,13 @@ EvaluationOptions evaluation_options(const OptimalOptions& opt) {
   return e;
 }
 
-const char* kTieAdvice =
-    "where the message reports a tie gap, the values depend on the choice among actions tied "
-    "within the certified error: --exact decides the ties exactly, and a smaller --tolerance "
-    "separates near ties; otherwise --exact or a larger --tolerance";
+std::string tie_advice() {
+  const OptionNames& o = option_names();
+  return "where the message reports a tie gap, the values depend on the choice among actions "
+         "tied within the certified error: " +
+         o.exact + " decides the ties exactly, and a smaller " + o.tolerance +
+         " separates near ties; otherwise " + o.exact + " or a larger " + o.tolerance;
+}
 
 void add_message(Certificate& c, const std::string& text) {
   c.message += (c.message.empty() ? "" : "; ") + text;
@@ -257,7 +261,8 @@ void certify_on_quotient(const DecomposedMdp<double>& mdp, const OptimalOptions&
     mark_unproven(out.components, out.certificate,
                   "Q*_j depends on how an optimal policy moves inside the zero-reward end "
                   "components, whose internal transitions earn non-zero component rewards "
-                  "(summing to 0): the convention (docs/solvers.md) is decided exactly by --exact");
+                  "(summing to 0): the convention (docs/solvers.md) is decided exactly by " +
+                      option_names().exact);
     return;
   }
   const EndComponentQuotient<double> q = collapse_end_components(mdp, std::move(ecs));
@@ -313,7 +318,7 @@ OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>&
       certify_optimal_components(mdp, out);
     if (K == 1) bound_one_component_by_total(out);
     for (Certificate* c : {&out.components.certificate, &out.certificate})
-      require_tolerance(*c, opt.tolerance, kTieAdvice);
+      require_tolerance(*c, opt.tolerance, tie_advice());
   }
   return out;
 }
@@ -475,7 +480,7 @@ void evaluate_selfish_policy(const DecomposedMdp<Scalar>& mdp, const OptimalOpti
                       "V_j^{pi~}: some Q~_j is not certified, so the evaluated pi~ may not be the "
                       "exact arbitrated policy");
       for (Certificate* c : {&out.policy_values.certificate, &out.certificate})
-        require_tolerance(*c, opt.tolerance, kTieAdvice);
+        require_tolerance(*c, opt.tolerance, tie_advice());
     }
   }
 }

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "qdecomp/mdp/graph.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/mdp/transform.hpp"
 #include "qdecomp/solvers/bellman.hpp"
 
@@ -291,10 +292,12 @@ bool ssp_assumption_holds(const DecomposedMdp<Scalar>& mdp, const std::vector<Sc
   return ssp_potential_exists(mdp, w) || mec_potential_exists(mdp, w);
 }
 
-const char* kToleranceAdvice =
-    "--exact (exact rational arithmetic, small models), a larger --tolerance, or more "
-    "iterations; double rounding and the representation error of the model's numbers set a "
-    "floor that no iteration count removes";
+std::string tolerance_advice() {
+  const OptionNames& o = option_names();
+  return o.exact + " (exact rational arithmetic, small models), a larger " + o.tolerance +
+         ", or more iterations; double rounding and the representation error of the model's "
+         "numbers set a floor that no iteration count removes";
+}
 
 const char* kSspNote =
     "gamma = 1: values are those of the best proper policy; improper policies exist and not every "
@@ -985,7 +988,7 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     cert.status = SolveStatus::not_proven;
   require_tolerance(
       cert, opt.tolerance,
-      run_pi ? detail::evaluation_advice(ev) + "; or more iterations" : kToleranceAdvice);
+      run_pi ? detail::evaluation_advice(ev) + "; or more iterations" : tolerance_advice());
   clock.mark("final certificate");
   return out;
 }

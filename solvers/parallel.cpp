@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 
 namespace qdecomp {
 namespace {
@@ -109,7 +110,8 @@ Pool& pool() {
 
 void set_solver_threads(int threads) {
   if (threads < 1 || threads > 1024)
-    throw InputError("--threads: " + std::to_string(threads) + " (must be in [1, 1024])");
+    throw InputError(option_names().threads + ": " + std::to_string(threads) +
+                     " (must be in [1, 1024])");
   g_threads = threads;
 }
 

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "qdecomp/mdp/graph.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/solvers/bellman.hpp"
 
 namespace qdecomp {
@@ -561,8 +562,10 @@ ComponentValues<double> evaluate_columns(const DecomposedMdp<double>& mdp,
 
 std::string evaluation_advice(const ComponentValues<double>& values) {
   const double tau = values.termination_time_bound;
-  return "--exact (exact rational arithmetic, small models) or a larger --tolerance: the bound "
-         "is the residual's rounding and representation error amplified by the expected "
+  const OptionNames& o = option_names();
+  return o.exact + " (exact rational arithmetic, small models) or a larger " + o.tolerance +
+         ": the bound is the residual's rounding and representation error amplified by the "
+         "expected "
          "(discounted) time to termination, here " +
          (std::isfinite(tau) ? "at most " + format_bound(tau) + " steps"
                              : std::string("not bounded in double"));

@@ -26,6 +26,7 @@
 #include "qdecomp/mdp/array_model.hpp"
 #include "qdecomp/mdp/interchange.hpp"
 #include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/oracle/check.hpp"
 #include "qdecomp/oracle/compare.hpp"
 #include "qdecomp/oracle/trace_check.hpp"
@@ -736,6 +737,17 @@ py::dict check_finite(
 
 PYBIND11_MODULE(_qdecomp, mod) {
   mod.doc() = "qdecomp: exact and certified reference values of decomposed-reward MDPs";
+  {
+    // library messages name this module's keyword arguments (mdp/option_names.hpp)
+    OptionNames n;
+    n.exact = "exact=True";
+    n.tolerance = "tolerance";
+    n.threads = "threads";
+    n.gamma = "gamma=G";
+    n.discount_as_sink = "discount_as_sink=True";
+    n.formats = "format=";
+    set_option_names(n);
+  }
   static py::exception<InputError> input_error(mod, "InputError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {

@@ -320,5 +320,11 @@ def test_certificates_have_the_cli_json_schema(model):
             assert cert[key] == float("inf")
         elif value is None:
             assert np.isnan(cert[key])
+        elif key == "message":
+            # the same message, naming this module's keywords where the CLI names its flags
+            # (mdp/option_names.hpp): a Python user never reads a command-line flag
+            assert "--" not in cert[key]
+            assert cert[key] == value.replace("--exact", "exact=True").replace(
+                "--tolerance", "tolerance"), key
         else:
             assert cert[key] == value, key

@@ -82,6 +82,10 @@ int finish_section(const std::string& command, const std::string& page,
                    experiments::ReportContext& ctx, const experiments::ReportSection& section,
                    bool interrupted);
 
+/// The CLI's spellings of the options library messages advise (mdp/option_names.hpp):
+/// "--exact", "--tolerance", "--threads", ... Called once by main before any command.
+void install_option_names();
+
 /// Every command above, in the order of `qdecomp --help` (main.cpp, tests/fuzz/fuzz_options.cpp).
 inline void add_all_commands(CLI::App& app, Runner& run) {
   add_validate_command(app, run);

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "qdecomp 0.1.0");
   qdecomp::cli::Runner run;
+  qdecomp::cli::install_option_names();  // library messages name the CLI's flags
   qdecomp::cli::set_command_line(std::vector<std::string>(argv + 1, argv + argc));
   qdecomp::cli::add_all_commands(app, run);
   if (argc > 1 && argv[1][0] != '-') {

@@ -6,9 +6,11 @@
 #include <iostream>
 #include <sstream>
 
+#include "qdecomp/cli/commands.hpp"
 #include "qdecomp/experiments/format.hpp"
 #include "qdecomp/mdp/atomic_file.hpp"
 #include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 
 namespace qdecomp::cli {
 
@@ -44,6 +46,19 @@ std::string Table::render() const {
 
 std::string csv_line(const std::vector<std::string>& fields) {
   return experiments::csv_row(fields);
+}
+
+void install_option_names() {
+  OptionNames n;
+  n.exact = "--exact";
+  n.tolerance = "--tolerance";
+  n.threads = "--threads";
+  n.gamma = "--gamma G";
+  n.discount_as_sink = "--discount-as-sink";
+  n.formats = "--from/--to";
+  n.stock_step = "--stock-step";
+  n.effort_levels = "--effort-levels";
+  set_option_names(n);
 }
 
 namespace {

@@ -17,6 +17,7 @@
 #include "qdecomp/mdp/error.hpp"
 #include "qdecomp/mdp/integer_text.hpp"
 #include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/mdp/transform.hpp"
 
 namespace qdecomp {
@@ -48,7 +49,7 @@ Rational discount_of(const InterchangeReadOptions& options, const std::optional<
   if (options.gamma) return *options.gamma;
   if (file) return *file;
   throw InputError(source + ": " + format_holds + " no discount and the file has no '" + comment +
-                   "' comment: give it (--gamma G)");
+                   "' comment: give it (" + option_names().gamma + ")");
 }
 
 /// Whether `x` can stand as one whitespace-separated token of DRN or PRISM: not empty, no
@@ -373,8 +374,8 @@ void write_drn(std::ostream& out, const DecomposedMdp<Rational>& m,
   if (m.gamma() != 1)
     note("DRN has no discount: gamma = " + exact_number_text(m.gamma()) +
          " is kept in a '// qdecomp-gamma' comment that qdecomp reads back and Storm ignores "
-         "(its total rewards on this file are undiscounted; convert with --discount-as-sink to "
-         "check the same values in Storm)");
+         "(its total rewards on this file are undiscounted; convert with " +
+         option_names().discount_as_sink + " to check the same values in Storm)");
   if (!default_state_names(m)) {
     out << "// qdecomp-state-names";
     for (int s = 0; s < S; ++s) out << " " << m.state_label(s);
@@ -775,7 +776,8 @@ ModelFormat model_format_of(const std::string& path, const std::string& option) 
   if (ext == "drn") return ModelFormat::drn;
   if (ext == "tra") return ModelFormat::prism;
   throw InputError(option + ": cannot tell the format of '" + path +
-                   "' from its extension (.qdm, .drn, or a PRISM .tra); name it with --from/--to");
+                   "' from its extension (.qdm, .drn, or a PRISM .tra); name it with " +
+                   option_names().formats);
 }
 
 const char* to_string(ModelFormat f) {
@@ -917,7 +919,8 @@ void write_prism(const std::string& tra_path, const DecomposedMdp<Rational>& m,
   if (m.gamma() != 1)
     note("PRISM files hold no discount: gamma = " + exact_number_text(m.gamma()) +
          " is kept in a '# qdecomp-gamma' comment that qdecomp reads back and PRISM ignores "
-         "(convert with --discount-as-sink to check the same values in PRISM)");
+         "(convert with " +
+         option_names().discount_as_sink + " to check the same values in PRISM)");
   if (has_transition_rewards(m))
     note(
         "PRISM's MDP transition rewards belong to choices: each choice carries its expected "

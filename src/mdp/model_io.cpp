@@ -4,6 +4,7 @@
 #include "qdecomp/mdp/decimal.hpp"
 #include "qdecomp/mdp/integer_text.hpp"
 #include "qdecomp/mdp/line_reader.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -575,7 +576,8 @@ class ModelReader {
     if (double_issue_.empty())
       double_issue_ = r_.source() + ":" + std::to_string(r_.line()) + ": " + what +
                       ": the model cannot be solved in double without changing it; solve it "
-                      "exactly with --exact (small models) or rescale";
+                      "exactly with " +
+                      option_names().exact + " (small models) or rescale";
   }
   void check_double(const Rational& x, std::string_view tok, const std::string& field) {
     if (!double_issue_.empty()) return;
@@ -1021,7 +1023,8 @@ Policy<Rational> read_policy_impl(std::istream& in, const std::string& source,
         double_issue = r.source() + ":" + std::to_string(r.line()) + ": " + where +
                        ": probability " + quote(tok[3]) + " " + why +
                        ": the policy cannot be evaluated in double without changing it; "
-                       "evaluate it exactly with --exact";
+                       "evaluate it exactly with " +
+                       option_names().exact;
     }
     recs.push_back({s, a, r.line(), std::move(p)});
   }

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "qdecomp/mdp/error.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 
 namespace qdecomp {
 namespace {
@@ -157,8 +158,8 @@ void FisheryModelOptions::validate(const FisheryOptions& world) const {
   if (actions_count * states > static_cast<double>(max_rows))
     throw InputError("fishery model: " + std::to_string(static_cast<long long>(states)) +
                      " stocks x " + std::to_string(static_cast<long long>(actions_count)) +
-                     " effort profiles exceed max rows " + std::to_string(max_rows) +
-                     " (coarser --stock-step or fewer --effort-levels)");
+                     " effort profiles exceed max rows " + std::to_string(max_rows) + " (coarser " +
+                     option_names().stock_step + " or fewer " + option_names().effort_levels + ")");
 }
 
 int FisheryModel::state_of(std::int64_t stock) const {

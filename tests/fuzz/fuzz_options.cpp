@@ -35,6 +35,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   CLI::App app{"qdecomp (fuzz)"};
   app.require_subcommand(1);
   qdecomp::cli::Runner run;
+  qdecomp::cli::install_option_names();
   qdecomp::cli::add_all_commands(app, run);
   try {
     app.parse(static_cast<int>(argv.size()), argv.data());

@@ -8,6 +8,7 @@
 
 #include "qdecomp/mdp/error.hpp"
 #include "qdecomp/mdp/model_io.hpp"
+#include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/solvers/parallel.hpp"
 #include "qdecomp/solvers/references.hpp"
 #include "support/run_cli.hpp"
@@ -185,4 +186,27 @@ TEST_CASE(
       }
     }
   }
+}
+
+TEST_CASE(
+    "references: library messages name options in library terms - a front end's own "
+    "spellings when it installs them",
+    "[solvers][references]") {
+  // chain_terminal: value iteration misses 1e-9 (see above); its certificate advises
+  const auto mdp = read_model_file(data_path("models/chain_terminal.qdm")).convert<double>();
+  ReferenceRequest request;
+  request.method = ReferenceMethod::value_iteration;
+  const std::string library = solve_references(mdp, request).optimal->certificate.message;
+  CHECK_THAT(library, Catch::Contains("exact arithmetic decides the ties exactly, and a smaller "
+                                      "tolerance separates near ties"));
+  CHECK(library.find("--") == std::string::npos);
+  const OptionNames saved = option_names();
+  OptionNames cli;
+  cli.exact = "--exact";
+  cli.tolerance = "--tolerance";
+  set_option_names(cli);
+  const std::string flags = solve_references(mdp, request).optimal->certificate.message;
+  set_option_names(saved);
+  CHECK_THAT(flags, Catch::Contains("--exact decides the ties exactly, and a smaller --tolerance "
+                                    "separates near ties"));
 }
