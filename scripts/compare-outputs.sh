@@ -40,6 +40,8 @@ commands() {
   for method in local-q local-sarsa global-q global-sarsa; do
     echo "{Q} learn dollars-euros --method $method --steps 3000 --seeds 4"
     echo "{Q} learn $models/three_components.qdm --method $method --steps 2000 --seeds 3 --format json"
+    echo "{Q} learn $models/three_components.qdm --method $method --steps 2000 --seeds 3 --format csv --states 0,1"
+    echo "{Q} learn $models/three_components.qdm --method $method --steps 500 --seeds 1"
     echo "{Q} trace dollars-euros --method $method --steps 200 --seed 1 -o {O}/$method.trace"
     echo "{Q} trace $models/unavailable_action.qdm --method $method --steps 100 --seed 2 --exact -o {O}/$method-exact.trace"
     echo "{Q} check-trace dollars-euros {O}/$method.trace"
@@ -78,7 +80,7 @@ strip() {
   local order=cat
   # stderr: progress counters "[3/8]" count completions, whose order varies: dropped, then sorted
   [[ $1 == *.err ]] && order="sed -E s@\[[0-9]+/[0-9]+\]@[n]@ | sort"
-  { grep -Ev 'seconds|elapsed| s\)|in [0-9.]+ ?s\b|[0-9.]+ ?ms\b|time:|wall' "$1" || true; } |
+  { grep -Ev 'seconds|elapsed| s\)|in [0-9.]+ ?s\b|[0-9.]+ ?ms\b|: [0-9.]+ s, |time:|wall' "$1" || true; } |
     eval "$order"
 }
 

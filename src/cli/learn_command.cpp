@@ -136,6 +136,208 @@ std::string action_or_dash(const DecomposedMdp<double>& mdp, int a) {
   return a >= 0 ? mdp.action_label(a) : "-";
 }
 
+/// What the three formats of `learn`'s output are written from: the model, the learner, the
+/// reference and the summary of the runs.
+struct LearnOutput {
+  const DecomposedMdp<Rational>& exact;
+  const DecomposedMdp<double>& mdp;
+  const std::string& label;
+  const LearnerOptions<double>& lo;
+  const ex::LearnReference& ref;
+  const ex::LearnSummary& sum;
+  int runs;
+  std::int64_t steps;
+  std::uint64_t root;
+  const std::string& note;
+};
+
+/// The numbers every format prints beside the table of entries.
+struct LearnTotals {
+  int K, T;
+  double tq;
+  std::string comps;
+  std::int64_t episodes = 0;
+  int agree_star = 0, agree_tilde = 0;
+  std::string expected_policy;
+};
+
+LearnTotals learn_totals(const LearnOutput& in, const std::vector<LearnResult<double>>& results) {
+  LearnTotals t;
+  t.K = in.mdp.num_components();
+  t.T = in.ref.num_tables;
+  t.tq = in.runs >= 2 ? ex::t_quantile_95(in.runs - 1) : 0.0;
+  for (int j = 0; j < t.K; ++j) t.comps += (j ? ", " : "") + in.mdp.component_names()[j];
+  for (const auto& r : results) t.episodes += r.episodes;
+  for (const auto& p : in.sum.policy) {
+    t.agree_star += p.majority == p.pi_star;
+    t.agree_tilde += p.majority == p.pi_tilde;
+  }
+  t.expected_policy = in.lo.method == LearnMethod::local_q ? "pi~" : "pi*";
+  return t;
+}
+
+std::string learn_table_text(const LearnOutput& in, const LearnTotals& totals) {
+  const DecomposedMdp<Rational>& exact = in.exact;
+  const DecomposedMdp<double>& mdp = in.mdp;
+  const std::string& label = in.label;
+  const LearnerOptions<double>& lo = in.lo;
+  const ex::LearnReference& ref = in.ref;
+  const ex::LearnSummary& sum = in.sum;
+  const int runs = in.runs;
+  const std::int64_t steps = in.steps;
+  const std::uint64_t root = in.root;
+  const std::string& note = in.note;
+  const int K = totals.K;
+  const int T = totals.T;
+  const double tq = totals.tq;
+  const std::string& comps = totals.comps;
+  const std::int64_t episodes = totals.episodes;
+  const int agree_star = totals.agree_star;
+  const int agree_tilde = totals.agree_tilde;
+  const std::string& expected_policy = totals.expected_policy;
+  auto table_name = [&](int t) { return is_local(lo.method) ? mdp.component_names()[t] : "total"; };
+  std::ostringstream os;
+  os << fmt::format("model {}: {} states, {} actions, {} components ({}), gamma = {}\n", label,
+                    mdp.num_states(), mdp.num_actions(), K, comps,
+                    show_with_decimal(exact.gamma()));
+  os << fmt::format("method {}: {} table{}; reference {} from the {}\n", method_name(lo.method), T,
+                    T == 1 ? " (total reward)" : "s (one per component)", ref.target, ref.solver);
+  os << fmt::format(
+      "runs 0..{} of root seed {} ({} steps each, {} episodes in all); reproduce with --seed {} "
+      "(any --threads gives the same output)\n",
+      runs - 1, root, steps, episodes, root);
+  os << "schedules: " << describe_options(lo) << "\n";
+  if (runs >= 2)
+    os << fmt::format(
+        "95% confidence interval of the mean: mean +- t s/sqrt({}), t = t_{}(0.975) = {:.4f}\n",
+        runs, runs - 1, tq);
+  else
+    os << "one run: no confidence interval\n";
+  if (!note.empty()) os << note << "\n";
+  Table t;
+  t.header = {"state",      "action", "table", "mean", "+-95%", "reference " + ref.target,
+              "mean - ref", "inside"};
+  for (const auto& e : sum.entries)
+    t.rows.push_back({mdp.state_label(e.state), mdp.action_label(e.action), table_name(e.table),
+                      fmt::format("{:.6f}", e.stats.mean),
+                      runs >= 2 ? fmt::format("{:.6f}", e.stats.half_width) : "-",
+                      !ref.converged ? "-"
+                      : e.reference_text == show(e.reference)
+                          ? e.reference_text
+                          : fmt::format("{:.6f} ({})", e.reference, e.reference_text),
+                      ref.converged ? fmt::format("{:+.6f}", e.stats.mean - e.reference) : "-",
+                      runs >= 2 && ref.converged ? (e.inside ? "yes" : "NO") : "-"});
+  os << "\n" << t.render();
+  Table p;
+  p.header = {"state", "learned greedy", "seeds agreeing", "pi*", "pi~"};
+  for (const auto& x : sum.policy)
+    p.rows.push_back({mdp.state_label(x.state), action_or_dash(mdp, x.majority),
+                      fmt::format("{}/{}", x.agreeing, x.runs), action_or_dash(mdp, x.pi_star),
+                      action_or_dash(mdp, x.pi_tilde)});
+  os << "\ngreedy policy (majority over seeds, lowest-index ties):\n" << p.render();
+  os << fmt::format(
+      "\nsummary: reference inside the 95% interval at {} of {} entries; learned greedy = pi* "
+      "at {} of {} states, = pi~ at {} of {} (the theory expects {})\n",
+      sum.inside, sum.entries.size(), agree_star, sum.policy.size(), agree_tilde, sum.policy.size(),
+      expected_policy);
+  return os.str();
+}
+
+std::string learn_csv_text(const LearnOutput& in, const LearnTotals&) {
+  const DecomposedMdp<double>& mdp = in.mdp;
+  const LearnerOptions<double>& lo = in.lo;
+  const ex::LearnSummary& sum = in.sum;
+  const int runs = in.runs;
+  auto table_name = [&](int t) { return is_local(lo.method) ? mdp.component_names()[t] : "total"; };
+  std::ostringstream os;
+  os << csv_line({"kind", "state", "action", "table", "runs", "mean", "sd", "ci_half_width",
+                  "ci_lo", "ci_hi", "reference", "reference_decimal", "inside", "agreeing",
+                  "pi_star", "pi_tilde"});
+  auto d = [](double x) { return std::isfinite(x) ? show(x) : std::string(""); };
+  for (const auto& e : sum.entries)
+    os << csv_line({"q", mdp.state_label(e.state), mdp.action_label(e.action), table_name(e.table),
+                    std::to_string(runs), show(e.stats.mean), d(e.stats.sd), d(e.stats.half_width),
+                    d(e.stats.lo()), d(e.stats.hi()), e.reference_text, show(e.reference),
+                    runs >= 2 ? (e.inside ? "1" : "0") : "", "", "", ""});
+  for (const auto& x : sum.policy)
+    os << csv_line({"greedy", mdp.state_label(x.state), action_or_dash(mdp, x.majority), "",
+                    std::to_string(runs), "", "", "", "", "", "", "", "",
+                    std::to_string(x.agreeing), action_or_dash(mdp, x.pi_star),
+                    action_or_dash(mdp, x.pi_tilde)});
+  return os.str();
+}
+
+std::string learn_json_text(const LearnOutput& in, const LearnTotals& totals) {
+  const DecomposedMdp<Rational>& exact = in.exact;
+  const DecomposedMdp<double>& mdp = in.mdp;
+  const std::string& label = in.label;
+  const LearnerOptions<double>& lo = in.lo;
+  const ex::LearnReference& ref = in.ref;
+  const ex::LearnSummary& sum = in.sum;
+  const int runs = in.runs;
+  const std::int64_t steps = in.steps;
+  const std::uint64_t root = in.root;
+  const double tq = totals.tq;
+  const std::int64_t episodes = totals.episodes;
+  const int agree_star = totals.agree_star;
+  const int agree_tilde = totals.agree_tilde;
+  auto table_name = [&](int t) { return is_local(lo.method) ? mdp.component_names()[t] : "total"; };
+  using nlohmann::json;
+  json j;
+  j["model"] = {{"label", label},
+                {"name", mdp.name()},
+                {"states", mdp.num_states()},
+                {"actions", mdp.action_names()},
+                {"components", mdp.component_names()},
+                {"gamma", format_rational(exact.gamma())}};
+  j["method"] = method_name(lo.method);
+  j["root_seed"] = std::to_string(root);
+  j["runs"] = runs;
+  j["run_indices"] = fmt::format("0..{}", runs - 1);
+  j["steps"] = steps;
+  j["episodes"] = episodes;
+  j["schedules"] = {{"step_size", lo.step_size.describe()},
+                    {"exploration", lo.exploration.describe()},
+                    {"initial_q", lo.initial_q},
+                    {"max_episode_steps", lo.max_episode_steps},
+                    {"truncation_bootstraps", lo.truncation_bootstraps}};
+  json certs = json::array();
+  for (const auto& c : ref.certificates) certs.push_back(to_json(c));
+  j["reference"] = {{"target", ref.target}, {"solver", ref.solver}, {"certificates", certs}};
+  j["t_quantile"] = runs >= 2 ? json(tq) : json(nullptr);
+  json entries = json::array();
+  for (const auto& e : sum.entries) {
+    auto fin = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+    entries.push_back({{"state", mdp.state_label(e.state)},
+                       {"action", mdp.action_label(e.action)},
+                       {"table", table_name(e.table)},
+                       {"mean", e.stats.mean},
+                       {"sd", runs >= 2 ? json(e.stats.sd) : json(nullptr)},
+                       {"ci_half_width", fin(e.stats.half_width)},
+                       {"ci_lo", fin(e.stats.lo())},
+                       {"ci_hi", fin(e.stats.hi())},
+                       {"reference", e.reference},
+                       {"reference_text", e.reference_text},
+                       {"inside", runs >= 2 ? json(e.inside) : json(nullptr)}});
+  }
+  j["entries"] = entries;
+  json pol = json::array();
+  for (const auto& x : sum.policy)
+    pol.push_back({{"state", mdp.state_label(x.state)},
+                   {"learned", action_or_dash(mdp, x.majority)},
+                   {"agreeing", x.agreeing},
+                   {"runs", x.runs},
+                   {"pi_star", action_or_dash(mdp, x.pi_star)},
+                   {"pi_tilde", action_or_dash(mdp, x.pi_tilde)}});
+  j["policy"] = pol;
+  j["summary"] = {{"inside", sum.inside},
+                  {"entries", sum.entries.size()},
+                  {"greedy_equals_pi_star", agree_star},
+                  {"greedy_equals_pi_tilde", agree_tilde},
+                  {"states", sum.policy.size()}};
+  return j.dump(2) + "\n";
+}
+
 int run_learn(const LearnCommandArgs& args) {
   // Everything is checked before any learning starts.
   const Format format = parse_format(args.format);
@@ -201,145 +403,14 @@ int run_learn(const LearnCommandArgs& args) {
               << kept.resumed << " kept in " << files.dir.string() << "/\n";
   std::vector<LearnResult<double>> results;
   for (auto& r : kept.runs) results.push_back(std::move(*r));
-  const ex::LearnReference& ref = *reference;
-  const ex::LearnSummary sum = ex::summarize_learners(results, ref, sim, states);
-  const int K = mdp.num_components(), T = ref.num_tables;
-  auto table_name = [&](int t) { return is_local(lo.method) ? mdp.component_names()[t] : "total"; };
-  const double tq = runs >= 2 ? ex::t_quantile_95(runs - 1) : 0.0;
-  std::string comps;
-  for (int j = 0; j < K; ++j) comps += (j ? ", " : "") + mdp.component_names()[j];
-  std::int64_t episodes = 0;
-  for (const auto& r : results) episodes += r.episodes;
-  int agree_star = 0, agree_tilde = 0;
-  for (const auto& p : sum.policy) {
-    agree_star += p.majority == p.pi_star;
-    agree_tilde += p.majority == p.pi_tilde;
-  }
-  const std::string expected_policy = lo.method == LearnMethod::local_q ? "pi~" : "pi*";
-
-  std::string text;
-  if (format == Format::table) {
-    std::ostringstream os;
-    os << fmt::format("model {}: {} states, {} actions, {} components ({}), gamma = {}\n", label,
-                      mdp.num_states(), mdp.num_actions(), K, comps,
-                      show_with_decimal(exact.gamma()));
-    os << fmt::format("method {}: {} table{}; reference {} from the {}\n", method_name(lo.method),
-                      T, T == 1 ? " (total reward)" : "s (one per component)", ref.target,
-                      ref.solver);
-    os << fmt::format(
-        "runs 0..{} of root seed {} ({} steps each, {} episodes in all); reproduce with --seed {} "
-        "(any --threads gives the same output)\n",
-        runs - 1, root, steps, episodes, root);
-    os << "schedules: " << describe_options(lo) << "\n";
-    if (runs >= 2)
-      os << fmt::format(
-          "95% confidence interval of the mean: mean +- t s/sqrt({}), t = t_{}(0.975) = {:.4f}\n",
-          runs, runs - 1, tq);
-    else
-      os << "one run: no confidence interval\n";
-    if (!note.empty()) os << note << "\n";
-    Table t;
-    t.header = {"state",      "action", "table", "mean", "+-95%", "reference " + ref.target,
-                "mean - ref", "inside"};
-    for (const auto& e : sum.entries)
-      t.rows.push_back({mdp.state_label(e.state), mdp.action_label(e.action), table_name(e.table),
-                        fmt::format("{:.6f}", e.stats.mean),
-                        runs >= 2 ? fmt::format("{:.6f}", e.stats.half_width) : "-",
-                        !ref.converged ? "-"
-                        : e.reference_text == show(e.reference)
-                            ? e.reference_text
-                            : fmt::format("{:.6f} ({})", e.reference, e.reference_text),
-                        ref.converged ? fmt::format("{:+.6f}", e.stats.mean - e.reference) : "-",
-                        runs >= 2 && ref.converged ? (e.inside ? "yes" : "NO") : "-"});
-    os << "\n" << t.render();
-    Table p;
-    p.header = {"state", "learned greedy", "seeds agreeing", "pi*", "pi~"};
-    for (const auto& x : sum.policy)
-      p.rows.push_back({mdp.state_label(x.state), action_or_dash(mdp, x.majority),
-                        fmt::format("{}/{}", x.agreeing, x.runs), action_or_dash(mdp, x.pi_star),
-                        action_or_dash(mdp, x.pi_tilde)});
-    os << "\ngreedy policy (majority over seeds, lowest-index ties):\n" << p.render();
-    os << fmt::format(
-        "\nsummary: reference inside the 95% interval at {} of {} entries; learned greedy = pi* "
-        "at {} of {} states, = pi~ at {} of {} (the theory expects {})\n",
-        sum.inside, sum.entries.size(), agree_star, sum.policy.size(), agree_tilde,
-        sum.policy.size(), expected_policy);
-    text = os.str();
-  } else if (format == Format::csv) {
-    std::ostringstream os;
-    os << csv_line({"kind", "state", "action", "table", "runs", "mean", "sd", "ci_half_width",
-                    "ci_lo", "ci_hi", "reference", "reference_decimal", "inside", "agreeing",
-                    "pi_star", "pi_tilde"});
-    auto d = [](double x) { return std::isfinite(x) ? show(x) : std::string(""); };
-    for (const auto& e : sum.entries)
-      os << csv_line({"q", mdp.state_label(e.state), mdp.action_label(e.action),
-                      table_name(e.table), std::to_string(runs), show(e.stats.mean), d(e.stats.sd),
-                      d(e.stats.half_width), d(e.stats.lo()), d(e.stats.hi()), e.reference_text,
-                      show(e.reference), runs >= 2 ? (e.inside ? "1" : "0") : "", "", "", ""});
-    for (const auto& x : sum.policy)
-      os << csv_line({"greedy", mdp.state_label(x.state), action_or_dash(mdp, x.majority), "",
-                      std::to_string(runs), "", "", "", "", "", "", "", "",
-                      std::to_string(x.agreeing), action_or_dash(mdp, x.pi_star),
-                      action_or_dash(mdp, x.pi_tilde)});
-    text = os.str();
-  } else {
-    using nlohmann::json;
-    json j;
-    j["model"] = {{"label", label},
-                  {"name", mdp.name()},
-                  {"states", mdp.num_states()},
-                  {"actions", mdp.action_names()},
-                  {"components", mdp.component_names()},
-                  {"gamma", format_rational(exact.gamma())}};
-    j["method"] = method_name(lo.method);
-    j["root_seed"] = std::to_string(root);
-    j["runs"] = runs;
-    j["run_indices"] = fmt::format("0..{}", runs - 1);
-    j["steps"] = steps;
-    j["episodes"] = episodes;
-    j["schedules"] = {{"step_size", lo.step_size.describe()},
-                      {"exploration", lo.exploration.describe()},
-                      {"initial_q", lo.initial_q},
-                      {"max_episode_steps", lo.max_episode_steps},
-                      {"truncation_bootstraps", lo.truncation_bootstraps}};
-    json certs = json::array();
-    for (const auto& c : ref.certificates) certs.push_back(to_json(c));
-    j["reference"] = {{"target", ref.target}, {"solver", ref.solver}, {"certificates", certs}};
-    j["t_quantile"] = runs >= 2 ? json(tq) : json(nullptr);
-    json entries = json::array();
-    for (const auto& e : sum.entries) {
-      auto fin = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
-      entries.push_back({{"state", mdp.state_label(e.state)},
-                         {"action", mdp.action_label(e.action)},
-                         {"table", table_name(e.table)},
-                         {"mean", e.stats.mean},
-                         {"sd", runs >= 2 ? json(e.stats.sd) : json(nullptr)},
-                         {"ci_half_width", fin(e.stats.half_width)},
-                         {"ci_lo", fin(e.stats.lo())},
-                         {"ci_hi", fin(e.stats.hi())},
-                         {"reference", e.reference},
-                         {"reference_text", e.reference_text},
-                         {"inside", runs >= 2 ? json(e.inside) : json(nullptr)}});
-    }
-    j["entries"] = entries;
-    json pol = json::array();
-    for (const auto& x : sum.policy)
-      pol.push_back({{"state", mdp.state_label(x.state)},
-                     {"learned", action_or_dash(mdp, x.majority)},
-                     {"agreeing", x.agreeing},
-                     {"runs", x.runs},
-                     {"pi_star", action_or_dash(mdp, x.pi_star)},
-                     {"pi_tilde", action_or_dash(mdp, x.pi_tilde)}});
-    j["policy"] = pol;
-    j["summary"] = {{"inside", sum.inside},
-                    {"entries", sum.entries.size()},
-                    {"greedy_equals_pi_star", agree_star},
-                    {"greedy_equals_pi_tilde", agree_tilde},
-                    {"states", sum.policy.size()}};
-    text = j.dump(2) + "\n";
-  }
+  const ex::LearnSummary sum = ex::summarize_learners(results, *reference, sim, states);
+  const LearnOutput in{exact, mdp, label, lo, *reference, sum, runs, steps, root, note};
+  const LearnTotals totals = learn_totals(in, results);
+  const std::string text = format == Format::table ? learn_table_text(in, totals)
+                           : format == Format::csv ? learn_csv_text(in, totals)
+                                                   : learn_json_text(in, totals);
   emit(args.output, text);
-  return ref.converged ? 0 : 1;
+  return reference->converged ? 0 : 1;
 }
 
 }  // namespace
