@@ -80,7 +80,9 @@ strip() {
   local order=cat
   # stderr: progress counters "[3/8]" count completions, whose order varies: dropped, then sorted
   [[ $1 == *.err ]] && order="sed -E s@\[[0-9]+/[0-9]+\]@[n]@ | sort"
-  { grep -Ev 'seconds|elapsed| s\)|in [0-9.]+ ?s\b|[0-9.]+ ?ms\b|: [0-9.]+ s, |time:|wall' "$1" || true; } |
+  # a progress line keeps its counts; only its wall time is blanked
+  { grep -Ev 'seconds|elapsed| s\)|in [0-9.]+ ?s\b|[0-9.]+ ?ms\b|time:|wall' "$1" || true; } |
+    sed -E 's/: [0-9.]+ s, /: T s, /' |
     eval "$order"
 }
 

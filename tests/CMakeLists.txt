@@ -95,9 +95,8 @@ set_tests_properties(layering PROPERTIES LABELS "layering")
 
 # What ctest runs of the Catch2 binary: no hidden case ([.], run only by name), no entry that
 # matches nothing (scripts/test-registration.py)
-find_package(Python3 COMPONENTS Interpreter)
-if(Python3_FOUND)
-  add_test(NAME registration COMMAND ${Python3_EXECUTABLE}
-    ${PROJECT_SOURCE_DIR}/scripts/test-registration.py ${CMAKE_BINARY_DIR})
-  set_tests_properties(registration PROPERTIES LABELS "registration")
-endif()
+# (required: a check that vanished when Python is missing would pass by not running)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME registration COMMAND ${Python3_EXECUTABLE}
+  ${PROJECT_SOURCE_DIR}/scripts/test-registration.py ${CMAKE_BINARY_DIR})
+set_tests_properties(registration PROPERTIES LABELS "registration")
