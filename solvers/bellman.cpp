@@ -173,6 +173,32 @@ struct SweepArrays {
   }
 };
 
+/// Gauss-Seidel with the self-loop solved (gamma < 1): for a fixed v off s, the state's
+/// equation x = max_a (c_a + gamma p_a x), c_a = R(s,a) + gamma sum_{s' != s} P(s'|s,a) v(s'),
+/// p_a = P(s|s,a), has the unique solution x = max_a c_a / (1 - gamma p_a) (the right side
+/// is a contraction in x; at its fixed point the maximising a gives equality, every other b
+/// c_b + gamma p_b x <= x). So the update is exact in s given the rest, and the fixed point
+/// of the sweep is V* as for the plain update.
+double best_self_loop_solved(const SweepArrays& arr, int s, const double* v) {
+  const std::int64_t p0 = static_cast<std::int64_t>(s) * arr.A;
+  std::int64_t b = arr.off[p0];
+  double best = -std::numeric_limits<double>::infinity();
+  for (int a = 0; a < arr.A; ++a) {
+    const std::int64_t e = arr.off[p0 + a + 1];
+    if (b == e) continue;
+    double acc = 0, self = 0;
+    for (std::int64_t i = b; i < e; ++i) {
+      if (arr.next[i] == s)
+        self += arr.prob[i];
+      else
+        acc += arr.prob[i] * v[arr.next[i]];
+    }
+    best = std::max(best, (arr.R[(p0 + a) * arr.C] + arr.gamma * acc) / (1 - arr.gamma * self));
+    b = e;
+  }
+  return best;
+}
+
 struct SweepAccumulator {
   double dmin = std::numeric_limits<double>::infinity(), dmax = -dmin, dabs = 0;
   void add(double d) {
@@ -232,6 +258,28 @@ SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const Rew
     const double best = arrays.best(s, v);
     acc.add(best - v[s]);
     v[s] = best;
+  }
+  return acc.stats();
+}
+
+SweepStats gauss_seidel_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                              double* v, const std::vector<int>* order) {
+  const SweepArrays arrays(mdp, rc, column);
+  const bool solve_self = mdp.gamma() < 1;
+  SweepAccumulator acc;
+  const auto update = [&](int s) {
+    const double best = solve_self ? best_self_loop_solved(arrays, s, v) : arrays.best(s, v);
+    acc.add(best - v[s]);
+    v[s] = best;
+  };
+  if (order) {
+    for (const int s : *order) update(s);
+  } else {
+    for (int s = 0; s < mdp.num_states(); ++s)
+      if (mdp.is_terminal(s))
+        v[s] = 0;
+      else
+        update(s);
   }
   return acc.stats();
 }

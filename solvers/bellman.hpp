@@ -115,6 +115,16 @@ SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColum
 SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const RewardColumns& rc,
                                      int column, double* v, const std::vector<int>& order);
 
+/// Value iteration's in-place sweep (the Gauss-Seidel and topological schemes, optimal.hpp):
+/// every non-terminal state in index order, or those listed in `order` (then terminal entries
+/// of v must be 0), each updated from the current v. With gamma < 1 the update solves the
+/// state's self-loop exactly, v(s) = max_a (R(s,a) + gamma sum_{s' != s} P(s'|s,a) v(s')) /
+/// (1 - gamma P(s|s,a)) (the solution of the state's own equation given the others, so the
+/// fixed point is V*; a state that mostly stays put converges in one update instead of at rate
+/// gamma P(s|s,a)); with gamma = 1 the plain update. Statistics of v_new - v_old.
+SweepStats gauss_seidel_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
+                              double* v, const std::vector<int>* order = nullptr);
+
 /// The non-terminal states ordered by their distance to the terminal set: the least number of
 /// steps after which a terminal state has positive probability, under `policy` (or under some
 /// action at every step if policy is null); states that cannot reach a terminal state come

@@ -191,48 +191,6 @@ void certify_optimal_components(const DecomposedMdp<double>& mdp, OptimalCompone
                " (expected visits to the tie states <= " + format_bound(tc.visits_bound) + ")");
 }
 
-/// One component (components.hpp, "One component"): Q*_1 = Q* for every optimal policy, so
-/// Q*'s values and certified bound B are also Q*_1's. Where B is at most half the evaluation's
-/// bound plus its tie gap, Q*_1 is reported as Q*'s values with bound B (a bound left unproven
-/// by the tie rule becoming proven); otherwise the evaluation stays.
-void bound_one_component_by_total(OptimalComponents<double>& out) {
-  const Certificate& total = out.total.certificate;
-  ComponentValues<double>& c = out.components;
-  if (total.accuracy != Accuracy::certified_bound || !c.certificate.has_values() ||
-      c.component_bound.size() != 1 || c.q.size() != out.total.q.size() ||
-      c.v.size() != out.total.v.size())
-    return;
-  if (!(2 * total.bound <= c.component_bound[0])) return;
-  c.q = out.total.q;
-  c.v = out.total.v;
-  c.component_bound[0] = total.bound;
-  for (Certificate* k : {&c.certificate, &out.certificate}) {
-    k->bound = total.bound;
-    k->accuracy = Accuracy::certified_bound;
-    k->status = total.status;  // the values are Q*'s now (then the request decides)
-    add_message(*k,
-                "K = 1: Q*_1 = Q* for every optimal policy: Q*'s values and certificate "
-                "(bound " +
-                    format_bound(total.bound) +
-                    ") replace the chosen policy's "
-                    "evaluation");
-  }
-  out.tie_gap.assign(1, 0.0);
-  // the range of Q*_1 over the tied actions, from the values now reported
-  const int S = out.total.num_states;
-  for (int s = 0; s < S; ++s) {
-    bool first = true;
-    for (int a : out.total.tied[s]) {
-      const double x = c.Q(0, s, a);
-      double& lo = out.range_lo[static_cast<std::size_t>(s)];
-      double& hi = out.range_hi[static_cast<std::size_t>(s)];
-      if (first || x < lo) lo = x;
-      if (first || x > hi) hi = x;
-      first = false;
-    }
-  }
-}
-
 /// Whether every internal action of every end component earns exactly 0 in every component
 /// (not only in their sum): then how a policy walks inside a component changes no Q_j.
 template <class Scalar>
@@ -282,6 +240,27 @@ void certify_on_quotient(const DecomposedMdp<double>& mdp, const OptimalOptions&
                "components collapsed");
 }
 
+/// One component with Q* certified (components.hpp, "One component"): Q*_1 = Q* for every
+/// optimal policy, so Q*'s values and certificate are Q*_1's, with no evaluation of pi* (on a
+/// large chain a sparse LU, and a tie gap that cannot matter). The certificate is Q*'s, its
+/// method and iteration count left to the total's (combine adds them).
+ComponentValues<double> components_from_total(const OptimalValues<double>& total) {
+  ComponentValues<double> c;
+  c.num_states = total.num_states;
+  c.num_actions = total.num_actions;
+  c.num_components = 1;
+  c.q = total.q;
+  c.v = total.v;
+  c.component_bound.assign(1, total.certificate.bound);
+  c.certificate = total.certificate;
+  c.certificate.method.clear();
+  c.certificate.iterations = 0;
+  c.certificate.message =
+      "K = 1: Q*_1 = Q* for every optimal policy: Q*'s values and certificate (bound " +
+      format_bound(total.certificate.bound) + "), no separate evaluation of pi*";
+  return c;
+}
+
 /// optimal_components' second part: Q*_j from the solved total problem.
 template <class Scalar>
 OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>& mdp,
@@ -292,8 +271,20 @@ OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>&
   out.certificate = out.total.certificate;
   if (!out.total.certificate.has_values()) return out;
   const int S = mdp.num_states(), K = mdp.num_components();
-  out.components = evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy),
-                                   evaluation_options(opt));
+  bool from_total = false;
+  if constexpr (!ScalarTraits<Scalar>::is_exact)
+    // (gamma = 1: only for a proper pi*; Q_j of an improper one is not defined, as in rationals)
+    from_total =
+        K == 1 && out.total.certificate.accuracy == Accuracy::certified_bound &&
+        (mdp.gamma() < 1 ||
+         (out.total.collapsed_end_components == 0 &&
+          improper_states(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy)).empty()));
+  if constexpr (!ScalarTraits<Scalar>::is_exact) {
+    if (from_total) out.components = components_from_total(out.total);
+  }
+  if (!from_total)
+    out.components = evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy),
+                                     evaluation_options(opt));
   out.certificate = combine(out.certificate, out.components.certificate);
   if (!out.components.certificate.has_values()) return out;
   out.range_lo.assign(static_cast<std::size_t>(K) * S, Scalar(0));
@@ -312,11 +303,14 @@ OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>&
       }
     }
   if constexpr (!ScalarTraits<Scalar>::is_exact) {
-    if (out.total.collapsed_end_components > 0)
+    if (from_total) {
+      out.evaluation_bound = out.components.component_bound;
+      out.tie_gap.assign(1, 0.0);
+    } else if (out.total.collapsed_end_components > 0) {
       certify_on_quotient(mdp, opt, out);
-    else
+    } else {
       certify_optimal_components(mdp, out);
-    if (K == 1) bound_one_component_by_total(out);
+    }
     for (Certificate* c : {&out.components.certificate, &out.certificate})
       require_tolerance(*c, opt.tolerance, tie_advice());
   }

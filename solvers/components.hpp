@@ -31,8 +31,9 @@
 ///
 ///   One component (K = 1). r_1 = r, so Q_1^pi = Q^pi for every policy and Q*_1 = Q* for
 ///   every optimal policy, whichever the tie rule picks: Q*'s values and certificate are also
-///   Q*_1's. Where Q*'s bound is at most half the evaluation's bound plus its tie gap, they
-///   replace the chosen policy's evaluation in `components` (the message says so).
+///   Q*_1's. So when Q* is certified, `components` is Q*'s values with Q*'s bound and no
+///   evaluation of pi* is made (no tie gap: tie_gap = {0}; the message says so); otherwise
+///   pi*'s evaluation as for K >= 2.
 ///
 /// selfish_components (paper eq. 3, the limit of local Q-learning):
 ///   Q~_j solves component j's own Bellman optimality equation, as if it controlled every

@@ -356,6 +356,38 @@ std::vector<int> greedy_policy(const DecomposedMdp<double>& mdp, const detail::R
   return pol;
 }
 
+/// Topological value iteration (optimal.hpp, ValueIterationScheme::topological), one pass in
+/// place on v: each strongly connected component in reverse topological order
+/// (topological_components), swept in Gauss-Seidel order until its own estimate
+/// g/(1-g) max|dV| over its states is at most `target` (a singleton without a self-loop: one
+/// sweep, which is exact given its successors). Returns the state updates done, at most
+/// max_updates (then the pass stops where it is). Like every scheme, only the iterate: the
+/// certificate is computed a posteriori from v.
+long topological_pass(const DecomposedMdp<double>& mdp, const detail::RewardColumns& rc,
+                      std::vector<double>& v, const std::vector<std::vector<int>>& components,
+                      double target, long max_updates) {
+  const double g = detail::gamma_upper(mdp.gamma(), mdp.representation_error());
+  const auto self_loop = [&](int s) {
+    for (int a = 0; a < mdp.num_actions(); ++a) {
+      if (!mdp.is_available(s, a)) continue;
+      const auto p = mdp.pair(s, a);
+      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
+        if (mdp.next_state(e) == s) return true;
+    }
+    return false;
+  };
+  long updates = 0;
+  for (const std::vector<int>& c : components) {
+    const bool once = c.size() == 1 && !self_loop(c.front());
+    while (updates < max_updates) {
+      const double dabs = detail::gauss_seidel_sweep(mdp, rc, 0, v.data(), &c).dabs;
+      updates += static_cast<long>(c.size());
+      if (once || dabs == 0 || (mdp.gamma() < 1 ? g / (1 - g) * dabs : dabs) <= target) break;
+    }
+  }
+  return updates;
+}
+
 /// Value-iteration sweeps in place on v. Returns sweeps done; stops when the estimated bound
 /// is below `target`, or after max_sweeps. The estimate is the width of the Porteus interval
 /// that the certificate will compute (bellman.hpp), from the sweep's d = TV - V: with stochastic
@@ -380,8 +412,8 @@ long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::Rewa
   long sweeps = 0;
   double dmin = 0, dmax = 0;
   while (sweeps < max_sweeps) {
-    const detail::SweepStats st =
-        detail::bellman_max_sweep(mdp, rc, 0, v.data(), gs ? v.data() : next.data());
+    const detail::SweepStats st = gs ? detail::gauss_seidel_sweep(mdp, rc, 0, v.data())
+                                     : detail::bellman_max_sweep(mdp, rc, 0, v.data(), next.data());
     dmin = st.dmin;
     dmax = st.dmax;
     const double dabs = st.dabs;
@@ -390,6 +422,10 @@ long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::Rewa
     double estimate;
     if (gamma >= 1) {
       estimate = dabs;
+    } else if (gs && stochastic) {
+      // the certificate recentres v in its Porteus interval, so a change common to every
+      // state (the slow mode of a slowly mixing chain) costs nothing: estimate the span
+      estimate = g / (1 - g) * (dmax - dmin) / 2;
     } else if (gs) {
       estimate = g / (1 - g) * dabs;
     } else if (extrapolate) {
@@ -746,8 +782,9 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   long vi_certificate_sweeps = -1;
   const bool stochastic = gamma < 1 && detail::stochastic_rows(mdp, nullptr);
   if (opt.method == OptimalMethod::value_iteration) {
-    method = opt.scheme == ValueIterationScheme::jacobi ? "value iteration (Jacobi)"
-                                                        : "value iteration (Gauss-Seidel)";
+    method = opt.scheme == ValueIterationScheme::jacobi         ? "value iteration (Jacobi"
+             : opt.scheme == ValueIterationScheme::gauss_seidel ? "value iteration (Gauss-Seidel"
+                                                                : "value iteration (topological";
     // Sweep, then certify; repeat with a tighter target while the certificate (the reported
     // bound itself) is not good enough. The target follows the ratio of certified bound to
     // estimate; the loop ends when the bound stops improving (it has reached the floor set by
@@ -756,9 +793,26 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     int stalls = 0;
     std::vector<long double> q;
     std::vector<double> eq;
+    // topological: the components once; sweeps counted as state updates / non-terminal states
+    std::vector<std::vector<int>> components;
+    long active = 0, updates = 0;
+    if (opt.scheme == ValueIterationScheme::topological) {
+      components = topological_components(mdp);
+      for (const auto& c : components) active += static_cast<long>(c.size());
+      method += ", " + std::to_string(components.size()) + " strongly connected components";
+      clock.mark("strongly connected components");
+    }
+    method += ")";
     while (sweeps < opt.max_iterations) {
-      sweeps += value_iteration_sweeps(mdp, rc, v, opt.scheme, target, opt.max_iterations - sweeps,
-                                       stochastic);
+      if (opt.scheme == ValueIterationScheme::topological) {
+        if (active == 0) break;
+        const long budget = (opt.max_iterations - sweeps) * active;
+        updates += topological_pass(mdp, rc, v, components, target, budget);
+        sweeps = (updates + active - 1) / active;
+      } else {
+        sweeps += value_iteration_sweeps(mdp, rc, v, opt.scheme, target,
+                                         opt.max_iterations - sweeps, stochastic);
+      }
       if (gamma >= 1) break;
       vi_certificate = certify_optimal_v(mdp, rc, v, stochastic);
       vi_certificate_sweeps = sweeps;

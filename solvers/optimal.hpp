@@ -62,12 +62,20 @@
 namespace qdecomp {
 
 enum class OptimalMethod { policy_iteration, value_iteration };
-enum class ValueIterationScheme { jacobi, gauss_seidel };
+/// jacobi: every state from the previous sweep (parallel over states; Porteus/MacQueen
+///   extrapolation with stochastic rows). gauss_seidel: in place, states in index order (later
+///   states see the new values; serial). topological: the strongly connected components in
+///   reverse topological order (graph.hpp, topological_components), each swept in place until
+///   its own estimate meets the target, from the final values of the components it reaches.
+/// Whatever the scheme, the bound reported is the a-posteriori certificate of the final
+/// iterate (Porteus bounds on one Jacobi backup, bellman.hpp): the scheme changes how fast the
+/// iterate gets there, never what is proven.
+enum class ValueIterationScheme { jacobi, gauss_seidel, topological };
 
 struct OptimalOptions {
   OptimalMethod method = OptimalMethod::policy_iteration;
-  /// Value iteration: Jacobi allows the tight Porteus bounds; Gauss-Seidel uses the
-  /// classical gamma/(1-gamma) ||V_k - V_{k-1}|| rule to decide when to certify.
+  /// Value iteration's scheme (above). Jacobi stops on the Porteus interval's width; the
+  /// in-place schemes on the classical gamma/(1-gamma) ||V_k - V_{k-1}|| rule, then certify.
   ValueIterationScheme scheme = ValueIterationScheme::jacobi;
   /// The requested accuracy: target certified bound (absolute) of every value reported, for
   /// value iteration and for every evaluation made on the way (evaluation.tolerance is not

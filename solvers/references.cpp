@@ -20,15 +20,20 @@ const char* to_string(ReferenceMethod m) {
       return "pi";
     case ReferenceMethod::value_iteration:
       return "vi";
+    case ReferenceMethod::gauss_seidel:
+      return "gs";
+    case ReferenceMethod::topological:
+      return "tvi";
   }
   return "?";
 }
 
 ReferenceMethod parse_reference_method(std::string_view text, const std::string& what) {
   for (const ReferenceMethod m : {ReferenceMethod::automatic, ReferenceMethod::policy_iteration,
-                                  ReferenceMethod::value_iteration})
+                                  ReferenceMethod::value_iteration, ReferenceMethod::gauss_seidel,
+                                  ReferenceMethod::topological})
     if (text == to_string(m)) return m;
-  throw InputError(what + ": unknown method '" + std::string(text) + "' (auto, pi or vi)");
+  throw InputError(what + ": unknown method '" + std::string(text) + "' (auto, pi, vi, gs or tvi)");
 }
 
 const char* to_string(OptimalMethod m) {
@@ -94,6 +99,10 @@ References<Scalar> solve_impl(const DecomposedMdp<Scalar>& mdp, const ReferenceR
       request.method == ReferenceMethod::automatic && !ScalarTraits<Scalar>::is_exact;
   opt.method = request.method == ReferenceMethod::policy_iteration ? OptimalMethod::policy_iteration
                                                                    : OptimalMethod::value_iteration;
+  if (request.method == ReferenceMethod::gauss_seidel)
+    opt.scheme = ValueIterationScheme::gauss_seidel;
+  else if (request.method == ReferenceMethod::topological)
+    opt.scheme = ValueIterationScheme::topological;
   opt.tolerance = request.tolerance;
   opt.evaluation.tolerance = request.tolerance;
   opt.validate();

@@ -9,7 +9,12 @@
 ///
 /// Methods (double models; an exact model is solved exactly whatever the method):
 ///   policy_iteration  certified policy iteration (optimal.hpp)
-///   value_iteration   value iteration with Porteus bounds (optimal.hpp)
+///   value_iteration   value iteration with Porteus bounds (optimal.hpp), Jacobi sweeps
+///   gauss_seidel      the same with Gauss-Seidel sweeps (in place, state index order)
+///   topological       the same, the strongly connected components one by one in reverse
+///                     topological order, each by Gauss-Seidel sweeps (optimal.hpp,
+///                     ValueIterationScheme); every value-iteration scheme is certified by
+///                     the same a-posteriori bound
 ///   automatic         value iteration first (the faster on every benchmark of
 ///                     docs/performance.md, "Towards --method auto"); for each part whose
 ///                     certificate misses the request, policy iteration started from value
@@ -32,11 +37,17 @@
 
 namespace qdecomp {
 
-enum class ReferenceMethod { automatic, policy_iteration, value_iteration };
+enum class ReferenceMethod {
+  automatic,
+  policy_iteration,
+  value_iteration,
+  gauss_seidel,
+  topological
+};
 
-/// "auto", "pi", "vi".
+/// "auto", "pi", "vi", "gs", "tvi".
 const char* to_string(ReferenceMethod m);
-/// Inverse of to_string; InputError "<what>: unknown method '<text>' (auto, pi or vi)".
+/// Inverse of to_string; InputError "<what>: unknown method '<text>' (auto, pi, vi, gs or tvi)".
 ReferenceMethod parse_reference_method(std::string_view text, const std::string& what);
 /// "policy iteration", "value iteration".
 const char* to_string(OptimalMethod m);

@@ -205,7 +205,7 @@ def test_evaluate_a_policy_and_bad_solve_arguments():
         qdecomp.solve(m, "evaluate")
     with pytest.raises(qdecomp.InputError, match="what = 'best'"):
         qdecomp.solve(m, "best")
-    with pytest.raises(qdecomp.InputError, match="unknown method 'lp' .auto, pi or vi."):
+    with pytest.raises(qdecomp.InputError, match="unknown method 'lp' .auto, pi, vi, gs or tvi."):
         qdecomp.solve(m, method="lp")
     # the method asked for and the one used, per part (solvers/references.hpp)
     r = qdecomp.solve(m, "selfish", method="vi")

@@ -206,8 +206,10 @@ void add_solve_command(CLI::App& app, Runner& run) {
   auto* method = cmd->add_option("--method", o->method,
                                  "auto (value iteration, then policy iteration if its certificate "
                                  "misses the request) | pi (policy iteration) | vi (value "
-                                 "iteration); double only")
-                     ->check(CLI::IsMember({"auto", "pi", "vi"}))
+                                 "iteration, Jacobi) | gs (value iteration, Gauss-Seidel) | tvi "
+                                 "(topological value iteration: strongly connected components "
+                                 "one by one, Gauss-Seidel in each); double only")
+                     ->check(CLI::IsMember({"auto", "pi", "vi", "gs", "tvi"}))
                      ->capture_default_str();
   auto* tolerance =
       cmd->add_option("--tolerance", o->tolerance, "target certified bound (absolute), double only")

@@ -315,6 +315,26 @@ std::vector<int> strongly_connected(const DecomposedMdp<Scalar>& mdp,
 
 }  // namespace
 
+template <class Scalar>
+std::vector<std::vector<int>> topological_components(const DecomposedMdp<Scalar>& mdp) {
+  const int n = mdp.num_states();
+  std::vector<std::vector<int>> acts(n);
+  for (int s = 0; s < n; ++s) {
+    if (mdp.is_terminal(s)) continue;
+    for (int a = 0; a < mdp.num_actions(); ++a)
+      if (mdp.is_available(s, a)) acts[s].push_back(a);
+  }
+  // Tarjan completes a component after every component reachable from it: its numbering is
+  // already a reverse topological order. Terminal successors have no actions (comp -1).
+  const std::vector<int> comp = strongly_connected(mdp, acts);
+  int count = 0;
+  for (const int c : comp) count = std::max(count, c + 1);
+  std::vector<std::vector<int>> out(static_cast<std::size_t>(count));
+  for (int s = 0; s < n; ++s)
+    if (comp[s] >= 0) out[static_cast<std::size_t>(comp[s])].push_back(s);
+  return out;
+}
+
 template <class Scalar, class Allowed>
 std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Scalar>& mdp,
                                                  Allowed allowed) {
@@ -426,6 +446,8 @@ std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Scalar>& md
   return maximal_end_components(mdp, [](int, int) { return true; });
 }
 
+template std::vector<std::vector<int>> topological_components(const DecomposedMdp<double>&);
+template std::vector<std::vector<int>> topological_components(const DecomposedMdp<Rational>&);
 template std::vector<EndComponent> maximal_end_components(const DecomposedMdp<double>&);
 template std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Rational>&);
 template std::vector<EndComponent> zero_reward_end_components(const DecomposedMdp<double>&,

@@ -45,6 +45,15 @@ struct EndComponent {
 template <class Scalar>
 std::vector<EndComponent> maximal_end_components(const DecomposedMdp<Scalar>& mdp);
 
+/// The strongly connected components of the graph s -> s' (P(s'|s,a) > 0 for some available
+/// a), non-terminal states only, listed in reverse topological order: every successor of a
+/// state of components[i] lies in components[i] itself, in an earlier component or in the
+/// terminal set. So value iteration may solve them one by one in this order, each from the
+/// final values of those before it (topological value iteration). Each component's states
+/// are sorted.
+template <class Scalar>
+std::vector<std::vector<int>> topological_components(const DecomposedMdp<Scalar>& mdp);
+
 /// gamma = 1: whether every outcome of pair p earns exactly 0 in every component j with
 /// w_j != 0 (so r_w = 0 whatever the other components' signs: components that cancel are not
 /// treated as zero, which is the safe side: such a cycle stays a cycle).

@@ -33,9 +33,9 @@ bool within(double x, const Rational& exact, double bound) {
 }
 
 void check_components(const qdecomp::DecomposedMdp<Rational>& m,
-                      const qdecomp::DecomposedMdp<double>& d) {
+                      const qdecomp::DecomposedMdp<double>& d, const qdecomp::OptimalOptions& o) {
   const auto xo = qdecomp::optimal_components(m);
-  const auto dop = qdecomp::optimal_components(d);
+  const auto dop = qdecomp::optimal_components(d, o);
   const int S = m.num_states(), A = m.num_actions(), K = m.num_components();
   if (xo.total.certificate.accuracy == Accuracy::exact &&
       dop.total.certificate.accuracy == Accuracy::certified_bound)
@@ -55,7 +55,7 @@ void check_components(const qdecomp::DecomposedMdp<Rational>& m,
                     dop.components.component_bound[j]))
           bug("Q*_j outside its certified bound");
   const auto xs = qdecomp::selfish_components(m);
-  const auto ds = qdecomp::selfish_components(d);
+  const auto ds = qdecomp::selfish_components(d, o);
   if (xs.selfish.size() == ds.selfish.size())
     for (std::size_t j = 0; j < xs.selfish.size(); ++j)
       if (xs.selfish[j].certificate.accuracy == Accuracy::exact &&
@@ -92,8 +92,25 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   } catch (const qdecomp::InputError&) {
     return 0;  // a number that does not survive conversion: refused, as documented
   }
+  // the double solver's method and scheme from the input's length: policy iteration and each
+  // value-iteration scheme (optimal.hpp), every one held to the same invariant
+  qdecomp::OptimalOptions o;
+  switch (size % 4) {
+    case 0:
+      break;
+    case 1:
+      o.method = qdecomp::OptimalMethod::value_iteration;
+      break;
+    case 2:
+      o.method = qdecomp::OptimalMethod::value_iteration;
+      o.scheme = qdecomp::ValueIterationScheme::gauss_seidel;
+      break;
+    default:
+      o.method = qdecomp::OptimalMethod::value_iteration;
+      o.scheme = qdecomp::ValueIterationScheme::topological;
+  }
   try {
-    check_components(m, d);
+    check_components(m, d, o);
   } catch (const qdecomp::InputError& e) {
     bug(std::string("a model accepted by the reader and the conversion made a solver throw: ") +
         e.what());

@@ -83,7 +83,9 @@ TEST_CASE("solvers agree: PI - VI and exact - within their certificates", "[solv
            {OptimalMethod::value_iteration, ValueIterationScheme::jacobi,
             "value iteration, Jacobi"},
            {OptimalMethod::value_iteration, ValueIterationScheme::gauss_seidel,
-            "value iteration, Gauss-Seidel"}}));
+            "value iteration, Gauss-Seidel"},
+           {OptimalMethod::value_iteration, ValueIterationScheme::topological,
+            "value iteration, topological"}}));
   rc::prop(std::string(name) + ": every double certificate contains the exact rational value",
            [method = method, scheme = scheme] {
              const auto mdp = *gen_model();

@@ -33,10 +33,11 @@ void check_within(const std::vector<double>& got, const std::vector<Rational>& e
 
 TEST_CASE("references: method names round trip - unknown names refused", "[solvers][references]") {
   for (const auto m : {ReferenceMethod::automatic, ReferenceMethod::policy_iteration,
-                       ReferenceMethod::value_iteration})
+                       ReferenceMethod::value_iteration, ReferenceMethod::gauss_seidel,
+                       ReferenceMethod::topological})
     CHECK(parse_reference_method(to_string(m), "method") == m);
   CHECK_THROWS_WITH(parse_reference_method("lp", "method"),
-                    "method: unknown method 'lp' (auto, pi or vi)");
+                    "method: unknown method 'lp' (auto, pi, vi, gs or tvi)");
   ReferenceRequest r;
   r.tolerance = 0;
   CHECK_THROWS_AS(r.validate(), InputError);

@@ -375,7 +375,7 @@ TEST_CASE("ties: random gamma < 1 models - Q*_j bound covers every optimal polic
 // holds against the exact Q*. Models with small integer rewards and weights have many exact
 // ties; at gamma = 1 the rewards are shifted by -1 so that proper policies are the optimal ones
 // (as above).
-TEST_CASE("ties: one component - Q*_1 never looser than Q*'s certificate",
+TEST_CASE("ties: one component - Q*_1's values and certificate are Q*'s",
           "[solvers][ties][property]") {
   int cases = 0, with_distinct_ties = 0, by_total = 0;
   for (std::uint64_t seed = 1; seed <= 80; ++seed) {
@@ -402,14 +402,14 @@ TEST_CASE("ties: one component - Q*_1 never looser than Q*'s certificate",
     ++cases;
     if (d.total.tie_certificate.distinct_row_states > 0) ++with_distinct_ties;
     const Certificate& c = d.components.certificate;
+    // Q* certified: Q*_1 is Q* (values and bound), whatever the ties (components.hpp)
     CHECK(c.accuracy == Accuracy::certified_bound);
-    CHECK(c.bound <= 2 * t.bound);
-    CHECK(d.components.component_bound[0] <= 2 * t.bound);
-    if (c.message.find("K = 1: Q*_1 = Q*") != std::string::npos) {
-      ++by_total;
-      CHECK(d.components.q == d.total.q);
-      CHECK(c.bound == t.bound);
-    }
+    CHECK(c.bound == t.bound);
+    CHECK(d.components.component_bound[0] == t.bound);
+    CHECK(d.components.q == d.total.q);
+    CHECK(d.components.v == d.total.v);
+    CHECK(d.tie_gap == std::vector<double>{0.0});
+    if (c.message.find("K = 1: Q*_1 = Q*") != std::string::npos) ++by_total;
     for (int s = 0; s < mdp.num_states(); ++s)
       for (int a = 0; a < mdp.num_actions(); ++a)
         if (mdp.is_available(s, a))
@@ -417,5 +417,5 @@ TEST_CASE("ties: one component - Q*_1 never looser than Q*'s certificate",
   }
   CHECK(cases >= 40);
   CHECK(with_distinct_ties >= 5);  // the situation where a tie gap used to widen the bound
-  CHECK(by_total >= 1);            // and where Q*'s certificate replaced it
+  CHECK(by_total == cases);        // and the certificate says where the values come from
 }
