@@ -388,6 +388,21 @@ long topological_pass(const DecomposedMdp<double>& mdp, const detail::RewardColu
   return updates;
 }
 
+/// The automatic scheme's probe (optimal.hpp, ValueIterationScheme::automatic): Jacobi sweeps,
+/// whose estimate e_k (below) is recorded at sweeps kProbeFirst and kProbeLast; if not done
+/// by then, the per-sweep rate rho = (e_last / e_first)^(1 / (last - first)) is measured, and
+/// when rho >= 1 - 2 (1 - gamma) (the extrapolated Jacobi iteration converges no faster than
+/// gamma^2 per sweep: a slowly mixing model, e.g. a grid with states that mostly stay put) and
+/// at least kProbeLast more sweeps are predicted, value iteration switches to Gauss-Seidel
+/// with the self-loops solved. Only the iteration changes; the certificate is the same.
+struct SchemeProbe {
+  static constexpr long kProbeFirst = 16, kProbeLast = 32;
+  double first = 0;           ///< e at sweep kProbeFirst
+  double rate = 0;            ///< measured rho (0 if not measured)
+  double predicted = 0;       ///< Jacobi sweeps still predicted at kProbeLast
+  bool switch_to_gs = false;  ///< the decision
+};
+
 /// Value-iteration sweeps in place on v. Returns sweeps done; stops when the estimated bound
 /// is below `target`, or after max_sweeps. The estimate is the width of the Porteus interval
 /// that the certificate will compute (bellman.hpp), from the sweep's d = TV - V: with stochastic
@@ -397,7 +412,7 @@ long topological_pass(const DecomposedMdp<double>& mdp, const detail::RewardColu
 /// Gauss-Seidel: gamma/(1-gamma) max|dV|; gamma = 1: max|dV| (only a warm start).
 long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::RewardColumns& rc,
                             std::vector<double>& v, ValueIterationScheme scheme, double target,
-                            long max_sweeps, bool stochastic) {
+                            long max_sweeps, bool stochastic, SchemeProbe* probe = nullptr) {
   const int S = mdp.num_states();
   const double gamma = mdp.gamma();
   const double g = detail::gamma_upper(gamma, mdp.representation_error());
@@ -437,6 +452,19 @@ long value_iteration_sweeps(const DecomposedMdp<double>& mdp, const detail::Rewa
       estimate = (hi - lo) / 2;
     }
     if (estimate <= target || dabs == 0) break;
+    if (probe && !gs && gamma < 1) {
+      if (sweeps == SchemeProbe::kProbeFirst) probe->first = estimate;
+      if (sweeps == SchemeProbe::kProbeLast && probe->first > 0 && estimate > 0) {
+        probe->rate = std::pow(estimate / probe->first,
+                               1.0 / (SchemeProbe::kProbeLast - SchemeProbe::kProbeFirst));
+        probe->predicted =
+            probe->rate < 1 ? std::log(target / estimate) / std::log(probe->rate) : kInf;
+        if (probe->rate >= 1 - 2 * (1 - gamma) && probe->predicted >= SchemeProbe::kProbeLast) {
+          probe->switch_to_gs = true;
+          break;
+        }
+      }
+    }
   }
   if (extrapolate && sweeps > 0 && std::isfinite(dmin) && std::isfinite(dmax)) {
     const double shift = gamma / (1 - gamma) * (dmin + dmax) / 2;
@@ -782,9 +810,11 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
   long vi_certificate_sweeps = -1;
   const bool stochastic = gamma < 1 && detail::stochastic_rows(mdp, nullptr);
   if (opt.method == OptimalMethod::value_iteration) {
-    method = opt.scheme == ValueIterationScheme::jacobi         ? "value iteration (Jacobi"
-             : opt.scheme == ValueIterationScheme::gauss_seidel ? "value iteration (Gauss-Seidel"
-                                                                : "value iteration (topological";
+    method =
+        opt.scheme == ValueIterationScheme::jacobi || opt.scheme == ValueIterationScheme::automatic
+            ? "value iteration (Jacobi"
+        : opt.scheme == ValueIterationScheme::gauss_seidel ? "value iteration (Gauss-Seidel"
+                                                           : "value iteration (topological";
     // Sweep, then certify; repeat with a tighter target while the certificate (the reported
     // bound itself) is not good enough. The target follows the ratio of certified bound to
     // estimate; the loop ends when the bound stops improving (it has reached the floor set by
@@ -799,19 +829,41 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     if (opt.scheme == ValueIterationScheme::topological) {
       components = topological_components(mdp);
       for (const auto& c : components) active += static_cast<long>(c.size());
-      method += ", " + std::to_string(components.size()) + " strongly connected components";
+      method += ", " + std::to_string(components.size()) + " strongly connected component(s)";
       clock.mark("strongly connected components");
     }
     method += ")";
+    // automatic: Jacobi, probed in its first round (SchemeProbe); the method names the scheme
+    // whose sweeps produced the iterate, and says when it switched
+    ValueIterationScheme scheme = opt.scheme;
+    SchemeProbe probe;
+    SchemeProbe* probing = nullptr;
+    if (scheme == ValueIterationScheme::automatic) {
+      scheme = ValueIterationScheme::jacobi;
+      probing = &probe;
+    }
+    std::string switched;
     while (sweeps < opt.max_iterations) {
-      if (opt.scheme == ValueIterationScheme::topological) {
+      if (probing && sweeps > 0) probing = nullptr;  // the first round only
+      if (scheme == ValueIterationScheme::topological) {
         if (active == 0) break;
         const long budget = (opt.max_iterations - sweeps) * active;
         updates += topological_pass(mdp, rc, v, components, target, budget);
         sweeps = (updates + active - 1) / active;
       } else {
-        sweeps += value_iteration_sweeps(mdp, rc, v, opt.scheme, target,
-                                         opt.max_iterations - sweeps, stochastic);
+        sweeps += value_iteration_sweeps(mdp, rc, v, scheme, target, opt.max_iterations - sweeps,
+                                         stochastic, probing);
+        if (probing && probe.switch_to_gs) {
+          scheme = ValueIterationScheme::gauss_seidel;
+          char buf[160];
+          std::snprintf(buf, sizeof buf,
+                        " for %ld sweeps (rate %.4f per sweep, %.3g more predicted), then "
+                        "Gauss-Seidel",
+                        sweeps, probe.rate, probe.predicted);
+          switched = buf;
+          probing = nullptr;
+          continue;  // certify what Gauss-Seidel reaches
+        }
       }
       if (gamma >= 1) break;
       vi_certificate = certify_optimal_v(mdp, rc, v, stochastic);
@@ -846,6 +898,11 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
             greedy[s] = a;
       }
       if (improper_states(mdp, Policy<double>::deterministic(mdp, greedy)).empty()) pol = greedy;
+    }
+    if (!switched.empty()) {
+      // "value iteration (Jacobi" + the switch + ")" + what followed
+      const std::size_t close = method.find(')');
+      method.insert(close, switched);
     }
     clock.mark("value iteration (" + std::to_string(sweeps) + " sweeps)");
   } else {

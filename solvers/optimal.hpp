@@ -67,10 +67,14 @@ enum class OptimalMethod { policy_iteration, value_iteration };
 ///   states see the new values; serial). topological: the strongly connected components in
 ///   reverse topological order (graph.hpp, topological_components), each swept in place until
 ///   its own estimate meets the target, from the final values of the components it reaches.
+/// automatic: Jacobi, and after its first 32 sweeps Gauss-Seidel instead if the measured
+///   per-sweep rate of the Jacobi estimate over sweeps 16-32 is at least 1 - 2 (1 - gamma)
+///   (slow mixing: docs/performance.md, "--method auto: which value-iteration scheme") with at
+///   least 32 more sweeps predicted; the certificate's method says which ran.
 /// Whatever the scheme, the bound reported is the a-posteriori certificate of the final
 /// iterate (Porteus bounds on one Jacobi backup, bellman.hpp): the scheme changes how fast the
 /// iterate gets there, never what is proven.
-enum class ValueIterationScheme { jacobi, gauss_seidel, topological };
+enum class ValueIterationScheme { jacobi, gauss_seidel, topological, automatic };
 
 struct OptimalOptions {
   OptimalMethod method = OptimalMethod::policy_iteration;

@@ -99,7 +99,9 @@ References<Scalar> solve_impl(const DecomposedMdp<Scalar>& mdp, const ReferenceR
       request.method == ReferenceMethod::automatic && !ScalarTraits<Scalar>::is_exact;
   opt.method = request.method == ReferenceMethod::policy_iteration ? OptimalMethod::policy_iteration
                                                                    : OptimalMethod::value_iteration;
-  if (request.method == ReferenceMethod::gauss_seidel)
+  if (automatic)
+    opt.scheme = ValueIterationScheme::automatic;
+  else if (request.method == ReferenceMethod::gauss_seidel)
     opt.scheme = ValueIterationScheme::gauss_seidel;
   else if (request.method == ReferenceMethod::topological)
     opt.scheme = ValueIterationScheme::topological;

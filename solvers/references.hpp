@@ -15,7 +15,9 @@
 ///                     topological order, each by Gauss-Seidel sweeps (optimal.hpp,
 ///                     ValueIterationScheme); every value-iteration scheme is certified by
 ///                     the same a-posteriori bound
-///   automatic         value iteration first (the faster on every benchmark of
+///   automatic         value iteration first (its scheme chosen by the measured rate of
+///                     its first sweeps, ValueIterationScheme::automatic; the faster on
+///                     every benchmark of
 ///                     docs/performance.md, "Towards --method auto"); for each part whose
 ///                     certificate misses the request, policy iteration started from value
 ///                     iteration's greedy policies. The first certificate is kept in

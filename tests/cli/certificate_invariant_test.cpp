@@ -99,6 +99,11 @@ TEST_CASE("requested tolerances are met or the exit code says not", "[certificat
       // VI used to stop after one sweep per round (a span estimate of 0 on one state)
       {"models/selfloop999.qdm", "--what optimal --method vi", 0},
       {"models/selfloop999.qdm", "--what optimal --method vi --tolerance 1e-12", 1},
+      // Gauss-Seidel solves a self-loop in one update: the floor is then rounding (~3e-10 at
+      // V = 1000), but 999/1000's representation error alone moves V by about 1e6 * 5.6e-17
+      {"models/selfloop999.qdm", "--what optimal --method gs", 0},
+      {"models/selfloop999.qdm", "--what optimal --method gs --tolerance 1e-12", 1},
+      {"models/policy_flip.qdm", "--what optimal --method tvi", 0},
       {"models/selfloop_close.qdm", "--what optimal --method pi", 1},
       {"models/huge_tiny.qdm", "--what all", 1},
       {"models/huge_tiny.qdm", "--what all --tolerance 100", 0},
