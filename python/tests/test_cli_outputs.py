@@ -63,10 +63,17 @@ def test_npz_and_json_hold_the_same_certified_doubles(tmp_path, index):
         -1 if z["terminal"][s] else next(p["action"] for p in j["optimal"]["policy"]
                                          if p["state"] == s) for s in range(S)]
 
+    exact_arithmetic = str(z["arithmetic"]) == "exact"  # --method auto may answer exactly
+
     def same(npz_value, json_value, npz_bound, key):
-        # the same double in both; the JSON bound is the npz bound rounded up (3 digits)
+        # the same double in both; in double the JSON bound is the npz bound rounded up (3
+        # digits); in exact arithmetic the JSON's is 0 (the bound of its exact text) and the
+        # npz's the rounding error of the double
         assert npz_value == json_value["decimal"]
-        assert json_value["bound"] is not None and json_value["bound"] >= npz_bound
+        if exact_arithmetic:
+            assert json_value["bound"] == 0 and Fraction(json_value["exact"]) == exact[key]
+        else:
+            assert json_value["bound"] is not None and json_value["bound"] >= npz_bound
         if np.isfinite(npz_bound):
             err = abs(Fraction(float(npz_value)) - exact[key])
             assert err <= Fraction(float(npz_bound)), key

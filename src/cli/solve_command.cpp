@@ -28,6 +28,12 @@ using learn::kMaxThreads;
 
 namespace {
 
+/// --method auto on a double model: when some certificate misses the request and the model has
+/// at most this many states (--exact-max-states), the model is solved again in exact
+/// arithmetic instead (the estimate of "cheap": docs/solvers.md, "Exact arithmetic where it
+/// is cheap").
+constexpr int kAutoExactMaxStates = 200;
+
 struct SolveOptions {
   std::string model;
   std::string what = "all";  // optimal | selfish | evaluate | all
@@ -42,6 +48,9 @@ struct SolveOptions {
   bool timings = false;
   std::string save_pi_star, save_pi_tilde;  ///< policy files (.qdp) to write
   int threads = 1;                          ///< the solvers' loops (solvers/parallel.hpp)
+  /// --method auto: solve in exact arithmetic when a double certificate misses the request and
+  /// the model has at most this many states (0: never)
+  int exact_max_states = kAutoExactMaxStates;
 };
 
 /// Writes the chosen deterministic policy as a .qdp file, atomically (docs/model-format.md).
@@ -92,9 +101,21 @@ Format parse_format(const std::string& f) {
   throw InputError("--format: unknown format '" + f + "' (table, csv, json or npz)");
 }
 
+/// run_solve's answer when it declined to write a double result for the exact one.
+constexpr int kSolveExactly = -1;
+
+/// The message of an escalated --method auto.
+std::string exact_note(int states, int max_states, const Certificate& missed) {
+  return fmt::format(
+      "--method auto: in double arithmetic a certificate missed the request ({}, bound {}) and "
+      "the model is small ({} states <= {}), so it was solved in exact arithmetic",
+      to_string(missed.status), show_bound(missed.bound), states, max_states);
+}
+
 template <class Scalar>
 int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* exact_mdp,
-              const SolveOptions& o, PhaseTimes& times) {
+              const SolveOptions& o, PhaseTimes& times,
+              std::string* solve_exactly_because = nullptr, const std::string& exact_because = "") {
   const Format f = parse_format(o.format);
   ReferenceRequest request;  // threads: set for the whole command (--threads)
   request.method = parse_reference_method(o.method, "--method");
@@ -136,6 +157,37 @@ int run_solve(const DecomposedMdp<Scalar>& mdp, const DecomposedMdp<Rational>* e
   // exit 0 only when every reported value meets its requested accuracy (docs/solvers.md; the
   // solvers mark a bound above the tolerance not-converged, require_tolerance)
   const bool all_ok = refs.meets_request();
+  if constexpr (!ScalarTraits<Scalar>::is_exact) {
+    if (!all_ok && solve_exactly_because && request.method == ReferenceMethod::automatic &&
+        mdp.num_states() <= o.exact_max_states) {
+      // nothing written yet; the first certificate that missed, for the message
+      const Certificate* missed = nullptr;
+      for (const Certificate* c : {refs.optimal ? &refs.optimal->certificate : nullptr,
+                                   refs.selfish ? &refs.selfish->certificate : nullptr,
+                                   refs.evaluated ? &refs.evaluated->certificate : nullptr})
+        if (c && !c->meets_request() && !missed) missed = c;
+      *solve_exactly_because = exact_note(mdp.num_states(), o.exact_max_states, *missed);
+      return kSolveExactly;
+    }
+  } else {
+    // the exact result of an escalated --method auto: every certificate says why
+    if (!exact_because.empty()) {
+      auto say = [&](Certificate& c) {
+        c.message = exact_because + (c.message.empty() ? "" : "; " + c.message);
+      };
+      if (refs.optimal) {
+        say(refs.optimal->certificate);
+        say(refs.optimal->total.certificate);
+        say(refs.optimal->components.certificate);
+      }
+      if (refs.selfish) {
+        say(refs.selfish->certificate);
+        for (auto& c : refs.selfish->selfish) say(c.certificate);
+        say(refs.selfish->policy_values.certificate);
+      }
+      if (refs.evaluated) say(refs.evaluated->certificate);
+    }
+  }
   const auto& optimal = refs.optimal;
   const auto& selfish = refs.selfish;
   const auto& evaluated = refs.evaluated;
@@ -204,8 +256,11 @@ void add_solve_command(CLI::App& app, Runner& run) {
       ->check(CLI::IsMember({"table", "csv", "json", "npz"}))
       ->capture_default_str();
   auto* method = cmd->add_option("--method", o->method,
-                                 "auto (value iteration, then policy iteration if its certificate "
-                                 "misses the request) | pi (policy iteration) | vi (value "
+                                 "auto (value iteration, Jacobi or Gauss-Seidel by the measured "
+                                 "rate of its first sweeps; then policy iteration if its "
+                                 "certificate misses the request; then exact arithmetic if that "
+                                 "misses too and the model has at most 200 states) | pi (policy "
+                                 "iteration) | vi (value "
                                  "iteration, Jacobi) | gs (value iteration, Gauss-Seidel) | tvi "
                                  "(topological value iteration: strongly connected components "
                                  "one by one, Gauss-Seidel in each); double only")
@@ -227,20 +282,31 @@ void add_solve_command(CLI::App& app, Runner& run) {
                   "threads of the solvers' sweeps (the output is the same, byte for byte)")
       ->transform(decimal_integer(1, kMaxThreads))
       ->capture_default_str();
+  auto* exact_max =
+      cmd->add_option(
+             "--exact-max-states", o->exact_max_states,
+             "--method auto: where a double certificate misses the request, solve in exact "
+             "arithmetic instead if the model has at most this many states (0: never)")
+          ->transform(decimal_integer(0, 100000))
+          ->capture_default_str();
   add_memory_limit_option(cmd, o->memory_limit_gib);
   cmd->add_flag("--timings", o->timings,
                 "print the wall-clock seconds of each phase (read, convert, solve, write: "
                 "formatting and writing the output) to stderr");
-  cmd->callback([&run, o, method, tolerance] {
+  cmd->callback([&run, o, method, tolerance, exact_max] {
     // options of the double solvers are refused with --exact, not ignored
     std::string unused;
-    for (const CLI::Option* opt : {method, tolerance})
+    for (const CLI::Option* opt : {method, tolerance, exact_max})
       if (o->exact && opt->count() > 0 && unused.empty()) unused = opt->get_name();
-    run = [o, unused] {
+    const bool exact_max_unused = exact_max->count() > 0 && o->method != "auto";
+    run = [o, unused, exact_max_unused] {
       if (!unused.empty())
         throw InputError(unused +
                          ": not with --exact (exact solves have no method or "
                          "tolerance to choose: every value is exact)");
+      if (exact_max_unused)
+        throw InputError("--exact-max-states: only with --method auto (the method '" + o->method +
+                         "' never changes to exact arithmetic)");
       refuse_overlapping_files({{"MODEL", o->model}, {"--policy", o->policy}},
                                {{"-o", o->output},
                                 {"--save-pi-star", o->save_pi_star},
@@ -263,7 +329,13 @@ void add_solve_command(CLI::App& app, Runner& run) {
         const auto mdp = read_model_file_double(o->model);
         times.mark("read");
         check_memory("solve", estimate_solve(mdp, o->what), o->memory_limit_gib);
-        return run_solve(mdp, static_cast<const DecomposedMdp<Rational>*>(nullptr), *o, times);
+        std::string because;
+        const int code = run_solve(mdp, static_cast<const DecomposedMdp<Rational>*>(nullptr), *o,
+                                   times, &because);
+        if (code != kSolveExactly) return code;
+        const auto exact = read_model_file(o->model);
+        times.mark("read exactly");
+        return run_solve(exact, &exact, *o, times, nullptr, because);
       }
       const auto exact = read_model_file(o->model);
       times.mark("read");
@@ -271,7 +343,10 @@ void add_solve_command(CLI::App& app, Runner& run) {
       if (o->exact) return run_solve(exact, &exact, *o, times);
       const auto mdp = exact.convert<double>();
       times.mark("convert");
-      return run_solve(mdp, &exact, *o, times);
+      std::string because;
+      const int code = run_solve(mdp, &exact, *o, times, &because);
+      if (code != kSolveExactly) return code;
+      return run_solve(exact, &exact, *o, times, nullptr, because);
     };
   });
 }

@@ -63,7 +63,7 @@ TEST_CASE("tie below double resolution: Q*_j and V^pi~_j bounds cover every tied
     CHECK(st.checked > 10);
     // exactly Q*_j(p, a0) = (0, gamma); double picks a0 at s0 (tied) and prints (5 gamma, -4
     // gamma): the bound must be the tie gap, at least |5 gamma - 0|
-    const auto r = run_cli("solve " + data_path(m) + " --format csv");
+    const auto r = run_cli("solve " + data_path(m) + " --format csv --exact-max-states 0");
     const auto row = csv_row(r.out, "optimal|Q*_j|c0|p|a0");
     REQUIRE(row.size() == 10);
     CHECK(std::stod(row[7]) >= std::abs(std::stod(row[5])));
@@ -71,9 +71,13 @@ TEST_CASE("tie below double resolution: Q*_j and V^pi~_j bounds cover every tied
     CHECK(csv_row(r.out, "optimal|Q*|total|s0|a1")[9] == "tie");
     // the tie gap exceeds the default tolerance: exit 1, and the message says what to do
     CHECK(r.exit_code == 1);
-    const auto t = run_cli("solve " + data_path(m));
+    const auto t = run_cli("solve " + data_path(m) + " --exact-max-states 0");
     CHECK(t.out.find("tie gap") != std::string::npos);
     CHECK(t.out.find("--exact") != std::string::npos);
+    // the default answers it: the model is small, so auto solves it in exact arithmetic
+    const auto a = run_cli("solve " + data_path(m) + " --format csv");
+    CHECK(a.exit_code == 0);
+    CHECK(csv_row(a.out, "optimal|pi*||s0|a1").size() == 10);
     // --exact decides the tie: pi*(s0) = a1, exit 0
     const auto x = run_cli("solve " + data_path(m) + " --exact --format csv");
     CHECK(x.exit_code == 0);
@@ -117,7 +121,10 @@ TEST_CASE("requested tolerances are met or the exit code says not", "[certificat
     for (const auto& v : st.violations) FAIL_CHECK(v);
     CHECK(st.double_exit == c.exit_code);
     if (c.exit_code == 1) {
-      const auto r = run_cli("solve " + data_path(c.model) + " " + c.args);
+      const auto r = run_cli("solve " + data_path(c.model) + " " + c.args +
+                             (std::string(c.args).find("--method") == std::string::npos
+                                  ? " --exact-max-states 0"
+                                  : ""));
       const bool says = r.out.find("does not reach the requested tolerance") != std::string::npos ||
                         r.out.find("no bound proven") != std::string::npos;
       CHECK(says);
@@ -138,7 +145,8 @@ TEST_CASE("requested tolerances are met or the exit code says not", "[certificat
     CHECK(csv_row(x.out, "optimal|Q*|total|" + n + "|go")[5] == "7/10");
   }
   // N = 100 in double: no bound, never "certified-bound, bound inf"
-  const auto d = run_cli("solve " + data_path("models/haddad_monmege_100.qdm") + " --what optimal");
+  const auto d = run_cli("solve " + data_path("models/haddad_monmege_100.qdm") +
+                         " --what optimal --exact-max-states 0");
   CHECK(d.out.find("certified-bound, bound inf") == std::string::npos);
 }
 
@@ -158,13 +166,21 @@ TEST_CASE("gamma = 1: the optimum over all policies - or +infinity - never the b
     CHECK(opt.double_exit == 0);
     const auto sx = run_cli("solve " + m + " --exact --what selfish --format csv");
     CHECK(csv_row(sx.out, "selfish|pi~||s1|go").size() == 10);
-    for (const char* mode : {"", " --exact"}) {
+    // double; exact; and the default, which answers in exact arithmetic because the double
+    // selfish part misses the request on this small model (issue 26: an answer, not exit 1)
+    for (const char* mode : {" --exact-max-states 0", " --exact", ""}) {
       INFO(mode);
+      const bool exact = std::string(mode) != " --exact-max-states 0";
       const auto r = run_cli("solve " + m + mode + " --format csv");
+      CHECK(r.exit_code == (exact ? 0 : 1));
       CHECK(csv_row(r.out, "optimal|pi*||s1|go").size() == 10);
-      CHECK(csv_row(r.out, "optimal|Q*|total|s0|go")[5] == (*mode ? "1/2" : "0.5"));
-      CHECK(csv_row(r.out, "optimal|Q*_j|r|s0|go")[8] == (*mode ? "exact" : "certified-bound"));
+      CHECK(csv_row(r.out, "optimal|Q*|total|s0|go")[5] == (exact ? "1/2" : "0.5"));
+      CHECK(csv_row(r.out, "optimal|Q*_j|r|s0|go")[8] == (exact ? "exact" : "certified-bound"));
+      CHECK(csv_row(r.out, "selfish|pi~||s1|go").size() == 10);
     }
+    const auto said = run_cli("solve " + m);
+    CHECK(said.out.find("--method auto: in double arithmetic a certificate missed the request") !=
+          std::string::npos);
   }
   // a zero-reward loop: V*(s0) = 0 (loop forever), V*(s1) = 5; the best proper policy's -1 and
   // 9/2 must not be printed as the answer
@@ -184,7 +200,7 @@ TEST_CASE("gamma = 1: the optimum over all policies - or +infinity - never the b
     CHECK(t.out.find("certificate (Q*_j): improper-policy") != std::string::npos);
   }
   // every policy improper with a positive reward: +infinity, said so, no numbers
-  for (const char* mode : {"", " --exact"}) {
+  for (const char* mode : {" --exact-max-states 0", " --exact", ""}) {
     const auto r = run_cli("solve " + data_path("models/positive_loop.qdm") + mode);
     CHECK(r.exit_code == 1);
     CHECK(r.out.find("the optimal value is +infinity at 2 state(s)") != std::string::npos);

@@ -50,11 +50,16 @@ inline Rational exact_decimal(const std::string& text) {
 
 }  // namespace detail_invariant
 
-/// `extra` is appended to the double runs (e.g. "--method vi --tolerance 1e-12"). Never
-/// throws for a violation: they are collected in `violations` (so that the same check serves
-/// Catch tests and RapidCheck properties).
+/// `extra` is appended to the double runs (e.g. "--method vi --tolerance 1e-12"). With the
+/// default method (auto) they also get --exact-max-states 0, so that they stay double (auto
+/// would otherwise answer a missed request on a small model in exact arithmetic: the double
+/// certificates are what is checked here). Never throws for a violation: they are collected
+/// in `violations` (so that the same check serves Catch tests and RapidCheck properties).
 inline InvariantStats check_certificate_invariant(const std::string& model,
-                                                  const std::string& extra = "") {
+                                                  const std::string& extra_args = "") {
+  const bool automatic = extra_args.find("--method") == std::string::npos ||
+                         extra_args.find("--method auto") != std::string::npos;
+  const std::string extra = extra_args + (automatic ? " --exact-max-states 0" : "");
   using detail_invariant::exact_decimal;
   using detail_invariant::key;
   InvariantStats st;
