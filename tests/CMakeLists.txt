@@ -35,10 +35,15 @@ option(QDECOMP_CTEST_GROUPED
   OFF)
 if(QDECOMP_CTEST_GROUPED)
   # the default run's cases in two halves that `ctest -j2` runs side by side, balanced for the
-  # sanitized build (unit_cli: tag [cli] but the hostile catalogue; unit_core: the rest and the
+  # sanitized build (unit_cli: tag [cli] but the hostile catalogue, and the two tiny-track
+  # racetrack convergence cases, 35 s of the 240 s that unit_core took beside unit_cli's 177 s
+  # in the sanitized build (qdecomp_tests -d yes, docs/testing.md); unit_core: the rest and the
   # catalogue; every case not tagged [slow] once); Catch2 names a failing case in the output
-  add_test(NAME unit_cli COMMAND qdecomp_tests "[cli]~[slow]~[hostile]~[heavy]" --order decl)
-  add_test(NAME unit_core COMMAND qdecomp_tests "~[cli]~[slow]~[.]~[heavy],[hostile]~[slow]"
+  add_test(NAME unit_cli COMMAND qdecomp_tests
+    "[cli]~[slow]~[hostile]~[heavy],\"racetrack convergence: tiny track*\"~[slow]~[.]~[heavy]"
+    --order decl)
+  add_test(NAME unit_core COMMAND qdecomp_tests
+    "~[cli]~[slow]~[.]~[heavy]~\"racetrack convergence: tiny track*\",[hostile]~[slow]"
     --order decl)
   add_test(NAME heavy COMMAND qdecomp_tests "[heavy]~[slow]" --order decl)
   set_tests_properties(unit_cli unit_core PROPERTIES LABELS "unit"
