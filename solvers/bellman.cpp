@@ -224,11 +224,6 @@ SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColum
       out[s] = best;
     }
   };
-  if (in == out) {  // Gauss-Seidel: in order, on one thread
-    SweepAccumulator acc;
-    block(0, mdp.num_states(), acc);
-    return acc.stats();
-  }
   // Jacobi: each state from `in` alone, so blocks of states on threads give the same values;
   // the statistics are min and max, exact in any order (parallel.hpp)
   // (each block accumulates in a local and stores it once: accumulators side by side in one
@@ -246,18 +241,6 @@ SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColum
     acc.dmin = std::min(acc.dmin, accs[k].dmin);
     acc.dmax = std::max(acc.dmax, accs[k].dmax);
     acc.dabs = std::max(acc.dabs, accs[k].dabs);
-  }
-  return acc.stats();
-}
-
-SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const RewardColumns& rc,
-                                     int column, double* v, const std::vector<int>& order) {
-  const SweepArrays arrays(mdp, rc, column);
-  SweepAccumulator acc;
-  for (const int s : order) {
-    const double best = arrays.best(s, v);
-    acc.add(best - v[s]);
-    v[s] = best;
   }
   return acc.stats();
 }

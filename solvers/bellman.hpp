@@ -98,10 +98,9 @@ ResidualInterval optimal_residual(const DecomposedMdp<double>& mdp,
 
 /// One value-iteration sweep of the optimality operator in double, the solvers' hot loop:
 ///   out[s] = max_{a available} ( R(s,a) + gamma sum_{s'} P(s'|s,a) in[s'] ),  out = 0 at
-/// terminal states, with R = rc.expected[p * rc.columns + column]. `in` and `out` may be the
-/// same array (Gauss-Seidel: states are updated in increasing order and later states see the
-/// new values); otherwise Jacobi. Returns min, max and max |.| of out[s] - in[s] over
-/// non-terminal states (the old in[s] for Gauss-Seidel). No error bounds: this only drives the
+/// terminal states, with R = rc.expected[p * rc.columns + column]; `in` and `out` are distinct
+/// arrays (Jacobi; the in-place sweep is gauss_seidel_sweep below). Returns min, max and max
+/// |.| of out[s] - in[s] over non-terminal states. No error bounds: this only drives the
 /// iteration; certification recomputes the residual with q_from_v / optimal_residual.
 struct SweepStats {
   double dmin, dmax, dabs;
@@ -109,19 +108,13 @@ struct SweepStats {
 SweepStats bellman_max_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
                              const double* in, double* out);
 
-/// The same sweep in place (Gauss-Seidel) over the states listed in `order` (non-terminal
-/// states, each once), in that order; terminal entries of v must be 0. Returns the statistics
-/// of v_new - v_old over the listed states.
-SweepStats bellman_max_sweep_ordered(const DecomposedMdp<double>& mdp, const RewardColumns& rc,
-                                     int column, double* v, const std::vector<int>& order);
-
 /// Value iteration's in-place sweep (the Gauss-Seidel and topological schemes, optimal.hpp):
-/// every non-terminal state in index order, or those listed in `order` (then terminal entries
-/// of v must be 0), each updated from the current v. With gamma < 1 the update solves the
-/// state's self-loop exactly, v(s) = max_a (R(s,a) + gamma sum_{s' != s} P(s'|s,a) v(s')) /
-/// (1 - gamma P(s|s,a)) (the solution of the state's own equation given the others, so the
-/// fixed point is V*; a state that mostly stays put converges in one update instead of at rate
-/// gamma P(s|s,a)); with gamma = 1 the plain update. Statistics of v_new - v_old.
+/// every non-terminal state in index order, or those listed in `order` (non-terminal states,
+/// each once; then terminal entries of v must be 0), each updated from the current v. With gamma <
+/// 1 the update solves the state's self-loop exactly, v(s) = max_a (R(s,a) + gamma sum_{s' != s}
+/// P(s'|s,a) v(s')) / (1 - gamma P(s|s,a)) (the solution of the state's own equation given the
+/// others, so the fixed point is V*; a state that mostly stays put converges in one update instead
+/// of at rate gamma P(s|s,a)); with gamma = 1 the plain update. Statistics of v_new - v_old.
 SweepStats gauss_seidel_sweep(const DecomposedMdp<double>& mdp, const RewardColumns& rc, int column,
                               double* v, const std::vector<int>* order = nullptr);
 

@@ -272,14 +272,13 @@ OptimalComponents<Scalar> finish_optimal_components(const DecomposedMdp<Scalar>&
   if (!out.total.certificate.has_values()) return out;
   const int S = mdp.num_states(), K = mdp.num_components();
   bool from_total = false;
-  if constexpr (!ScalarTraits<Scalar>::is_exact)
+  if constexpr (!ScalarTraits<Scalar>::is_exact) {
     // (gamma = 1: only for a proper pi*; Q_j of an improper one is not defined, as in rationals)
     from_total =
         K == 1 && out.total.certificate.accuracy == Accuracy::certified_bound &&
         (mdp.gamma() < 1 ||
          (out.total.collapsed_end_components == 0 &&
           improper_states(mdp, Policy<Scalar>::deterministic(mdp, out.total.policy)).empty()));
-  if constexpr (!ScalarTraits<Scalar>::is_exact) {
     if (from_total) out.components = components_from_total(out.total);
   }
   if (!from_total)

@@ -360,29 +360,20 @@ std::vector<int> greedy_policy(const DecomposedMdp<double>& mdp, const detail::R
 /// place on v: each strongly connected component in reverse topological order
 /// (topological_components), swept in Gauss-Seidel order until its own estimate
 /// g/(1-g) max|dV| over its states is at most `target` (a singleton without a self-loop: one
-/// sweep, which is exact given its successors). Returns the state updates done, at most
-/// max_updates (then the pass stops where it is). Like every scheme, only the iterate: the
+/// sweep, which is exact given its successors: once[i]). Returns the state updates done, at
+/// most max_updates (then the pass stops where it is). Like every scheme, only the iterate: the
 /// certificate is computed a posteriori from v.
 long topological_pass(const DecomposedMdp<double>& mdp, const detail::RewardColumns& rc,
                       std::vector<double>& v, const std::vector<std::vector<int>>& components,
-                      double target, long max_updates) {
+                      const std::vector<char>& once, double target, long max_updates) {
   const double g = detail::gamma_upper(mdp.gamma(), mdp.representation_error());
-  const auto self_loop = [&](int s) {
-    for (int a = 0; a < mdp.num_actions(); ++a) {
-      if (!mdp.is_available(s, a)) continue;
-      const auto p = mdp.pair(s, a);
-      for (auto e = mdp.row_begin(p); e < mdp.row_end(p); ++e)
-        if (mdp.next_state(e) == s) return true;
-    }
-    return false;
-  };
   long updates = 0;
-  for (const std::vector<int>& c : components) {
-    const bool once = c.size() == 1 && !self_loop(c.front());
+  for (std::size_t i = 0; i < components.size(); ++i) {
+    const std::vector<int>& c = components[i];
     while (updates < max_updates) {
       const double dabs = detail::gauss_seidel_sweep(mdp, rc, 0, v.data(), &c).dabs;
       updates += static_cast<long>(c.size());
-      if (once || dabs == 0 || (mdp.gamma() < 1 ? g / (1 - g) * dabs : dabs) <= target) break;
+      if (once[i] || dabs == 0 || (mdp.gamma() < 1 ? g / (1 - g) * dabs : dabs) <= target) break;
     }
   }
   return updates;
@@ -777,7 +768,7 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
       long done = 0;
       double dabs = kInf;
       while (done < kWarmStartSweeps && dabs > kWarmStartTarget) {
-        dabs = detail::bellman_max_sweep_ordered(mdp, rc, 0, v.data(), order).dabs;
+        dabs = detail::gauss_seidel_sweep(mdp, rc, 0, v.data(), &order).dabs;
         ++done;
       }
       std::vector<int> greedy = greedy_policy(mdp, rc, v);
@@ -825,10 +816,22 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
     std::vector<double> eq;
     // topological: the components once; sweeps counted as state updates / non-terminal states
     std::vector<std::vector<int>> components;
+    std::vector<char> once;  // a singleton without a self-loop: one update is exact
     long active = 0, updates = 0;
     if (opt.scheme == ValueIterationScheme::topological) {
       components = topological_components(mdp);
-      for (const auto& c : components) active += static_cast<long>(c.size());
+      for (const auto& c : components) {
+        active += static_cast<long>(c.size());
+        bool self_loop = false;
+        if (c.size() == 1)
+          for (int a = 0; a < A && !self_loop; ++a) {
+            if (!mdp.is_available(c[0], a)) continue;
+            const auto p = mdp.pair(c[0], a);
+            for (auto e = mdp.row_begin(p); e < mdp.row_end(p) && !self_loop; ++e)
+              self_loop = mdp.next_state(e) == c[0];
+          }
+        once.push_back(c.size() == 1 && !self_loop);
+      }
       method += ", " + std::to_string(components.size()) + " strongly connected component(s)";
       clock.mark("strongly connected components");
     }
@@ -848,7 +851,7 @@ OptimalValues<double> solve_optimal_impl(const DecomposedMdp<double>& mdp,
       if (scheme == ValueIterationScheme::topological) {
         if (active == 0) break;
         const long budget = (opt.max_iterations - sweeps) * active;
-        updates += topological_pass(mdp, rc, v, components, target, budget);
+        updates += topological_pass(mdp, rc, v, components, once, target, budget);
         sweeps = (updates + active - 1) / active;
       } else {
         sweeps += value_iteration_sweeps(mdp, rc, v, scheme, target, opt.max_iterations - sweeps,
