@@ -107,6 +107,52 @@ inline rc::Gen<DecomposedMdp<Rational>> gen_total_reward_model(std::vector<Ratio
   });
 }
 
+/// The models of the learner-theorem properties (tests/learn/theorem_property_test.cpp):
+/// 2..4 non-terminal states, 0..2 terminal states, 2..3 actions, K = 2..3 components, gamma
+/// 1/2 or 2/3; every action but 0 is unavailable at a state with probability 1/4; each
+/// available pair has 1..3 distinct successors (terminal states included) with integer weights
+/// 1..5, and each transition reward component is a multiple of 1/4 in [-1, 1]. The size is
+/// fixed at 100 (rc::gen::inRange scales its range with RapidCheck's size, which starts at 0
+/// and grows only with successes: a filtered property would otherwise redraw the one size-0
+/// model until it gives up).
+inline rc::Gen<DecomposedMdp<Rational>> gen_theorem_model() {
+  return rc::gen::resize(
+      100, rc::gen::exec([] {
+        const int S = *rc::gen::inRange(2, 5), T = *rc::gen::inRange(0, 3);
+        const int A = *rc::gen::inRange(2, 4), K = *rc::gen::inRange(2, 4);
+        std::vector<std::string> names;
+        for (int j = 0; j < K; ++j) names.push_back("c" + std::to_string(j));
+        DecomposedMdpBuilder<Rational> b(S + T, A, names);
+        b.set_gamma(*rc::gen::arbitrary<bool>() ? Rational(1, 2) : Rational(2, 3));
+        for (int t = 0; t < T; ++t) b.set_terminal(S + t);
+        for (int s = 0; s < S; ++s)
+          for (int a = 0; a < A; ++a) {
+            if (a > 0 && *rc::gen::inRange(0, 4) == 0) {
+              b.set_unavailable(s, a);
+              continue;
+            }
+            const int support = *rc::gen::inRange(1, std::min(3, S + T) + 1);
+            const auto next =
+                *rc::gen::unique<std::vector<int>>(support, rc::gen::inRange(0, S + T));
+            std::vector<int> w;
+            int total = 0;
+            for (std::size_t i = 0; i < next.size(); ++i)
+              total += w.emplace_back(*rc::gen::inRange(1, 6));
+            for (std::size_t i = 0; i < next.size(); ++i) {
+              std::vector<Rational> r;
+              for (int j = 0; j < K; ++j) {
+                r.emplace_back(*rc::gen::inRange(-4, 5), 4);
+                r.back().canonicalize();
+              }
+              Rational p(w[i], total);
+              p.canonicalize();
+              b.add_transition(s, a, next[i], std::move(p), std::span<const Rational>(r));
+            }
+          }
+        return b.build();
+      }));
+}
+
 /// A random stochastic policy over available actions.
 inline rc::Gen<Policy<Rational>> gen_policy(const DecomposedMdp<Rational>& mdp) {
   return rc::gen::exec([&mdp] {
