@@ -145,6 +145,7 @@ struct LearnOutput {
   const LearnerOptions<double>& lo;
   const ex::LearnReference& ref;
   const ex::LearnSummary& sum;
+  const ex::GreedyPolicyValues& greedy;
   int runs;
   std::int64_t steps;
   std::uint64_t root;
@@ -235,6 +236,35 @@ std::string learn_table_text(const LearnOutput& in, const LearnTotals& totals) {
                       fmt::format("{}/{}", x.agreeing, x.runs), action_or_dash(mdp, x.pi_star),
                       action_or_dash(mdp, x.pi_tilde)});
   os << "\ngreedy policy (majority over seeds, lowest-index ties):\n" << p.render();
+  const ex::GreedyPolicyValues& g = in.greedy;
+  os << fmt::format(
+      "\nexact value of each run's final greedy policy, sum_j V_j^pi(s) ({}; {} distinct "
+      "polic{} over {} runs; the theory's limit is {}):\n",
+      g.evaluation, g.distinct_policies, g.distinct_policies == 1 ? "y" : "ies", runs, g.limit);
+  Table v;
+  v.header = {"state", "mean V^pi", "+-95%", "V*", "V^pi~", "runs = V*", "runs = V^pi~"};
+  auto value_text = [](double x, const std::string& text) {
+    if (text.empty()) return std::string("-");
+    return text == show(x) ? text : fmt::format("{:.6f} ({})", x, text);
+  };
+  for (std::size_t i = 0; i < g.states.size(); ++i) {
+    const int s = g.states[i];
+    const auto& st = g.value[i];
+    v.rows.push_back({mdp.state_label(s), st.runs ? fmt::format("{:.6f}", st.mean) : "-",
+                      st.runs >= 2 ? fmt::format("{:.6f}", st.half_width) : "-",
+                      value_text(ref.v_star[s], ref.v_star_text[s]),
+                      value_text(ref.v_pi_tilde[s], ref.v_pi_tilde_text[s]),
+                      fmt::format("{}/{}", g.runs_at_v_star[i], runs),
+                      fmt::format("{}/{}", g.runs_at_v_pi_tilde[i], runs)});
+  }
+  os << v.render();
+  if (g.improper_runs)
+    os << fmt::format("{} run(s) ended with an improper greedy policy (gamma = 1): no value\n",
+                      g.improper_runs);
+  if (g.unchecked_runs)
+    os << fmt::format(
+        "{} run(s): the evaluation of the greedy policy was not certified: no value\n",
+        g.unchecked_runs);
   os << fmt::format(
       "\nsummary: reference inside the 95% interval at {} of {} entries; learned greedy = pi* "
       "at {} of {} states, = pi~ at {} of {} (the theory expects {})\n",
@@ -250,20 +280,100 @@ std::string learn_csv_text(const LearnOutput& in, const LearnTotals&) {
   const int runs = in.runs;
   auto table_name = [&](int t) { return is_local(lo.method) ? mdp.component_names()[t] : "total"; };
   std::ostringstream os;
-  os << csv_line({"kind", "state", "action", "table", "runs", "mean", "sd", "ci_half_width",
-                  "ci_lo", "ci_hi", "reference", "reference_decimal", "inside", "agreeing",
-                  "pi_star", "pi_tilde"});
+  os << csv_line({"kind",
+                  "state",
+                  "action",
+                  "table",
+                  "runs",
+                  "mean",
+                  "sd",
+                  "ci_half_width",
+                  "ci_lo",
+                  "ci_hi",
+                  "reference",
+                  "reference_decimal",
+                  "inside",
+                  "agreeing",
+                  "pi_star",
+                  "pi_tilde",
+                  "v_star",
+                  "v_pi_tilde",
+                  "runs_at_v_star",
+                  "runs_at_v_pi_tilde"});
   auto d = [](double x) { return std::isfinite(x) ? show(x) : std::string(""); };
   for (const auto& e : sum.entries)
-    os << csv_line({"q", mdp.state_label(e.state), mdp.action_label(e.action), table_name(e.table),
-                    std::to_string(runs), show(e.stats.mean), d(e.stats.sd), d(e.stats.half_width),
-                    d(e.stats.lo()), d(e.stats.hi()), e.reference_text, show(e.reference),
-                    runs >= 2 ? (e.inside ? "1" : "0") : "", "", "", ""});
+    os << csv_line({"q",
+                    mdp.state_label(e.state),
+                    mdp.action_label(e.action),
+                    table_name(e.table),
+                    std::to_string(runs),
+                    show(e.stats.mean),
+                    d(e.stats.sd),
+                    d(e.stats.half_width),
+                    d(e.stats.lo()),
+                    d(e.stats.hi()),
+                    e.reference_text,
+                    show(e.reference),
+                    runs >= 2 ? (e.inside ? "1" : "0") : "",
+                    "",
+                    "",
+                    "",
+                    "",
+                    "",
+                    "",
+                    ""});
   for (const auto& x : sum.policy)
-    os << csv_line({"greedy", mdp.state_label(x.state), action_or_dash(mdp, x.majority), "",
-                    std::to_string(runs), "", "", "", "", "", "", "", "",
-                    std::to_string(x.agreeing), action_or_dash(mdp, x.pi_star),
-                    action_or_dash(mdp, x.pi_tilde)});
+    os << csv_line({"greedy",
+                    mdp.state_label(x.state),
+                    action_or_dash(mdp, x.majority),
+                    "",
+                    std::to_string(runs),
+                    "",
+                    "",
+                    "",
+                    "",
+                    "",
+                    "",
+                    "",
+                    "",
+                    std::to_string(x.agreeing),
+                    action_or_dash(mdp, x.pi_star),
+                    action_or_dash(mdp, x.pi_tilde),
+                    "",
+                    "",
+                    "",
+                    ""});
+  // kind greedy_value: the exact value of the runs' final greedy policies (table "total"),
+  // "reference" the theory's limit (V^pi~ for local-q, V* otherwise)
+  const ex::GreedyPolicyValues& g = in.greedy;
+  const ex::LearnReference& ref = in.ref;
+  const bool local_q = g.limit == "V^pi~";
+  for (std::size_t i = 0; i < g.states.size(); ++i) {
+    const int s = g.states[i];
+    const auto& st = g.value[i];
+    const double limit = local_q ? ref.v_pi_tilde[s] : ref.v_star[s];
+    const std::string& limit_text = local_q ? ref.v_pi_tilde_text[s] : ref.v_star_text[s];
+    os << csv_line({"greedy_value",
+                    mdp.state_label(s),
+                    "",
+                    "total",
+                    std::to_string(st.runs),
+                    st.runs ? show(st.mean) : "",
+                    st.runs >= 2 ? d(st.sd) : "",
+                    st.runs >= 2 ? d(st.half_width) : "",
+                    st.runs >= 2 ? d(st.lo()) : "",
+                    st.runs >= 2 ? d(st.hi()) : "",
+                    limit_text,
+                    limit_text.empty() ? "" : show(limit),
+                    st.runs >= 2 && !limit_text.empty() ? (st.covers(limit) ? "1" : "0") : "",
+                    "",
+                    "",
+                    "",
+                    ref.v_star_text[s],
+                    ref.v_pi_tilde_text[s],
+                    std::to_string(g.runs_at_v_star[i]),
+                    std::to_string(g.runs_at_v_pi_tilde[i])});
+  }
   return os.str();
 }
 
@@ -330,6 +440,41 @@ std::string learn_json_text(const LearnOutput& in, const LearnTotals& totals) {
                    {"pi_star", action_or_dash(mdp, x.pi_star)},
                    {"pi_tilde", action_or_dash(mdp, x.pi_tilde)}});
   j["policy"] = pol;
+  const ex::GreedyPolicyValues& g = in.greedy;
+  json gv = json::array();
+  for (std::size_t i = 0; i < g.states.size(); ++i) {
+    const int s = g.states[i];
+    const auto& st = g.value[i];
+    auto fin = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+    auto text = [](const std::string& t) { return t.empty() ? json(nullptr) : json(t); };
+    gv.push_back({{"state", mdp.state_label(s)},
+                  {"runs", st.runs},
+                  {"mean", st.runs ? json(st.mean) : json(nullptr)},
+                  {"sd", st.runs >= 2 ? json(st.sd) : json(nullptr)},
+                  {"ci_half_width", st.runs >= 2 ? fin(st.half_width) : json(nullptr)},
+                  {"ci_lo", st.runs >= 2 ? fin(st.lo()) : json(nullptr)},
+                  {"ci_hi", st.runs >= 2 ? fin(st.hi()) : json(nullptr)},
+                  {"v_star", fin(ref.v_star[s])},
+                  {"v_star_text", text(ref.v_star_text[s])},
+                  {"v_pi_tilde", fin(ref.v_pi_tilde[s])},
+                  {"v_pi_tilde_text", text(ref.v_pi_tilde_text[s])},
+                  {"runs_at_v_star", g.runs_at_v_star[i]},
+                  {"runs_at_v_pi_tilde", g.runs_at_v_pi_tilde[i]}});
+  }
+  json per_run = json::array();
+  for (const auto& row : g.per_run) {
+    json r = json::array();
+    for (double x : row) r.push_back(std::isnan(x) ? json(nullptr) : json(x));
+    per_run.push_back(r);
+  }
+  j["greedy_values"] = {{"limit", g.limit},
+                        {"evaluation", g.evaluation},
+                        {"bound", g.bound},
+                        {"distinct_policies", g.distinct_policies},
+                        {"improper_runs", g.improper_runs},
+                        {"unchecked_runs", g.unchecked_runs},
+                        {"states", gv},
+                        {"per_run", per_run}};
   j["summary"] = {{"inside", sum.inside},
                   {"entries", sum.entries.size()},
                   {"greedy_equals_pi_star", agree_star},
@@ -404,13 +549,20 @@ int run_learn(const LearnCommandArgs& args) {
   std::vector<LearnResult<double>> results;
   for (auto& r : kept.runs) results.push_back(std::move(*r));
   const ex::LearnSummary sum = ex::summarize_learners(results, *reference, sim, states);
-  const LearnOutput in{exact, mdp, label, lo, *reference, sum, runs, steps, root, note};
+  // the same arithmetic as the reference: exact up to 50 states, certified double beyond
+  const ex::GreedyPolicyValues greedy = ex::greedy_policy_values(
+      mdp.num_states() <= 50 ? &exact : nullptr, mdp, *reference, lo.method, results, states);
+  const LearnOutput in{exact, mdp, label, lo, *reference, sum, greedy, runs, steps, root, note};
   const LearnTotals totals = learn_totals(in, results);
   const std::string text = format == Format::table ? learn_table_text(in, totals)
                            : format == Format::csv ? learn_csv_text(in, totals)
                                                    : learn_json_text(in, totals);
+  if (greedy.unchecked_runs)
+    std::cerr << "qdecomp learn: " << greedy.unchecked_runs
+              << " run(s): the evaluation of the final greedy policy was not certified, so its "
+                 "value is not reported (exit 1)\n";
   emit(args.output, text);
-  return reference->converged ? 0 : 1;
+  return reference->converged && greedy.unchecked_runs == 0 ? 0 : 1;
 }
 
 }  // namespace

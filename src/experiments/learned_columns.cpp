@@ -4,10 +4,12 @@
 #include <boost/math/distributions/students_t.hpp>
 
 #include <limits>
+#include <map>
 
 #include "qdecomp/experiments/format.hpp"
 #include "qdecomp/mdp/scalar.hpp"
 #include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
 namespace qdecomp::experiments {
 
@@ -68,6 +70,28 @@ LearnReference reference_impl(const DecomposedMdp<Scalar>& mdp, LearnMethod meth
   r.q.assign(static_cast<std::size_t>(S) * T * A, 0.0);
   r.q_text.assign(r.q.size(), "");
   r.bound.assign(T, 0.0);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r.v_star.assign(S, nan);
+  r.v_pi_tilde.assign(S, nan);
+  r.v_star_text.assign(S, "");
+  r.v_pi_tilde_text.assign(S, "");
+  if (opt.total.certificate.has_values() && !opt.total.v.empty()) {
+    for (int s = 0; s < S; ++s) {
+      r.v_star[s] = ScalarTraits<Scalar>::to_double(opt.total.v[s]);
+      r.v_star_text[s] = ScalarTraits<Scalar>::format(opt.total.v[s]);
+    }
+    if constexpr (!exact) r.v_star_bound = opt.total.certificate.bound;
+  }
+  if (sel.policy_values.certificate.has_values() && !sel.policy_values.v.empty()) {
+    for (int s = 0; s < S; ++s) {
+      const Scalar v = sel.policy_values.total_v(s);
+      r.v_pi_tilde[s] = ScalarTraits<Scalar>::to_double(v);
+      r.v_pi_tilde_text[s] = ScalarTraits<Scalar>::format(v);
+    }
+    if constexpr (!exact) {
+      for (double b : sel.policy_values.component_bound) r.v_pi_tilde_bound += b;
+    }
+  }
   if (!r.converged) {
     r.solver =
         exact ? "exact rational solver (did not converge)" : "double solver (did not converge)";
@@ -106,6 +130,98 @@ LearnReference learn_reference(const DecomposedMdp<Rational>& mdp, LearnMethod m
 }
 LearnReference learn_reference(const DecomposedMdp<double>& mdp, LearnMethod method) {
   return reference_impl(mdp, method);
+}
+
+namespace {
+
+/// V^pi(s) = sum_j V_j^pi(s) of one deterministic policy, nearest double and exact text; NaN
+/// and an empty text when it has no value (improper at gamma = 1); `bound` the certified
+/// |double - exact| of the total (0 in rationals).
+struct PolicyTotal {
+  std::vector<double> v;
+  std::vector<std::string> text;
+  double bound = 0;
+  bool has_value = false;
+  bool improper = false;  ///< no value because the policy is improper (gamma = 1)
+};
+template <class Scalar>
+PolicyTotal policy_total(const DecomposedMdp<Scalar>& mdp, const std::vector<int>& actions) {
+  constexpr bool exact = ScalarTraits<Scalar>::is_exact;
+  PolicyTotal out;
+  const int S = mdp.num_states();
+  out.v.assign(S, std::numeric_limits<double>::quiet_NaN());
+  out.text.assign(S, "");
+  const auto values = evaluate_policy(mdp, Policy<Scalar>::deterministic(mdp, actions));
+  out.improper = values.certificate.status == SolveStatus::improper_policy;
+  // no certified bound, no value: it would be a number without a check
+  if (!values.certificate.meets_request() || values.v.empty()) return out;
+  if constexpr (!exact) {
+    for (double b : values.component_bound) out.bound += b;
+  }
+  out.has_value = true;
+  for (int s = 0; s < S; ++s) {
+    const Scalar v = values.total_v(s);
+    out.v[s] = ScalarTraits<Scalar>::to_double(v);
+    out.text[s] = ScalarTraits<Scalar>::format(v);
+  }
+  return out;
+}
+
+}  // namespace
+
+GreedyPolicyValues greedy_policy_values(const DecomposedMdp<Rational>* exact_model,
+                                        const DecomposedMdp<double>& model,
+                                        const LearnReference& ref, LearnMethod method,
+                                        const std::vector<LearnResult<double>>& results,
+                                        const std::vector<int>& states) {
+  GreedyPolicyValues out;
+  const bool local_q = method == LearnMethod::local_q;
+  out.limit = local_q ? "V^pi~" : "V*";
+  for (int s : states)
+    if (!model.is_terminal(s)) out.states.push_back(s);
+  std::map<std::vector<int>, PolicyTotal> cache;
+  const std::size_t P = out.states.size();
+  out.runs_at_v_star.assign(P, 0);
+  out.runs_at_v_pi_tilde.assign(P, 0);
+  for (const auto& r : results) {
+    auto it = cache.find(r.greedy);
+    if (it == cache.end())
+      it = cache
+               .emplace(r.greedy, exact_model ? policy_total(*exact_model, r.greedy)
+                                              : policy_total(model, r.greedy))
+               .first;
+    const PolicyTotal& t = it->second;
+    std::vector<double> row(P, std::numeric_limits<double>::quiet_NaN());
+    if (!t.has_value) {
+      ++(t.improper ? out.improper_runs : out.unchecked_runs);
+    } else {
+      out.bound = std::max(out.bound, t.bound);
+      for (std::size_t i = 0; i < P; ++i) {
+        const int s = out.states[i];
+        row[i] = t.v[s];
+        // exact: canonical texts are equal iff the rationals are; double: not shown to differ
+        auto same = [&](double v, const std::string& text, double b) {
+          if (text.empty()) return false;
+          return exact_model ? t.text[s] == text : std::fabs(t.v[s] - v) <= t.bound + b;
+        };
+        out.runs_at_v_star[i] += same(ref.v_star[s], ref.v_star_text[s], ref.v_star_bound);
+        out.runs_at_v_pi_tilde[i] +=
+            same(ref.v_pi_tilde[s], ref.v_pi_tilde_text[s], ref.v_pi_tilde_bound);
+      }
+    }
+    out.per_run.push_back(std::move(row));
+  }
+  out.distinct_policies = static_cast<int>(cache.size());
+  for (std::size_t i = 0; i < P; ++i) {
+    std::vector<double> v;
+    for (const auto& row : out.per_run)
+      if (!std::isnan(row[i])) v.push_back(row[i]);
+    out.value.push_back(summarize(v));
+  }
+  out.evaluation = exact_model
+                       ? "exact rational evaluation"
+                       : "double evaluation (certified bound " + format_bound(out.bound) + ")";
+  return out;
 }
 
 LearnSummary summarize_learners(const std::vector<LearnResult<double>>& results,

@@ -93,6 +93,12 @@ struct LearnReference {
   std::vector<double> bound;           ///< per table: certified |double - exact| (0 when exact)
   std::vector<int> pi_star, pi_tilde;  ///< -1 at terminal states
   std::vector<std::vector<int>> pi_star_tied, pi_tilde_tied;
+  /// V*(s) and V^{pi~}(s) = sum_j V_j^{pi~}(s) (the true value of the arbitrated selfish
+  /// policy: the limit of local Q's greedy policy), nearest double and exact text ("" and NaN
+  /// when pi~ has no value: an improper pi~ at gamma = 1); with their certified bounds.
+  std::vector<double> v_star, v_pi_tilde;
+  std::vector<std::string> v_star_text, v_pi_tilde_text;
+  double v_star_bound = 0, v_pi_tilde_bound = 0;
   std::vector<Certificate> certificates;
   bool converged = true;
   double Q(int t, int s, int a) const {
@@ -125,6 +131,34 @@ struct LearnSummary {
   std::vector<LearnedPolicy> policy;
   int inside = 0;  ///< entries whose reference is inside the interval
 };
+
+/// The exact value of each run's final greedy policy (issue 27, section 1): pi_r(s) =
+/// results[r].greedy[s] at every non-terminal state, evaluated on the model (exact: in
+/// rationals, `exact_model`; otherwise in double with a certified bound, `model`), and its
+/// total sum_j V_j^{pi_r}(s) at each shown state, beside V* and the limit the theory names for
+/// the learner's greedy policy: V^{pi~} for local Q (Theorem 1: its greedy policy tends to
+/// pi~), V* for the others. Runs with the same greedy policy share one evaluation.
+struct GreedyPolicyValues {
+  std::string limit;        ///< "V^pi~" (local-q) or "V*"
+  std::string evaluation;   ///< "exact rational evaluation" or "double evaluation (certified ...)"
+  std::vector<int> states;  ///< the shown non-terminal states
+  /// per shown state: V^{pi_r}(s) over the runs whose policy has a value
+  std::vector<SeedSummary> value;
+  /// per shown state: runs whose greedy value equals V*(s), and V^{pi~}(s) (exact: equal;
+  /// double: within the two certified bounds, i.e. not shown to differ)
+  std::vector<int> runs_at_v_star, runs_at_v_pi_tilde;
+  std::vector<std::vector<double>> per_run;  ///< [run][shown state]; NaN: improper policy
+  int improper_runs = 0;  ///< gamma = 1: runs whose greedy policy is improper (no value)
+  /// runs whose policy's evaluation was not certified (no value reported: unchecked)
+  int unchecked_runs = 0;
+  int distinct_policies = 0;
+  double bound = 0;  ///< the largest certified |value - exact| (0 in rationals)
+};
+GreedyPolicyValues greedy_policy_values(const DecomposedMdp<Rational>* exact_model,
+                                        const DecomposedMdp<double>& model,
+                                        const LearnReference& ref, learn::LearnMethod method,
+                                        const std::vector<learn::LearnResult<double>>& results,
+                                        const std::vector<int>& states);
 
 /// Statistics at `states` (every available action, every table), in state, action, table order.
 LearnSummary summarize_learners(const std::vector<learn::LearnResult<double>>& results,

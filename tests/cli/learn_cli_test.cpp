@@ -165,6 +165,30 @@ TEST_CASE("learn dollars-euros: JSON structure - references - means and interval
   int noop = 0;
   for (const auto& x : res) noop += x.greedy[0] == 3;
   CHECK(j["policy"][0]["agreeing"].get<int>() >= noop);  // majority count >= any action's count
+  // The exact values of the runs' greedy policies at s0, hand-derived: NoOp forever is worth 0
+  // (= V^pi~ at (1/10, 9/10), pi~ = NoOp); Up is worth V*(s0) = Q*(s0, Up) = (1 - eps)(6/5) +
+  // eps gamma V*(s0), i.e. V* = (27/25) / (91/100) = 108/91; Left and Right (each reward 1 with
+  // probability 1 - eps, else back to s0 and again) are worth (1 - eps)/c = 90/91.
+  const auto& g = j["greedy_values"];
+  CHECK(g["limit"] == "V^pi~");
+  CHECK(g["evaluation"] == "exact rational evaluation");
+  CHECK(g["bound"].get<double>() == 0.0);
+  CHECK(g["improper_runs"] == 0);
+  CHECK(g["unchecked_runs"] == 0);
+  REQUIRE(g["states"].size() == 1);
+  CHECK(g["states"][0]["v_star_text"] == "108/91");
+  CHECK(g["states"][0]["v_pi_tilde_text"] == "0");
+  const double by_action[] = {90.0 / 91, 108.0 / 91, 90.0 / 91, 0.0};  // Left, Up, Right, NoOp
+  REQUIRE(g["per_run"].size() == 5);
+  int at_star = 0, at_tilde = 0;
+  for (std::size_t r = 0; r < res.size(); ++r) {
+    const int a = res[r].greedy[0];
+    CHECK(g["per_run"][r][0].get<double>() == Approx(by_action[a]).epsilon(1e-15));
+    at_star += a == 1;
+    at_tilde += a == 3;
+  }
+  CHECK(g["states"][0]["runs_at_v_star"] == at_star);
+  CHECK(g["states"][0]["runs_at_v_pi_tilde"] == at_tilde);
 }
 
 TEST_CASE("learn: global learners report the total against Q*", "[cli]") {

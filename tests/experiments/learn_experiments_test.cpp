@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 
 #include "qdecomp/analytic/dollars_euros.hpp"
 #include "qdecomp/experiments/convergence.hpp"
@@ -14,6 +15,8 @@
 #include "qdecomp/experiments/learned_columns.hpp"
 #include "qdecomp/learn/runner.hpp"
 #include "qdecomp/worlds/dollars_euros.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
+#include "support/policy_enumeration.hpp"
 
 using namespace qdecomp;
 using learn::hash_result;
@@ -211,4 +214,111 @@ TEST_CASE("convergence: errors recomputed from independent runs", "[experiments]
   CHECK(convergence_csv(d1) == csv);
   o.seeds = 1;
   CHECK_THROWS_AS(dollars_euros_convergence(o), InputError);
+}
+
+// The exact value of each run's final greedy policy (learned_columns.hpp,
+// greedy_policy_values), checked three ways:
+//  - in rationals, against an independent solve of (I - gamma P_pi) V = r_pi by Gauss-Jordan
+//    (tests/support/policy_enumeration.hpp), for every run and state, and the counts of runs
+//    at V* and at V^pi~ recomputed from those values;
+//  - in double, within its certified bound of the exact values;
+//  - against a Monte-Carlo estimate: n = 20,000 simulated discounted returns of run 0's greedy
+//    policy from each shown state, truncated after H = 80 steps (|truncation| <= gamma^H r_max /
+//    (1 - gamma) = 2^-80 * 4, below 1e-23). The returns lie in [-4, 4], so the mean is within
+//    z = 6 standard errors of V^pi(s) but with probability about 2e-9 (CLT); four states make
+//    the false-failure probability below 1e-8.
+TEST_CASE("learned columns: the exact value of each run's final greedy policy",
+          "[experiments][learn]") {
+  RandomMdpOptions ro;
+  ro.states = 7;
+  ro.actions = 3;
+  ro.successors = 2;
+  ro.components = 2;
+  ro.seed = 4;
+  ro.gamma = Rational(1, 2);
+  ro.terminal_states = 1;
+  ro.unavailable_every = 3;
+  const auto exact = random_mdp(ro);
+  const auto mdp = exact.convert<double>();
+  Simulator<double> sim(mdp);
+  const std::vector<int> states{0, 1, 2, 3, 6};  // 6 is terminal: not reported
+  for (LearnMethod m : {LearnMethod::local_q, LearnMethod::local_sarsa}) {
+    INFO(method_name(m));
+    const auto ref = learn_reference(exact, m);
+    RunSeedsOptions runs;
+    runs.runs = 8;
+    runs.steps = 400;  // short: the runs end with different greedy policies
+    auto o = de_learn_options(m);
+    o.max_episode_steps = 10;
+    const auto res = run_seeds(sim, o, 11, runs);
+    const auto g = greedy_policy_values(&exact, mdp, ref, m, res, states);
+    CHECK(g.limit == (m == LearnMethod::local_q ? "V^pi~" : "V*"));
+    CHECK(g.evaluation == "exact rational evaluation");
+    REQUIRE(g.states == std::vector<int>{0, 1, 2, 3});
+    REQUIRE(g.per_run.size() == res.size());
+    std::set<std::vector<int>> policies;
+    std::vector<int> at_star(4, 0), at_tilde(4, 0);
+    for (std::size_t r = 0; r < res.size(); ++r) {
+      policies.insert(res[r].greedy);
+      // independent: (I - gamma P_pi) V = r_pi, one row per state (terminal: V = 0)
+      const int S = exact.num_states();
+      std::vector<std::vector<Rational>> a(S, std::vector<Rational>(S + 1, Rational(0)));
+      for (int s = 0; s < S; ++s) {
+        a[s][s] = 1;
+        if (exact.is_terminal(s)) continue;
+        const auto p = exact.pair(s, res[r].greedy[s]);
+        for (auto e = exact.row_begin(p); e < exact.row_end(p); ++e) {
+          a[s][exact.next_state(e)] -= exact.gamma() * exact.probability(e);
+          for (int j = 0; j < exact.num_components(); ++j)
+            a[s][S] += exact.probability(e) * exact.reward(e, j);
+        }
+      }
+      const auto v = qdecomp::testing::detail_enum::solve(a);
+      for (int i = 0; i < 4; ++i) {
+        CHECK(g.per_run[r][i] == to_double_nearest(v[i]));
+        at_star[i] += format_rational(v[i]) == ref.v_star_text[i];
+        at_tilde[i] += format_rational(v[i]) == ref.v_pi_tilde_text[i];
+      }
+    }
+    CHECK(g.distinct_policies == static_cast<int>(policies.size()));
+    CHECK(policies.size() >= 2);  // the runs' policies differ: not one evaluation reused
+    CHECK(g.runs_at_v_star == at_star);
+    CHECK(g.runs_at_v_pi_tilde == at_tilde);
+    CHECK(g.improper_runs == 0);
+    CHECK(g.unchecked_runs == 0);
+    for (int i = 0; i < 4; ++i) {
+      std::vector<double> col;
+      for (const auto& row : g.per_run) col.push_back(row[i]);
+      CHECK(g.value[i].mean == summarize(col).mean);
+    }
+    // double: within the certified bound of the exact values
+    const auto gd = greedy_policy_values(nullptr, mdp, learn_reference(mdp, m), m, res, states);
+    CHECK(gd.bound > 0);
+    CHECK(std::isfinite(gd.bound));
+    for (std::size_t r = 0; r < res.size(); ++r)
+      for (int i = 0; i < 4; ++i) CHECK(std::fabs(gd.per_run[r][i] - g.per_run[r][i]) <= gd.bound);
+    for (int i = 0; i < 4; ++i) CHECK(gd.runs_at_v_star[i] >= g.runs_at_v_star[i]);
+    // Monte Carlo of run 0's greedy policy
+    auto rng = derive_stream(99, 0, Purpose::kEnvironment);
+    for (int i = 0; i < 4; ++i) {
+      const int n = 20000;
+      double sum = 0, sum2 = 0;
+      for (int k = 0; k < n; ++k) {
+        int s = g.states[i];
+        double ret = 0, disc = 1;
+        for (int t = 0; t < 80 && !sim.is_terminal(s); ++t) {
+          const auto e = sim.sample(mdp.pair(s, res[0].greedy[s]), rng);
+          ret += disc * sim.total_reward(e);
+          disc *= 0.5;
+          s = sim.next_state(e);
+        }
+        sum += ret;
+        sum2 += ret * ret;
+      }
+      const double mean = sum / n, sd = std::sqrt((sum2 - n * mean * mean) / (n - 1));
+      INFO("state " << g.states[i] << ": Monte Carlo " << mean << " sd " << sd << ", exact "
+                    << g.per_run[0][i]);
+      CHECK(std::fabs(mean - g.per_run[0][i]) <= 6 * sd / std::sqrt(double(n)) + 1e-23);
+    }
+  }
 }
