@@ -117,7 +117,8 @@ void check_features(const DecomposedMdp<Scalar>& mdp, const FeatureMatrix<Scalar
 template <class Scalar>
 bool project(const DecomposedMdp<Scalar>& mdp, const FeatureMatrix<Scalar>& phi,
              const std::vector<std::int64_t>& pairs, const std::vector<Scalar>& d,
-             const std::vector<Scalar>& y, int columns, std::vector<Scalar>& projected) {
+             const std::vector<Scalar>& y, int columns, std::vector<Scalar>& projected,
+             std::vector<Scalar>* weights = nullptr) {
   const int F = phi.num_features;
   const auto P = mdp.num_pairs();
   std::vector<Scalar> G(static_cast<std::size_t>(F) * F, Scalar(0)),
@@ -134,6 +135,13 @@ bool project(const DecomposedMdp<Scalar>& mdp, const FeatureMatrix<Scalar>& phi,
   }
   std::vector<Scalar> W;
   if (!dense_solve(F, columns, G, B, W)) return false;
+  if (weights) {
+    weights->assign(static_cast<std::size_t>(columns) * F, Scalar(0));
+    for (int c = 0; c < columns; ++c)
+      for (int f = 0; f < F; ++f)
+        (*weights)[static_cast<std::size_t>(c) * F + f] =
+            W[static_cast<std::size_t>(f) * columns + c];
+  }
   projected.assign(static_cast<std::size_t>(columns) * P, Scalar(0));
   for (int c = 0; c < columns; ++c)
     for (auto p : pairs) {
@@ -307,7 +315,7 @@ TdFixedPoint<Scalar> td_impl(const DecomposedMdp<Scalar>& mdp, const Policy<Scal
                 a = static_cast<int>(p % mdp.num_actions());
       q[j * P + p] = out.policy_values.Q(j, s, a);
     }
-  if (!project(mdp, phi, pairs, d, q, K, out.q_projection)) {
+  if (!project(mdp, phi, pairs, d, q, K, out.q_projection, &out.projection_weights)) {
     cert.status = SolveStatus::singular;
     cert.accuracy = Accuracy::none;
     cert.message = "Phi^T D Phi is singular: no unique D-norm projection";

@@ -75,14 +75,15 @@ template <class Scalar>
 struct TdFixedPoint {
   int num_features = 0, num_components = 0;
   std::string weighting;
-  std::vector<Scalar> state_weight;       ///< rho(s), 0 off the reachable non-terminal states
-  std::vector<Scalar> pair_weight;        ///< d(p) = rho(s) pi(a|s), [pair]
-  std::vector<Scalar> theta;              ///< theta_j, [j * F + f]
-  std::vector<Scalar> q_td;               ///< Phi theta_j, [j * pairs + p]
-  std::vector<Scalar> q_projection;       ///< Pi_D Q_j^pi, [j * pairs + p]
-  ComponentValues<Scalar> policy_values;  ///< Q_j^pi, V_j^pi
-  std::vector<WeightedDistance> td_bias;  ///< ||Phi theta_j - Q_j^pi||, per j
-  std::vector<WeightedDistance> floor;    ///< ||Pi_D Q_j^pi - Q_j^pi||, per j
+  std::vector<Scalar> state_weight;        ///< rho(s), 0 off the reachable non-terminal states
+  std::vector<Scalar> pair_weight;         ///< d(p) = rho(s) pi(a|s), [pair]
+  std::vector<Scalar> theta;               ///< theta_j, [j * F + f]
+  std::vector<Scalar> q_td;                ///< Phi theta_j, [j * pairs + p]
+  std::vector<Scalar> q_projection;        ///< Pi_D Q_j^pi, [j * pairs + p]
+  std::vector<Scalar> projection_weights;  ///< w_j with Phi w_j = Pi_D Q_j^pi, [j * F + f]
+  ComponentValues<Scalar> policy_values;   ///< Q_j^pi, V_j^pi
+  std::vector<WeightedDistance> td_bias;   ///< ||Phi theta_j - Q_j^pi||, per j
+  std::vector<WeightedDistance> floor;     ///< ||Pi_D Q_j^pi - Q_j^pi||, per j
   double residual = 0;  ///< double: max_j ||A theta_j - b_j||_inf (0 in rationals)
   /// converged (values; exact in rationals, estimated in double), improper_policy (visits
   /// weighting and pi does not terminate), singular (A or Phi^T D Phi), or that of the

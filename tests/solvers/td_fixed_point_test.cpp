@@ -7,8 +7,13 @@
 
 #include <cmath>
 
+#include <cstdlib>
+#include <iostream>
+
+#include "qdecomp/learn/linear_evaluation.hpp"
 #include "qdecomp/random/rng.hpp"
 #include "qdecomp/solvers/td_fixed_point.hpp"
+#include "qdecomp/worlds/random_mdp.hpp"
 #include "support/random_models.hpp"
 
 using namespace qdecomp;
@@ -202,4 +207,79 @@ TEST_CASE("td fixed point: refusals name the problem", "[solvers][td]") {
   bad.num_features = 1;
   CHECK_THROWS_WITH(td_fixed_point(mdp, det, bad), Catch::Contains("features"));
   CHECK_THROWS_WITH(epsilon_soft(mdp, det, Rational(3, 2)), Catch::Contains("epsilon"));
+}
+
+// Linear Sarsa(0) evaluation (learn/linear_evaluation.hpp) converges to theta*, not to the
+// projection weights. Model: random_mdp(S = 6 with 1 terminal, A = 2, k = 2, K = 2, gamma =
+// 9/10, seed 3), pi uniform, phi(s, a) = (1, s/5, a). R = 30 runs of N = 4e5 steps (alpha0 =
+// 0.05, decay 1000, omega 0.8). Check per weight: |mean - theta*| <= b + t s/sqrt(R), t = 10
+// (P(|T_29| > 10) = 6.6e-11; 6 weights: < 4e-10), b = 0.009 the stated accuracy of the finite-
+// time bias after N steps, calibrated as 3 times the largest |mean - theta*| over root seeds
+// 12345 and 777 (R = 100, `QDECOMP_TD_CALIBRATION=1 build/tests/qdecomp_tests "td fixed point:
+// linear*"`: 0.00072 and 0.0029). Power: the projection's weights w (the
+// best D-norm fit of Q^pi) differ from theta* by more than twice the band at some weight, so a
+// learner converging to w fails.
+TEST_CASE("td fixed point: linear Sarsa(0) evaluation converges to theta*",
+          "[solvers][td][learn]") {
+  RandomMdpOptions ro;
+  ro.states = 6;
+  ro.actions = 2;
+  ro.successors = 2;
+  ro.components = 2;
+  ro.seed = 3;
+  ro.gamma = Rational(9, 10);
+  ro.terminal_states = 1;
+  const auto exact = random_mdp(ro);
+  const auto pi = uniform_policy(exact);
+  FeatureMatrix<Rational> phi;
+  phi.num_features = 3;
+  phi.values.assign(exact.num_pairs() * 3, Rational(0));
+  for (int s = 0; s < exact.num_states(); ++s)
+    if (!exact.is_terminal(s))
+      for (int a : exact.available_actions(s)) {
+        const auto p = exact.pair(s, a);
+        phi.values[p * 3 + 0] = 1;
+        phi.values[p * 3 + 1] = Rational(s, 5);
+        phi.values[p * 3 + 2] = a;
+      }
+  const auto td = td_fixed_point(exact, pi, phi);
+  REQUIRE(td.certificate.status == SolveStatus::converged);
+  const auto mdp = exact.convert<double>();
+  const auto pid = policy_to_double(pi);
+  std::vector<double> features;
+  for (const auto& v : phi.values) features.push_back(to_double_nearest(v));
+  learn::Simulator<double> sim(mdp);
+  const bool calibrate = std::getenv("QDECOMP_TD_CALIBRATION") != nullptr;
+  constexpr double kBias = 0.009;
+  const int R = calibrate ? 100 : 30;
+  for (std::uint64_t root :
+       calibrate ? std::vector<std::uint64_t>{12345, 777} : std::vector<std::uint64_t>{2003}) {
+    std::vector<std::vector<double>> thetas;
+    for (int r = 0; r < R; ++r) {
+      learn::LinearEvaluationOptions o;
+      o.alpha0 = 0.05;
+      o.omega = 0.8;
+      learn::LinearSarsaEvaluation learner(sim, pid, features, 3, o, root, r);
+      learner.run(400000);
+      thetas.push_back(learner.theta());
+    }
+    double worst = 0, separation = 0;
+    for (std::size_t i = 0; i < td.theta.size(); ++i) {
+      double mean = 0, ss = 0;
+      for (const auto& t : thetas) mean += t[i];
+      mean /= R;
+      for (const auto& t : thetas) ss += (t[i] - mean) * (t[i] - mean);
+      const double se = std::sqrt(ss / (R - 1) / R);
+      const double want = to_double_nearest(td.theta[i]);
+      worst = std::max(worst, std::fabs(mean - want));
+      INFO("weight " << i << ": mean " << mean << " se " << se << " theta* " << want);
+      if (!calibrate) CHECK(std::fabs(mean - want) <= kBias + 10 * se);
+      separation =
+          std::max(separation, std::fabs(want - to_double_nearest(td.projection_weights[i])) -
+                                   2 * (kBias + 10 * se));
+    }
+    CHECK(separation > 0);  // power: a learner converging to w would fail
+    if (calibrate)
+      std::cerr << "td calibration root " << root << ": largest |mean - theta*| " << worst << "\n";
+  }
 }
