@@ -170,6 +170,7 @@ TdFixedPoint<Scalar> td_impl(const DecomposedMdp<Scalar>& mdp, const Policy<Scal
   cert.method = std::string("projected TD fixed point, D = ") + out.weighting + " (" +
                 (exact ? "exact rational solves" : "double, full-pivot LU") + ")";
   cert.accuracy = exact ? Accuracy::exact : Accuracy::estimated;
+  if constexpr (exact) cert.bound = 0;
   const auto pairs = feature_pairs(mdp);
 
   // mu_0 and the reachable non-terminal states under pi

@@ -43,6 +43,7 @@ void add_check_trace_command(CLI::App& app, Runner& run);   // check_trace_comma
 void add_diff_trace_command(CLI::App& app, Runner& run);    // check_trace_command.cpp
 void add_convert_command(CLI::App& app, Runner& run);       // convert_command.cpp
 void add_merge_command(CLI::App& app, Runner& run);         // merge_command.cpp
+void add_td_command(CLI::App& app, Runner& run);            // td_command.cpp
 /// The process's arguments after the program name (main sets them), for --shard manifests.
 void set_command_line(std::vector<std::string> args);
 /// "I/N" with 1 <= I <= N <= 10000, as (I - 1, N); InputError naming --shard otherwise.
@@ -104,6 +105,7 @@ inline void add_all_commands(CLI::App& app, Runner& run) {
   add_diff_trace_command(app, run);
   add_convert_command(app, run);
   add_merge_command(app, run);
+  add_td_command(app, run);
   harden_real_options(app);
 }
 
