@@ -8,6 +8,7 @@
 
 #include "qdecomp/mdp/error.hpp"
 #include "qdecomp/mdp/scalar.hpp"
+#include "qdecomp/solvers/components.hpp"
 
 namespace qdecomp {
 
@@ -372,6 +373,58 @@ template std::vector<WeightedDistance> projection_distance(const DecomposedMdp<d
                                                            const FeatureMatrix<double>&,
                                                            const std::vector<double>&,
                                                            const std::vector<double>&, int);
+
+namespace {
+
+/// Q*_j or Q~_j as a table [j * pairs + p] (empty when the solver has no values).
+std::vector<Rational> reference_table(const DecomposedMdp<Rational>& mdp, bool selfish) {
+  const int K = mdp.num_components();
+  const auto P = mdp.num_pairs();
+  std::vector<Rational> q(static_cast<std::size_t>(K) * P, Rational(0));
+  if (selfish) {
+    const auto t = selfish_components(mdp);
+    for (const auto& c : t.selfish)
+      if (!c.certificate.has_values() || c.q.empty()) return {};
+    for (int j = 0; j < K; ++j)
+      for (std::int64_t p = 0; p < P; ++p) q[j * P + p] = t.selfish[j].q[p];
+  } else {
+    const auto o = optimal_components(mdp);
+    if (!o.components.certificate.has_values() || o.components.q.empty()) return {};
+    for (int j = 0; j < K; ++j)
+      for (std::int64_t p = 0; p < P; ++p)
+        q[j * P + p] = o.components.Q(j, static_cast<int>(p / mdp.num_actions()),
+                                      static_cast<int>(p % mdp.num_actions()));
+  }
+  return q;
+}
+
+}  // namespace
+
+ReferenceFloors reference_floors(const DecomposedMdp<Rational>& mdp,
+                                 const FeatureMatrix<Rational>& features,
+                                 const std::vector<Rational>& pair_weight) {
+  ReferenceFloors out;
+  const int K = mdp.num_components();
+  if (const auto q = reference_table(mdp, false); !q.empty())
+    out.optimal = projection_distance(mdp, features, pair_weight, q, K);
+  if (const auto q = reference_table(mdp, true); !q.empty())
+    out.selfish = projection_distance(mdp, features, pair_weight, q, K);
+  return out;
+}
+
+Policy<Rational> reference_policy(const DecomposedMdp<Rational>& mdp, bool optimal,
+                                  std::string* description) {
+  const auto o = optimal ? optimal_components(mdp).total : OptimalValues<Rational>{};
+  const auto t = optimal ? SelfishComponents<Rational>{} : selfish_components(mdp);
+  const auto& actions = optimal ? o.policy : t.policy;
+  if (actions.empty())
+    throw InputError(std::string("policy ") + (optimal ? "pi*" : "pi~") +
+                     ": the model's solver gives no such policy (" +
+                     (optimal ? o.certificate.message : t.certificate.message) + ")");
+  if (description)
+    *description = optimal ? "pi* (optimal, lowest-index ties)" : "pi~ (argmax_a sum_j Q~_j)";
+  return Policy<Rational>::deterministic(mdp, actions);
+}
 
 template <class Scalar>
 Policy<Scalar> epsilon_soft(const DecomposedMdp<Scalar>& mdp, const Policy<Scalar>& policy,

@@ -108,6 +108,22 @@ std::vector<WeightedDistance> projection_distance(const DecomposedMdp<Scalar>& m
                                                   const std::vector<Scalar>& pair_weight,
                                                   const std::vector<Scalar>& q, int components);
 
+/// The projection floors ||Pi_D Q - Q|| of the references, per component, with the pair weights
+/// of a TdFixedPoint: `optimal` for Q*_j (local Sarsa's limit), `selfish` for Q~_j (local Q's);
+/// each empty when its solver has no values (e.g. gamma = 1 without a proper optimum).
+struct ReferenceFloors {
+  std::vector<WeightedDistance> optimal, selfish;
+};
+ReferenceFloors reference_floors(const DecomposedMdp<Rational>& mdp,
+                                 const FeatureMatrix<Rational>& features,
+                                 const std::vector<Rational>& pair_weight);
+
+/// pi* (`optimal`, the lowest-index tie rule) or pi~ = argmax_a sum_j Q~_j of the model as a
+/// deterministic policy, and its description in *description; InputError when the solver
+/// gives no such policy (its certificate's message).
+Policy<Rational> reference_policy(const DecomposedMdp<Rational>& mdp, bool optimal,
+                                  std::string* description = nullptr);
+
 /// pi_eps(a|s) = (1 - epsilon) pi(a|s) + epsilon / |A(s)| (the exploring policy a learner
 /// with epsilon-greedy behaviour around pi evaluates); epsilon in [0, 1].
 template <class Scalar>

@@ -27,11 +27,12 @@ from ._qdecomp import check as _check
 from ._qdecomp import check_finite as _check_finite
 from ._qdecomp import check_trace as _check_trace
 from ._qdecomp import _TraceChecker, _describe_schedule
+from ._qdecomp import _td_fixed_point
 
 __all__ = ["InputError", "Model", "read_model", "from_arrays", "from_gym", "solve", "check",
            "to_arrays", "to_gym", "save_npz", "load_npz", "check_trace", "save_gym_json",
            "load_gym_json", "convert", "check_finite", "TraceWriter", "TraceChecker",
-           "TraceMismatch"]
+           "TraceMismatch", "td_fixed_point"]
 
 
 def _path(path, what="path"):
@@ -348,6 +349,42 @@ def solve(model, what="all", *, exact=False, tolerance=1e-9, method="pi", policy
         else:
             policy = _actions(p)
     return _solve(model, what, _flag(exact, "exact"), float(tolerance), method, policy, matrix)
+
+
+def td_fixed_point(model, features, *, policy="pi*", epsilon=0, weighting="visits",
+                   start_states=None):
+    """The exact limit of linear Sarsa(0) evaluation (docs/cli.md, "td-fixed-point").
+
+    features: a feature file (.qdf, docs/formats.md) or an array phi[s, a, f] of shape
+    (S, A, F) (entries of terminal states and unavailable actions are ignored; each double is
+    taken exactly). policy: "pi*", "pi~" or one action per state (-1 at terminal states);
+    epsilon: evaluate (1 - epsilon) pi + epsilon uniform (exact, in [0, 1]); weighting:
+    "visits" (expected visits per episode from a uniform start state) or "discounted";
+    start_states: indices (default every non-terminal state).
+    Returns a dict: status, accuracy, message, weighting and, when the fixed point exists,
+    theta[j, f] (theta_text: exact), projection_weights[j, f], td_bias, floor_q_pi,
+    floor_q_star and floor_q_tilde (each {"rms": [K], "max": [K]} or None), pair_weight[s, a],
+    q_pi[j, s, a] and q_td[j, s, a] (NaN off the model's pairs). Exact rational arithmetic.
+    """
+    path = flat = None
+    F = 0
+    if isinstance(features, (str, os.PathLike)):
+        path = _path(features, "features")
+    else:
+        a = np.asarray(features, dtype=np.float64)
+        if a.ndim != 3:
+            raise InputError(f"features: an array of shape (S, A, F), not {a.shape}")
+        F = int(a.shape[2])
+        flat = a.reshape(-1).tolist()
+    name = actions = None
+    if isinstance(policy, str):
+        name = policy
+    else:
+        actions = _actions(policy)
+    starts = [] if start_states is None else [_index(s, "start_states", model.num_states)
+                                              for s in start_states]
+    return _td_fixed_point(model, path, flat, F, name, actions, _exact_text(epsilon, "epsilon"),
+                           str(weighting), starts)
 
 
 def _count(v, what):

@@ -29,11 +29,13 @@
 #include "qdecomp/mdp/option_names.hpp"
 #include "qdecomp/oracle/check.hpp"
 #include "qdecomp/oracle/compare.hpp"
+#include "qdecomp/oracle/features_io.hpp"
 #include "qdecomp/oracle/trace_check.hpp"
 #include "qdecomp/solvers/components.hpp"
 #include "qdecomp/solvers/optimal.hpp"
 #include "qdecomp/solvers/policy_evaluation.hpp"
 #include "qdecomp/solvers/references.hpp"
+#include "qdecomp/solvers/td_fixed_point.hpp"
 
 namespace py = pybind11;
 using namespace qdecomp;
@@ -1009,6 +1011,139 @@ PYBIND11_MODULE(_qdecomp, mod) {
           py::arg("policy") = py::none(), py::arg("method") = "pi",
           py::arg("solver_tolerance") = 1e-9, py::arg("partial") = false,
           "Verdicts on learned tables; see docs/oracle.md.");
+
+  mod.def(
+      "_td_fixed_point",
+      [](const Model& m, const std::optional<std::string>& features_path,
+         const std::optional<std::vector<double>>& features_flat, int num_features,
+         const std::optional<std::string>& policy_name,
+         const std::optional<std::vector<int>>& policy_actions, const std::string& epsilon,
+         const std::string& weighting, const std::vector<int>& start_states) {
+        const auto& mdp = m.exact_model();
+        const int S = mdp.num_states(), A = mdp.num_actions(), K = mdp.num_components();
+        FeatureMatrix<Rational> phi;
+        if (features_path) {
+          phi = oracle::read_features_file(*features_path, mdp);
+        } else {
+          phi.num_features = num_features;
+          if (num_features < 1 || !features_flat ||
+              static_cast<std::int64_t>(features_flat->size()) !=
+                  static_cast<std::int64_t>(S) * A * num_features)
+            throw InputError("features: expected an array of shape (S, A, F) = (" +
+                             std::to_string(S) + ", " + std::to_string(A) + ", F >= 1)");
+          phi.values.assign(features_flat->size(), Rational(0));
+          for (int s = 0; s < S; ++s) {
+            if (mdp.is_terminal(s)) continue;
+            for (int a : mdp.available_actions(s))
+              for (int f = 0; f < num_features; ++f) {
+                const std::size_t i = (static_cast<std::size_t>(s) * A + a) * num_features + f;
+                const double v = (*features_flat)[i];
+                if (!std::isfinite(v))
+                  throw InputError("features[" + std::to_string(s) + ", " + std::to_string(a) +
+                                   ", " + std::to_string(f) + "]: " + std::to_string(v) +
+                                   " is not finite");
+                phi.values[i] = from_double_exact(v);  // the double itself, exactly
+              }
+          }
+        }
+        TdFixedPointOptions o;
+        if (weighting == "visits")
+          o.weighting = TdWeighting::visits;
+        else if (weighting == "discounted")
+          o.weighting = TdWeighting::discounted;
+        else
+          throw InputError("weighting: '" + weighting + "' (visits or discounted)");
+        o.start_states = start_states;
+        std::string why;
+        const auto eps = parse_rational(epsilon, &why);
+        if (!eps || *eps < 0 || *eps > 1)
+          throw InputError("epsilon: '" + epsilon + "' is not an exact number in [0, 1]");
+        Policy<Rational> base;
+        if (policy_actions) {
+          if (static_cast<int>(policy_actions->size()) != S)
+            throw InputError("policy: " + std::to_string(policy_actions->size()) + " actions for " +
+                             std::to_string(S) + " states");
+          for (int s = 0; s < S; ++s)
+            if (!mdp.is_terminal(s) && ((*policy_actions)[s] < 0 || (*policy_actions)[s] >= A ||
+                                        !mdp.is_available(s, (*policy_actions)[s])))
+              throw InputError("policy[" + std::to_string(s) + "]: action " +
+                               std::to_string((*policy_actions)[s]) + " is not available");
+          base = Policy<Rational>::deterministic(mdp, *policy_actions);
+        } else {
+          const std::string name = policy_name.value_or("pi*");
+          if (name != "pi*" && name != "pi~")
+            throw InputError("policy: '" + name + "' (pi*, pi~ or one action per state)");
+          base = reference_policy(mdp, name == "pi*");
+        }
+        const Policy<Rational> pi = *eps == 0 ? base : epsilon_soft(mdp, base, *eps);
+        TdFixedPoint<Rational> td;
+        ReferenceFloors floors;
+        {
+          py::gil_scoped_release release;
+          td = td_fixed_point(mdp, pi, phi, o);
+          if (td.certificate.status == SolveStatus::converged)
+            floors = reference_floors(mdp, phi, td.pair_weight);
+        }
+        py::dict d;
+        d["status"] = to_string(td.certificate.status);
+        d["accuracy"] = to_string(td.certificate.accuracy);
+        d["message"] = td.certificate.message;
+        d["weighting"] = td.weighting;
+        if (td.certificate.status != SolveStatus::converged) return d;
+        const int F = phi.num_features;
+        const auto P = mdp.num_pairs();
+        std::vector<double> theta, w;
+        py::list theta_text;
+        for (int j = 0; j < K; ++j) {
+          py::list row;
+          for (int f = 0; f < F; ++f) {
+            const auto i = static_cast<std::size_t>(j) * F + f;
+            theta.push_back(to_double_nearest(td.theta[i]));
+            w.push_back(to_double_nearest(td.projection_weights[i]));
+            row.append(format_rational(td.theta[i]));
+          }
+          theta_text.append(row);
+        }
+        auto matrix = [&](const std::vector<double>& v) {
+          py::array_t<double> out({K, F});
+          std::copy(v.begin(), v.end(), out.mutable_data());
+          return out;
+        };
+        d["theta"] = matrix(theta);
+        d["theta_text"] = theta_text;
+        d["projection_weights"] = matrix(w);
+        auto distances = [&](const std::vector<WeightedDistance>& x) -> py::object {
+          if (x.empty()) return py::none();
+          py::array_t<double> rms(K), mx(K);
+          for (int j = 0; j < K; ++j)
+            rms.mutable_data()[j] = x[j].rms, mx.mutable_data()[j] = x[j].max;
+          return py::dict(py::arg("rms") = rms, py::arg("max") = mx);
+        };
+        d["td_bias"] = distances(td.td_bias);
+        d["floor_q_pi"] = distances(td.floor);
+        d["floor_q_star"] = distances(floors.optimal);
+        d["floor_q_tilde"] = distances(floors.selfish);
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        py::array_t<double> weight({S, A}), q_pi({K, S, A}), q_td({K, S, A});
+        for (int s = 0; s < S; ++s)
+          for (int a = 0; a < A; ++a) {
+            const bool on = !mdp.is_terminal(s) && mdp.is_available(s, a);
+            const auto p = mdp.pair(s, a);
+            weight.mutable_data()[p] = on ? to_double_nearest(td.pair_weight[p]) : nan;
+            for (int j = 0; j < K; ++j) {
+              q_pi.mutable_data()[j * P + p] =
+                  on ? to_double_nearest(td.policy_values.Q(j, s, a)) : nan;
+              q_td.mutable_data()[j * P + p] = on ? to_double_nearest(td.q_td[j * P + p]) : nan;
+            }
+          }
+        d["pair_weight"] = weight;
+        d["q_pi"] = q_pi;
+        d["q_td"] = q_td;
+        return d;
+      },
+      py::arg("model"), py::arg("features_path"), py::arg("features_flat"), py::arg("num_features"),
+      py::arg("policy_name"), py::arg("policy_actions"), py::arg("epsilon"), py::arg("weighting"),
+      py::arg("start_states"), "The projected TD fixed point; see qdecomp.td_fixed_point.");
 
   mod.def(
       "solve",

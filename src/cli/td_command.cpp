@@ -33,28 +33,6 @@ Format td_format(const std::string& f) {
   throw InputError("--format: unknown format '" + f + "' (table, csv or json)");
 }
 
-/// Q*_j or Q~_j as a table [j * pairs + p] (empty when the solver has no values).
-std::vector<Rational> reference_table(const DecomposedMdp<Rational>& mdp, bool selfish) {
-  const int K = mdp.num_components();
-  const auto P = mdp.num_pairs();
-  std::vector<Rational> q(static_cast<std::size_t>(K) * P, Rational(0));
-  if (selfish) {
-    const auto t = selfish_components(mdp);
-    for (const auto& c : t.selfish)
-      if (!c.certificate.has_values() || c.q.empty()) return {};
-    for (int j = 0; j < K; ++j)
-      for (std::int64_t p = 0; p < P; ++p) q[j * P + p] = t.selfish[j].q[p];
-  } else {
-    const auto o = optimal_components(mdp);
-    if (!o.components.certificate.has_values() || o.components.q.empty()) return {};
-    for (int j = 0; j < K; ++j)
-      for (std::int64_t p = 0; p < P; ++p)
-        q[j * P + p] = o.components.Q(j, static_cast<int>(p / mdp.num_actions()),
-                                      static_cast<int>(p % mdp.num_actions()));
-  }
-  return q;
-}
-
 int run_td(const TdArgs& args) {
   const Format format = td_format(args.format);
   TdFixedPointOptions opt;
@@ -82,15 +60,7 @@ int run_td(const TdArgs& args) {
   Policy<Rational> base;
   std::string policy_text;
   if (args.policy == "pi*" || args.policy == "pi~") {
-    const bool star = args.policy == "pi*";
-    const auto o = optimal_components(mdp);
-    const auto t = star ? SelfishComponents<Rational>{} : selfish_components(mdp);
-    const auto& actions = star ? o.total.policy : t.policy;
-    if (actions.empty())
-      throw InputError("--policy " + args.policy + ": the model's solver gives no such policy (" +
-                       (star ? o.total.certificate.message : t.certificate.message) + ")");
-    base = Policy<Rational>::deterministic(mdp, actions);
-    policy_text = star ? "pi* (optimal, lowest-index ties)" : "pi~ (argmax_a sum_j Q~_j)";
+    base = reference_policy(mdp, args.policy == "pi*", &policy_text);
   } else {
     base = read_policy_file(args.policy, mdp);
     policy_text = args.policy;
@@ -100,14 +70,10 @@ int run_td(const TdArgs& args) {
 
   const auto td = td_fixed_point(mdp, pi, phi, opt);
   const bool ok = td.certificate.status == SolveStatus::converged;
-  std::vector<WeightedDistance> floor_star, floor_tilde;
-  if (ok) {
-    const auto qs = reference_table(mdp, false), qt = reference_table(mdp, true);
-    if (!qs.empty())
-      floor_star = projection_distance(mdp, phi, td.pair_weight, qs, mdp.num_components());
-    if (!qt.empty())
-      floor_tilde = projection_distance(mdp, phi, td.pair_weight, qt, mdp.num_components());
-  }
+  ReferenceFloors floors;
+  if (ok) floors = reference_floors(mdp, phi, td.pair_weight);
+  const auto& floor_star = floors.optimal;
+  const auto& floor_tilde = floors.selfish;
   const int K = mdp.num_components(), F = phi.num_features;
   auto feature_name = [&](int f) {
     return phi.names.empty() ? "phi" + std::to_string(f + 1) : phi.names[f];
