@@ -177,6 +177,17 @@ TheoremReferences theorem_references(const DecomposedMdp<Rational>& exact) {
   return r;
 }
 
+/// The model's references if the power filter admits it (the file comment); a discard
+/// (RC_PRE) otherwise.
+TheoremReferences admitted(const DecomposedMdp<Rational>& exact) {
+  auto ref = theorem_references(exact);
+  RC_PRE(ref.unique_optimum);
+  RC_PRE(ref.action_gap >= kMinActionGap);
+  RC_PRE(ref.visit_share >= kMinVisitShare);
+  RC_PRE(ref.separation >= kMinSeparation);
+  return ref;
+}
+
 bool calibrating() {
   const char* v = std::getenv("QDECOMP_THEOREM_CALIBRATION");
   return v && std::string(v) == "1";
@@ -311,11 +322,7 @@ TEST_CASE(
     "[learn][property][heavy]") {
   prop_cases("the learners inside their bands", kCtestCases, [] {
     const auto exact = *qdecomp::testing::gen_theorem_model();
-    const auto ref = theorem_references(exact);
-    RC_PRE(ref.unique_optimum);
-    RC_PRE(ref.action_gap >= kMinActionGap);
-    RC_PRE(ref.visit_share >= kMinVisitShare);
-    RC_PRE(ref.separation >= kMinSeparation);
+    const auto ref = admitted(exact);
     RC_CLASSIFY(ref.K == 3, "K = 3");
     bool terminals = false, unavailable = false;
     for (int s = 0; s < exact.num_states(); ++s) {
@@ -350,11 +357,7 @@ TEST_CASE("theorems over generated models: the references swapped fail",
           "[learn][property][heavy]") {
   prop_cases("local learners against the other reference", 5, [] {
     const auto exact = *qdecomp::testing::gen_theorem_model();
-    const auto ref = theorem_references(exact);
-    RC_PRE(ref.unique_optimum);
-    RC_PRE(ref.action_gap >= kMinActionGap);
-    RC_PRE(ref.visit_share >= kMinVisitShare);
-    RC_PRE(ref.separation >= kMinSeparation);
+    const auto ref = admitted(exact);
     const auto mdp = exact.convert<double>();
     Simulator<double> sim(mdp);
     Checks q, sarsa;
@@ -373,11 +376,7 @@ TEST_CASE("theorems over generated models: bias calibration", "[.theorem-calibra
   if (!calibrating()) return;
   prop_cases("calibration", 300, [] {
     const auto exact = *qdecomp::testing::gen_theorem_model();
-    const auto ref = theorem_references(exact);
-    RC_PRE(ref.unique_optimum);
-    RC_PRE(ref.action_gap >= kMinActionGap);
-    RC_PRE(ref.visit_share >= kMinVisitShare);
-    RC_PRE(ref.separation >= kMinSeparation);
+    const auto ref = admitted(exact);
     const auto mdp = exact.convert<double>();
     Simulator<double> sim(mdp);
     for (LearnMethod m : {LearnMethod::local_sarsa, LearnMethod::local_q, LearnMethod::global_sarsa,
