@@ -6,8 +6,10 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <map>
 #include <mutex>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "qdecomp/analytic/dollars_euros.hpp"
@@ -18,6 +20,7 @@
 #include "qdecomp/mdp/error.hpp"
 #include "qdecomp/mdp/scalar.hpp"
 #include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 
 namespace qdecomp::experiments {
 
@@ -77,6 +80,9 @@ ConvergenceData dollars_euros_convergence(const ConvergenceOptions& o) {
   // jobs: (method index, run); results [series][run][checkpoint], greedy per (method, run)
   d.per_run.assign(4, std::vector<std::vector<double>>(R, std::vector<double>(C, 0.0)));
   std::vector<int> greedy(static_cast<std::size_t>(2 * R), -1);
+  // greedy policies [method][run][checkpoint], evaluated exactly after the runs
+  std::vector<std::vector<std::vector<std::vector<int>>>> policies(
+      2, std::vector<std::vector<std::vector<int>>>(R, std::vector<std::vector<int>>(C)));
   std::atomic<int> next{0};
   std::exception_ptr error;
   std::mutex mutex;
@@ -98,6 +104,8 @@ ConvergenceData dollars_euros_convergence(const ConvergenceOptions& o) {
               e = std::max(e, std::fabs(L.Q(j, s0, a) - ref(methods[mi], j, a)));
             d.per_run[static_cast<std::size_t>(mi * 2 + j)][run][c] = e;
           }
+          auto& pol = policies[mi][run][c];
+          for (int st = 0; st < sim.num_states(); ++st) pol.push_back(L.greedy_action(st));
         }
         greedy[static_cast<std::size_t>(job)] = L.greedy_action(s0);
       } catch (...) {
@@ -124,6 +132,44 @@ ConvergenceData dollars_euros_convergence(const ConvergenceOptions& o) {
     const int mi = static_cast<int>(k / 2);
     for (int r = 0; r < R; ++r) s.greedy_expected += greedy[mi * R + r] == s.expected_action;
   }
+  // exact values of the greedy policies (one evaluation per distinct policy)
+  const Rational v_star = star.total.v[s0], v_tilde = tilde.policy_values.total_v(s0);
+  d.v_star = to_double_nearest(v_star);
+  d.v_pi_tilde = to_double_nearest(v_tilde);
+  d.v_star_text = format_rational(v_star);
+  d.v_pi_tilde_text = format_rational(v_tilde);
+  std::map<std::vector<int>, Rational> value_of;
+  for (int mi = 0; mi < 2; ++mi) {
+    GreedyValueSeries g;
+    g.method = methods[mi];
+    const bool local_q = methods[mi] == LearnMethod::local_q;
+    g.limit = local_q ? "V^pi~" : "V*";
+    const Rational limit = local_q ? v_tilde : v_star;
+    g.limit_value = to_double_nearest(limit);
+    g.limit_text = format_rational(limit);
+    g.per_run.assign(R, std::vector<double>(C, 0.0));
+    g.runs_at_limit.assign(C, 0);
+    for (int r = 0; r < R; ++r)
+      for (std::size_t c = 0; c < C; ++c) {
+        const auto& pol = policies[mi][r][c];
+        auto it = value_of.find(pol);
+        if (it == value_of.end()) {
+          const auto v = evaluate_policy(exact, Policy<Rational>::deterministic(exact, pol));
+          if (!v.certificate.meets_request())
+            throw std::logic_error("convergence: the exact evaluation of a greedy policy failed: " +
+                                   v.certificate.message);
+          it = value_of.emplace(pol, v.total_v(s0)).first;
+        }
+        g.per_run[r][c] = to_double_nearest(it->second);
+        g.runs_at_limit[c] += it->second == limit;
+      }
+    std::vector<double> v(static_cast<std::size_t>(R));
+    for (std::size_t c = 0; c < C; ++c) {
+      for (int r = 0; r < R; ++r) v[r] = g.per_run[r][c];
+      g.value.push_back(summarize(v));
+    }
+    d.greedy.push_back(std::move(g));
+  }
   return d;
 }
 
@@ -146,6 +192,73 @@ std::string convergence_csv(const ConvergenceData& d) {
                      f(e.half_width), f(e.lo()), f(e.hi())});
     }
   return os.str();
+}
+
+std::string convergence_greedy_csv(const ConvergenceData& d) {
+  std::ostringstream os;
+  os << csv_row({"method", "steps", "runs", "mean_greedy_value", "ci_half_width", "ci_lo", "ci_hi",
+                 "limit", "limit_value", "runs_at_limit", "v_star", "v_pi_tilde"});
+  auto f = [](double x) { return ScalarTraits<double>::format(x); };
+  for (const auto& g : d.greedy)
+    for (std::size_t c = 0; c < d.options.checkpoints.size(); ++c) {
+      const auto& e = g.value[c];
+      os << csv_row({method_name(g.method), std::to_string(d.options.checkpoints[c]),
+                     std::to_string(e.runs), f(e.mean), f(e.half_width), f(e.lo()), f(e.hi()),
+                     g.limit, g.limit_text, std::to_string(g.runs_at_limit[c]), d.v_star_text,
+                     d.v_pi_tilde_text});
+    }
+  return os.str();
+}
+
+ConvergenceFigure plot_convergence_greedy(const ConvergenceData& d) {
+  std::ostringstream data;
+  double ymin = std::min(d.v_star, d.v_pi_tilde), ymax = std::max(d.v_star, d.v_pi_tilde);
+  for (const auto& g : d.greedy) {
+    for (std::size_t c = 0; c < d.options.checkpoints.size(); ++c) {
+      const auto& e = g.value[c];
+      ymin = std::min(ymin, e.lo());
+      ymax = std::max(ymax, e.hi());
+      data << d.options.checkpoints[c] << ' ' << ScalarTraits<double>::format(e.mean) << ' '
+           << ScalarTraits<double>::format(e.lo()) << ' ' << ScalarTraits<double>::format(e.hi())
+           << '\n';
+    }
+    data << "\n\n";
+  }
+  const auto& w = d.options.world;
+  const std::string title = fmt::format(
+      "Dollars and euros ({{/Symbol e}} = {}, {{/Symbol g}} = {}): exact value V^{{/Symbol "
+      "p}}(s_0) "
+      "of the learners' greedy policies against steps\\nmean over runs 0..{} of root seed {} with "
+      "95% confidence band; the limits V* (local Sarsa) and V^{{/Symbol p}}\\\\~ (local Q)",
+      exact_text(w.epsilon), exact_text(w.gamma), d.options.seeds - 1, d.options.root_seed);
+  const double pad = 0.05 * (ymax - ymin) + 1e-3;
+  const char* colours[2] = {"#d95f02", "#1b9e77"};
+  std::string plot = fmt::format(
+      "plot {} with lines dt 2 lw 2 lc rgb \"#555555\" title \"V* = {}\", \\\n     {} with lines "
+      "dt 3 lw 2 lc rgb \"#999999\" title \"V^{{/Symbol p}}\\\\~ = {}\"",
+      ScalarTraits<double>::format(d.v_star), d.v_star_text,
+      ScalarTraits<double>::format(d.v_pi_tilde), d.v_pi_tilde_text);
+  for (std::size_t i = 0; i < d.greedy.size(); ++i)
+    plot += fmt::format(
+        ", \\\n     \"greedy.dat\" index {} using 1:3:4 with filledcurves fs transparent solid 0.2 "
+        "lc rgb \"{}\" notitle, \\\n     \"greedy.dat\" index {} using 1:2 with linespoints lw 2 "
+        "pt 7 ps 0.6 lc rgb \"{}\" title \"{}: exact V of its greedy policy\"",
+        i, colours[i], i, colours[i], method_name(d.greedy[i].method));
+  plot += "\n";
+  const std::string body = fmt::format(
+      R"GP(set logscale x
+set format x "10^{{%L}}"
+set xlabel "steps N"
+set ylabel "V^{{/Symbol p}}(s_0), exact"
+set title "{title}"
+set key center right box opaque
+set grid lc rgb "#c0c0c0" lw 0.5
+set yrange [{ylo}:{yhi}]
+)GP",
+      fmt::arg("title", title), fmt::arg("ylo", ymin - pad), fmt::arg("yhi", ymax + pad));
+  auto out =
+      plot_png_and_svg("convergence_greedy", 1000, 700, body + plot, {{"greedy.dat", data.str()}});
+  return ConvergenceFigure{out.png, out.svg};
 }
 
 ConvergenceFigure plot_convergence(const ConvergenceData& d) {
@@ -214,6 +327,10 @@ ReportSection convergence_report_part(ReportContext& ctx) {
   const ConvergenceFigure fig = plot_convergence(d);
   ctx.write("convergence.png", fig.png);
   ctx.write("convergence.svg", fig.svg);
+  ctx.write("convergence_greedy.csv", convergence_greedy_csv(d));
+  const ConvergenceFigure gfig = plot_convergence_greedy(d);
+  ctx.write("convergence_greedy.png", gfig.png);
+  ctx.write("convergence_greedy.svg", gfig.svg);
   const std::int64_t N = o.checkpoints.back();
   std::ostringstream md;
   md << "Local Q-learning (eq. 2) should converge to the selfish Q~_j (eq. 3, Theorem 1) and "
@@ -252,6 +369,23 @@ ReportSection convergence_report_part(ReportContext& ctx) {
         "greedy policy rarely takes: under GLIE exploration they are tried only O(log N) times, "
         "and their estimates improve slowly; the greedy action's own values converge much "
         "faster (see the learned columns of the tables above).\n";
+  md << "\nThe learners' *policies*, measured exactly: at each checkpoint every run's greedy "
+        "policy is evaluated in exact rationals (`convergence_greedy.csv`, figure "
+        "`convergence_greedy.png`), beside the limits the theory names, V^{pi~}(s0) = "
+     << d.v_pi_tilde_text
+     << " for local Q (Theorem 1: its greedy policy tends to pi~) and V*(s0) = " << d.v_star_text
+     << " for local Sarsa.\n\n"
+     << "![exact value of the greedy policies against steps](convergence_greedy.png)\n\n"
+     << "| learner | limit | exact greedy value at " << o.checkpoints.front() << " steps | at " << N
+     << " steps | runs at the limit at " << N << " steps |\n|---|---|---|---|---|\n";
+  for (const auto& g : d.greedy) {
+    const auto& a = g.value.front();
+    const auto& b = g.value.back();
+    md << fmt::format("| {} | {} = {} | {:.4g} ± {} | {:.4g} ± {} | {}/{} |\n",
+                      method_name(g.method), g.limit, g.limit_text, a.mean,
+                      format_bound(a.half_width), b.mean, format_bound(b.half_width),
+                      g.runs_at_limit.back(), o.seeds);
+  }
   s.markdown = md.str();
   return s;
 }

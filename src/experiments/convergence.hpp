@@ -41,8 +41,25 @@ struct ConvergenceSeries {
   int expected_action = -1;
 };
 
+/// The exact value at s0 of a learner's greedy policy at each checkpoint (issue 27, section
+/// 1): pi_N = the run's greedy action at every non-terminal state after N steps, evaluated in
+/// exact rationals; summarised over runs beside the theory's limit (V^{pi~}(s0) for local Q,
+/// V*(s0) for local Sarsa).
+struct GreedyValueSeries {
+  learn::LearnMethod method{};
+  std::string limit;                         ///< "V^pi~" or "V*"
+  double limit_value = 0;                    ///< nearest double
+  std::string limit_text;                    ///< exact
+  std::vector<SeedSummary> value;            ///< per checkpoint, over runs
+  std::vector<int> runs_at_limit;            ///< per checkpoint: runs whose value equals it exactly
+  std::vector<std::vector<double>> per_run;  ///< [run][checkpoint]
+};
+
 struct ConvergenceData {
   ConvergenceOptions options;
+  std::vector<GreedyValueSeries> greedy;  ///< local-q, local-sarsa
+  double v_star = 0, v_pi_tilde = 0;      ///< at s0, nearest doubles
+  std::string v_star_text, v_pi_tilde_text;
   std::vector<ConvergenceSeries> series;  ///< local-q j = 0, 1; local-sarsa j = 0, 1
   /// per_run[series][run][checkpoint]: the raw errors (for tests and the CSV).
   std::vector<std::vector<std::vector<double>>> per_run;
@@ -53,10 +70,16 @@ ConvergenceData dollars_euros_convergence(const ConvergenceOptions& options);
 /// Columns: method, component, target, steps, runs, mean_error, ci_half_width, ci_lo, ci_hi.
 std::string convergence_csv(const ConvergenceData& d);
 
+/// Columns: method, steps, runs, mean_greedy_value, ci_half_width, ci_lo, ci_hi, limit,
+/// limit_value, runs_at_limit, v_star, v_pi_tilde.
+std::string convergence_greedy_csv(const ConvergenceData& d);
+
 struct ConvergenceFigure {
   std::string png, svg;
 };
 /// Log-log plot of the mean error with its band (gnuplot; ToolError if it is missing).
 ConvergenceFigure plot_convergence(const ConvergenceData& d);
+/// The exact greedy values against steps (log x) with their bands, and V* and V^pi~ as lines.
+ConvergenceFigure plot_convergence_greedy(const ConvergenceData& d);
 
 }  // namespace qdecomp::experiments

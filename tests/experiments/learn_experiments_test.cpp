@@ -206,12 +206,40 @@ TEST_CASE("convergence: errors recomputed from independent runs", "[experiments]
     CHECK(s.error[2].mean == Approx((e[0] + e[1] + e[2]) / 3).epsilon(1e-15));
     CHECK(s.greedy_expected == greedy_ok);
   }
+  // The exact greedy values: run r's greedy action at s0 after N steps (a run of N steps), valued
+  // by hand at (1/10, 9/10), c = 1 - eps gamma = 91/100: Left or Right forever (1 - eps)/c =
+  // 90/91, Up forever (1 - eps)(6/5)/c = 108/91 = V*, NoOp forever 0 = V^pi~ (pi~ = NoOp).
+  const double by_action[] = {90.0 / 91, 108.0 / 91, 90.0 / 91, 0.0};
+  REQUIRE(d.greedy.size() == 2);
+  CHECK(d.v_star_text == "108/91");
+  CHECK(d.v_pi_tilde_text == "0");
+  for (const auto& g : d.greedy) {
+    INFO(method_name(g.method));
+    CHECK(g.limit == (g.method == LearnMethod::local_q ? "V^pi~" : "V*"));
+    for (std::size_t c = 0; c < o.checkpoints.size(); ++c) {
+      RunSeedsOptions ro;
+      ro.runs = 3;
+      ro.steps = o.checkpoints[c];
+      const auto res = run_seeds(sim, de_learn_options(g.method), 8, ro);
+      int at_limit = 0;
+      for (int r = 0; r < 3; ++r) {
+        const int a = res[r].greedy[0];
+        CHECK(g.per_run[r][c] == Approx(by_action[a]).epsilon(1e-15));
+        at_limit += g.method == LearnMethod::local_q ? a == 3 : a == 1;
+      }
+      CHECK(g.runs_at_limit[c] == at_limit);
+    }
+  }
+  const std::string greedy_csv = convergence_greedy_csv(d);
+  CHECK(greedy_csv.rfind("method,steps,runs,mean_greedy_value", 0) == 0);
+  CHECK(std::count(greedy_csv.begin(), greedy_csv.end(), '\n') == 1 + 2 * 3);
   const std::string csv = convergence_csv(d);
   CHECK(csv.rfind("method,component,target,steps,runs,mean_error", 0) == 0);
   CHECK(std::count(csv.begin(), csv.end(), '\n') == 1 + 4 * 3);
   o.threads = 1;
   const ConvergenceData d1 = dollars_euros_convergence(o);
   CHECK(convergence_csv(d1) == csv);
+  CHECK(convergence_greedy_csv(d1) == greedy_csv);
   o.seeds = 1;
   CHECK_THROWS_AS(dollars_euros_convergence(o), InputError);
 }
