@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <memory>
 #include <stdexcept>
@@ -186,21 +187,42 @@ double FisheryModel::interpolate(const std::vector<double>& v, double stock) con
   return (1 - t) * v[k - 1] + t * v[k];
 }
 
-FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOptions& options) {
-  options.validate(world);
+namespace {
+
+/// The model of fishery_model (policy = nullptr: every profile of m.profiles at every stock)
+/// or of fishery_policy_model (one action per stock: the profile policy(stock)). m holds the
+/// world, the options, the levels and (without a policy) the profiles.
+FisheryModel build_model(FisheryModel m,
+                         const std::function<std::vector<double>(std::int64_t)>* policy) {
+  const FisheryOptions& world = m.world;
+  const FisheryModelOptions& options = m.options;
   const auto start = std::chrono::steady_clock::now();
-  FisheryModel m;
-  m.world = world;
-  m.options = options;
-  m.options.actions = resolved(options.actions, world);
   const int L = options.effort_levels;
-  for (int k = 0; k < L; ++k) m.levels.push_back(static_cast<double>(k) / (L - 1));
-  m.profiles = effort_profiles(world, m.levels, m.options.actions);
   const std::vector<std::int64_t> grid = stock_grid(world, options.stock_step);
   m.stocks.push_back(-1);
   m.stocks.insert(m.stocks.end(), grid.begin(), grid.end());
-  const int S = static_cast<int>(m.stocks.size()), A = static_cast<int>(m.profiles.size());
+  const int S = static_cast<int>(m.stocks.size());
   const int n = world.boats;
+  // the profiles of each state: all of m.profiles, or the policy's one
+  std::vector<std::vector<std::vector<double>>> own;
+  if (policy) {
+    own.resize(static_cast<std::size_t>(S));
+    for (int s = 1; s < S; ++s) {
+      std::vector<double> a = (*policy)(m.stocks[s]);
+      if (static_cast<int>(a.size()) != n)
+        throw InputError("fishery policy model: " + std::to_string(a.size()) + " efforts for " +
+                         std::to_string(n) + " boats at stock " + std::to_string(m.stocks[s]));
+      for (double x : a)
+        if (!(x >= 0 && x <= 1))
+          throw InputError("fishery policy model: effort " + std::to_string(x) + " at stock " +
+                           std::to_string(m.stocks[s]) + " (must be in [0, 1])");
+      own[s].push_back(std::move(a));
+    }
+  }
+  auto profiles_at = [&](int s) -> const std::vector<std::vector<double>>& {
+    return policy ? own[s] : m.profiles;
+  };
+  const int A = policy ? 1 : static_cast<int>(m.profiles.size());
 
   // Adds probability p of reaching stock `next` to a row: to "ended" below end_below, else
   // split linearly between the grid stocks around it (see the file comment of the header).
@@ -230,10 +252,20 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
   const bool fourier = n == 2 && options.fourier_two_boat;
   if (fourier) {
     std::int64_t width = 1;
-    for (int k1 = 1; k1 < L; ++k1)
-      for (int k2 = k1; k2 < L; ++k2)
-        width = std::max(width, two_boat_law_width(grid.back(), world.efficiency * m.levels[k1],
-                                                   world.efficiency * m.levels[k2], options.tail));
+    if (!policy) {
+      for (int k1 = 1; k1 < L; ++k1)
+        for (int k2 = k1; k2 < L; ++k2)
+          width =
+              std::max(width, two_boat_law_width(grid.back(), world.efficiency * m.levels[k1],
+                                                 world.efficiency * m.levels[k2], options.tail));
+    } else {
+      for (int s = 1; s < S; ++s) {
+        const auto key = law_key(own[s][0]);
+        if (key[0] > 0)
+          width = std::max(width, two_boat_law_width(m.stocks[s], world.efficiency * key[0],
+                                                     world.efficiency * key[1], options.tail));
+      }
+    }
     transform_size = 2;
     while (transform_size < width) transform_size *= 2;
   }
@@ -241,12 +273,20 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
   auto build_state = [&](int s, std::vector<Row>& rows, TwoBoatLawTable* table) {
     const std::int64_t f = m.stocks[s];
     std::map<std::vector<double>, EscapementLaw> laws;
-    std::vector<ExpectedCatch> catches(static_cast<std::size_t>(L));
-    for (int k = 0; k < L; ++k) catches[k] = expected_catch(world, f, m.levels[k], options.tail);
+    std::map<double, ExpectedCatch> catches;  // per effort
+    auto catch_at = [&](double effort) -> const ExpectedCatch& {
+      auto c = catches.find(effort);
+      if (c == catches.end())
+        c = catches.emplace(effort, expected_catch(world, f, effort, options.tail)).first;
+      return c->second;
+    };
+    if (!policy)
+      for (int k = 0; k < L; ++k) catch_at(m.levels[k]);
+    const auto& state_profiles = profiles_at(s);
     rows.assign(static_cast<std::size_t>(A), Row{});
     DenseRow acc(S);
     for (int a = 0; a < A; ++a) {
-      const std::vector<double>& profile = m.profiles[a];
+      const std::vector<double>& profile = state_profiles[a];
       const std::vector<double> key = law_key(profile);
       auto it = laws.find(key);
       if (it == laws.end()) {
@@ -267,9 +307,9 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
       row.overflow = law.overflow_charge;
       row.reward.resize(static_cast<std::size_t>(n));
       for (int j = 0; j < n; ++j) {
-        const int k = static_cast<int>(std::lround(profile[j] * (L - 1)));
-        row.reward[j] = catches[k].mean - world.effort_cost * profile[j] * profile[j];
-        row.reward_error = std::max(row.reward_error, catches[k].error);
+        const ExpectedCatch& c = catch_at(profile[j]);
+        row.reward[j] = c.mean - world.effort_cost * profile[j] * profile[j];
+        row.reward_error = std::max(row.reward_error, c.error);
       }
     }
   };
@@ -305,7 +345,10 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
   std::vector<std::string> state_names{"ended"};
   for (std::size_t i = 0; i < grid.size(); ++i) state_names.push_back(std::to_string(grid[i]));
   std::vector<std::string> action_names;
-  for (const auto& p : m.profiles) action_names.push_back(profile_name(p));
+  if (policy)
+    action_names.push_back("policy");
+  else
+    for (const auto& p : m.profiles) action_names.push_back(profile_name(p));
   b.set_state_names(std::move(state_names)).set_action_names(std::move(action_names));
   b.set_terminal(0);
   std::size_t entries = 0;
@@ -323,8 +366,42 @@ FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOption
     }
   all.clear();
   m.mdp = b.build();
+  if (policy) {
+    m.profiles.assign(static_cast<std::size_t>(S), {});
+    for (int s = 1; s < S; ++s) m.profiles[s] = own[s][0];
+  }
   m.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return m;
+}
+
+/// The model's world, options (actions resolved) and effort levels, validated.
+FisheryModel model_frame(const FisheryOptions& world, const FisheryModelOptions& options) {
+  options.validate(world);
+  FisheryModel m;
+  m.world = world;
+  m.options = options;
+  m.options.actions = resolved(options.actions, world);
+  const int L = options.effort_levels;
+  for (int k = 0; k < L; ++k) m.levels.push_back(static_cast<double>(k) / (L - 1));
+  return m;
+}
+
+}  // namespace
+
+FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOptions& options) {
+  FisheryModel m = model_frame(world, options);
+  m.profiles = effort_profiles(world, m.levels, m.options.actions);
+  return build_model(std::move(m), nullptr);
+}
+
+FisheryModel fishery_policy_model(const FisheryOptions& world, const FisheryModelOptions& options,
+                                  const std::function<std::vector<double>(std::int64_t)>& efforts) {
+  FisheryModel m = model_frame(world, options);
+  if (world.boats >= 3)
+    throw InputError(
+        "fishery policy model: the season law of an arbitrary effort profile is "
+        "exact only for n <= 2 boats");
+  return build_model(std::move(m), &efforts);
 }
 
 }  // namespace qdecomp

@@ -29,6 +29,7 @@
 /// lemma; docs/worlds/fishery.md). law_error = max delta and reward_error = max rho are
 /// reported with the model.
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -77,5 +78,15 @@ struct FisheryModel {
 };
 
 FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOptions& options = {});
+
+/// The Markov chain of a stationary effort policy on the same stock grid (issue 27: the exact
+/// value of a learner's greedy policy, whose efforts are continuous): one action, "policy",
+/// whose efforts at grid stock x are efforts(x) (each in [0, 1]), built from the same rows as
+/// fishery_model (the season law, the mean rewards, the interpolation, the errors), so that a
+/// profile of the effort grid gives bitwise the row fishery_model gives it. `profiles[s]` is
+/// then state s's profile (empty for "ended"); options.effort_levels and actions are unused
+/// but validated. n <= 2 boats (the law of an arbitrary profile is exact only there).
+FisheryModel fishery_policy_model(const FisheryOptions& world, const FisheryModelOptions& options,
+                                  const std::function<std::vector<double>(std::int64_t)>& efforts);
 
 }  // namespace qdecomp

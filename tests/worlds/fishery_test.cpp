@@ -9,9 +9,11 @@
 #include <numeric>
 #include <vector>
 
+#include "qdecomp/learn/fishery_learner.hpp"
 #include "qdecomp/mdp/error.hpp"
 #include "qdecomp/random/rng.hpp"
 #include "qdecomp/solvers/components.hpp"
+#include "qdecomp/solvers/policy_evaluation.hpp"
 #include "qdecomp/worlds/fishery.hpp"
 #include "qdecomp/worlds/fishery_model.hpp"
 
@@ -388,4 +390,81 @@ TEST_CASE("fishery: reference values match Monte-Carlo returns of the real simul
     REQUIRE(bound < 1e-6);
     CHECK(std::fabs(mean - v) <= band + bound);
   }
+}
+
+TEST_CASE(
+    "fishery: the policy model - a grid policy's rows are the full model's - a continuous "
+    "policy's value matches Monte Carlo",
+    "[fishery]") {
+  FisheryModelOptions mo;
+  mo.effort_levels = 3;
+  const FisheryOptions w = tiny_world();
+  const FisheryModel full = fishery_model(w, mo);
+  const OptimalComponents<double> opt = optimal_components(full.mdp);
+  // pi* as an effort policy: every row bitwise the full model's row of pi*(s) (one source of
+  // truth: the same rows builder), and so the same values
+  const FisheryModel chain = fishery_policy_model(w, mo, [&](std::int64_t stock) {
+    return full.profiles[opt.total.policy[full.state_of(stock)]];
+  });
+  REQUIRE(chain.mdp.num_states() == full.mdp.num_states());
+  REQUIRE(chain.mdp.num_actions() == 1);
+  for (int s = 1; s < full.mdp.num_states(); ++s) {
+    const auto p = full.mdp.pair(s, opt.total.policy[s]), q = chain.mdp.pair(s, 0);
+    REQUIRE(chain.mdp.row_end(q) - chain.mdp.row_begin(q) ==
+            full.mdp.row_end(p) - full.mdp.row_begin(p));
+    for (auto e = full.mdp.row_begin(p), f = chain.mdp.row_begin(q); e < full.mdp.row_end(p);
+         ++e, ++f) {
+      CHECK(chain.mdp.next_state(f) == full.mdp.next_state(e));
+      CHECK(chain.mdp.probability(f) == full.mdp.probability(e));
+      for (int j = 0; j < 2; ++j) CHECK(chain.mdp.reward(f, j) == full.mdp.reward(e, j));
+    }
+  }
+  CHECK(chain.profiles[full.state_of(w.initial_stock)] ==
+        full.profiles[opt.total.policy[full.state_of(w.initial_stock)]]);
+  // A continuous policy off the effort grid: efforts (0.37, 0.61) below 450 fish, (0.12, 0.9)
+  // above. Its exact value at f(0) against N = 3000 simulated returns: within 5.5 s / sqrt(N)
+  // (two-sided normal tail 4e-8) plus the horizon term gamma^100 max|r| / (1 - gamma) (episodes
+  // stop after 100 seasons, the model does not), the model's error (rho + gamma delta span) /
+  // (1 - gamma) (fishery_model.hpp) and the evaluation's certified bound.
+  auto efforts = [](std::int64_t stock) {
+    return stock < 450 ? std::vector<double>{0.37, 0.61} : std::vector<double>{0.12, 0.9};
+  };
+  const FisheryModel cont = fishery_policy_model(w, mo, efforts);
+  const auto values = evaluate_policy(
+      cont.mdp,
+      Policy<double>::deterministic(cont.mdp, std::vector<int>(cont.mdp.num_states(), 0)));
+  REQUIRE(values.certificate.meets_request());
+  const int s0 = cont.state_of(w.initial_stock);
+  const double v0 = values.total_v(s0);
+  const double gamma = w.gamma;
+  const double F = static_cast<double>(fishery_stock_bound(w));
+  const double horizon = std::pow(gamma, w.max_seasons) * F / (1 - gamma);
+  const double model_error =
+      2 * (cont.reward_error + gamma * cont.law_error * (F + w.effort_cost) / (1 - gamma)) /
+      (1 - gamma);
+  Rng rng = derive_stream(20030821, 9, Purpose::kEvaluation);
+  const int N = 3000;
+  double s1 = 0, s2 = 0;
+  for (int k = 0; k < N; ++k) {
+    const double ret = learn::fishery_episode(w, efforts, rng).discounted_return;
+    s1 += ret;
+    s2 += ret * ret;
+  }
+  const double mean = s1 / N, sd = std::sqrt(std::max(0.0, s2 / N - mean * mean));
+  INFO("exact " << v0 << " MC " << mean << " sd " << sd << " model error " << model_error);
+  CHECK(std::fabs(mean - v0) <=
+        5.5 * sd / std::sqrt(double(N)) + horizon + model_error + values.certificate.bound);
+  CHECK(sd > 0);
+  // refusals
+  CHECK_THROWS_WITH(
+      fishery_policy_model(w, mo, [](std::int64_t) { return std::vector<double>{0.5}; }),
+      Catch::Contains("1 efforts for 2 boats"));
+  CHECK_THROWS_WITH(fishery_policy_model(w, mo,
+                                         [](std::int64_t) {
+                                           return std::vector<double>{0.5, 1.5};
+                                         }),
+                    Catch::Contains("must be in [0, 1]"));
+  FisheryOptions three = w;
+  three.boats = 3;
+  CHECK_THROWS_WITH(fishery_policy_model(three, mo, efforts), Catch::Contains("n <= 2"));
 }
