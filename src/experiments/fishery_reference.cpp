@@ -118,17 +118,47 @@ std::string FisheryReference::policy_csv() const {
   return out;
 }
 
-double FisheryReference::component_model_error() const {
+double fishery_component_model_error(const FisheryModel& model) {
   const FisheryOptions& w = model.world;
   const double F = static_cast<double>(fishery_stock_bound(w));
   return (model.reward_error + w.gamma * model.law_error * (F + w.effort_cost) / (1 - w.gamma)) /
          (1 - w.gamma);
 }
 
-double FisheryReference::horizon_error() const {
-  const FisheryOptions& w = model.world;
+double fishery_horizon_error(const FisheryOptions& w) {
   const double F = static_cast<double>(fishery_stock_bound(w));
   return std::pow(w.gamma, w.max_seasons) * std::max(F, w.boats * w.effort_cost) / (1 - w.gamma);
+}
+
+double FisheryReference::component_model_error() const {
+  return fishery_component_model_error(model);
+}
+
+double FisheryReference::horizon_error() const {
+  return fishery_horizon_error(model.world);
+}
+
+FisheryPolicyValue fishery_policy_value(
+    const FisheryOptions& world, const FisheryModelOptions& model_options,
+    const std::function<std::vector<double>(std::int64_t)>& efforts) {
+  FisheryPolicyValue out;
+  const FisheryModel chain = fishery_policy_model(world, model_options, efforts);
+  out.build_seconds = chain.build_seconds;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto values = evaluate_policy(
+      chain.mdp,
+      Policy<double>::deterministic(chain.mdp, std::vector<int>(chain.mdp.num_states(), 0)));
+  out.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!values.certificate.meets_request())
+    throw std::runtime_error("fishery_policy_value: the evaluation was not certified: " +
+                             values.certificate.message);
+  const int s0 = chain.state_of(world.initial_stock);
+  for (int j = 0; j < world.boats; ++j) out.per_boat.push_back(values.V(j, s0));
+  out.value = values.total_v(s0);
+  for (double b : values.component_bound) out.bound += b;
+  out.bound += world.boats * fishery_component_model_error(chain);
+  out.horizon = fishery_horizon_error(world);
+  return out;
 }
 
 std::string FisheryReference::summary_markdown() const {

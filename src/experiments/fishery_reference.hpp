@@ -6,6 +6,7 @@
 /// selfish policy pi~ = argmax_a sum_j Q~_j and its true value, and the diagnostic baseline in
 /// which every boat executes its own selfish effort, [argmax_a Q~_j(f, a)]_j, without any
 /// summation ("independent selfish").
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,27 @@ struct FisheryReference {
   /// them in its timings, ReportSection::timings, and `fishery reference` on stderr).
   std::string summary_markdown() const;
 };
+
+/// The model's error on one component's value, (rho + gamma delta span) / (1 - gamma) with span
+/// <= (F + zeta) / (1 - gamma) (fishery_model.hpp, simulation lemma), and the 100-season
+/// horizon's effect on a fleet value, gamma^T max(F, n zeta) / (1 - gamma).
+double fishery_component_model_error(const FisheryModel& model);
+double fishery_horizon_error(const FisheryOptions& world);
+
+/// The exact value at f(0) of a stationary effort policy (e.g. a learner's greedy policy,
+/// FisheryAgent::greedy_policy: issue 27) on the reference model's stock grid
+/// (fishery_policy_model): per boat and in total, with `bound` = the evaluation's certified
+/// bound plus n x the model's error (so |value - the policy's value in the world on that grid|
+/// <= bound), and `horizon`, the 100-season cap's effect on a return (the learners' episodes
+/// stop there, the model's do not).
+struct FisheryPolicyValue {
+  double value = 0, bound = 0, horizon = 0;
+  std::vector<double> per_boat;
+  double build_seconds = 0, solve_seconds = 0;
+};
+FisheryPolicyValue fishery_policy_value(
+    const FisheryOptions& world, const FisheryModelOptions& model_options,
+    const std::function<std::vector<double>(std::int64_t)>& efforts);
 
 /// The reference model of `world` and its references; `request` (solvers/references.hpp): its
 /// method, tolerance and threads are used, and every part is solved. The other policies

@@ -84,23 +84,29 @@ struct FisheryAgent::Impl {
     return out;
   }
 
-  Arbitration arbitrate(double stock, bool count) {
+  /// The arbitrated maximiser at `stock`, NLopt warm-started from `from`.
+  Arbitration arbitrate_from(double stock, const std::vector<double>& from) const {
     if (is_local(method)) {
       const auto s = slices(stock);
       if (options.effort_levels > 0) return maximise_grid(s, options.effort_levels);
-      Arbitration a = maximise_nlopt(s, options.arbitration, warm);
-      if (count && options.check_every > 0 && checks.decisions % options.check_every == 0) {
-        const Arbitration g = maximise_grid(s, options.check_levels);
-        ++checks.checks;
-        const double shortfall = g.value - a.value;
-        if (shortfall > 1e-9 * std::max(1.0, std::abs(g.value))) ++checks.misses;
-        checks.max_shortfall = std::max(checks.max_shortfall, shortfall);
-      }
-      return a;
+      return maximise_nlopt(s, options.arbitration, from);
     }
     if (options.effort_levels > 0)
       return maximise_network_grid(*net, stock, n, options.effort_levels);
-    return maximise_network_nlopt(*net, stock, n, options.arbitration, warm);
+    return maximise_network_nlopt(*net, stock, n, options.arbitration, from);
+  }
+
+  Arbitration arbitrate(double stock, bool count) {
+    Arbitration a = arbitrate_from(stock, warm);
+    if (count && is_local(method) && options.effort_levels == 0 && options.check_every > 0 &&
+        checks.decisions % options.check_every == 0) {
+      const Arbitration g = maximise_grid(slices(stock), options.check_levels);
+      ++checks.checks;
+      const double shortfall = g.value - a.value;
+      if (shortfall > 1e-9 * std::max(1.0, std::abs(g.value))) ++checks.misses;
+      checks.max_shortfall = std::max(checks.max_shortfall, shortfall);
+    }
+    return a;
   }
 
   Eigen::VectorXd net_input(double stock, const std::vector<double>& a) const {
@@ -157,6 +163,18 @@ std::vector<double> FisheryAgent::greedy(double stock) {
   m.checks.evaluations += a.evaluations;
   m.warm = a.efforts;
   return a.efforts;
+}
+
+std::vector<std::vector<double>> FisheryAgent::greedy_policy(
+    const std::vector<std::int64_t>& stocks) const {
+  std::vector<std::vector<double>> out;
+  std::vector<double> from;  // the first decision starts cold, as a run's first does
+  for (std::int64_t f : stocks) {
+    Arbitration a = impl_->arbitrate_from(static_cast<double>(f), from);
+    from = a.efforts;
+    out.push_back(std::move(a.efforts));
+  }
+  return out;
 }
 
 double FisheryAgent::greedy_value(double stock) {

@@ -102,6 +102,12 @@ class FisheryAgent {
               double alpha);
   /// Boat j's Q_j(f, a_j, a_-j) (decomposed) or the total Q(f, a) (monolithic; j ignored).
   double q_value(int boat, double stock, const std::vector<double>& efforts) const;
+  /// The greedy policy as a stationary policy (issue 27: its exact value): the efforts at each
+  /// of `stocks` (in the order given), each decision warm-started from the previous one's and
+  /// the first cold; the agent's own warm start and counters are untouched. (A run's greedy
+  /// episodes warm-start from the episode's previous decision, so where NLopt's local search
+  /// depends on its start their efforts may differ from these.)
+  std::vector<std::vector<double>> greedy_policy(const std::vector<std::int64_t>& stocks) const;
   /// The arbitrated total at f: sum_j Q_j or Q at the greedy efforts.
   double greedy_value(double stock);
   /// The exact grid maximiser on `levels` levels over the current value functions (decomposed

@@ -12,6 +12,8 @@
 
 #include "qdecomp/experiments/fishery_experiment.hpp"
 #include "qdecomp/mdp/error.hpp"
+#include "qdecomp/random/rng.hpp"
+#include "qdecomp/worlds/fishery.hpp"
 
 using namespace qdecomp;
 using namespace qdecomp::experiments;
@@ -250,4 +252,64 @@ TEST_CASE("fishery references: with one boat the selfish fixed point is the opti
           b + ref.selfish.evaluation_bound[0] + 1e-9);
     CHECK(ref.independent_policy[us] == ref.selfish.policy[us]);
   }
+}
+
+// The exact value of a learner's greedy policy (FisheryAgent::greedy_policy,
+// fishery_policy_value): a local Sarsa agent trained for 30 episodes of the tiny world; its
+// greedy efforts at every integer stock, evaluated exactly on the policy's chain, against N =
+// 3000 simulated returns of that same stationary policy (looked up by stock): within 5.5 s /
+// sqrt(N) (two-sided normal tail 4e-8) plus the value's bound and the 100-season horizon term.
+// greedy_policy leaves the agent's own warm start alone: a twin agent trained identically makes
+// the same next greedy decision.
+TEST_CASE("fishery: the exact value of a learner's greedy policy matches its Monte-Carlo returns",
+          "[fishery][experiments]") {
+  const FisheryOptions w = tiny_world();
+  learn::FisheryLearnerOptions lo;
+  auto train = [&](learn::FisheryAgent& agent) {
+    Rng env = derive_stream(5, 0, Purpose::kEnvironment),
+        explore = derive_stream(5, 0, Purpose::kExploration);
+    for (int episode = 0; episode < 30; ++episode) {
+      std::int64_t f = w.initial_stock;
+      std::vector<double> a = agent.decide(static_cast<double>(f), 0.3, explore);
+      for (int t = 0; t < w.max_seasons; ++t) {
+        const FisherySeason s = sample_fishery_season(w, f, a, env);
+        std::vector<double> next;
+        if (!s.ends) next = agent.decide(static_cast<double>(s.next_stock), 0.3, explore);
+        agent.update(static_cast<double>(f), a, s.rewards, static_cast<double>(s.next_stock),
+                     s.ends, next, 0.1);
+        if (s.ends) break;
+        f = s.next_stock;
+        a = std::move(next);
+      }
+    }
+  };
+  Rng init1 = derive_stream(5, 0, Purpose::kLearner),
+      init2 = derive_stream(5, 0, Purpose::kLearner);
+  learn::FisheryAgent agent(w, lo, LearnMethod::local_sarsa, init1);
+  learn::FisheryAgent twin(w, lo, LearnMethod::local_sarsa, init2);
+  train(agent);
+  train(twin);
+  std::vector<std::int64_t> stocks;
+  for (std::int64_t f = w.end_below; f <= fishery_stock_bound(w); ++f) stocks.push_back(f);
+  const auto policy = agent.greedy_policy(stocks);
+  CHECK(agent.greedy_policy(stocks) == policy);  // deterministic
+  CHECK(agent.greedy(450) == twin.greedy(450));  // the agent's own state untouched
+  REQUIRE(policy.size() == stocks.size());
+  auto efforts = [&](std::int64_t f) { return policy[static_cast<std::size_t>(f - w.end_below)]; };
+  FisheryModelOptions mo;
+  const FisheryPolicyValue v = fishery_policy_value(w, mo, efforts);
+  CHECK(v.per_boat.size() == 2);
+  CHECK(v.value == Approx(v.per_boat[0] + v.per_boat[1]).epsilon(1e-12));
+  CHECK(v.bound < 1e-3);
+  Rng rng = derive_stream(20030821, 11, Purpose::kEvaluation);
+  const int N = 3000;
+  double s1 = 0, s2 = 0;
+  for (int k = 0; k < N; ++k) {
+    const double r = learn::fishery_episode(w, efforts, rng).discounted_return;
+    s1 += r;
+    s2 += r * r;
+  }
+  const double mean = s1 / N, sd = std::sqrt(std::max(0.0, s2 / N - mean * mean));
+  INFO("exact " << v.value << " +- " << v.bound << ", Monte Carlo " << mean << " sd " << sd);
+  CHECK(std::fabs(mean - v.value) <= 5.5 * sd / std::sqrt(double(N)) + v.bound + v.horizon);
 }
