@@ -319,6 +319,9 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
       ->capture_default_str();
   cmd->add_flag("--force", e.force,
                 "recompute runs whose files were written with other settings or altered");
+  cmd->add_flag("--exact-greedy", e.exact_greedy,
+                "value each run's final greedy policy exactly on the reference model's stock grid "
+                "(about 22 s per run on the small world; figure3_exact_greedy.csv)");
   cmd->callback([&run, a, r] {
     run = [a, r] {
       experiments::FisheryReportOptions o = r->report;
@@ -328,6 +331,7 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
         for (const auto& m : r->methods) o.experiment.methods.push_back(parse_method(m));
       }
       if (o.reference.stock_step < 0) o.reference.stock_step = a->world == "paper" ? 2000 : 0;
+      o.experiment.greedy_model = o.reference;
       o.experiment.validate();
       o.reference.validate(o.experiment.world);  // exit 2 before any work
       try {
@@ -358,6 +362,7 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
           for (std::size_t i = 0; i < r->methods.size(); ++i) c += (i ? "," : "") + r->methods[i];
         }
         if (e.learner.shared) c += " --shared";
+        if (e.exact_greedy) c += " --exact-greedy";
         if (r->report.reference.stock_step >= 0)
           c += " --stock-step " + std::to_string(o.reference.stock_step);
         o.command = c;

@@ -40,6 +40,13 @@ void FisheryExperimentOptions::validate() const {
   world.validate();
   protocol.validate();
   learner.validate(world);
+  if (exact_greedy) {
+    greedy_model.validate(world);
+    if (world.boats >= 3)
+      throw InputError(
+          "fishery experiment: exact greedy values need n <= 2 boats (the season "
+          "law of an arbitrary effort profile is exact only there)");
+  }
   auto fail = [](const std::string& m) { throw InputError("fishery experiment: " + m); };
   if (methods.empty()) fail("no methods");
   for (std::size_t i = 0; i < methods.size(); ++i)
@@ -89,19 +96,25 @@ std::string FisheryExperimentOptions::fingerprint(LearnMethod method, int seed) 
   std::string starts;
   for (double s : l.arbitration.symmetric_starts) starts += (starts.empty() ? "" : ",") + g17(s);
   return fmt::format(
-      "qdecomp fishery run v2; method={} seed={} root_seed={} episodes={} test_every={} "
-      "test_episodes={} alpha={}/{}/{} explore={}->{}/{} rbf={}x{}x{}/{} shared={} hidden={} "
-      "effort_levels={} starts={} symmetric_with_grid={} grid_start={} xtol={} max_evaluations={} "
-      "check_every={} "
-      "check_levels={}; "
-      "world: {}",
-      method_name(method), seed, p.root_seed, p.episodes, p.test_every, p.test_episodes,
-      g17(p.alpha_initial), p.alpha_switch, g17(p.alpha_after), g17(p.explore_from),
-      g17(p.explore_to), p.explore_over, l.stock_centres, l.own_centres, l.others_centres,
-      g17(l.rbf_width), l.shared ? 1 : 0, l.hidden, l.effort_levels, starts,
-      l.arbitration.symmetric_with_grid ? 1 : 0, l.arbitration.grid_start_for(world.boats),
-      g17(l.arbitration.xtol), l.arbitration.max_evaluations, l.check_every, l.check_levels,
-      describe_world(world));
+             "qdecomp fishery run v2; method={} seed={} root_seed={} episodes={} test_every={} "
+             "test_episodes={} alpha={}/{}/{} explore={}->{}/{} rbf={}x{}x{}/{} shared={} "
+             "hidden={} "
+             "effort_levels={} starts={} symmetric_with_grid={} grid_start={} xtol={} "
+             "max_evaluations={} "
+             "check_every={} "
+             "check_levels={}; "
+             "world: {}",
+             method_name(method), seed, p.root_seed, p.episodes, p.test_every, p.test_episodes,
+             g17(p.alpha_initial), p.alpha_switch, g17(p.alpha_after), g17(p.explore_from),
+             g17(p.explore_to), p.explore_over, l.stock_centres, l.own_centres, l.others_centres,
+             g17(l.rbf_width), l.shared ? 1 : 0, l.hidden, l.effort_levels, starts,
+             l.arbitration.symmetric_with_grid ? 1 : 0, l.arbitration.grid_start_for(world.boats),
+             g17(l.arbitration.xtol), l.arbitration.max_evaluations, l.check_every, l.check_levels,
+             describe_world(world)) +
+         (exact_greedy ? fmt::format(" exact_greedy=1 stock_step={} tail={} fourier={}",
+                                     greedy_model.stock_step, g17(greedy_model.tail),
+                                     greedy_model.fourier_two_boat ? 1 : 0)
+                       : std::string());
 }
 
 std::string fishery_run_csv(const FisheryRun& run, const std::string& fingerprint) {
@@ -113,6 +126,9 @@ std::string fishery_run_csv(const FisheryRun& run, const std::string& fingerprin
   out += "# trajectory_effort " + join(run.trajectory_effort) + "\n";
   for (std::size_t p = 0; p < run.probe_values.size(); ++p)
     out += fmt::format("# probe {} {}\n", p, join(run.probe_values[p]));
+  if (!std::isnan(run.exact_greedy_value))
+    out += fmt::format("# exact_greedy {} {}\n", g17(run.exact_greedy_value),
+                       g17(run.exact_greedy_bound));
   out += fmt::format(
       "# end train_seasons={} test_seasons={} checks={} misses={} max_shortfall={} decisions={} "
       "evaluations={}\n",
@@ -161,6 +177,14 @@ std::optional<FisheryRun> parse_fishery_run_csv(const std::string& text,
       std::vector<double> v;
       if (!parse_list(rest, v)) return std::nullopt;
       run.probe_values.push_back(std::move(v));
+      continue;
+    }
+    if (line.rfind("# exact_greedy ", 0) == 0) {
+      std::istringstream e(line.substr(15));
+      std::string v, b, extra;
+      if (!(e >> v >> b) || (e >> extra) || !parse_double(v, run.exact_greedy_value) ||
+          !parse_double(b, run.exact_greedy_bound))
+        return std::nullopt;
       continue;
     }
     if (line.rfind("# end ", 0) == 0) {
@@ -252,9 +276,25 @@ FisheryRuns reproduce_fishery_runs(const FisheryExperimentOptions& o,
   spec.parse = [](const std::string& text, const std::string& fp, const MethodSeed& j) {
     return parse_fishery_run_csv(text, fp, j.method, j.seed);
   };
+  const std::vector<std::int64_t> greedy_stocks =
+      o.exact_greedy ? fishery_stock_grid(o.world, o.greedy_model.stock_step)
+                     : std::vector<std::int64_t>{};
   spec.compute = [&](const MethodSeed& j, const std::function<bool()>& should_stop) {
+    std::function<void(const learn::FisheryAgent&, FisheryRun&)> at_end;
+    if (o.exact_greedy)
+      at_end = [&](const learn::FisheryAgent& agent, FisheryRun& run) {
+        const auto policy = agent.greedy_policy(greedy_stocks);
+        FisheryModelOptions mo = o.greedy_model;
+        mo.threads = 1;  // the runs are the parallel jobs
+        const FisheryPolicyValue v = fishery_policy_value(o.world, mo, [&](std::int64_t f) {
+          const auto it = std::lower_bound(greedy_stocks.begin(), greedy_stocks.end(), f);
+          return policy[static_cast<std::size_t>(it - greedy_stocks.begin())];
+        });
+        run.exact_greedy_value = v.value;
+        run.exact_greedy_bound = v.bound;
+      };
     return learn::run_fishery_learner(o.world, o.learner, o.protocol, j.method, j.seed, should_stop,
-                                      probes);
+                                      probes, at_end);
   };
   spec.text = [](const FisheryRun& run, const std::string& fp) { return fishery_run_csv(run, fp); };
   spec.name = [](const MethodSeed& j) {

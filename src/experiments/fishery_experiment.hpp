@@ -35,7 +35,12 @@ struct FisheryExperimentOptions {
   std::vector<learn::LearnMethod> methods{
       learn::LearnMethod::local_q, learn::LearnMethod::local_sarsa, learn::LearnMethod::global_q,
       learn::LearnMethod::global_sarsa};
-  int seeds = 10;                 ///< seeds 0 .. seeds-1
+  int seeds = 10;  ///< seeds 0 .. seeds-1
+  /// Value each run's final greedy policy exactly (FisheryAgent::greedy_policy on the grid of
+  /// `greedy_model`, fishery_policy_value): run.exact_greedy_value and _bound. Off by default:
+  /// on the small world (every integer stock) one evaluation takes about 22 s.
+  bool exact_greedy = false;
+  FisheryModelOptions greedy_model;
   int threads = 2;                ///< runs in parallel (results independent of it)
   std::filesystem::path run_dir;  ///< per-run CSV files (created)
   bool force = false;             ///< recompute run files that cannot be resumed

@@ -388,6 +388,31 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
                           t.mean, t.runs));
   }
   ctx.write(pre + "figure3_final.csv", final_csv);
+  std::ostringstream exact_md;
+  if (exp.exact_greedy) {
+    // the exact value at f(0) of each run's final greedy policy (issue 27)
+    std::string csv = "method,seed,exact_greedy_value,bound\n";
+    exact_md << "\n**The learners' final greedy policies, valued exactly** (each run's greedy "
+                "efforts at every grid stock, a stationary policy, evaluated on the reference "
+                "model's grid: `"
+             << pre << "figure3_exact_greedy.csv`), beside V* = " << g(v_star)
+             << " and V^pi~ = " << g(v_selfish)
+             << ":\n\n| learner | exact value at f(0) (95% CI over seeds) | largest bound | "
+                "V* minus it | V^pi~ minus it |\n|---|---|---|---|---|\n";
+    for (LearnMethod m : methods) {
+      const auto rs = runs_of(runs.runs, m);
+      double bound = 0;
+      for (const auto* r : rs) {
+        csv += fmt::format("{},{},{},{}\n", method_name(m), r->seed, g17(r->exact_greedy_value),
+                           g17(r->exact_greedy_bound));
+        bound = std::max(bound, r->exact_greedy_bound);
+      }
+      const auto v = per_seed(rs, [](const FisheryRun& r) { return r.exact_greedy_value; });
+      exact_md << "| " << method_name(m) << " | " << ci(v) << " | " << format_bound(bound) << " | "
+               << g(v_star - v.mean) << " | " << g(v_selfish - v.mean) << " |\n";
+    }
+    ctx.write(pre + "figure3_exact_greedy.csv", csv);
+  }
 
   // ---- the representation floor ----
   std::ostringstream probes_md;
@@ -552,7 +577,8 @@ ReportSection fishery_section(ReportContext& ctx, const FisheryReportOptions& op
      << pre << options.runs_dir << "/`. The reference lines are values of the reference model's "
      << options.reference.effort_levels
      << "-level effort grid; learners with continuous efforts can exceed V* of the grid.\n\n"
-     << table.str() << "\nData: `" << pre << "figure3_final.csv`.\n\n"
+     << table.str() << "\nData: `" << pre << "figure3_final.csv`.\n"
+     << exact_md.str() << "\n"
      << "### Figure 4\n\n![Figure 4](" << pre << "figure4.png)\n\nFigure: `" << pre
      << "figure4.png` (also `.svg`); data `" << pre << "figure4.csv`.\n\n"
      << "### Learned values against the exact limits\n\n"

@@ -286,11 +286,11 @@ FisheryEpisode fishery_episode(const FisheryOptions& world,
   return ep;
 }
 
-std::optional<FisheryRun> run_fishery_learner(const FisheryOptions& world,
-                                              const FisheryLearnerOptions& options,
-                                              const FisheryProtocol& protocol, LearnMethod method,
-                                              int seed, const std::function<bool()>& stop,
-                                              const std::vector<FisheryProbe>& probes) {
+std::optional<FisheryRun> run_fishery_learner(
+    const FisheryOptions& world, const FisheryLearnerOptions& options,
+    const FisheryProtocol& protocol, LearnMethod method, int seed,
+    const std::function<bool()>& stop, const std::vector<FisheryProbe>& probes,
+    const std::function<void(const FisheryAgent&, FisheryRun&)>& at_end) {
   protocol.validate();
   const auto t0 = std::chrono::steady_clock::now();
   const std::uint64_t root = protocol.root_seed, run_id = static_cast<std::uint64_t>(seed);
@@ -358,6 +358,7 @@ std::optional<FisheryRun> run_fishery_learner(const FisheryOptions& world,
     for (int j = 0; j < count; ++j) v.push_back(agent.q_value(j, p.stock, p.efforts));
     run.probe_values.push_back(std::move(v));
   }
+  if (at_end) at_end(agent, run);
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
 }

@@ -153,6 +153,10 @@ struct FisheryRun {
   FisheryAgent::CheckStats checks;
   /// Per probe: Q_1..Q_n (decomposed) or the single total Q (monolithic), after training.
   std::vector<std::vector<double>> probe_values;
+  /// The exact value at f(0) of the final greedy policy and its bound (issue 27; NaN unless
+  /// the experiment asked for it: FisheryExperimentOptions::exact_greedy).
+  double exact_greedy_value = std::numeric_limits<double>::quiet_NaN();
+  double exact_greedy_bound = std::numeric_limits<double>::quiet_NaN();
   double seconds = 0;
   bool resumed = false;
 };
@@ -170,10 +174,12 @@ FisheryEpisode fishery_episode(const FisheryOptions& world,
                                Rng& env, bool record = false);
 
 /// One run of the protocol; `stop()` polled between blocks (nullopt if it returned true).
-std::optional<FisheryRun> run_fishery_learner(const FisheryOptions& world,
-                                              const FisheryLearnerOptions& options,
-                                              const FisheryProtocol& protocol, LearnMethod method,
-                                              int seed, const std::function<bool()>& stop = {},
-                                              const std::vector<FisheryProbe>& probes = {});
+/// `at_end` (optional) sees the trained agent and the finished run last (e.g. to value its
+/// greedy policy exactly); its time counts in run.seconds.
+std::optional<FisheryRun> run_fishery_learner(
+    const FisheryOptions& world, const FisheryLearnerOptions& options,
+    const FisheryProtocol& protocol, LearnMethod method, int seed,
+    const std::function<bool()>& stop = {}, const std::vector<FisheryProbe>& probes = {},
+    const std::function<void(const FisheryAgent&, FisheryRun&)>& at_end = {});
 
 }  // namespace qdecomp::learn

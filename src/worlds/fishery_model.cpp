@@ -388,6 +388,10 @@ FisheryModel model_frame(const FisheryOptions& world, const FisheryModelOptions&
 
 }  // namespace
 
+std::vector<std::int64_t> fishery_stock_grid(const FisheryOptions& world, std::int64_t stock_step) {
+  return stock_grid(world, stock_step);
+}
+
 FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOptions& options) {
   FisheryModel m = model_frame(world, options);
   m.profiles = effort_profiles(world, m.levels, m.options.actions);

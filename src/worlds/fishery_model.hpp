@@ -79,6 +79,9 @@ struct FisheryModel {
 
 FisheryModel fishery_model(const FisheryOptions& world, const FisheryModelOptions& options = {});
 
+/// The model's stock grid (the states after "ended", increasing; see the file comment).
+std::vector<std::int64_t> fishery_stock_grid(const FisheryOptions& world, std::int64_t stock_step);
+
 /// The Markov chain of a stationary effort policy on the same stock grid (issue 27: the exact
 /// value of a learner's greedy policy, whose efforts are continuous): one action, "policy",
 /// whose efforts at grid stock x are efforts(x) (each in [0, 1]), built from the same rows as

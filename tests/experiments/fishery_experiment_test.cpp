@@ -70,6 +70,10 @@ void require_same(const FisheryRun& a, const FisheryRun& b) {
   CHECK(a.probe_values == b.probe_values);
   CHECK(a.checks.decisions == b.checks.decisions);
   CHECK(a.checks.evaluations == b.checks.evaluations);
+  CHECK((std::isnan(a.exact_greedy_value) ? std::isnan(b.exact_greedy_value)
+                                          : a.exact_greedy_value == b.exact_greedy_value));
+  CHECK((std::isnan(a.exact_greedy_bound) ? std::isnan(b.exact_greedy_bound)
+                                          : a.exact_greedy_bound == b.exact_greedy_bound));
 }
 
 }  // namespace
@@ -312,4 +316,39 @@ TEST_CASE("fishery: the exact value of a learner's greedy policy matches its Mon
   const double mean = s1 / N, sd = std::sqrt(std::max(0.0, s2 / N - mean * mean));
   INFO("exact " << v.value << " +- " << v.bound << ", Monte Carlo " << mean << " sd " << sd);
   CHECK(std::fabs(mean - v.value) <= 5.5 * sd / std::sqrt(double(N)) + v.bound + v.horizon);
+}
+
+// exact_greedy: every run carries the exact value of its final greedy policy, the run files
+// keep it (a resumed run is the computed one), the fingerprint says so (files written without
+// it are not resumed), and the learning itself is unchanged (the same checkpoints as a run
+// without it: greedy_policy leaves the agent alone and runs last).
+TEST_CASE("fishery experiment: exact greedy values - computed - kept in the run files",
+          "[fishery][experiments]") {
+  FisheryExperimentOptions o = small_experiment("exact-greedy");
+  o.methods = {LearnMethod::local_sarsa, LearnMethod::global_q};
+  const auto plain = reproduce_fishery_runs(o, {});
+  o.exact_greedy = true;
+  CHECK(o.fingerprint(LearnMethod::local_sarsa, 0) !=
+        FisheryExperimentOptions(small_experiment("x")).fingerprint(LearnMethod::local_sarsa, 0));
+  o.force = true;  // the plain run files have another fingerprint
+  const auto first = reproduce_fishery_runs(o, {});
+  REQUIRE(first.runs.size() == 4);
+  CHECK(first.computed == 4);
+  for (std::size_t i = 0; i < first.runs.size(); ++i) {
+    const auto& r = first.runs[i];
+    CHECK(std::isfinite(r.exact_greedy_value));
+    CHECK(r.exact_greedy_bound >= 0);
+    CHECK(r.exact_greedy_bound < 1e-3);
+    CHECK(std::isnan(plain.runs[i].exact_greedy_value));
+    REQUIRE(r.checkpoints.size() == plain.runs[i].checkpoints.size());
+    for (std::size_t c = 0; c < r.checkpoints.size(); ++c)
+      CHECK(r.checkpoints[c].value == plain.runs[i].checkpoints[c].value);
+  }
+  o.force = false;
+  const auto again = reproduce_fishery_runs(o, {});
+  CHECK(again.resumed == 4);
+  for (std::size_t i = 0; i < first.runs.size(); ++i) require_same(first.runs[i], again.runs[i]);
+  FisheryExperimentOptions bad = o;
+  bad.world.boats = 3;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("n <= 2"));
 }
