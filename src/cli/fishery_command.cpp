@@ -321,7 +321,7 @@ void add_reproduce_fishery_command(CLI::App* reproduce, Runner& run) {
                 "recompute runs whose files were written with other settings or altered");
   cmd->add_flag("--exact-greedy", e.exact_greedy,
                 "value each run's final greedy policy exactly on the reference model's stock grid "
-                "(about 22 s per run on the small world; figure3_exact_greedy.csv)");
+                "(minutes per run on the small world; figure3_exact_greedy.csv)");
   cmd->callback([&run, a, r] {
     run = [a, r] {
       experiments::FisheryReportOptions o = r->report;

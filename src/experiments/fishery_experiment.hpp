@@ -38,7 +38,7 @@ struct FisheryExperimentOptions {
   int seeds = 10;  ///< seeds 0 .. seeds-1
   /// Value each run's final greedy policy exactly (FisheryAgent::greedy_policy on the grid of
   /// `greedy_model`, fishery_policy_value): run.exact_greedy_value and _bound. Off by default:
-  /// on the small world (every integer stock) one evaluation takes about 22 s.
+  /// on the small world (every integer stock) one evaluation takes minutes on one thread.
   bool exact_greedy = false;
   FisheryModelOptions greedy_model;
   int threads = 2;                ///< runs in parallel (results independent of it)
