@@ -337,8 +337,12 @@ TEST_CASE(
     Simulator<double> sim(mdp);
     Checks c;
     for (LearnMethod m : {LearnMethod::local_sarsa, LearnMethod::local_q, LearnMethod::global_sarsa,
-                          LearnMethod::global_q})
+                          LearnMethod::global_q}) {
+      const int before = c.made;
       check_learner(ref, m, learn_runs(sim, m, kRuns), false, c);
+      // no pass over zero judged entries: every learner keeps updating its greedy pairs
+      RC_ASSERT(c.made > before);
+    }
     RC_LOG() << c.made << " checks\n";
     if (c.failed)
       RC_FAIL(std::to_string(c.failed) + " of " + std::to_string(c.made) +
